@@ -1,0 +1,258 @@
+"""Scripted incidents: stalled vehicles, rear-end crashes, side impacts in junctions, pile-ups.
+
+Works on a TraCI-style ``api`` handed in by the sim host (it never imports libsumo itself).
+An incident triggers at a sim time or when an ego comes within ``distance_m`` (along its route)
+of the incident location, so that every seed meets the hazard. Its vehicles become *wrecks*:
+held at speed 0 with lane changes off, blocking their lanes for ``duration_s``, then removed
+(the lanes clear). A vehicle that collides with a wreck becomes a wreck too (pile-up). An
+optional *occluder* actor hides the incident from a following ego and swerves to another lane at
+the last moment, as the lead truck does in the REACT paper's problem statement.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import geometry
+from .scenario import Incident, Scenario
+
+SPEED_MODE_NONE = 32       # all safety checks off (also junction right of way)
+SPEED_MODE_DEFAULT = 31
+LC_MODE_NONE = 0
+LC_MODE_TRACI_SAFE = 256   # no own lane changes; TraCI requests avoid immediate collisions
+STRIKER_SPEED_MPS = 12.0
+PILEUP_SPEED_MPS = 11.0
+RENDEZVOUS_LOCK_S = 1.5
+
+
+@dataclass
+class IncidentState:
+    spec: Incident
+    triggered_s: float | None = None
+    cleared: bool = False
+    vehicles: list[str] = field(default_factory=list)
+    strikers: list[str] = field(default_factory=list)
+    locked_speed_mps: float | None = None
+    swerved: bool = False
+    swerve_started_s: float | None = None
+
+
+class CrashEngine:
+    """Drives every incident of one episode. Call ``before_step`` then, after stepping,
+    ``after_step`` with that step's collisions."""
+
+    def __init__(self, api, scenario: Scenario, rng: np.random.Generator, lane_shape, enabled: bool = True):
+        self.api = api
+        self.scenario = scenario
+        self.rng = rng
+        self.lane_shape = lane_shape
+        self.enabled = enabled
+        self.states = [IncidentState(spec=i) for i in scenario.incidents] if enabled else []
+        self.wreck_release_s: dict[str, float] = {}
+        self.log: list[tuple[float, str]] = []
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def before_step(self, t_s: float, present: set[str]) -> None:
+        for st in self.states:
+            if st.cleared:
+                continue
+            if st.triggered_s is None:
+                if self._should_trigger(st.spec, t_s, present):
+                    self._spawn(st, t_s)
+                continue
+            if t_s >= st.triggered_s + st.spec.duration_s:
+                self._clear(st, t_s)
+                continue
+            if st.spec.type == "side_impact":
+                self._rendezvous(st, present)
+            if st.spec.occluder is not None:
+                self._occluder(st, t_s, present)
+        for vid in list(self.wreck_release_s):
+            if vid in present:
+                self._hold(vid)
+
+    def after_step(self, t_s: float, pairs: list[tuple[str, str]]) -> None:
+        """Turn both parties of a collision that involves an incident vehicle or a wreck into wrecks."""
+        incident_ids = {v for st in self.states for v in st.vehicles + st.strikers}
+        for a, b in pairs:
+            if a in self.wreck_release_s or b in self.wreck_release_s or a in incident_ids or b in incident_ids:
+                release = self._release_for(a, b, t_s)
+                for v in (a, b):
+                    if v not in self.wreck_release_s:
+                        self.wreck_release_s[v] = release
+                        self._hold(v)
+
+    def make_wreck(self, vid: str, t_s: float, hold_s: float) -> None:
+        """Freeze one vehicle (an ego that crashed, say) for ``hold_s`` seconds."""
+        self.wreck_release_s.setdefault(vid, t_s + hold_s)
+        self._hold(vid)
+
+    def active_hazards(self) -> list[str]:
+        return [st.spec.incident_id for st in self.states if st.triggered_s is not None and not st.cleared]
+
+    # ------------------------------------------------------------------ triggers
+
+    def _should_trigger(self, inc: Incident, t_s: float, present: set[str]) -> bool:
+        trig = inc.trigger
+        if trig.time_s is not None:
+            return t_s >= trig.time_s
+        if trig.ego is None:
+            return t_s >= 0.0
+        if trig.ego not in present:
+            return False
+        d = self.api.vehicle.getDrivingDistance(trig.ego, inc.edge, inc.pos_m, inc.lane)
+        return 0.0 <= d <= trig.distance_m
+
+    # ------------------------------------------------------------------ spawning
+
+    def _add(self, vid: str, route: list[str], lane: int, pos_m: float, speed_mps: float, vtype: str = "passenger") -> str:
+        rid = f"r_{vid}"
+        self.api.route.add(rid, route)
+        self.api.vehicle.add(vid, rid, typeID=vtype, depart="now", departLane=str(lane),
+                             departPos=f"{max(0.0, pos_m):.2f}", departSpeed=f"{speed_mps:.2f}")
+        self.api.vehicle.setLaneChangeMode(vid, LC_MODE_NONE)
+        self.api.vehicle.setSpeedMode(vid, SPEED_MODE_NONE)
+        self.api.vehicle.setColor(vid, (255, 140, 0, 255))
+        return vid
+
+    def _route_from(self, edge: str) -> list[str]:
+        """The incident edge, followed by the rest of an ego route through it when there is one."""
+        for ego in self.scenario.egos:
+            if edge in ego.route:
+                return list(ego.route[ego.route.index(edge):])
+        return [edge]
+
+    def _spawn(self, st: IncidentState, t_s: float) -> None:
+        inc = st.spec
+        st.triggered_s = t_s
+        self.log.append((t_s, f"incident {inc.incident_id} ({inc.type}) triggered"))
+        base = f"inc_{inc.incident_id}"
+        route = self._route_from(inc.edge)
+        release = t_s + inc.duration_s
+        if inc.type == "stalled_vehicle":
+            v = self._add(f"{base}_stalled", route, inc.lane, inc.pos_m, 0.0)
+            st.vehicles.append(v)
+            self.wreck_release_s[v] = release
+        elif inc.type == "rear_end":
+            victim = self._add(f"{base}_victim", route, inc.lane, inc.pos_m, 0.0)
+            striker = self._add(f"{base}_striker", route, inc.lane, inc.pos_m - 22.0, STRIKER_SPEED_MPS)
+            self.api.vehicle.setSpeed(striker, STRIKER_SPEED_MPS)
+            st.vehicles.append(victim)
+            st.strikers.append(striker)
+            self.wreck_release_s[victim] = release
+        elif inc.type == "pileup":
+            for lane in inc.lanes:
+                head = self._add(f"{base}_l{lane}_0", route, lane, inc.pos_m - 2.0 * lane, 0.0)
+                st.vehicles.append(head)
+                self.wreck_release_s[head] = release
+                for k in range(1, inc.vehicles_per_lane + 1):
+                    v = self._add(f"{base}_l{lane}_{k}", route, lane, inc.pos_m - 2.0 * lane - 14.0 * k,
+                                  PILEUP_SPEED_MPS)
+                    self.api.vehicle.setSpeed(v, PILEUP_SPEED_MPS)
+                    st.strikers.append(v)
+        elif inc.type == "side_impact":
+            striker = self._add(f"{base}_striker", list(inc.striker_route), inc.striker_lane,
+                                inc.striker_depart_pos_m, STRIKER_SPEED_MPS)
+            self.api.vehicle.setSpeed(striker, STRIKER_SPEED_MPS)
+            st.strikers.append(striker)
+            if inc.victim:
+                st.vehicles.append(inc.victim)
+
+    def _release_for(self, a: str, b: str, t_s: float) -> float:
+        for st in self.states:
+            if a in st.vehicles + st.strikers or b in st.vehicles + st.strikers:
+                return (st.triggered_s or t_s) + st.spec.duration_s
+        known = [self.wreck_release_s[v] for v in (a, b) if v in self.wreck_release_s]
+        return max(known) if known else t_s + 60.0
+
+    def _hold(self, vid: str) -> None:
+        try:
+            self.api.vehicle.setSpeedMode(vid, SPEED_MODE_NONE)
+            self.api.vehicle.setLaneChangeMode(vid, LC_MODE_NONE)
+            self.api.vehicle.setSpeed(vid, 0.0)
+        except Exception:  # vehicle not inserted yet or already gone
+            pass
+
+    def _clear(self, st: IncidentState, t_s: float) -> None:
+        st.cleared = True
+        self.log.append((t_s, f"incident {st.spec.incident_id} cleared"))
+        present = set(self.api.vehicle.getIDList())
+        for vid, rel in list(self.wreck_release_s.items()):
+            if rel <= t_s + 1e-9:
+                del self.wreck_release_s[vid]
+                if vid in present and not self._is_ego(vid):
+                    self.api.vehicle.remove(vid)
+
+    def _is_ego(self, vid: str) -> bool:
+        return any(e.ego_id == vid for e in self.scenario.egos)
+
+    # ------------------------------------------------------------------ side impact
+
+    def _path(self, vid: str, ahead_m: float = 150.0) -> np.ndarray:
+        """Centre line ahead of a vehicle's front bumper along its next links (K, 2)."""
+        lane = self.api.vehicle.getLaneID(vid)
+        pos = self.api.vehicle.getLanePosition(vid)
+        pts = list(self.lane_shape(lane))
+        for link in self.api.vehicle.getNextLinks(vid)[:3]:
+            if link[4]:
+                pts.extend(self.lane_shape(link[4])[1:])
+            pts.extend(self.lane_shape(link[0])[1:])
+        poly = np.asarray(pts, dtype=float)
+        cum = geometry.polyline_lengths(poly)
+        s = np.linspace(pos, min(cum[-1], pos + ahead_m), 60)
+        return geometry.polyline_point_at(poly, s)
+
+    def _rendezvous(self, st: IncidentState, present: set[str]) -> None:
+        """Set the striker's speed so that its front meets the victim's side at the conflict point."""
+        if not st.strikers or not st.vehicles:
+            return
+        striker, victim = st.strikers[0], st.vehicles[0]
+        if striker not in present or victim not in present or striker in self.wreck_release_s:
+            return
+        if st.locked_speed_mps is not None:
+            self.api.vehicle.setSpeed(striker, st.locked_speed_mps)
+            return
+        cross = geometry.first_crossing(self._path(victim), self._path(striker))
+        if cross is None:
+            return
+        d_victim, d_striker = cross
+        v_victim = max(self.api.vehicle.getSpeed(victim), 1.0)
+        t_meet = (d_victim + 0.5 * self.api.vehicle.getLength(victim)) / v_victim
+        speed = float(np.clip(d_striker / max(t_meet, 0.1), 3.0, 22.0))
+        if d_striker / max(speed, 0.1) <= RENDEZVOUS_LOCK_S:
+            st.locked_speed_mps = speed
+        self.api.vehicle.setSpeed(striker, speed)
+
+    # ------------------------------------------------------------------ occluder
+
+    def _occluder(self, st: IncidentState, t_s: float, present: set[str]) -> None:
+        occ = st.spec.occluder
+        vid = occ.actor
+        if vid not in present or st.swerved and st.swerve_started_s is None:
+            return
+        veh = self.api.vehicle
+        if st.swerved:
+            if veh.getLaneIndex(vid) == occ.to_lane or t_s - st.swerve_started_s > 1.5:
+                veh.setSpeedMode(vid, SPEED_MODE_DEFAULT)
+                veh.setSpeed(vid, -1)
+                st.swerve_started_s = None
+            return
+        leader = veh.getLeader(vid, 400.0)
+        hazard_ids = set(self.wreck_release_s) | set(st.vehicles) | set(st.strikers)
+        if not leader or leader[0] not in hazard_ids:
+            veh.setSpeedMode(vid, SPEED_MODE_DEFAULT)
+            veh.setSpeed(vid, -1)
+            return
+        gap = leader[1]
+        if gap > occ.swerve_distance_m:
+            # keep cruising: the truck driver notices the wreck late
+            veh.setSpeedMode(vid, SPEED_MODE_NONE)
+            veh.setSpeed(vid, veh.getSpeed(vid))
+            return
+        veh.setLaneChangeMode(vid, LC_MODE_TRACI_SAFE)
+        veh.changeLane(vid, occ.to_lane, 3.0)
+        st.swerved = True
+        st.swerve_started_s = t_s
+        self.log.append((t_s, f"occluder {vid} swerves to lane {occ.to_lane} {gap:.1f} m before the wreck"))

@@ -1,0 +1,36 @@
+"""Zenoh key expressions, all under ``react/<run_id>/`` (see docs/protocol.md).
+
+One key per direction keeps the messages of one ego in order:
+
+| key | direction | message types |
+|---|---|---|
+| ``react/<run>/ego/<ego>/down`` | sim -> vehicle | ``episode`` (reset), ``sensor`` (one per step), ``end`` |
+| ``react/<run>/ego/<ego>/up`` | vehicle -> sim | ``hello`` (process is up), ``plan`` (the reply for a step) |
+| ``react/<run>/ctl`` | sim -> every role | ``shutdown`` |
+"""
+from __future__ import annotations
+
+import re
+
+_SAFE = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+def _check(part: str, what: str) -> str:
+    if not _SAFE.match(part or ""):
+        raise ValueError(f"{what} '{part}' may only contain letters, digits, '_', '.', '-'")
+    return part
+
+
+def ego_down(run_id: str, ego_id: str) -> str:
+    """sim -> vehicle key of one ego."""
+    return f"react/{_check(run_id, 'run id')}/ego/{_check(ego_id, 'ego id')}/down"
+
+
+def ego_up(run_id: str, ego_id: str) -> str:
+    """vehicle -> sim key of one ego."""
+    return f"react/{_check(run_id, 'run id')}/ego/{_check(ego_id, 'ego id')}/up"
+
+
+def control(run_id: str) -> str:
+    """sim -> every role (shutdown)."""
+    return f"react/{_check(run_id, 'run id')}/ctl"

@@ -1,0 +1,31 @@
+"""Seed ranges and deterministic per-purpose random generators."""
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+
+def parse_seed_range(text: str) -> range:
+    """Parse ``A:B`` (half-open: A included, B excluded) or a single ``N`` into a range.
+
+    Raises ValueError with the expected form when the text is malformed or empty.
+    """
+    text = str(text).strip()
+    try:
+        if ":" in text:
+            a, b = text.split(":", 1)
+            lo, hi = int(a), int(b)
+        else:
+            lo = int(text)
+            hi = lo + 1
+    except ValueError:
+        raise ValueError(f"seed range '{text}' is not of the form A:B with integers (A included, B excluded)") from None
+    if lo < 0 or hi <= lo:
+        raise ValueError(f"seed range '{text}' is empty or negative; expected 0 <= A < B")
+    return range(lo, hi)
+
+
+def rng_for(seed: int, purpose: str) -> np.random.Generator:
+    """A numpy Generator for one purpose of one episode; independent streams per purpose."""
+    return np.random.default_rng([int(seed), zlib.crc32(purpose.encode("utf-8"))])

@@ -1,0 +1,118 @@
+"""Zenoh session helpers: the only module that imports zenoh.
+
+Defaults keep every session on loopback: peer mode, multicast scouting off, and either a listen
+endpoint (the sim) or a connect endpoint (other roles), both ``tcp/127.0.0.1:PORT`` unless the user
+passes another endpoint explicitly. Sessions must be opened inside the process that uses them
+(a session inherited through fork delivers nothing), so roles are started as subprocesses.
+"""
+from __future__ import annotations
+
+import json
+import queue
+import socket
+from typing import Callable, Iterable
+
+import zenoh
+
+DEFAULT_HOST = "127.0.0.1"
+
+
+def free_port(host: str = DEFAULT_HOST) -> int:
+    """A TCP port that is free right now on ``host``."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def check_endpoint(endpoint: str) -> str:
+    """Accept ``tcp/HOST:PORT``; raise ValueError with the expected form otherwise."""
+    if not endpoint.startswith("tcp/") or ":" not in endpoint[4:]:
+        raise ValueError(f"endpoint '{endpoint}' is not of the form tcp/HOST:PORT (e.g. tcp/127.0.0.1:7447)")
+    port = endpoint.rsplit(":", 1)[1]
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"endpoint '{endpoint}' has no valid port")
+    return endpoint
+
+
+def make_config(listen: Iterable[str] = (), connect: Iterable[str] = ()) -> "zenoh.Config":
+    """Peer-mode config with multicast scouting off and only the given endpoints."""
+    listen = [check_endpoint(e) for e in listen]
+    connect = [check_endpoint(e) for e in connect]
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps("peer"))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    conf.insert_json5("listen/endpoints", json.dumps(listen))
+    conf.insert_json5("connect/endpoints", json.dumps(connect))
+    return conf
+
+
+def config_summary(conf: "zenoh.Config") -> dict:
+    """The settings that matter for loopback-only operation, read back from a config."""
+    return {k: json.loads(conf.get_json(k)) for k in
+            ("mode", "scouting/multicast/enabled", "listen/endpoints", "connect/endpoints")}
+
+
+def open_session(listen: Iterable[str] = (), connect: Iterable[str] = ()) -> "zenoh.Session":
+    """Open a session with ``make_config``."""
+    return zenoh.open(make_config(listen, connect))
+
+
+class Inbox:
+    """Subscribe to one key; samples' payload bytes land in a bounded queue (oldest kept).
+
+    ``get(timeout_s)`` returns bytes or None. Overflow drops new samples and counts them.
+    """
+
+    def __init__(self, session: "zenoh.Session", key: str, maxsize: int = 10000):
+        self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
+        self.dropped = 0
+        self._sub = session.declare_subscriber(key, self._on_sample)
+
+    def _on_sample(self, sample: "zenoh.Sample") -> None:
+        try:
+            self.queue.put_nowait(sample.payload.to_bytes())
+        except queue.Full:
+            self.dropped += 1
+
+    def get(self, timeout_s: float | None) -> bytes | None:
+        try:
+            return self.queue.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+
+    def close(self) -> None:
+        try:
+            self._sub.undeclare()
+        except Exception:
+            pass
+
+
+class Outbox:
+    """A declared publisher on one key."""
+
+    def __init__(self, session: "zenoh.Session", key: str):
+        self._pub = session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK,
+                                              reliability=zenoh.Reliability.RELIABLE)
+
+    def put(self, payload: bytes) -> None:
+        self._pub.put(payload)
+
+    def close(self) -> None:
+        try:
+            self._pub.undeclare()
+        except Exception:
+            pass
+
+
+def close_all(session: "zenoh.Session", parts: Iterable) -> None:
+    """Undeclare publishers/subscribers, then close the session (never from atexit)."""
+    for p in parts:
+        p.close()
+    try:
+        session.close()
+    except Exception:
+        pass
+
+
+Callback = Callable[[bytes], None]

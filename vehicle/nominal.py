@@ -1,0 +1,176 @@
+"""Nominal AD stack of the ego: route following, car following on the *visible* leader, traffic
+lights and speed limits, with a reaction (actuation) delay and a braking limit. Pure numpy.
+
+It sees only the ``sensor`` message (its own state, the path ahead along its route, the road users
+its sensors can see, the next traffic light and speed limits), so a crash hidden behind a truck is
+discovered only when the truck swerves away, as in the REACT paper's problem statement.
+
+Car following is the Intelligent Driver Model (Treiber et al.): ``a = a_max (1 - (v/v0)^4 -
+(s*/s)^2)`` with ``s* = s0 + v T + v dv / (2 sqrt(a_max b))``. The command computed at time t is
+applied after the reaction time (a FIFO of commands), and the result is clipped to
+``[-brake_limit, a_max]``.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from react_cosim import geometry
+
+WAYPOINT_DT_S = 0.25
+STOP_LINE_MARGIN_M = 1.0
+YELLOW_GO_DECEL_MPS2 = 3.5
+
+
+@dataclass(frozen=True)
+class StackConfig:
+    """Planner settings (from the scenario) plus this episode's driver noise."""
+
+    step_length_s: float
+    desired_speed_mps: float | None
+    time_headway_s: float
+    min_gap_m: float
+    max_accel_mps2: float
+    comfort_decel_mps2: float
+    horizon_s: float
+    reaction_time_s: float
+    brake_limit_mps2: float
+    accel_noise_std_mps2: float
+    seed: int
+
+    @classmethod
+    def from_episode(cls, msg: dict) -> "StackConfig":
+        p, d = msg["planner"], msg["driver"]
+        return cls(step_length_s=float(msg["step_length_s"]), desired_speed_mps=p.get("desired_speed_mps"),
+                   time_headway_s=float(p["time_headway_s"]), min_gap_m=float(p["min_gap_m"]),
+                   max_accel_mps2=float(p["max_accel_mps2"]), comfort_decel_mps2=float(p["comfort_decel_mps2"]),
+                   horizon_s=float(p["horizon_s"]), reaction_time_s=float(d["reaction_time_s"]),
+                   brake_limit_mps2=float(d["brake_limit_mps2"]),
+                   accel_noise_std_mps2=float(d["accel_noise_std_mps2"]), seed=int(msg["seed"]))
+
+
+def idm_accel(v: float, v0: float, gap_m: float | None, v_lead: float, cfg: StackConfig) -> float:
+    """IDM acceleration (m/s^2) for speed v behind a leader at ``gap_m`` moving at ``v_lead``."""
+    v0 = max(v0, 0.1)
+    free = 1.0 - (max(v, 0.0) / v0) ** 4
+    if gap_m is None:
+        return cfg.max_accel_mps2 * free
+    dv = v - v_lead
+    s_star = cfg.min_gap_m + max(0.0, v * cfg.time_headway_s + v * dv / (2.0 * math.sqrt(cfg.max_accel_mps2 * cfg.comfort_decel_mps2)))
+    return cfg.max_accel_mps2 * (free - (s_star / max(gap_m, 0.1)) ** 2)
+
+
+def find_leader(sensor: dict, path: np.ndarray) -> tuple[float, float, str] | None:
+    """Nearest visible road user on the ego's path: ``(gap_m, speed_along_path_mps, id)`` or None.
+
+    ``path`` starts at the ego's front bumper; a road user counts when its box centre lies within
+    half the two widths (+0.3 m) of the path. Its speed is projected on the path direction.
+    """
+    vis = sensor["visible"]
+    if not vis or len(path) < 2:
+        return None
+    ego = sensor["ego"]
+    arr = np.asarray([row[1:7] for row in vis], dtype=float)  # cx, cy, yaw, L, W, speed
+    s, lat = geometry.polyline_project(path, arr[:, :2])
+    half = 0.5 * (ego["width_m"] + arr[:, 4]) + 0.3
+    total = geometry.polyline_lengths(path)[-1]
+    rear = s - 0.5 * arr[:, 3]
+    on_path = (np.abs(lat) < half) & (s + 0.5 * arr[:, 3] > 0.0) & (rear < total)
+    if not on_path.any():
+        return None
+    idx = np.nonzero(on_path)[0]
+    j = idx[np.argmin(rear[idx])]
+    # path direction at the leader, to project its velocity
+    p0, p1 = geometry.polyline_point_at(path, [max(0.0, s[j] - 1.0), s[j] + 1.0])
+    d = p1 - p0
+    heading = math.atan2(d[1], d[0])
+    v_along = arr[j, 5] * math.cos(arr[j, 2] - heading)
+    return float(max(rear[j], 0.0)), float(v_along), str(vis[j][0])
+
+
+def emergency_accel(v: float, gap_m: float, v_lead: float, cfg: StackConfig) -> float:
+    """Hard braking (m/s^2, <= 0) when stopping behind the leader needs more than comfort decel.
+
+    Required deceleration to shed the closing speed within ``gap - min_gap``; 0 when not needed.
+    """
+    closing = v - max(v_lead, 0.0)
+    if closing <= 0:
+        return 0.0
+    room = max(gap_m - 0.5 * cfg.min_gap_m, 0.1)
+    need = (v * v - max(v_lead, 0.0) ** 2) / (2.0 * room)
+    return -1.2 * need if need > cfg.comfort_decel_mps2 else 0.0
+
+
+class NominalStack:
+    """One ego's nominal planner for one episode. ``plan(sensor)`` -> waypoints rows."""
+
+    name = "nominal"
+
+    def __init__(self, cfg: StackConfig):
+        self.cfg = cfg
+        n_delay = max(0, int(round(cfg.reaction_time_s / cfg.step_length_s)))
+        self._pending: deque[float] = deque([0.0] * n_delay)
+        self._rng = np.random.default_rng([cfg.seed, 7919])
+
+    def desired_accel(self, sensor: dict, path: np.ndarray) -> float:
+        """Acceleration command (m/s^2) from what is seen now, before delay and clipping."""
+        cfg = self.cfg
+        ego = sensor["ego"]
+        v = float(ego["speed_mps"])
+        limit = float(ego["speed_limit_mps"])
+        v0 = min(cfg.desired_speed_mps or limit, limit)
+        leader = find_leader(sensor, path)
+        if leader is None:
+            acc = idm_accel(v, v0, None, 0.0, cfg)
+        else:
+            acc = min(idm_accel(v, v0, leader[0], leader[1], cfg), emergency_accel(v, leader[0], leader[1], cfg))
+        tls = sensor.get("tls")
+        if tls:
+            dist, state = float(tls[0]), str(tls[1])
+            stop_gap = dist - STOP_LINE_MARGIN_M
+            if state in ("r", "u") or (state == "y" and v * v / (2.0 * max(stop_gap, 0.1)) <= YELLOW_GO_DECEL_MPS2):
+                acc = min(acc, idm_accel(v, v0, max(stop_gap, 0.1), 0.0, cfg))
+        for dist, v_lim in sensor["limits"]:
+            if v > v_lim:
+                acc = min(acc, (v_lim * v_lim - v * v) / (2.0 * max(float(dist), 1.0)))
+        return acc
+
+    def plan(self, sensor: dict) -> list[list[float]]:
+        """Waypoints ``[t_s, x_m, y_m, speed_mps]`` (box centre, map frame) over the horizon."""
+        cfg = self.cfg
+        dt = cfg.step_length_s
+        ego = sensor["ego"]
+        path = np.asarray(sensor["path"], dtype=float).reshape(-1, 2)
+        a_des = self.desired_accel(sensor, path)
+        self._pending.append(a_des)
+        a_now = self._pending.popleft()
+        if cfg.accel_noise_std_mps2 > 0:
+            a_now += float(self._rng.normal(0.0, cfg.accel_noise_std_mps2))
+        a_now = float(np.clip(a_now, -cfg.brake_limit_mps2, cfg.max_accel_mps2))
+        # roll out: queued commands first, then hold the newest command
+        accels = [a_now, *self._pending]
+        t0 = float(sensor["t_s"])
+        v = float(ego["speed_mps"])
+        s = 0.0
+        times, speeds, dists = [], [], []
+        n_steps = int(round(cfg.horizon_s / dt))
+        for k in range(n_steps):
+            a = accels[k] if k < len(accels) else float(np.clip(a_des, -cfg.brake_limit_mps2, cfg.max_accel_mps2))
+            v_next = max(0.0, v + a * dt)
+            s += v_next * dt
+            v = v_next
+            times.append(t0 + (k + 1) * dt)
+            speeds.append(v)
+            dists.append(s)
+        stride = max(1, int(round(WAYPOINT_DT_S / dt)))
+        keep = [0] + [k for k in range(1, n_steps) if (k + 1) % stride == 0 or k == n_steps - 1]
+        half_len = 0.5 * float(ego["length_m"])
+        if len(path) >= 2:
+            pts = geometry.polyline_point_at(path, np.asarray([dists[k] for k in keep]) - half_len)
+        else:
+            yaw = float(ego["yaw_rad"])
+            pts = np.asarray([[ego["x_m"] + dists[k] * math.cos(yaw), ego["y_m"] + dists[k] * math.sin(yaw)] for k in keep])
+        return [[round(times[k], 6), float(p[0]), float(p[1]), float(speeds[k])] for k, p in zip(keep, pts)]

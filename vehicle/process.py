@@ -36,7 +36,7 @@ def serve(run_id: str, ego_id: str, connect: list[str], listen: list[str] = (), 
             if parent_pid is not None and os.getppid() != parent_pid:
                 break
             now = time.monotonic()
-            if episodes == 0 and now - last_hello > 0.2:
+            if planner is None and now - last_hello > 0.2:
                 up.put(hello)
                 last_hello = now
             raw = inbox.get(0.2)

@@ -1,0 +1,165 @@
+"""``react-cosim``: run packaged REACT co-simulation scenarios, or one role of the topology.
+
+Commands:
+  run       run a scenario over seeds (starts the sim here and one process per ego)
+  sim       the sim role alone: listens on --listen and waits for external ego processes
+  vehicle   one ego process: connects to a sim with --connect
+  validate  check scenario files strictly (exit 2 on any problem)
+  list      list the packaged scenarios
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+EXIT_USAGE = 2
+REPO_ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_SCENARIO = REPO_ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
+
+
+def _fail(msg: str) -> int:
+    print(f"error: {msg}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def _load(path: str):
+    from .scenario import ScenarioError, load  # noqa: PLC0415
+
+    try:
+        return load(path), None
+    except ScenarioError as exc:
+        return None, str(exc)
+
+
+def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
+    p.add_argument("scenario", nargs="?" if role == "run" else None, default=str(DEFAULT_SCENARIO) if role == "run" else None,
+                   help="scenario YAML file" + (f" (default: {DEFAULT_SCENARIO.relative_to(REPO_ROOT)})" if role == "run" else ""))
+    p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded); default: the scenario's")
+    p.add_argument("--planner", default="nominal", choices=["nominal"], help="ego planner backend (default: nominal)")
+    p.add_argument("--no-incidents", action="store_true", help="run the same traffic without scripted incidents")
+    p.add_argument("--out", default=None, help="output folder (default: results/<scenario name>)")
+    p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines or table")
+
+
+def _table(summary: dict, out: Path) -> None:
+    keys = ["scenario", "planner", "incidents", "seeds", "episodes", "failed_episodes", "ego_collisions", "collision_rate",
+            "collision_rate_ci95", "mean_min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor"]
+    width = max(len(k) for k in keys)
+    for k in keys:
+        print(f"{k:<{width}}  {summary.get(k)}")
+    print(f"{'results':<{width}}  {out}/episodes.csv, {out}/summary.json")
+
+
+def cmd_run(args: argparse.Namespace, role: str) -> int:
+    from . import runner, zsession  # noqa: PLC0415
+    from .seeds import parse_seed_range  # noqa: PLC0415
+
+    sc, err = _load(args.scenario)
+    if err:
+        print(err, file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        seeds = parse_seed_range(args.seeds) if args.seeds else sc.seeds
+    except ValueError as exc:
+        return _fail(f"--seeds: {exc}")
+    endpoint = getattr(args, "zenoh_endpoint", None) or getattr(args, "listen", None)
+    if endpoint:
+        try:
+            zsession.check_endpoint(endpoint)
+        except ValueError as exc:
+            return _fail(str(exc))
+    if getattr(args, "gui", False) and not os.environ.get("DISPLAY"):
+        return _fail("--gui needs a display (DISPLAY is not set); run without --gui or under xvfb-run")
+    out = Path(args.out or REPO_ROOT / "results" / sc.name)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return _fail(f"--out {out}: cannot create folder ({exc.strerror})")
+    try:
+        summary = runner.run(sc, seeds, out, planner=args.planner, incidents=not args.no_incidents,
+                             endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
+                             gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False),
+                             quiet=args.quiet)
+    except KeyboardInterrupt:
+        print("interrupted; episodes finished so far are in " + str(out / "episodes.csv"), file=sys.stderr)
+        return 130
+    if not args.quiet:
+        _table(summary, out)
+    return 0 if summary["failed_episodes"] == 0 else 1
+
+
+def cmd_vehicle(args: argparse.Namespace) -> int:
+    from react_cosim import zsession  # noqa: PLC0415
+    from vehicle.process import serve  # noqa: PLC0415
+
+    try:
+        zsession.check_endpoint(args.connect)
+    except ValueError as exc:
+        return _fail(str(exc))
+    return serve(args.run_id, args.ego, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s)
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    bad = 0
+    for path in args.scenarios:
+        sc, err = _load(path)
+        if err:
+            bad += 1
+            print(err, file=sys.stderr)
+        else:
+            print(f"ok  {path}  ({sc.family}, {len(sc.egos)} ego, {len(sc.incidents)} incident(s), "
+                  f"conditions {sc.conditions})")
+    return EXIT_USAGE if bad else 0
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    for path in sorted((REPO_ROOT / "scenarios").glob("*.yaml")):
+        sc, err = _load(str(path))
+        desc = sc.description.split(".")[0] if sc else f"INVALID: {err.splitlines()[0]}"
+        print(f"{path.relative_to(REPO_ROOT)}\n    {desc}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="react-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="run a scenario over seeds with spawned ego processes",
+                       description="Run one episode per seed. Starts the sim here, listening on 127.0.0.1, and one "
+                                   "process per ego (Zenoh peer mode, multicast scouting off).")
+    _add_run_args(p, "run")
+    p.add_argument("--zenoh-endpoint", default=None, help="where the sim listens, tcp/HOST:PORT (default: tcp/127.0.0.1:<free port>)")
+    p.add_argument("--gui", action="store_true", help="show the run in sumo-gui (needs a display)")
+    p.add_argument("--in-process", action="store_true", help="call the planners in this process (no Zenoh; for debugging)")
+    p = sub.add_parser("sim", help="the sim role alone; egos join with 'react-cosim vehicle'",
+                       description="Listen on --listen and wait for 'react-cosim vehicle' processes (one per ego).")
+    _add_run_args(p, "sim")
+    p.add_argument("--listen", required=True, help="endpoint to listen on, e.g. tcp/127.0.0.1:7447")
+    p = sub.add_parser("vehicle", help="one ego process", description="Connect to a sim and plan for one ego.")
+    p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--ego", required=True, help="ego id as in the scenario (e.g. ego0)")
+    p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
+    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
+    p = sub.add_parser("validate", help="validate scenario files", description="Strictly validate scenario files.")
+    p.add_argument("scenarios", nargs="+", help="scenario YAML files")
+    sub.add_parser("list", help="list packaged scenarios")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command in ("run", "sim"):
+        return cmd_run(args, args.command)
+    if args.command == "vehicle":
+        return cmd_vehicle(args)
+    if args.command == "validate":
+        return cmd_validate(args)
+    return cmd_list(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

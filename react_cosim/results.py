@@ -1,0 +1,82 @@
+"""Results files of a run: ``episodes.csv`` (deterministic), ``timing.csv`` (wall clock) and
+``summary.json``. Pure: standard library only.
+
+``episodes.csv`` holds everything that depends only on scenario and seed, so two runs of the same
+scenario and seeds give byte-identical files; wall-clock times differ between runs and machines,
+so they go to ``timing.csv`` (per episode) and ``summary.json``.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status", "collided", "collision_time_s",
+                   "collision_with", "min_clearance_m", "sim_time_s", "arrived", "travel_time_s",
+                   "mean_tracking_error_m", "message"]
+TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor"]
+
+
+def _fmt(v: float | None, nd: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return ""
+    return f"{v:.{nd}f}"
+
+
+def episode_rows(result) -> list[dict]:
+    """One dict per ego of an EpisodeResult, keyed by EPISODE_COLUMNS."""
+    rows = []
+    for e in result.egos:
+        travel = (e.arrival_time_s - e.departed_s) if (e.arrived and e.departed_s is not None) else None
+        rows.append({
+            "scenario": result.scenario, "seed": result.seed, "ego_id": e.ego_id, "planner": result.planner,
+            "incidents": int(result.incidents), "status": result.status,
+            "collided": int(e.collided) if result.status == "ok" else "",
+            "collision_time_s": _fmt(e.collision_time_s, 1), "collision_with": e.collision_with,
+            "min_clearance_m": _fmt(e.min_clearance_m), "sim_time_s": _fmt(result.sim_time_s, 1),
+            "arrived": int(e.arrived), "travel_time_s": _fmt(travel, 1),
+            "mean_tracking_error_m": _fmt(e.tracking_err_sum_m / e.tracking_n if e.tracking_n else None),
+            "message": result.message if result.status != "ok" else ("" if e.departed_s is not None else "ego never departed"),
+        })
+    return rows
+
+
+class ResultWriter:
+    """Appends rows as episodes finish (flushed each time), then writes summary.json."""
+
+    def __init__(self, out_dir: Path):
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self._ep = open(self.out_dir / "episodes.csv", "w", newline="", encoding="utf-8")
+        self._tm = open(self.out_dir / "timing.csv", "w", newline="", encoding="utf-8")
+        self.ep_writer = csv.DictWriter(self._ep, fieldnames=EPISODE_COLUMNS, lineterminator="\n")
+        self.tm_writer = csv.DictWriter(self._tm, fieldnames=TIMING_COLUMNS, lineterminator="\n")
+        self.ep_writer.writeheader()
+        self.tm_writer.writeheader()
+        self.rows: list[dict] = []
+        self.wall_s = 0.0
+        self.sim_s = 0.0
+
+    def add(self, result) -> list[dict]:
+        rows = episode_rows(result)
+        for r in rows:
+            self.ep_writer.writerow(r)
+            rtf = result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else 0.0
+            self.tm_writer.writerow({"seed": result.seed, "ego_id": r["ego_id"], "wall_time_s": _fmt(result.wall_time_s),
+                                     "sim_time_s": _fmt(result.sim_time_s, 1), "real_time_factor": _fmt(rtf, 1)})
+        self._ep.flush()
+        self._tm.flush()
+        self.rows.extend(rows)
+        self.wall_s += result.wall_time_s
+        self.sim_s += result.sim_time_s
+        return rows
+
+    def close(self, summary: dict) -> Path:
+        self._ep.close()
+        self._tm.close()
+        path = self.out_dir / "summary.json"
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        tmp.replace(path)
+        return path

@@ -1,0 +1,1 @@
+"""The roadside-unit role (incident detection, signed hazard alerts). Not implemented yet: issue #3."""

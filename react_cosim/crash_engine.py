@@ -24,6 +24,7 @@ LC_MODE_TRACI_SAFE = 256   # no own lane changes; TraCI requests avoid immediate
 STRIKER_SPEED_MPS = 12.0
 PILEUP_SPEED_MPS = 11.0
 RENDEZVOUS_LOCK_S = 1.5
+PULL_OUT_AHEAD_M = 9.0
 
 
 @dataclass
@@ -117,11 +118,13 @@ class CrashEngine:
         self.api.vehicle.setColor(vid, (255, 140, 0, 255))
         return vid
 
-    def _route_from(self, edge: str) -> list[str]:
-        """The incident edge, followed by the rest of an ego route through it when there is one."""
-        for ego in self.scenario.egos:
-            if edge in ego.route:
-                return list(ego.route[ego.route.index(edge):])
+    def _route_from(self, edge: str, vehicle: str | None = None) -> list[str]:
+        """The incident edge, followed by the rest of a route through it (the given vehicle's, or an ego's)."""
+        routes = [list(self.api.vehicle.getRoute(vehicle))] if vehicle else []
+        routes += [list(e.route) for e in self.scenario.egos]
+        for route in routes:
+            if edge in route:
+                return route[route.index(edge):]
         return [edge]
 
     def _spawn(self, st: IncidentState, t_s: float) -> None:
@@ -135,6 +138,23 @@ class CrashEngine:
             v = self._add(f"{base}_stalled", route, inc.lane, inc.pos_m, 0.0)
             st.vehicles.append(v)
             self.wreck_release_s[v] = release
+        elif inc.type == "rear_end" and inc.victim:
+            # a car pulls out in front of the victim (an actor ahead of the ego), which rams it
+            lane_id = self.api.vehicle.getLaneID(inc.victim)
+            pos = self.api.vehicle.getLanePosition(inc.victim) + PULL_OUT_AHEAD_M
+            edge = self.api.vehicle.getRoadID(inc.victim)
+            if edge.startswith(":") or pos > self.api.lane.getLength(lane_id) - 1.0:
+                st.triggered_s = None  # wait until the victim is on a normal edge with room ahead
+                self.log.pop()
+                return
+            blocker = self._add(f"{base}_pulled_out", self._route_from(edge, inc.victim), int(lane_id.rsplit("_", 1)[1]),
+                                pos, 0.0)
+            self.api.vehicle.setSpeedMode(inc.victim, SPEED_MODE_NONE)
+            self.api.vehicle.setLaneChangeMode(inc.victim, LC_MODE_NONE)
+            self.api.vehicle.setSpeed(inc.victim, self.api.vehicle.getSpeed(inc.victim))
+            st.vehicles.append(blocker)
+            st.strikers.append(inc.victim)
+            self.wreck_release_s[blocker] = release
         elif inc.type == "rear_end":
             victim = self._add(f"{base}_victim", route, inc.lane, inc.pos_m, 0.0)
             striker = self._add(f"{base}_striker", route, inc.lane, inc.pos_m - 22.0, STRIKER_SPEED_MPS)

@@ -495,7 +495,9 @@ def _incident(v: Any, path: str, c: _Ctx) -> Incident | None:
             occ = Occluder(actor=actor, swerve_distance_m=r.num(om, "swerve_distance_m", op, 20.0, lo=1, hi=200),
                            to_lane=c.lane(om, "to_lane", op, edge))
     victim = r.string(m, "victim", path, None)
-    if victim is not None and victim not in c.ego_ids | c.actor_ids:
+    if itype == "rear_end" and victim is not None and victim not in c.actor_ids:
+        r.err(_join(path, "victim"), f"expected the id of an actor (the vehicle a car pulls out in front of), got '{victim}'")
+    elif victim is not None and victim not in c.ego_ids | c.actor_ids:
         r.err(_join(path, "victim"), f"expected the id of an actor or ego, got '{victim}'")
     striker_route = c.route(m, "striker_route", path) if "striker_route" in m else ()
     if itype == "side_impact":

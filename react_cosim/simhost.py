@@ -109,6 +109,8 @@ def routes_xml(scenario: Scenario, seed: int, cond) -> str:
     for name, (length, width, vmax, acc, dec, edec, gap, shape) in VTYPE_PARAMS.items():
         decel = min(dec, cond.background_decel_mps2) if name != "ego" else dec
         color = ' color="220,30,30"' if name == "ego" else ""
+        if name in ("van", "truck"):
+            color += ' speedFactor="1.0"'  # professional drivers keep to the limit
         rows.append(f'    <vType id="{name}" length="{length}" width="{width}" maxSpeed="{vmax}" accel="{acc}" '
                     f'decel="{decel}" emergencyDecel="{edec}" minGap="{gap}" guiShape="{shape}"{color}/>')
     for f in scenario.flows:
@@ -317,9 +319,9 @@ class Episode:
         t_s = 0.0
         for step in range(sc.steps):
             t_s = round(step * dt, 6)
+            self.crash.before_step(t_s, set(api.vehicle.getIDList()))
             ids, boxes, speeds = self._snapshot()
             present = set(ids)
-            self.crash.before_step(t_s, present)
             index = {vid: i for i, vid in enumerate(ids)}
             sensors = {}
             for e in self.ego_ids:
@@ -336,8 +338,8 @@ class Episode:
                 elif rec.departed_s is not None:
                     rec.done, rec.arrived, rec.arrival_time_s = True, True, t_s
                     self.link.end_episode(e, self.seed, "arrived")
-            for a, lc in self.actor_lc.items():
-                if not lc and a in present:
+            for a in [a for a in self.actor_lc if a in present]:
+                if not self.actor_lc.pop(a):
                     api.vehicle.setLaneChangeMode(a, 0)
             if sensors:
                 plans = self.link.exchange(sensors, self.seed, step, sc.sim.reply_timeout_s)

@@ -92,16 +92,17 @@ def find_leader(sensor: dict, path: np.ndarray) -> tuple[float, float, str] | No
 
 
 def emergency_accel(v: float, gap_m: float, v_lead: float, cfg: StackConfig) -> float:
-    """Hard braking (m/s^2, <= 0) when stopping behind the leader needs more than comfort decel.
+    """Hard braking (m/s^2) when stopping behind the leader needs more than comfort decel.
 
-    Required deceleration to shed the closing speed within ``gap - min_gap``; 0 when not needed.
+    Required deceleration to shed the closing speed within ``gap - min_gap / 2``; +inf (no
+    constraint) when comfort braking suffices or the gap is opening.
     """
     closing = v - max(v_lead, 0.0)
     if closing <= 0:
-        return 0.0
+        return math.inf
     room = max(gap_m - 0.5 * cfg.min_gap_m, 0.1)
     need = (v * v - max(v_lead, 0.0) ** 2) / (2.0 * room)
-    return -1.2 * need if need > cfg.comfort_decel_mps2 else 0.0
+    return -1.2 * need if need > cfg.comfort_decel_mps2 else math.inf
 
 
 class NominalStack:
@@ -121,12 +122,14 @@ class NominalStack:
         ego = sensor["ego"]
         v = float(ego["speed_mps"])
         limit = float(ego["speed_limit_mps"])
-        v0 = min(cfg.desired_speed_mps or limit, limit)
+        target = min(cfg.desired_speed_mps or limit, limit)
+        v0 = 1.15 * target  # IDM approaches v0 only asymptotically; the cap below holds the target
         leader = find_leader(sensor, path)
         if leader is None:
             acc = idm_accel(v, v0, None, 0.0, cfg)
         else:
             acc = min(idm_accel(v, v0, leader[0], leader[1], cfg), emergency_accel(v, leader[0], leader[1], cfg))
+        acc = min(acc, (target - v) / cfg.step_length_s)
         tls = sensor.get("tls")
         if tls:
             dist, state = float(tls[0]), str(tls[1])

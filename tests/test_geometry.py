@@ -1,0 +1,62 @@
+"""Geometry kernels against hand-placed boxes."""
+import math
+
+import numpy as np
+import pytest
+
+from react_cosim import geometry as g
+
+
+def test_box_corners_axis_aligned():
+    c = g.box_corners(np.array([[10.0, 5.0, 0.0, 4.0, 2.0]]))[0]
+    assert np.allclose(c, [[12, 6], [12, 4], [8, 4], [8, 6]])
+
+
+def test_sumo_angle_and_front_to_centre():
+    yaw = g.sumo_angle_to_yaw(90.0)  # SUMO 90 deg = heading east
+    assert yaw == pytest.approx(0.0)
+    assert g.front_to_center(10.0, 0.0, yaw, 4.0) == pytest.approx((8.0, 0.0))
+    assert g.sumo_angle_to_yaw(0.0) == pytest.approx(math.pi / 2)
+
+
+def test_truck_hides_car_behind_it_but_not_beside_it():
+    eye = np.array([0.0, 0.0])
+    truck = [15.0, 0.0, 0.0, 12.0, 2.5]
+    hidden = [40.0, 0.0, 0.0, 4.6, 1.8]
+    beside = [40.0, 3.5, 0.0, 4.6, 1.8]
+    far = [120.0, 3.5, 0.0, 4.6, 1.8]
+    vis = g.visible_targets(eye, np.array([truck, hidden, beside, far]), range_m=80.0)
+    assert vis.tolist() == [True, False, True, False]
+
+
+def test_building_blocks_line_of_sight():
+    eye = np.array([0.0, 0.0])
+    car = np.array([[20.0, 20.0, 0.0, 4.6, 1.8]])
+    building = g.polygon_edges(np.array([[5.0, 5.0], [15.0, 5.0], [15.0, 15.0], [5.0, 15.0]]))
+    assert g.visible_targets(eye, car, 80.0).tolist() == [True]
+    assert g.visible_targets(eye, car, 80.0, building).tolist() == [False]
+
+
+def test_box_clearance_hand_values():
+    a = np.array([0.0, 0.0, 0.0, 4.0, 2.0])
+    others = np.array([[10.0, 0.0, 0.0, 4.0, 2.0],    # 10 - 2 - 2 = 6 m ahead
+                       [0.0, 5.0, 0.0, 4.0, 2.0],     # 5 - 1 - 1 = 3 m beside
+                       [3.0, 0.0, 0.0, 4.0, 2.0],     # overlapping
+                       [4.0, 4.0, 0.0, 2.0, 2.0]])    # corner (2,1) to corner (3,3): sqrt(5)
+    d = g.box_clearance(a, others)
+    assert d == pytest.approx([6.0, 3.0, 0.0, math.sqrt(5.0)])
+
+
+def test_polyline_projection_and_points():
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    s, lat = g.polyline_project(path, np.array([[5.0, 1.0], [11.0, 5.0], [-2.0, 0.0]]))
+    assert s == pytest.approx([5.0, 15.0, -2.0])
+    assert lat == pytest.approx([1.0, -1.0, 0.0])
+    assert g.polyline_point_at(path, [15.0]) == pytest.approx(np.array([[10.0, 5.0]]))
+
+
+def test_first_crossing():
+    a = np.array([[0.0, 0.0], [20.0, 0.0]])
+    b = np.array([[10.0, -10.0], [10.0, 10.0]])
+    assert g.first_crossing(a, b) == pytest.approx((10.0, 10.0))
+    assert g.first_crossing(a, b + [0, 50]) is None

@@ -1,0 +1,28 @@
+"""The pure modules must import without libsumo, zenoh, torch or transformers."""
+import subprocess
+import sys
+
+from conftest import ROOT
+
+PURE = ["react_cosim.scenario", "react_cosim.conditions", "react_cosim.geometry", "react_cosim.messages",
+        "react_cosim.keys", "react_cosim.metrics", "react_cosim.results", "react_cosim.seeds", "react_cosim.netinfo",
+        "react_cosim.demand", "vehicle.nominal", "vehicle.planners"]
+HEAVY = ["libsumo", "traci", "zenoh", "torch", "transformers"]
+
+
+def test_pure_modules_do_not_import_heavy_dependencies():
+    code = ("import sys\n" + "".join(f"import {m}\n" for m in PURE) +
+            f"bad = [m for m in {HEAVY!r} if m in sys.modules]\nprint(','.join(bad))\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"pure modules pulled in: {out.stdout.strip()}"
+
+
+def test_only_the_adapter_imports_libsumo_and_only_zsession_imports_zenoh():
+    offenders = []
+    for path in list((ROOT / "react_cosim").glob("*.py")) + list((ROOT / "vehicle").glob("*.py")) + list((ROOT / "rsu").glob("*.py")):
+        text = path.read_text()
+        if ("import libsumo" in text or "import traci" in text) and path.name != "sumo_adapter.py":
+            offenders.append(path.name)
+        if ("import zenoh" in text) and path.name != "zsession.py":
+            offenders.append(path.name)
+    assert offenders == []

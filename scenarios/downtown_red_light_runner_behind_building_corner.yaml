@@ -7,7 +7,7 @@ description: >
   the ego inside the downtown junction.
 network: ../sumo_networks/downtown/downtown.net.xml
 buildings: ../sumo_networks/downtown/downtown.poly.xml
-duration_s: 80
+duration_s: 90
 step_length_s: 0.1
 seeds: "0:20"
 conditions: clear_sunset
@@ -17,12 +17,13 @@ demand:
     - {id: bg_row1_w, route: [right1E1, E1D1, D1C1, C1B1, B1A1, A1left1], vehicles_per_hour: 350, depart_lane: random}
     - {id: bg_colc_s, route: [top2C4, C4C3, C3C2, C2C1, C1C0, C0bottom2], vehicles_per_hour: 250, depart_lane: random}
 actors:
-  - {id: car0, vtype: passenger, route: [left1A1, A1B1, B1C1, C1D1, D1E1, E1right1], depart_s: 3, depart_lane: 1, depart_speed_mps: 12, lane_changes: false}
+  - {id: car0, vtype: passenger, route: [B1C1, C1D1, D1E1, E1right1], depart_s: 46, depart_lane: 1, depart_pos_m: 18, depart_speed_mps: 12, lane_changes: false}
 egos:
   - id: ego0
-    route: [left1A1, A1B1, B1C1, C1D1, D1E1, E1right1]
-    depart_s: 4.2
+    route: [B1C1, C1D1, D1E1, E1right1]
+    depart_s: 46
     depart_lane: 1
+    depart_pos_m: 0
     depart_speed_mps: 12
     planner: {time_headway_s: 1.0}
 incidents:

@@ -20,7 +20,7 @@ def test_sumo_angle_and_front_to_centre():
 
 
 def test_truck_hides_car_behind_it_but_not_beside_it():
-    eye = np.array([0.0, 0.0])
+    eye = np.array([-20.0, 0.0])  # 29 m behind the truck's rear
     truck = [15.0, 0.0, 0.0, 12.0, 2.5]
     hidden = [40.0, 0.0, 0.0, 4.6, 1.8]
     beside = [40.0, 3.5, 0.0, 4.6, 1.8]
@@ -32,7 +32,7 @@ def test_truck_hides_car_behind_it_but_not_beside_it():
 def test_building_blocks_line_of_sight():
     eye = np.array([0.0, 0.0])
     car = np.array([[20.0, 20.0, 0.0, 4.6, 1.8]])
-    building = g.polygon_edges(np.array([[5.0, 5.0], [15.0, 5.0], [15.0, 15.0], [5.0, 15.0]]))
+    building = g.polygon_edges(np.array([[3.0, 8.0], [15.0, 8.0], [15.0, 18.0], [3.0, 18.0]]))
     assert g.visible_targets(eye, car, 80.0).tolist() == [True]
     assert g.visible_targets(eye, car, 80.0, building).tolist() == [False]
 

@@ -88,4 +88,6 @@ def test_killed_ego_fails_its_episode_quickly_and_run_continues(tmp_path):
     assert rows[0]["status"] == "failed" and "ego0" in rows[0]["message"]
     assert rc == 1  # some episode failed, exit is clean
     assert len(rows) == 2 and rows[1]["status"] == "ok"  # the run respawned the ego and continued
+    timing = list(csv.DictReader(open(out / "timing.csv")))
+    assert float(timing[0]["wall_time_s"]) < 10.0  # the dead ego was noticed well within 10 s
     assert elapsed < 60

@@ -34,7 +34,6 @@ def main() -> int:
             s = runner.run(sc, seeds, Path(tmp) / mode, incidents=not args.no_incidents, in_process=(mode == "in_process"),
                            run_id="bench", quiet=True)
             res[mode] = s
-    import csv  # noqa: PLC0415
     print(f"scenario {sc.name}, seeds {args.seeds}, incidents {not args.no_incidents}")
     for mode, s in res.items():
         print(f"{mode:>10}: {s['sim_time_s']:.1f} sim s in {s['wall_time_s']:.2f} wall s = {s['real_time_factor']:.1f}x real time")

@@ -10,7 +10,6 @@ Commands:
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path

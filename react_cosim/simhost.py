@@ -25,7 +25,7 @@ from .crash_engine import SPEED_MODE_NONE, CrashEngine
 from .demand import VTYPE_PARAMS, background_departures
 from .scenario import Ego, Scenario
 from .seeds import rng_for
-from .sumo_adapter import INVALID_DOUBLE, SumoSim, sumo_options
+from .sumo_adapter import SumoSim, sumo_options
 
 EGO_LC_MODE = 0b011000000001   # strategic lane changes only (no overtaking), safe TraCI requests
 PATH_AHEAD_EXTRA_M = 30.0
@@ -380,6 +380,3 @@ class Episode:
                     self.crash.make_wreck(ego, t_s, WRECK_HOLD_S)
                     self.link.end_episode(ego, self.seed, f"collided with {other}")
 
-
-def driving_distance_ok(d: float) -> bool:
-    return d != INVALID_DOUBLE and d >= 0

@@ -1,5 +1,4 @@
 """Strict scenario validation: packaged files pass, broken copies fail with exit 2 and a clear message."""
-import shutil
 
 import pytest
 import yaml

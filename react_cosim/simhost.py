@@ -110,7 +110,7 @@ def routes_xml(scenario: Scenario, seed: int, cond) -> str:
         decel = min(dec, cond.background_decel_mps2) if name != "ego" else dec
         color = ' color="220,30,30"' if name == "ego" else ""
         if name in ("van", "truck"):
-            color += ' speedFactor="1.0"'  # professional drivers keep to the limit
+            color += ' speedFactor="1.0" speedDev="0"'  # professional drivers keep to the limit
         rows.append(f'    <vType id="{name}" length="{length}" width="{width}" maxSpeed="{vmax}" accel="{acc}" '
                     f'decel="{decel}" emergencyDecel="{edec}" minGap="{gap}" guiShape="{shape}"{color}/>')
     for f in scenario.flows:

@@ -12,7 +12,6 @@ conditions: wet_sunset
 demand:
   flows:
     - {id: bg_east, route: [hw_e_a, hw_e_merge, hw_e_b, hw_e_curve, hw_e_c], vehicles_per_hour: 1500, depart_lane: random}
-    - {id: bg_ramp, route: [ramp_in, hw_e_merge, hw_e_b], vehicles_per_hour: 200}
     - {id: bg_west, route: [hw_w_c, hw_w_curve, hw_w_b, hw_w_merge, hw_w_a], vehicles_per_hour: 1200, depart_lane: random}
 actors:
   - {id: van0, vtype: van, route: [ramp_in, hw_e_merge, hw_e_b, hw_e_curve], depart_s: 10, depart_lane: 0, depart_speed_mps: 20, lane_changes: false}

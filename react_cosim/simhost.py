@@ -209,10 +209,10 @@ class Episode:
             speeds[i] = veh.getSpeed(vid)
         return ids, boxes, speeds
 
-    def _path_ahead(self, vid: str, lane_id: str, lane_pos: float, ahead_m: float) -> list[list[float]]:
+    def _path_ahead(self, links, lane_id: str, lane_pos: float, ahead_m: float) -> list[list[float]]:
         """Centre line from the front bumper along the next links, sampled every ~2 m (P, 2)."""
         pts = list(self.sim.lane_shape(lane_id))
-        for link in self.api.vehicle.getNextLinks(vid)[:3]:
+        for link in links:
             if link[4]:
                 pts.extend(self.sim.lane_shape(link[4])[1:])
             pts.extend(self.sim.lane_shape(link[0])[1:])
@@ -223,11 +223,11 @@ class Episode:
         s = np.linspace(lane_pos, max(end, lane_pos + 0.1), n)
         return [[round(float(x), 3), round(float(y), 3)] for x, y in geometry.polyline_point_at(poly, s)]
 
-    def _limits(self, vid: str, lane_id: str, lane_pos: float) -> list[list[float]]:
+    def _limits(self, links, lane_id: str, lane_pos: float) -> list[list[float]]:
         """Upcoming speed limits ``[dist_m, speed_mps]`` (junction internal lanes, next lanes)."""
         out = []
         dist = self.sim.lane_length(lane_id) - lane_pos
-        for link in self.api.vehicle.getNextLinks(vid)[:3]:
+        for link in links:
             if dist > LIMIT_LOOKAHEAD_M:
                 break
             if link[4]:
@@ -242,6 +242,7 @@ class Episode:
         box = boxes[i]
         lane_id = veh.getLaneID(ego_id)
         lane_pos = veh.getLanePosition(ego_id)
+        links = veh.getNextLinks(ego_id)[:3]  # queried once per step, used for path and limits
         rng_m = self.cond.sensing_range_m
         eye = box[:2] + 0.3 * box[3] * np.array([math.cos(box[2]), math.sin(box[2])])
         near = np.nonzero(np.linalg.norm(boxes[:, :2] - eye, axis=1) <= rng_m + 20.0)[0]
@@ -264,8 +265,8 @@ class Episode:
                "lane_index": int(veh.getLaneIndex(ego_id)), "lane_pos_m": round(float(lane_pos), 3),
                "speed_limit_mps": self.sim.lane_max_speed(lane_id)}
         return messages.make("sensor", ego_id=ego_id, seed=self.seed, step=step, t_s=round(t_s, 6), ego=ego,
-                             path=self._path_ahead(ego_id, lane_id, lane_pos, rng_m + PATH_AHEAD_EXTRA_M),
-                             visible=visible, tls=tls, limits=self._limits(ego_id, lane_id, lane_pos))
+                             path=self._path_ahead(links, lane_id, lane_pos, rng_m + PATH_AHEAD_EXTRA_M),
+                             visible=visible, tls=tls, limits=self._limits(links, lane_id, lane_pos))
 
     # ------------------------------------------------------------------ plans
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import geometry
+from . import geometry, lanepath
 from .scenario import Incident, Scenario
 
 SPEED_MODE_NONE = 32       # all safety checks off (also junction right of way)
@@ -211,18 +211,10 @@ class CrashEngine:
     # ------------------------------------------------------------------ side impact
 
     def _path(self, vid: str, ahead_m: float = 150.0) -> np.ndarray:
-        """Centre line ahead of a vehicle's front bumper along its next links (K, 2)."""
-        lane = self.api.vehicle.getLaneID(vid)
-        pos = self.api.vehicle.getLanePosition(vid)
-        pts = list(self.lane_shape(lane))
-        for link in self.api.vehicle.getNextLinks(vid)[:3]:
-            if link[4]:
-                pts.extend(self.lane_shape(link[4])[1:])
-            pts.extend(self.lane_shape(link[0])[1:])
-        poly = np.asarray(pts, dtype=float)
-        cum = geometry.polyline_lengths(poly)
-        s = np.linspace(pos, min(cum[-1], pos + ahead_m), 60)
-        return geometry.polyline_point_at(poly, s)
+        """Centre line ahead of a vehicle's front bumper along its next links (60, 2)."""
+        veh = self.api.vehicle
+        poly = lanepath.lane_chain(self.lane_shape, veh.getLaneID(vid), veh.getNextLinks(vid)[:3])
+        return lanepath.sample_ahead(poly, veh.getLanePosition(vid), ahead_m, n_points=60)
 
     def _rendezvous(self, st: IncidentState, present: set[str]) -> None:
         """Set the striker's speed so that its front meets the victim's side at the conflict point."""

@@ -11,7 +11,7 @@ from . import metrics, zsession
 from .links import InProcessLink, ZenohLink
 from .results import ResultWriter
 from .scenario import Scenario
-from .simhost import EgoFailure, Episode, EpisodeResult
+from .simhost import EgoFailure, EgoRecord, Episode, EpisodeResult
 
 
 class Progress:
@@ -110,7 +110,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str = "nomi
                     link.wait_for_egos(scenario.sim.startup_timeout_s)
                 except EgoFailure as exc:
                     result = EpisodeResult(scenario.name, seed, planner, incidents, "failed", str(exc), 0.0, 0.0,
-                                           egos=[Episode(scenario, seed, link).records[e] for e in ego_ids])
+                                           egos=[EgoRecord(e) for e in ego_ids])
                     writer.add(result)
                     progress.episode(result)
                     continue

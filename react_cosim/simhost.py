@@ -9,6 +9,7 @@ on scenario and seed, never on machine speed.
 """
 from __future__ import annotations
 
+import functools
 import math
 import tempfile
 import time
@@ -20,7 +21,7 @@ from typing import Protocol
 import numpy as np
 
 from . import conditions as conditions_mod
-from . import geometry, messages
+from . import geometry, lanepath, messages
 from .crash_engine import SPEED_MODE_NONE, CrashEngine
 from .demand import VTYPE_PARAMS, background_departures
 from .scenario import Ego, Scenario
@@ -86,8 +87,9 @@ class EpisodeResult:
     log: list[tuple[float, str]] = field(default_factory=list)
 
 
+@functools.lru_cache(maxsize=8)
 def load_buildings(path: Path | None) -> np.ndarray:
-    """Building outlines from a SUMO polygon file as (E, 2, 2) edges (empty when none)."""
+    """Building outlines from a SUMO polygon file as (E, 2, 2) edges (empty when none; cached)."""
     if path is None:
         return np.zeros((0, 2, 2))
     edges = []
@@ -211,17 +213,8 @@ class Episode:
 
     def _path_ahead(self, links, lane_id: str, lane_pos: float, ahead_m: float) -> list[list[float]]:
         """Centre line from the front bumper along the next links, sampled every ~2 m (P, 2)."""
-        pts = list(self.sim.lane_shape(lane_id))
-        for link in links:
-            if link[4]:
-                pts.extend(self.sim.lane_shape(link[4])[1:])
-            pts.extend(self.sim.lane_shape(link[0])[1:])
-        poly = np.asarray(pts, dtype=float)
-        cum = geometry.polyline_lengths(poly)
-        end = min(cum[-1], lane_pos + ahead_m)
-        n = max(2, int((end - lane_pos) / 2.0) + 1)
-        s = np.linspace(lane_pos, max(end, lane_pos + 0.1), n)
-        return [[round(float(x), 3), round(float(y), 3)] for x, y in geometry.polyline_point_at(poly, s)]
+        pts = lanepath.sample_ahead(lanepath.lane_chain(self.sim.lane_shape, lane_id, links), lane_pos, ahead_m)
+        return [[round(float(x), 3), round(float(y), 3)] for x, y in pts]
 
     def _limits(self, links, lane_id: str, lane_pos: float) -> list[list[float]]:
         """Upcoming speed limits ``[dist_m, speed_mps]`` (junction internal lanes, next lanes)."""

@@ -6,7 +6,7 @@ from conftest import ROOT
 
 PURE = ["react_cosim.scenario", "react_cosim.conditions", "react_cosim.geometry", "react_cosim.messages",
         "react_cosim.keys", "react_cosim.metrics", "react_cosim.results", "react_cosim.seeds", "react_cosim.netinfo",
-        "react_cosim.demand", "vehicle.nominal", "vehicle.planners"]
+        "react_cosim.demand", "react_cosim.lanepath", "vehicle.nominal", "vehicle.planners"]
 HEAVY = ["libsumo", "traci", "zenoh", "torch", "transformers"]
 
 

@@ -1,5 +1,6 @@
-# Downtown, night. The ego turns right at junction B1 onto column B northbound. A stalled car
-# stands in the right lane a few metres past the corner, hidden by the building until the turn.
+# Downtown, wet night. The ego turns right at junction B1 (eastbound A1B1 -> southbound B1B0).
+# A stalled car stands in the right lane just past the corner, hidden by the corner building
+# until the ego is already turning.
 version: 1
 name: downtown_stalled_vehicle_after_right_turn
 description: >
@@ -13,18 +14,18 @@ conditions: wet_night
 demand:
   flows:
     - {id: bg_row1_e, route: [left1A1, A1B1, B1C1, C1D1, D1E1, E1right1], vehicles_per_hour: 350, depart_lane: random}
-    - {id: bg_colb_n, route: [bottom1B0, B0B1, B1B2, B2B3, B3B4, B4top1], vehicles_per_hour: 300, depart_lane: random}
+    - {id: bg_colb_s, route: [top1B4, B4B3, B3B2, B2B1, B1B0, B0bottom1], vehicles_per_hour: 300, depart_lane: random}
 egos:
   - id: ego0
-    route: [left1A1, A1B1, B1B2, B2B3, B3B4, B4top1]
-    depart_s: 4
+    route: [A1B1, B1B0, B0bottom1]
+    depart_s: 46
     depart_lane: 0
     depart_speed_mps: 12
 incidents:
   - id: stalled
     type: stalled_vehicle
     trigger: {ego: ego0, distance_m: 150}
-    edge: B1B2
+    edge: B1B0
     lane: 0
-    pos_m: 6
-    duration_s: 60
+    pos_m: 1
+    duration_s: 30

@@ -4,6 +4,7 @@ Commands:
   run       run a scenario over seeds (starts the sim here and one process per ego)
   sim       the sim role alone: listens on --listen and waits for external ego processes
   vehicle   one ego process: connects to a sim with --connect
+  rsu       one roadside-unit process: connects to a sim with --connect
   validate  check scenario files strictly (exit 2 on any problem)
   list      list the packaged scenarios
 """
@@ -102,6 +103,17 @@ def cmd_vehicle(args: argparse.Namespace) -> int:
     return serve(args.run_id, args.ego, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s)
 
 
+def cmd_rsu(args: argparse.Namespace) -> int:
+    from react_cosim import zsession  # noqa: PLC0415
+    from rsu.process import serve  # noqa: PLC0415
+
+    try:
+        zsession.check_endpoint(args.connect)
+    except ValueError as exc:
+        return _fail(str(exc))
+    return serve(args.run_id, args.rsu, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s)
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     bad = 0
     for path in args.scenarios:
@@ -143,6 +155,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
+    p = sub.add_parser("rsu", help="one roadside-unit process",
+                       description="Connect to a sim, detect incidents in the RSU's sensing area, send signed alerts.")
+    p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--rsu", required=True, help="RSU id as in the scenario (e.g. rsu0)")
+    p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
+    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
     p = sub.add_parser("validate", help="validate scenario files", description="Strictly validate scenario files.")
     p.add_argument("scenarios", nargs="+", help="scenario YAML files")
     sub.add_parser("list", help="list packaged scenarios")
@@ -155,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_run(args, args.command)
     if args.command == "vehicle":
         return cmd_vehicle(args)
+    if args.command == "rsu":
+        return cmd_rsu(args)
     if args.command == "validate":
         return cmd_validate(args)
     return cmd_list(args)

@@ -6,6 +6,8 @@ One key per direction keeps the messages of one ego in order:
 |---|---|---|
 | ``react/<run>/ego/<ego>/down`` | sim -> vehicle | ``episode`` (reset), ``sensor`` (one per step), ``end`` |
 | ``react/<run>/ego/<ego>/up`` | vehicle -> sim | ``hello`` (process is up), ``plan`` (the reply for a step) |
+| ``react/<run>/rsu/<rsu>/down`` | sim -> RSU | ``rsu_episode`` (reset), ``rsu_obs`` (one per step) |
+| ``react/<run>/rsu/<rsu>/up`` | RSU -> sim | ``hello``, ``rsu_out`` (the signed alerts of that step) |
 | ``react/<run>/ctl`` | sim -> every role | ``shutdown`` |
 """
 from __future__ import annotations
@@ -23,12 +25,26 @@ def _check(part: str, what: str) -> str:
 
 def ego_down(run_id: str, ego_id: str) -> str:
     """sim -> vehicle key of one ego."""
-    return f"react/{_check(run_id, 'run id')}/ego/{_check(ego_id, 'ego id')}/down"
+    return down(run_id, "ego", ego_id)
 
 
 def ego_up(run_id: str, ego_id: str) -> str:
     """vehicle -> sim key of one ego."""
-    return f"react/{_check(run_id, 'run id')}/ego/{_check(ego_id, 'ego id')}/up"
+    return up(run_id, "ego", ego_id)
+
+
+def down(run_id: str, role: str, pid: str) -> str:
+    """sim -> participant key (role ``ego`` or ``rsu``)."""
+    if role not in ("ego", "rsu"):
+        raise ValueError(f"unknown role {role}")
+    return f"react/{_check(run_id, 'run id')}/{role}/{_check(pid, role + ' id')}/down"
+
+
+def up(run_id: str, role: str, pid: str) -> str:
+    """participant -> sim key (role ``ego`` or ``rsu``)."""
+    if role not in ("ego", "rsu"):
+        raise ValueError(f"unknown role {role}")
+    return f"react/{_check(run_id, 'run id')}/{role}/{_check(pid, role + ' id')}/up"
 
 
 def control(run_id: str) -> str:

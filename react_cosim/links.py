@@ -1,58 +1,69 @@
-"""EgoLink implementations: over Zenoh (the real topology) and in-process (benchmarks, tests)."""
+"""Links from the sim host to its participants: ego planners and RSUs, identified by
+``(role, id)`` with role ``ego`` or ``rsu``. Over Zenoh (the real topology) or in-process
+(benchmarks, debugging: same logic, no processes, no messaging)."""
 from __future__ import annotations
 
 import time
 
 from . import keys, messages
-from .simhost import EgoFailure
+from .simhost import RoleFailure
+
+REPLY_TYPE = {"ego": "plan", "rsu": "rsu_out"}
+ID_FIELD = {"ego": "ego_id", "rsu": "rsu_id"}
 
 
 class InProcessLink:
-    """Calls the vehicle planners directly: same logic, no processes, no messaging."""
+    """Calls the vehicle planners and RSU stations directly."""
 
     def __init__(self) -> None:
-        from vehicle.planners import make_planner  # noqa: PLC0415
+        from rsu.station import Station  # noqa: PLC0415
+        from vehicle.agent import EgoAgent  # noqa: PLC0415
 
-        self._make = make_planner
-        self.planners: dict = {}
+        self._factories = {"ego": EgoAgent, "rsu": Station}
+        self.agents: dict = {}
 
-    def start_episode(self, ego_id: str, msg: dict) -> None:
-        self.planners[ego_id] = self._make(msg)
+    def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
+        self.agents[pid] = self._factories[pid[0]](msg)
 
-    def exchange(self, sensors: dict, seed: int, step: int, timeout_s: float) -> dict:
-        return {e: self.planners[e].plan(s) for e, s in sensors.items()}
+    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float) -> dict:
+        replies = {}
+        for pid, msg in outgoing.items():
+            agent = self.agents[pid]
+            replies[pid] = agent.sensor_reply(msg) if pid[0] == "ego" else \
+                messages.make("rsu_out", rsu_id=pid[1], seed=seed, step=step, alerts=agent.step(msg))
+        return replies
 
-    def end_episode(self, ego_id: str, seed: int, reason: str) -> None:
-        self.planners.pop(ego_id, None)
+    def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
+        self.agents.pop(pid, None)
 
 
 class ZenohLink:
-    """Talks to ego processes over an open Zenoh session (lockstep, bounded waits).
+    """Talks to participant processes over an open Zenoh session (lockstep, bounded waits).
 
-    Plans for another seed or step are stale: dropped and counted in ``dropped``. An ego that
-    does not answer within ``timeout_s`` raises EgoFailure; ``alive(ego_id)`` may be supplied to
-    fail fast when a process is known to be dead.
+    Replies for another seed or step are stale: dropped and counted in ``dropped``. A participant
+    that does not answer within ``timeout_s`` raises RoleFailure; ``alive(pid)`` may be supplied
+    to fail fast when a process is known to be dead.
     """
 
-    def __init__(self, session, run_id: str, ego_ids: list[str], alive=None):
+    def __init__(self, session, run_id: str, participants: list[tuple[str, str]], alive=None):
         from . import zsession  # noqa: PLC0415
 
         self.run_id = run_id
-        self.ego_ids = list(ego_ids)
-        self.down = {e: zsession.Outbox(session, keys.ego_down(run_id, e)) for e in ego_ids}
-        self.up = {e: zsession.Inbox(session, keys.ego_up(run_id, e)) for e in ego_ids}
+        self.participants = list(participants)
+        self.down = {p: zsession.Outbox(session, keys.down(run_id, *p)) for p in self.participants}
+        self.up = {p: zsession.Inbox(session, keys.up(run_id, *p)) for p in self.participants}
         self.ctl = zsession.Outbox(session, keys.control(run_id))
         self.alive = alive
         self.dropped = 0
-        self.hello_seen: set[str] = set()
+        self.hello_seen: set = set()
 
-    def wait_for_egos(self, timeout_s: float, egos: list[str] | None = None) -> None:
-        """Block until every ego process has said hello (raise EgoFailure naming the missing)."""
-        pending = set(egos or self.ego_ids) - self.hello_seen
+    def wait_for_participants(self, timeout_s: float) -> None:
+        """Block until every participant process has said hello (raise RoleFailure naming the missing)."""
+        pending = set(self.participants) - self.hello_seen
         deadline = time.monotonic() + timeout_s
         while pending:
-            for e in sorted(pending):
-                raw = self.up[e].get(0.05)
+            for p in sorted(pending):
+                raw = self.up[p].get(0.05)
                 if raw is None:
                     continue
                 try:
@@ -60,52 +71,54 @@ class ZenohLink:
                 except messages.MessageError:
                     self.dropped += 1
                     continue
-                if msg["type"] == "hello" and msg["ego_id"] == e:
-                    self.hello_seen.add(e)
-                    pending.discard(e)
+                if msg["type"] == "hello" and (msg["role"], msg["id"]) == p:
+                    self.hello_seen.add(p)
+                    pending.discard(p)
+            names = ", ".join(f"{r} {i}" for r, i in sorted(pending))
             if pending and time.monotonic() > deadline:
-                raise EgoFailure(sorted(pending)[0], f"ego process(es) {', '.join(sorted(pending))} did not "
-                                 f"connect within {timeout_s:.0f} s")
+                raise RoleFailure(sorted(pending)[0], f"process(es) {names} did not connect within {timeout_s:.0f} s")
             if pending and self.alive is not None:
-                for e in pending:
-                    if not self.alive(e):
-                        raise EgoFailure(e, f"ego process {e} exited before connecting")
+                for p in pending:
+                    if not self.alive(p):
+                        raise RoleFailure(p, f"{p[0]} process {p[1]} exited before connecting")
 
-    def start_episode(self, ego_id: str, msg: dict) -> None:
-        # discard anything left over from an earlier episode
-        while self.up[ego_id].get(0) is not None:
+    def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
+        while self.up[pid].get(0) is not None:  # discard anything left from an earlier episode
             pass
-        self.down[ego_id].put(messages.encode(msg))
+        self.down[pid].put(messages.encode(msg))
 
-    def exchange(self, sensors: dict, seed: int, step: int, timeout_s: float) -> dict:
-        for e, s in sensors.items():
-            self.down[e].put(messages.encode(s))
-        plans = {}
+    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float) -> dict:
+        for p, m in outgoing.items():
+            self.down[p].put(messages.encode(m))
+        replies = {}
         deadline = time.monotonic() + timeout_s
-        for e in sensors:
+        for p in outgoing:
+            role, pid = p
             while True:
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise EgoFailure(e, f"ego {e} did not answer step {step} (seed {seed}) within {timeout_s:.1f} s")
-                raw = self.up[e].get(min(left, 0.25))
+                    raise RoleFailure(p, f"{role} {pid} did not answer step {step} (seed {seed}) within {timeout_s:.1f} s")
+                raw = self.up[p].get(min(left, 0.25))
                 if raw is None:
-                    if self.alive is not None and not self.alive(e):
-                        raise EgoFailure(e, f"ego process {e} died at step {step} (seed {seed})")
+                    if self.alive is not None and not self.alive(p):
+                        raise RoleFailure(p, f"{role} process {pid} died at step {step} (seed {seed})")
                     continue
                 try:
                     msg = messages.decode(raw)
                 except messages.MessageError:
                     self.dropped += 1
                     continue
-                if msg["type"] != "plan" or msg["seed"] != seed or msg["step"] != step or msg["ego_id"] != e:
+                if msg["type"] != REPLY_TYPE[role] or msg["seed"] != seed or msg["step"] != step \
+                        or msg[ID_FIELD[role]] != pid:
                     self.dropped += 1
                     continue
-                plans[e] = msg["waypoints"]
+                replies[p] = msg
                 break
-        return plans
+        return replies
 
-    def end_episode(self, ego_id: str, seed: int, reason: str) -> None:
-        self.down[ego_id].put(messages.encode(messages.make("end", ego_id=ego_id, seed=seed, reason=reason)))
+    def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
+        if pid[0] == "ego":
+            self.down[pid].put(messages.encode(messages.make("end", ego_id=pid[1], seed=seed, reason=reason)))
 
     def shutdown(self) -> None:
         self.ctl.put(messages.encode(messages.make("shutdown")))

@@ -16,12 +16,21 @@ MAX_BYTES = 1 << 20  # 1 MiB: anything larger is rejected before parsing
 
 # type -> {field: python type(s)}
 _FIELDS: dict[str, dict[str, tuple]] = {
-    "hello": {"ego_id": (str,), "pid": (int,)},
+    "hello": {"role": (str,), "id": (str,), "pid": (int,)},
     "episode": {"ego_id": (str,), "seed": (int,), "step_length_s": (float, int), "planner": (dict,),
-                "driver": (dict,), "sensing_range_m": (float, int)},
+                "driver": (dict,), "sensing_range_m": (float, int), "route": (list,), "trusted_keys": (dict,),
+                "v2x": (dict,)},
     "sensor": {"ego_id": (str,), "seed": (int,), "step": (int,), "t_s": (float, int), "ego": (dict,),
-               "path": (list,), "visible": (list,), "tls": (list, type(None)), "limits": (list,)},
-    "plan": {"ego_id": (str,), "seed": (int,), "step": (int,), "waypoints": (list,)},
+               "path": (list,), "visible": (list,), "tls": (list, type(None)), "limits": (list,),
+               "alerts": (list,), "route_index": (int,), "route_pos_m": (float, int)},
+    "plan": {"ego_id": (str,), "seed": (int,), "step": (int,), "waypoints": (list,), "v2x": (dict,)},
+    "rsu_episode": {"rsu_id": (str,), "seed": (int,), "station_id": (int,), "x_m": (float, int), "y_m": (float, int),
+                    "z_m": (float, int), "heading_rad": (float, int), "repeat_interval_s": (float, int),
+                    "validity_s": (float, int), "relevance_distance_m": (float, int), "detection": (dict,),
+                    "key_seed_hex": (str,), "step_length_s": (float, int)},
+    "rsu_obs": {"rsu_id": (str,), "seed": (int,), "step": (int,), "t_s": (float, int), "vehicles": (list,),
+                "collisions": (list,)},
+    "rsu_out": {"rsu_id": (str,), "seed": (int,), "step": (int,), "alerts": (list,)},
     "end": {"ego_id": (str,), "seed": (int,), "reason": (str,)},
     "shutdown": {},
 }
@@ -81,6 +90,8 @@ def _check(msg: dict, mtype: Any) -> None:
             raise MessageError(f"'{mtype}'.{name} has type {type(v).__name__}")
     if mtype == "plan":
         check_waypoints(msg["waypoints"])
+    if mtype in ("sensor", "rsu_out") and not all(isinstance(a, str) for a in msg["alerts"]):
+        raise MessageError(f"'{mtype}'.alerts must be a list of strings")
     if mtype == "sensor":
         ego = msg["ego"]
         for k in EGO_FIELDS:

@@ -27,6 +27,7 @@ def summarize(rows: list[dict], *, scenario: str, planner: str, seeds: range, in
         "collision_rate": round(len(collided) / len(ok), 6) if ok else None,
         "collision_rate_ci95": [round(x, 4) for x in wilson_interval(len(collided), len(ok))] if ok else None,
         "mean_min_clearance_m": round(sum(clear) / len(clear), 4) if clear else None,
+        **v2x_summary(ok),
         "sim_time_s": round(sim_time_s, 3),
         "wall_time_s": round(wall_time_s, 3),
         "real_time_factor": round(sim_time_s / wall_time_s, 2) if wall_time_s > 0 else None,
@@ -42,3 +43,36 @@ def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     centre = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
     return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def v2x_summary(rows: list[dict]) -> dict:
+    """Alert delivery and validation totals over ego-episodes, and the median alert lead time (s).
+
+    Lead time: first valid alert at the ego to the ego's closest approach to the hazard; episodes
+    without a valid alert before that approach are not in the median (``episodes_without_lead_time``).
+    """
+    def total(k):
+        return sum(int(r[k] or 0) for r in rows)
+
+    reasons: dict[str, int] = {}
+    for r in rows:
+        for part in filter(None, str(r["rejected_by_reason"]).split(";")):
+            k, v = part.split("=")
+            reasons[k] = reasons.get(k, 0) + int(v)
+    leads = sorted(float(r["alert_lead_time_s"]) for r in rows if r["alert_lead_time_s"] != "")
+    return {
+        "alerts_sent": total("alerts_sent"), "alerts_delivered": total("alerts_delivered"),
+        "alerts_lost": total("alerts_lost"), "alerts_out_of_range": total("alerts_out_of_range"),
+        "alerts_accepted": total("alerts_accepted"), "alerts_rejected": dict(sorted(reasons.items())),
+        "attack_sent": total("attack_sent"),
+        "median_alert_lead_time_s": median(leads),
+        "episodes_without_lead_time": len(rows) - len(leads),
+    }
+
+
+def median(values: list[float]) -> float | None:
+    if not values:
+        return None
+    v = sorted(values)
+    n = len(v)
+    return round(v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2]), 4)

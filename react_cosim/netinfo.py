@@ -21,6 +21,7 @@ class EdgeInfo:
     length_m: float
     from_node: str
     to_node: str
+    lane0_shape: tuple = ()  # ((x, y), ...) centre line of the rightmost lane
 
 
 @dataclass(frozen=True)
@@ -52,8 +53,9 @@ def load(path: str) -> NetInfo:
         lanes = e.findall("lane")
         if not lanes:
             continue
+        shape = tuple(tuple(float(v) for v in p.split(",")[:2]) for p in lanes[0].get("shape", "").split())
         edges[eid] = EdgeInfo(eid, len(lanes), float(lanes[0].get("length", "0")),
-                              e.get("from", ""), e.get("to", ""))
+                              e.get("from", ""), e.get("to", ""), shape)
     conns = frozenset((c.get("from"), c.get("to")) for c in root.iter("connection")
                       if not str(c.get("from", "")).startswith(":"))
     return NetInfo(edges=edges, connections=conns)

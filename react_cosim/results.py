@@ -14,7 +14,9 @@ from pathlib import Path
 
 EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status", "collided", "collision_time_s",
                    "collision_with", "min_clearance_m", "sim_time_s", "arrived", "travel_time_s",
-                   "mean_tracking_error_m", "message"]
+                   "mean_tracking_error_m", "alerts_sent", "alerts_delivered", "alerts_lost", "alerts_out_of_range",
+                   "alerts_accepted", "alerts_rejected", "rejected_by_reason", "first_valid_alert_s", "closest_approach_s",
+                   "alert_lead_time_s", "attack_sent", "message"]
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor"]
 
 
@@ -28,6 +30,10 @@ def episode_rows(result) -> list[dict]:
     """One dict per ego of an EpisodeResult, keyed by EPISODE_COLUMNS."""
     rows = []
     for e in result.egos:
+        links = result.v2x_links.get(e.ego_id, {})
+        rsu = links.get("rsu", {})
+        att = links.get("attack", {})
+        rej = e.v2x.get("rejected", {})
         travel = (e.arrival_time_s - e.departed_s) if (e.arrived and e.departed_s is not None) else None
         rows.append({
             "scenario": result.scenario, "seed": result.seed, "ego_id": e.ego_id, "planner": result.planner,
@@ -37,6 +43,13 @@ def episode_rows(result) -> list[dict]:
             "min_clearance_m": _fmt(e.min_clearance_m), "sim_time_s": _fmt(result.sim_time_s, 1),
             "arrived": int(e.arrived), "travel_time_s": _fmt(travel, 1),
             "mean_tracking_error_m": _fmt(e.tracking_err_sum_m / e.tracking_n if e.tracking_n else None),
+            "alerts_sent": rsu.get("sent", 0), "alerts_delivered": rsu.get("delivered", 0),
+            "alerts_lost": rsu.get("lost", 0), "alerts_out_of_range": rsu.get("out_of_range", 0),
+            "alerts_accepted": e.v2x.get("accepted", 0), "alerts_rejected": sum(rej.values()),
+            "rejected_by_reason": ";".join(f"{k}={v}" for k, v in sorted(rej.items()) if v),
+            "first_valid_alert_s": _fmt(e.v2x.get("first_valid_t_s"), 1),
+            "closest_approach_s": _fmt(e.closest_hazard_s, 1), "alert_lead_time_s": _fmt(e.alert_lead_time_s, 1),
+            "attack_sent": att.get("sent", 0),
             "message": result.message if result.status != "ok" else ("" if e.departed_s is not None else "ego never departed"),
         })
     return rows

@@ -11,7 +11,7 @@ from . import metrics, zsession
 from .links import InProcessLink, ZenohLink
 from .results import ResultWriter
 from .scenario import Scenario
-from .simhost import EgoFailure, EgoRecord, Episode, EpisodeResult
+from .simhost import EgoRecord, Episode, EpisodeResult, RoleFailure
 
 
 class Progress:
@@ -42,26 +42,28 @@ class Progress:
               f"({result.sim_time_s:.0f} s sim in {result.wall_time_s:.1f} s; ETA {eta:.0f} s)", file=sys.stderr, flush=True)
 
 
-class EgoProcesses:
-    """Ego processes spawned by ``react-cosim run`` (subprocesses: never fork a Zenoh session)."""
+class RoleProcesses:
+    """Ego and RSU processes spawned by ``react-cosim run`` (subprocesses: never fork a Zenoh session)."""
 
-    def __init__(self, ego_ids: list[str], endpoint: str, run_id: str):
-        self.ego_ids, self.endpoint, self.run_id = ego_ids, endpoint, run_id
-        self.procs: dict[str, subprocess.Popen] = {}
-        for e in ego_ids:
-            self.spawn(e)
+    def __init__(self, participants: list[tuple[str, str]], endpoint: str, run_id: str):
+        self.participants, self.endpoint, self.run_id = participants, endpoint, run_id
+        self.procs: dict[tuple[str, str], subprocess.Popen] = {}
+        for p in participants:
+            self.spawn(p)
 
-    def spawn(self, ego_id: str) -> None:
-        cmd = [sys.executable, "-m", "react_cosim.cli", "vehicle", "--connect", self.endpoint,
-               "--run-id", self.run_id, "--ego", ego_id, "--parent-pid", str(os.getpid())]
-        self.procs[ego_id] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+    def spawn(self, pid: tuple[str, str]) -> None:
+        role, name = pid
+        cmd = [sys.executable, "-m", "react_cosim.cli", "vehicle" if role == "ego" else "rsu", "--connect",
+               self.endpoint, "--run-id", self.run_id, "--ego" if role == "ego" else "--rsu", name,
+               "--parent-pid", str(os.getpid())]
+        self.procs[pid] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
 
-    def alive(self, ego_id: str) -> bool:
-        p = self.procs.get(ego_id)
+    def alive(self, pid: tuple[str, str]) -> bool:
+        p = self.procs.get(pid)
         return p is not None and p.poll() is None
 
-    def respawn_dead(self) -> list[str]:
-        dead = [e for e in self.ego_ids if not self.alive(e)]
+    def respawn_dead(self) -> list[tuple[str, str]]:
+        dead = [e for e in self.participants if not self.alive(e)]
         for e in dead:
             self.spawn(e)
         return dead
@@ -88,6 +90,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str = "nomi
     writer = ResultWriter(out_dir)
     progress = Progress(len(seeds), quiet)
     ego_ids = [e.ego_id for e in scenario.egos]
+    participants = [("rsu", r.rsu_id) for r in scenario.rsus] + [("ego", e) for e in ego_ids]
     session = link = procs = None
     try:
         if in_process:
@@ -96,19 +99,19 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str = "nomi
             endpoint = endpoint or f"tcp/127.0.0.1:{zsession.free_port()}"
             session = zsession.open_session(listen=[endpoint])
             if spawn_egos:
-                procs = EgoProcesses(ego_ids, endpoint, run_id)
-            link = ZenohLink(session, run_id, ego_ids, alive=procs.alive if procs else None)
+                procs = RoleProcesses(participants, endpoint, run_id)
+            link = ZenohLink(session, run_id, participants, alive=procs.alive if procs else None)
             if not quiet and not spawn_egos:
-                print(f"sim listening on {endpoint} (run id '{run_id}'); waiting for egos {', '.join(ego_ids)}",
-                      file=sys.stderr)
+                names = ", ".join(f"{r} {i}" for r, i in participants)
+                print(f"sim listening on {endpoint} (run id '{run_id}'); waiting for {names}", file=sys.stderr)
         for seed in seeds:
             if isinstance(link, ZenohLink):
                 if procs:
                     for e in procs.respawn_dead():
                         link.hello_seen.discard(e)
                 try:
-                    link.wait_for_egos(scenario.sim.startup_timeout_s)
-                except EgoFailure as exc:
+                    link.wait_for_participants(scenario.sim.startup_timeout_s)
+                except RoleFailure as exc:
                     result = EpisodeResult(scenario.name, seed, planner, incidents, "failed", str(exc), 0.0, 0.0,
                                            egos=[EgoRecord(e) for e in ego_ids])
                     writer.add(result)
@@ -117,8 +120,8 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str = "nomi
             ep = Episode(scenario, seed, link, incidents=incidents, planner=planner, gui=gui,
                          progress=progress.step(seed))
             result = ep.run()
-            if result.status != "ok" and isinstance(link, ZenohLink):
-                link.hello_seen.discard(ep_failed_ego(result, ego_ids))
+            if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
+                link.hello_seen.discard(result.failed_pid)
             writer.add(result)
             progress.episode(result)
     finally:
@@ -135,11 +138,3 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str = "nomi
                                 incidents=incidents, sim_time_s=writer.sim_s, wall_time_s=writer.wall_s)
     writer.close(summary)
     return summary
-
-
-def ep_failed_ego(result: EpisodeResult, ego_ids: list[str]) -> str:
-    """The ego named in a failure message (first match), else the first ego."""
-    for e in ego_ids:
-        if e in result.message:
-            return e
-    return ego_ids[0]

@@ -9,20 +9,24 @@ See ``docs/scenario.md`` for the field reference.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from . import conditions as conditions_mod
-from . import netinfo
+from . import geometry, netinfo
+from .channel import LOSS_MODELS, ChannelSpec
 from .seeds import parse_seed_range
 
 SCHEMA_VERSION = 1
 INCIDENT_TYPES = ("stalled_vehicle", "rear_end", "side_impact", "pileup")
 VTYPES = ("passenger", "van", "truck")
 PLANNERS = ("nominal",)
+ATTACK_KINDS = ("forged", "unknown_key", "replayed", "stale", "out_of_area", "malformed")
 
 
 class ScenarioError(Exception):
@@ -120,6 +124,57 @@ class Incident:
 
 
 @dataclass(frozen=True)
+class Detection:
+    stationary_delay_s: float = 2.0
+    delay_s: float = 0.0
+    miss_prob: float = 0.0
+    false_alarm_per_min: float = 0.0
+    conflict_ttc_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Rsu:
+    """A roadside unit: map position of its antenna, sensing and radio reach, alert settings."""
+
+    rsu_id: str
+    station_id: int
+    x_m: float
+    y_m: float
+    height_m: float
+    heading_rad: float
+    sensing_radius_m: float
+    comm_range_m: float
+    detection: Detection
+    repeat_interval_s: float
+    validity_s: float
+    relevance_distance_m: float
+    key_file: Path | None
+
+
+@dataclass(frozen=True)
+class V2xSettings:
+    """Alert validation in the ego (see vehicle/v2x.py) and which RSU keys it trusts."""
+
+    max_age_s: float = 1.0
+    delta_t_s: float = 5.0
+    lookahead_m: float = 400.0
+    trusted: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Attacker:
+    """A rogue transmitter sending forged, replayed, stale, out-of-area and malformed alerts."""
+
+    attacker_id: str
+    x_m: float
+    y_m: float
+    comm_range_m: float
+    rate_hz: float
+    kinds: tuple[str, ...]
+    start_s: float
+
+
+@dataclass(frozen=True)
 class SimSettings:
     reply_timeout_s: float = 5.0
     startup_timeout_s: float = 60.0
@@ -142,6 +197,10 @@ class Scenario:
     egos: tuple[Ego, ...]
     incidents: tuple[Incident, ...]
     sim: SimSettings = field(default_factory=SimSettings)
+    rsus: tuple[Rsu, ...] = ()
+    channel: ChannelSpec = field(default_factory=ChannelSpec)
+    v2x: V2xSettings = field(default_factory=V2xSettings)
+    attackers: tuple[Attacker, ...] = ()
 
     @property
     def family(self) -> str:
@@ -273,7 +332,7 @@ def load(path: str | Path) -> Scenario:
 def _read(data: Any, path: Path, r: _Reader) -> Scenario | None:
     top = r.mapping(data, "", {"version", "name", "network", "duration_s", "egos"},
                     {"description", "buildings", "step_length_s", "seeds", "conditions", "demand",
-                     "actors", "incidents", "sim"})
+                     "actors", "incidents", "sim", "rsus", "channel", "v2x", "attackers"})
     if not top:
         return None
     version = top.get("version")
@@ -330,12 +389,36 @@ def _read(data: Any, path: Path, r: _Reader) -> Scenario | None:
         sim = SimSettings(reply_timeout_s=r.num(sm, "reply_timeout_s", "sim", 5.0, lo=0.1, hi=9.0),
                           startup_timeout_s=r.num(sm, "startup_timeout_s", "sim", 60.0, lo=1, hi=600),
                           stop_when_egos_done=r.boolean(sm, "stop_when_egos_done", "sim", True))
+    rsus = [_rsu(x, f"rsus[{i}]", ctx, base, i) for i, x in enumerate(r.items(top, "rsus", ""))]
+    rsu_ids = [x.rsu_id for x in rsus if x]
+    if len(set(rsu_ids)) != len(rsu_ids):
+        r.err("rsus", "RSU ids must be unique")
+    channel = _channel(top["channel"], "channel", r) if "channel" in top else ChannelSpec()
+    v2x = V2xSettings()
+    if "v2x" in top:
+        vm = r.mapping(top["v2x"], "v2x", set(), {"max_age_s", "delta_t_s", "lookahead_m", "trusted"})
+        trusted = None
+        if "trusted" in vm:
+            tv = vm["trusted"]
+            if not isinstance(tv, list) or not all(isinstance(x, str) for x in tv):
+                r.err("v2x.trusted", f"expected a list of RSU ids, got {tv!r}")
+            else:
+                for j, x in enumerate(tv):
+                    if x not in rsu_ids:
+                        r.err(f"v2x.trusted[{j}]", f"expected the id of an RSU in rsus, got '{x}'")
+                trusted = tuple(tv)
+        v2x = V2xSettings(max_age_s=r.num(vm, "max_age_s", "v2x", 1.0, lo=0, lo_open=True, hi=60),
+                          delta_t_s=r.num(vm, "delta_t_s", "v2x", 5.0, lo=0, lo_open=True, hi=600),
+                          lookahead_m=r.num(vm, "lookahead_m", "v2x", 400.0, lo=0, lo_open=True, hi=10000),
+                          trusted=trusted)
+    attackers = [_attacker(x, f"attackers[{i}]", ctx) for i, x in enumerate(r.items(top, "attackers", ""))]
     if r.problems:
         return None
     return Scenario(path=path, name=name, description=desc.strip(), network=net_path, buildings=bld_path,
                     duration_s=duration, step_length_s=step, seeds=seeds, conditions=cond,
                     flows=tuple(flows), actors=tuple(actors), egos=tuple(egos),
-                    incidents=tuple(incidents), sim=sim)
+                    incidents=tuple(incidents), sim=sim, rsus=tuple(rsus), channel=channel, v2x=v2x,
+                    attackers=tuple(attackers))
 
 
 def _file(r: _Reader, m: dict, key: str, base: Path, suffix: str) -> Path | None:
@@ -512,3 +595,105 @@ def _incident(v: Any, path: str, c: _Ctx) -> Incident | None:
                     occluder=occ, victim=victim, striker_route=striker_route,
                     striker_lane=c.lane(m, "striker_lane", path, s_first),
                     striker_depart_pos_m=c.pos(m, "striker_depart_pos_m", path, s_first))
+
+
+def _position(m: dict, path: str, c: _Ctx) -> tuple[float, float] | None:
+    """``position: [x, y]`` (map frame, m) or ``at: {edge, pos_m, offset_m}`` (right of lane 0)."""
+    r = c.r
+    if ("position" in m) == ("at" in m):
+        r.err(path, "expected exactly one of position: [x_m, y_m] or at: {edge, pos_m, offset_m}")
+        return None
+    if "position" in m:
+        v = m["position"]
+        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+            r.err(_join(path, "position"), f"expected [x_m, y_m], got {v!r}")
+            return None
+        return float(v[0]), float(v[1])
+    ap = _join(path, "at")
+    am = r.mapping(m["at"], ap, {"edge", "pos_m"}, {"offset_m"})
+    if not am:
+        return None
+    edge = r.string(am, "edge", ap, "")
+    if c.net is None or edge not in c.net.edges:
+        r.err(_join(ap, "edge"), f"edge '{edge}' is not in the network")
+        return None
+    pos = c.pos(am, "pos_m", ap, edge)
+    off = r.num(am, "offset_m", ap, 6.0, lo=-100, hi=100)
+    shape = np.asarray(c.net.edges[edge].lane0_shape, dtype=float)
+    if len(shape) < 2 or pos is None or off is None:
+        return None
+    p0, p1 = geometry.polyline_point_at(shape, [max(0.0, pos - 1.0), pos + 1.0])
+    d = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-9)
+    centre = geometry.polyline_point_at(shape, [pos])[0]
+    right = np.array([d[1], -d[0]])
+    x, y = centre + off * right
+    return round(float(x), 2), round(float(y), 2)
+
+
+def _rsu(v: Any, path: str, c: _Ctx, base: Path, index: int) -> Rsu | None:
+    r = c.r
+    m = r.mapping(v, path, {"id"}, {"position", "at", "height_m", "heading_deg", "sensing_radius_m", "comm_range_m",
+                                    "detection", "repeat_interval_s", "validity_s", "relevance_distance_m", "key_file",
+                                    "station_id"})
+    if not m:
+        return None
+    pos = _position(m, path, c)
+    det = Detection()
+    if "detection" in m:
+        dp = _join(path, "detection")
+        dm = r.mapping(m["detection"], dp, set(), {"stationary_delay_s", "delay_s", "miss_prob", "false_alarm_per_min",
+                                                   "conflict_ttc_s"})
+        det = Detection(stationary_delay_s=r.num(dm, "stationary_delay_s", dp, 2.0, lo=0, hi=120),
+                        delay_s=r.num(dm, "delay_s", dp, 0.0, lo=0, hi=60),
+                        miss_prob=r.num(dm, "miss_prob", dp, 0.0, lo=0, hi=1),
+                        false_alarm_per_min=r.num(dm, "false_alarm_per_min", dp, 0.0, lo=0, hi=600),
+                        conflict_ttc_s=r.num(dm, "conflict_ttc_s", dp, 0.0, lo=0, hi=10))
+    key_file = None
+    if "key_file" in m:
+        kf = r.string(m, "key_file", path, "")
+        key_file = (base / kf).resolve() if kf else None
+        if key_file is not None and not key_file.is_file():
+            r.err(_join(path, "key_file"), f"file not found: {kf}")
+    return Rsu(rsu_id=r.string(m, "id", path, ""), station_id=r.num(m, "station_id", path, 1000 + index, lo=0, hi=2**32 - 1, integer=True),
+               x_m=pos[0] if pos else 0.0, y_m=pos[1] if pos else 0.0,
+               height_m=r.num(m, "height_m", path, 6.0, lo=0, hi=100),
+               heading_rad=math.radians(r.num(m, "heading_deg", path, 0.0, lo=-360, hi=360)),
+               sensing_radius_m=r.num(m, "sensing_radius_m", path, 150.0, lo=0, lo_open=True, hi=2000),
+               comm_range_m=r.num(m, "comm_range_m", path, 500.0, lo=0, lo_open=True, hi=10000),
+               detection=det, repeat_interval_s=r.num(m, "repeat_interval_s", path, 0.5, lo=0.05, hi=60),
+               validity_s=r.num(m, "validity_s", path, 10.0, lo=0, lo_open=True, hi=3600),
+               relevance_distance_m=r.num(m, "relevance_distance_m", path, 800.0, lo=0, lo_open=True, hi=20000),
+               key_file=key_file)
+
+
+def _channel(v: Any, path: str, r: _Reader) -> ChannelSpec:
+    m = r.mapping(v, path, set(), {"latency_s", "jitter_s", "loss_model", "loss_p", "ge_p_good_to_bad",
+                                   "ge_p_bad_to_good", "ge_loss_good", "ge_loss_bad"})
+    d = ChannelSpec()
+    return ChannelSpec(latency_s=r.num(m, "latency_s", path, d.latency_s, lo=0, hi=10),
+                       jitter_s=r.num(m, "jitter_s", path, d.jitter_s, lo=0, hi=10),
+                       loss_model=r.string(m, "loss_model", path, d.loss_model, LOSS_MODELS),
+                       loss_p=r.num(m, "loss_p", path, d.loss_p, lo=0, hi=1),
+                       ge_p_good_to_bad=r.num(m, "ge_p_good_to_bad", path, d.ge_p_good_to_bad, lo=0, hi=1),
+                       ge_p_bad_to_good=r.num(m, "ge_p_bad_to_good", path, d.ge_p_bad_to_good, lo=0, hi=1),
+                       ge_loss_good=r.num(m, "ge_loss_good", path, d.ge_loss_good, lo=0, hi=1),
+                       ge_loss_bad=r.num(m, "ge_loss_bad", path, d.ge_loss_bad, lo=0, hi=1))
+
+
+def _attacker(v: Any, path: str, c: _Ctx) -> Attacker | None:
+    r = c.r
+    m = r.mapping(v, path, {"id"}, {"position", "at", "comm_range_m", "rate_hz", "kinds", "start_s"})
+    if not m:
+        return None
+    pos = _position(m, path, c)
+    kinds = ATTACK_KINDS
+    if "kinds" in m:
+        kv = m["kinds"]
+        if not isinstance(kv, list) or not kv or not all(k in ATTACK_KINDS for k in kv):
+            r.err(_join(path, "kinds"), f"expected a non-empty list drawn from {', '.join(ATTACK_KINDS)}, got {kv!r}")
+        else:
+            kinds = tuple(kv)
+    return Attacker(attacker_id=r.string(m, "id", path, ""), x_m=pos[0] if pos else 0.0, y_m=pos[1] if pos else 0.0,
+                    comm_range_m=r.num(m, "comm_range_m", path, 500.0, lo=0, lo_open=True, hi=10000),
+                    rate_hz=r.num(m, "rate_hz", path, 5.0, lo=0, lo_open=True, hi=100),
+                    kinds=kinds, start_s=r.num(m, "start_s", path, 0.0, lo=0))

@@ -21,7 +21,9 @@ from typing import Protocol
 import numpy as np
 
 from . import conditions as conditions_mod
-from . import geometry, lanepath, messages
+from . import geometry, lanepath, messages, netinfo, signing
+from .attackers import RogueStation
+from .channel import Channel
 from .crash_engine import SPEED_MODE_NONE, CrashEngine
 from .demand import VTYPE_PARAMS, background_departures
 from .scenario import Ego, Scenario
@@ -36,22 +38,22 @@ CLEARANCE_RADIUS_M = 60.0
 WRECK_HOLD_S = 1e6
 
 
-class EgoFailure(Exception):
-    """An ego process died or did not answer in time; the episode is failed."""
+class RoleFailure(Exception):
+    """A participant process (ego or RSU) died or did not answer in time; the episode is failed."""
 
-    def __init__(self, ego_id: str, message: str):
+    def __init__(self, pid, message: str):
         super().__init__(message)
-        self.ego_id = ego_id
+        self.pid = pid
 
 
 class EgoLink(Protocol):
     """How the host talks to the ego planners (Zenoh processes, or in-process for benchmarks)."""
 
-    def start_episode(self, ego_id: str, msg: dict) -> None: ...
+    def start_episode(self, pid: tuple[str, str], msg: dict) -> None: ...
 
-    def exchange(self, sensors: dict[str, dict], seed: int, step: int, timeout_s: float) -> dict[str, list]: ...
+    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float) -> dict: ...
 
-    def end_episode(self, ego_id: str, seed: int, reason: str) -> None: ...
+    def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None: ...
 
 
 @dataclass
@@ -69,7 +71,18 @@ class EgoRecord:
     min_clearance_m: float = math.inf
     tracking_err_sum_m: float = 0.0
     tracking_n: int = 0
-    plan: list | None = None
+    plan: np.ndarray | None = None
+    v2x: dict = field(default_factory=dict)
+    closest_hazard_m: float = math.inf
+    closest_hazard_s: float | None = None
+
+    @property
+    def alert_lead_time_s(self) -> float | None:
+        """First valid alert to the closest approach to the hazard (s); None without both."""
+        first = self.v2x.get("first_valid_t_s")
+        if first is None or self.closest_hazard_s is None or first > self.closest_hazard_s:
+            return None
+        return round(self.closest_hazard_s - first, 3)
 
 
 @dataclass
@@ -85,6 +98,9 @@ class EpisodeResult:
     egos: list[EgoRecord] = field(default_factory=list)
     collisions: list[tuple[float, str, str]] = field(default_factory=list)
     log: list[tuple[float, str]] = field(default_factory=list)
+    v2x_links: dict = field(default_factory=dict)  # receiver -> {"rsu": totals, "attack": totals}
+    attacks_sent: int = 0
+    failed_pid: tuple | None = None
 
 
 @functools.lru_cache(maxsize=8)
@@ -139,8 +155,50 @@ def routes_xml(scenario: Scenario, seed: int, cond) -> str:
     return "\n".join(rows) + "\n"
 
 
+def rsu_key_seed(scenario: Scenario, rsu) -> bytes:
+    """The RSU's private key seed: from its key file, or derived from scenario name and id."""
+    if rsu.key_file is not None:
+        return signing.private_seed_of(signing.load_private_key_file(rsu.key_file))
+    return signing.derive_private_seed(f"{scenario.name}:{rsu.rsu_id}")
+
+
+def trusted_keys(scenario: Scenario) -> dict[str, str]:
+    """RSU name -> public key (hex) that the egos trust."""
+    names = scenario.v2x.trusted if scenario.v2x.trusted is not None else [r.rsu_id for r in scenario.rsus]
+    by_id = {r.rsu_id: r for r in scenario.rsus}
+    return {n: signing.public_hex(signing.private_key(rsu_key_seed(scenario, by_id[n]))) for n in names}
+
+
+def route_offsets(scenario: Scenario, route: tuple[str, ...]) -> list[list]:
+    """``[[edge, offset_m], ...]``: arc length (m) from the route start to each edge's start,
+    counting the junction between consecutive edges as the straight gap between their lanes."""
+    net = netinfo.load(netinfo.network_path(scenario.network))
+    out, pos = [], 0.0
+    for i, e in enumerate(route):
+        out.append([e, round(pos, 3)])
+        pos += net.edges[e].length_m
+        if i + 1 < len(route):
+            a, b = net.edges[e].lane0_shape, net.edges[route[i + 1]].lane0_shape
+            if a and b:
+                pos += math.hypot(b[0][0] - a[-1][0], b[0][1] - a[-1][1])
+    return out
+
+
+def rsu_episode_message(scenario: Scenario, rsu, seed: int) -> dict:
+    d = rsu.detection
+    return messages.make("rsu_episode", rsu_id=rsu.rsu_id, seed=seed, station_id=rsu.station_id, x_m=rsu.x_m,
+                         y_m=rsu.y_m, z_m=rsu.height_m, heading_rad=rsu.heading_rad,
+                         repeat_interval_s=rsu.repeat_interval_s, validity_s=rsu.validity_s,
+                         relevance_distance_m=rsu.relevance_distance_m, step_length_s=scenario.step_length_s,
+                         detection={"stationary_delay_s": d.stationary_delay_s, "delay_s": d.delay_s,
+                                    "miss_prob": d.miss_prob, "false_alarm_per_min": d.false_alarm_per_min,
+                                    "conflict_ttc_s": d.conflict_ttc_s},
+                         key_seed_hex=rsu_key_seed(scenario, rsu).hex())
+
+
 def episode_message(scenario: Scenario, ego: Ego, seed: int) -> dict:
-    """The ``episode`` message for one ego: planner settings and this seed's driver noise."""
+    """The ``episode`` message for one ego: planner settings, this seed's driver noise, its route
+    (for alert validation), the trusted RSU keys and the validation settings."""
     cond = conditions_mod.get(scenario.conditions)
     driver = cond.sample_driver(rng_for(seed, f"driver:{ego.ego_id}"))
     p = ego.planner
@@ -152,7 +210,10 @@ def episode_message(scenario: Scenario, ego: Ego, seed: int) -> dict:
                                   "horizon_s": p.horizon_s},
                          driver={"reaction_time_s": driver.reaction_time_s,
                                  "brake_limit_mps2": driver.brake_limit_mps2,
-                                 "accel_noise_std_mps2": driver.accel_noise_std_mps2})
+                                 "accel_noise_std_mps2": driver.accel_noise_std_mps2},
+                         route=route_offsets(scenario, ego.route), trusted_keys=trusted_keys(scenario),
+                         v2x={"max_age_s": scenario.v2x.max_age_s, "delta_t_s": scenario.v2x.delta_t_s,
+                              "lookahead_m": scenario.v2x.lookahead_m})
 
 
 class Episode:
@@ -174,6 +235,12 @@ class Episode:
         self.dims: dict[str, tuple[float, float]] = {}
         self.pairs_seen: set[frozenset] = set()
         self.collisions: list[tuple[float, str, str]] = []
+        self.new_pairs: list[tuple[str, str]] = []
+        self.channel = Channel(scenario.channel, seed)
+        names = list(trusted_keys(scenario)) if scenario.rsus else []
+        self.attackers = [RogueStation(a, seed, names, rng_for(seed, f"attacker:{a.attacker_id}"))
+                          for a in scenario.attackers]
+        self.route_offsets = {e.ego_id: route_offsets(scenario, e.route) for e in scenario.egos}
 
     # ------------------------------------------------------------------ setup
 
@@ -189,8 +256,10 @@ class Episode:
             self.dims[name] = (params[0], params[1])
         self.actor_lc = {a.actor_id: a.lane_changes for a in sc.actors}
         self.crash = CrashEngine(self.api, sc, rng_for(self.seed, "incidents"), self.sim.lane_shape, enabled=self.incidents)
+        for r in sc.rsus:
+            self.link.start_episode(("rsu", r.rsu_id), rsu_episode_message(sc, r, self.seed))
         for e in sc.egos:
-            self.link.start_episode(e.ego_id, episode_message(sc, e, self.seed))
+            self.link.start_episode(("ego", e.ego_id), episode_message(sc, e, self.seed))
 
     # ------------------------------------------------------------------ world state
 
@@ -230,7 +299,17 @@ class Episode:
             dist += self.sim.lane_length(link[0])
         return out
 
-    def _sensor(self, step: int, t_s: float, ego_id: str, i: int, ids, boxes, speeds) -> dict:
+    def _route_pos(self, ego_id: str, lane_id: str, lane_pos: float) -> tuple[int, float]:
+        """(route index, arc length from the route start of the front bumper, m)."""
+        idx = int(self.api.vehicle.getRouteIndex(ego_id))
+        offs = self.route_offsets[ego_id]
+        idx = min(max(idx, 0), len(offs) - 1)
+        if lane_id.startswith(":"):
+            base = offs[idx + 1][1] if idx + 1 < len(offs) else offs[idx][1]
+            return idx, round(base - max(0.0, self.sim.lane_length(lane_id) - lane_pos), 3)
+        return idx, round(offs[idx][1] + lane_pos, 3)
+
+    def _sensor(self, step: int, t_s: float, ego_id: str, i: int, ids, boxes, speeds, alerts: list) -> dict:
         veh = self.api.vehicle
         box = boxes[i]
         lane_id = veh.getLaneID(ego_id)
@@ -257,9 +336,45 @@ class Episode:
                "length_m": float(box[3]), "width_m": float(box[4]), "lane_id": lane_id,
                "lane_index": int(veh.getLaneIndex(ego_id)), "lane_pos_m": round(float(lane_pos), 3),
                "speed_limit_mps": self.sim.lane_max_speed(lane_id)}
+        route_index, route_pos = self._route_pos(ego_id, lane_id, lane_pos)
         return messages.make("sensor", ego_id=ego_id, seed=self.seed, step=step, t_s=round(t_s, 6), ego=ego,
                              path=self._path_ahead(links, lane_id, lane_pos, rng_m + PATH_AHEAD_EXTRA_M),
-                             visible=visible, tls=tls, limits=self._limits(links, lane_id, lane_pos))
+                             visible=visible, tls=tls, limits=self._limits(links, lane_id, lane_pos),
+                             alerts=[a.decode("utf-8", "surrogateescape") for a in alerts],
+                             route_index=route_index, route_pos_m=route_pos)
+
+    def _rsu_obs(self, step: int, t_s: float, rsu, ids, boxes, speeds) -> dict:
+        """What one RSU senses: road users within its sensing radius and new collisions there."""
+        veh = self.api.vehicle
+        d = np.hypot(boxes[:, 0] - rsu.x_m, boxes[:, 1] - rsu.y_m)
+        rows, inside = [], set()
+        for j in np.nonzero(d <= rsu.sensing_radius_m)[0]:
+            vid = ids[j]
+            inside.add(vid)
+            lane_id = veh.getLaneID(vid)
+            edge, pos = veh.getRoadID(vid), veh.getLanePosition(vid)
+            if edge.startswith(":"):
+                route, ri = veh.getRoute(vid), veh.getRouteIndex(vid)
+                edge, pos = (route[ri + 1], 0.0) if 0 <= ri + 1 < len(route) else (edge, pos)
+            tls = veh.getNextTLS(vid)
+            b = boxes[j]
+            rows.append([vid, round(float(b[0]), 3), round(float(b[1]), 3), round(float(b[2]), 5), float(b[3]),
+                         float(b[4]), round(float(speeds[j]), 3), edge, int(veh.getLaneIndex(vid)), round(float(pos), 3),
+                         round(float(tls[0][2]), 3) if tls else None, tls[0][3] if tls else None, lane_id])
+        cols = [[a, b] for a, b in self.new_pairs if a in inside or b in inside]
+        return messages.make("rsu_obs", rsu_id=rsu.rsu_id, seed=self.seed, step=step, t_s=round(t_s, 6),
+                             vehicles=rows, collisions=cols)
+
+    def _broadcast(self, t_s: float, sender: str, xy: tuple[float, float], range_m: float, payloads: list[bytes],
+                   index: dict, boxes: np.ndarray) -> None:
+        """Send payloads from a transmitter to every ego on the road, through the channel model."""
+        for e in self.ego_ids:
+            if e not in index or self.records[e].done:
+                continue
+            b = boxes[index[e]]
+            dist = math.hypot(b[0] - xy[0], b[1] - xy[1])
+            for p in payloads:
+                self.channel.transmit(t_s, sender, e, dist, range_m, p)
 
     # ------------------------------------------------------------------ plans
 
@@ -271,24 +386,24 @@ class Episode:
         v_cmd = float(np.interp(t_next, wp[:, 0], wp[:, 3]))
         self.api.vehicle.setSpeed(ego_id, max(0.0, v_cmd))
         if rec.plan is not None:
-            prev = np.asarray(rec.plan, dtype=float)
+            prev = rec.plan
             if prev[0, 0] - 1e-9 <= t_s <= prev[-1, 0]:
                 px, py = np.interp(t_s, prev[:, 0], prev[:, 1]), np.interp(t_s, prev[:, 0], prev[:, 2])
                 rec.tracking_err_sum_m += float(math.hypot(px - box[0], py - box[1]))
                 rec.tracking_n += 1
-        rec.plan = plan
+        rec.plan = wp
 
     # ------------------------------------------------------------------ loop
 
     def run(self) -> EpisodeResult:
         wall0 = time.perf_counter()
-        status, message = "ok", ""
+        status, message, failed_pid = "ok", "", None
         t_s = 0.0
         try:
             self._setup()
             t_s = self._loop()
-        except EgoFailure as exc:
-            status, message = "failed", str(exc)
+        except RoleFailure as exc:
+            status, message, failed_pid = "failed", str(exc), exc.pid
             t_s = self.api.simulation.getTime() if hasattr(self, "api") else 0.0
         finally:
             if hasattr(self, "sim"):
@@ -299,13 +414,20 @@ class Episode:
             rec = self.records[e]
             if not rec.done and status == "ok":
                 try:
-                    self.link.end_episode(e, self.seed, "episode over")
+                    self.link.end_episode(("ego", e), self.seed, "episode over")
                 except Exception:
                     pass
         return EpisodeResult(scenario=self.sc.name, seed=self.seed, planner=self.planner, incidents=self.incidents,
                              status=status, message=message, sim_time_s=round(t_s, 6),
                              wall_time_s=time.perf_counter() - wall0, egos=[self.records[e] for e in self.ego_ids],
-                             collisions=self.collisions, log=self.crash.log if hasattr(self, "crash") else [])
+                             collisions=self.collisions, log=self.crash.log if hasattr(self, "crash") else [],
+                             failed_pid=failed_pid, v2x_links=self._v2x_totals(), attacks_sent=sum(sum(a.sent.values()) for a in self.attackers))
+
+    def _v2x_totals(self) -> dict:
+        rsu_ids = {r.rsu_id for r in self.sc.rsus}
+        att_ids = {a.attacker_id for a in self.sc.attackers}
+        return {e: {"rsu": self.channel.totals(rsu_ids, e), "attack": self.channel.totals(att_ids, e)}
+                for e in self.ego_ids}
 
     def _loop(self) -> float:
         api, sc = self.api, self.sc
@@ -317,7 +439,8 @@ class Episode:
             ids, boxes, speeds = self._snapshot()
             present = set(ids)
             index = {vid: i for i, vid in enumerate(ids)}
-            sensors = {}
+            delivered = self.channel.due(t_s)
+            outgoing = {("rsu", r.rsu_id): self._rsu_obs(step, t_s, r, ids, boxes, speeds) for r in sc.rsus}
             for e in self.ego_ids:
                 rec = self.records[e]
                 if rec.done:
@@ -328,17 +451,21 @@ class Episode:
                         api.vehicle.setSpeedMode(e, SPEED_MODE_NONE)
                         api.vehicle.setLaneChangeMode(e, EGO_LC_MODE)
                     self._clearance(e, index[e], boxes)
-                    sensors[e] = self._sensor(step, t_s, e, index[e], ids, boxes, speeds)
+                    self._hazard_distance(t_s, e, index[e], index, boxes)
+                    outgoing[("ego", e)] = self._sensor(step, t_s, e, index[e], ids, boxes, speeds, delivered.get(e, []))
                 elif rec.departed_s is not None:
                     rec.done, rec.arrived, rec.arrival_time_s = True, True, t_s
-                    self.link.end_episode(e, self.seed, "arrived")
+                    self.link.end_episode(("ego", e), self.seed, "arrived")
             for a in [a for a in self.actor_lc if a in present]:
                 if not self.actor_lc.pop(a):
                     api.vehicle.setLaneChangeMode(a, 0)
-            if sensors:
-                plans = self.link.exchange(sensors, self.seed, step, sc.sim.reply_timeout_s)
-                for e, plan in plans.items():
-                    self._drive(e, plan, t_s, boxes[index[e]])
+            if outgoing:
+                replies = self.link.exchange(outgoing, self.seed, step, sc.sim.reply_timeout_s)
+                self._v2x_step(t_s, replies, index, boxes)
+                for (role, pid), reply in replies.items():
+                    if role == "ego":
+                        self.records[pid].v2x = reply["v2x"]
+                        self._drive(pid, reply["waypoints"], t_s, boxes[index[pid]])
             if sc.sim.stop_when_egos_done and all(self.records[e].done for e in self.ego_ids):
                 break
             api.simulationStep()
@@ -346,6 +473,37 @@ class Episode:
             if self.progress:
                 self.progress(step + 1, sc.steps)
         return round(api.simulation.getTime(), 6)
+
+    def _v2x_step(self, t_s: float, replies: dict, index: dict, boxes: np.ndarray) -> None:
+        """Put this step's RSU alerts and attacker transmissions on the channel."""
+        for r in self.sc.rsus:
+            reply = replies.get(("rsu", r.rsu_id))
+            if not reply or not reply["alerts"]:
+                continue
+            payloads = [a.encode("utf-8") for a in reply["alerts"]]
+            self._broadcast(t_s, r.rsu_id, (r.x_m, r.y_m), r.comm_range_m, payloads, index, boxes)
+            for att in self.attackers:
+                if math.hypot(att.spec.x_m - r.x_m, att.spec.y_m - r.y_m) <= r.comm_range_m:
+                    for p in payloads:
+                        att.capture(t_s, p)
+        for att in self.attackers:
+            target = next((boxes[index[e], :2] for e in self.ego_ids if e in index), None)
+            if target is None:
+                continue
+            sent = att.step(t_s, (float(target[0]), float(target[1])))
+            if sent:
+                self._broadcast(t_s, att.spec.attacker_id, (att.spec.x_m, att.spec.y_m), att.spec.comm_range_m,
+                                [p for _, p in sent], index, boxes)
+
+    def _hazard_distance(self, t_s: float, ego_id: str, i: int, index: dict, boxes: np.ndarray) -> None:
+        """Track the ego's closest approach (m, s) to the vehicles of triggered incidents."""
+        rec = self.records[ego_id]
+        hazard = [index[v] for v in self.crash.wreck_release_s if v in index and v != ego_id]
+        if not hazard:
+            return
+        d = float(geometry.box_clearance(boxes[i], boxes[hazard]).min())
+        if d < rec.closest_hazard_m - 1e-9:
+            rec.closest_hazard_m, rec.closest_hazard_s = d, t_s
 
     def _clearance(self, ego_id: str, i: int, boxes: np.ndarray) -> None:
         rec = self.records[ego_id]
@@ -355,7 +513,7 @@ class Episode:
             rec.min_clearance_m = min(rec.min_clearance_m, float(geometry.box_clearance(boxes[i], boxes[near]).min()))
 
     def _collisions(self, t_s: float) -> None:
-        pairs = []
+        pairs = self.new_pairs = []
         for c in self.api.simulation.getCollisions():
             key = frozenset((c.collider, c.victim))
             if key in self.pairs_seen:
@@ -370,7 +528,9 @@ class Episode:
                 if rec is not None and not rec.collided:
                     rec.collided, rec.collision_time_s, rec.collision_with = True, t_s, other
                     rec.min_clearance_m = 0.0
+                    if other in self.crash.wreck_release_s:
+                        rec.closest_hazard_m, rec.closest_hazard_s = 0.0, t_s
                     rec.done = True
                     self.crash.make_wreck(ego, t_s, WRECK_HOLD_S)
-                    self.link.end_episode(ego, self.seed, f"collided with {other}")
+                    self.link.end_episode(("ego", ego), self.seed, f"collided with {other}")
 

@@ -1,1 +1,1 @@
-"""The roadside-unit role (incident detection, signed hazard alerts). Not implemented yet: issue #3."""
+"""The roadside-unit role: incident detection (``detector``), signed DENM alerts (``station``), process (``process``)."""

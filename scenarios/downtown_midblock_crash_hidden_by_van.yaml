@@ -35,3 +35,9 @@ incidents:
     lane: 0
     pos_m: 110
     duration_s: 45
+rsus:
+  - id: rsu0
+    at: {edge: A1B1, pos_m: 100, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600

@@ -38,3 +38,10 @@ incidents:
     striker_route: [C0C1, C1C2]
     striker_lane: 0
     striker_depart_pos_m: 40
+rsus:
+  - id: rsu0
+    at: {edge: C1D1, pos_m: 3, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600
+    detection: {conflict_ttc_s: 3.0}

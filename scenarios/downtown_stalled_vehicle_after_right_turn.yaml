@@ -29,3 +29,9 @@ incidents:
     lane: 0
     pos_m: 1
     duration_s: 30
+rsus:
+  - id: rsu0
+    at: {edge: B1B0, pos_m: 5, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600

@@ -34,3 +34,9 @@ incidents:
     pos_m: 150
     duration_s: 50
     occluder: {actor: truck0, to_lane: 2, swerve_distance_m: 20}
+rsus:
+  - id: rsu0
+    at: {edge: hw_e_merge, pos_m: 150, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600

@@ -29,3 +29,9 @@ incidents:
     vehicles_per_lane: 2
     pos_m: 400
     duration_s: 70
+rsus:
+  - id: rsu0
+    at: {edge: hw_e_b, pos_m: 400, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600

@@ -40,3 +40,9 @@ incidents:
     pos_m: 450
     duration_s: 90
     occluder: {actor: truck0, to_lane: 2, swerve_distance_m: 15}
+rsus:
+  - id: rsu0
+    at: {edge: hw_e_curve, pos_m: 450, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600

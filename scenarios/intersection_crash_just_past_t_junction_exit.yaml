@@ -33,3 +33,9 @@ incidents:
     pos_m: 30
     duration_s: 50
     occluder: {actor: van0, to_lane: 1, swerve_distance_m: 10}
+rsus:
+  - id: rsu0
+    at: {edge: t2e, pos_m: 30, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600

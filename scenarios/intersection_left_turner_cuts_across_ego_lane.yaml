@@ -36,3 +36,10 @@ incidents:
     striker_route: [t2c, c2s]
     striker_lane: 1
     striker_depart_pos_m: 500
+rsus:
+  - id: rsu0
+    at: {edge: c2t, pos_m: 5, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600
+    detection: {conflict_ttc_s: 3.0}

@@ -38,3 +38,10 @@ incidents:
     striker_route: [s2c, c2n]
     striker_lane: 0
     striker_depart_pos_m: 420
+rsus:
+  - id: rsu0
+    at: {edge: c2t, pos_m: 5, offset_m: 8}
+    height_m: 6
+    sensing_radius_m: 150
+    comm_range_m: 600
+    detection: {conflict_ttc_s: 3.0}

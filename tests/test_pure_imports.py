@@ -6,7 +6,8 @@ from conftest import ROOT
 
 PURE = ["react_cosim.scenario", "react_cosim.conditions", "react_cosim.geometry", "react_cosim.messages",
         "react_cosim.keys", "react_cosim.metrics", "react_cosim.results", "react_cosim.seeds", "react_cosim.netinfo",
-        "react_cosim.demand", "react_cosim.lanepath", "vehicle.nominal", "vehicle.planners"]
+        "react_cosim.demand", "react_cosim.lanepath", "vehicle.nominal", "vehicle.planners", "vehicle.v2x", "vehicle.agent", "rsu.detector",
+        "rsu.station", "react_cosim.denm", "react_cosim.channel", "react_cosim.signing", "react_cosim.attackers"]
 HEAVY = ["libsumo", "traci", "zenoh", "torch", "transformers"]
 
 

@@ -41,7 +41,7 @@ def test_run_over_zenoh_matches_in_process_and_repeats_byte_identically(tmp_path
     assert summary["episodes"] == 2 and summary["seeds"] == "0:2"
 
 
-def test_separate_sim_and_vehicle_commands_give_the_same_results(tmp_path):
+def test_separate_sim_rsu_and_vehicle_commands_give_the_same_results(tmp_path):
     ref = tmp_path / "ref"
     assert run_cli("run", SCEN, "--seeds", "1:2", "--out", ref, "--quiet").returncode == 0
     port = zsession.free_port()
@@ -51,14 +51,19 @@ def test_separate_sim_and_vehicle_commands_give_the_same_results(tmp_path):
     time.sleep(1.0)
     veh = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "vehicle", "--connect", ep, "--ego", "ego0",
                             "--run-id", "t3", "--idle-exit-s", "30"], cwd=ROOT)
+    rsu = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "rsu", "--connect", ep, "--rsu", "rsu0",
+                            "--run-id", "t3", "--idle-exit-s", "30"], cwd=ROOT)
     try:
         assert sim.wait(120) == 0
-        assert veh.wait(30) == 0
+        assert veh.wait(30) == 0 and rsu.wait(30) == 0
     finally:
-        for p in (sim, veh):
+        for p in (sim, veh, rsu):
             if p.poll() is None:
                 p.kill()
-    assert (tmp_path / "sep" / "episodes.csv").read_bytes() == (ref / "episodes.csv").read_bytes()
+    sep = (tmp_path / "sep" / "episodes.csv").read_bytes()
+    assert sep == (ref / "episodes.csv").read_bytes()
+    row = list(csv.DictReader(open(tmp_path / "sep" / "episodes.csv")))[0]
+    assert int(row["alerts_accepted"]) > 0  # the RSU's alerts went through
 
 
 def test_killed_ego_fails_its_episode_quickly_and_run_continues(tmp_path):
@@ -70,7 +75,8 @@ def test_killed_ego_fails_its_episode_quickly_and_run_continues(tmp_path):
         vehicle_pid = None
         deadline = time.monotonic() + 60
         while vehicle_pid is None and time.monotonic() < deadline:
-            ps = subprocess.run(["pgrep", "-f", f"parent-pid {proc.pid}"], capture_output=True, text=True).stdout.split()
+            ps = subprocess.run(["pgrep", "-f", f"vehicle .*parent-pid {proc.pid}"], capture_output=True,
+                                text=True).stdout.split()
             vehicle_pid = int(ps[0]) if ps else None
             time.sleep(0.1)
         assert vehicle_pid, "ego process not found"

@@ -1,0 +1,60 @@
+"""Ed25519 keys and signatures for hazard alerts (``cryptography`` package).
+
+Ed25519 signatures are deterministic, so signed alerts are byte-identical across runs. Keys are
+derived deterministically from a run label (scenario name + station id) unless a PEM key file is
+given. Verification never raises: it returns False for any bad key or signature.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from cryptography.exceptions import InvalidSignature
+from cryptography.hazmat.primitives import serialization
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
+
+
+def derive_private_seed(label: str) -> bytes:
+    """32-byte private key seed from a label (deterministic test keys for a simulation run)."""
+    return hashlib.sha256(("react-cosim rsu key:" + label).encode("utf-8")).digest()
+
+
+def private_key(seed: bytes) -> Ed25519PrivateKey:
+    return Ed25519PrivateKey.from_private_bytes(seed)
+
+
+def load_private_key_file(path: str | Path) -> Ed25519PrivateKey:
+    """An Ed25519 private key from a PEM file (raise ValueError naming the file otherwise)."""
+    try:
+        key = serialization.load_pem_private_key(Path(path).read_bytes(), password=None)
+    except (OSError, ValueError, TypeError) as exc:
+        raise ValueError(f"cannot read Ed25519 private key from {path}: {exc}") from None
+    if not isinstance(key, Ed25519PrivateKey):
+        raise ValueError(f"{path} does not hold an Ed25519 private key")
+    return key
+
+
+def private_seed_of(key: Ed25519PrivateKey) -> bytes:
+    return key.private_bytes(serialization.Encoding.Raw, serialization.PrivateFormat.Raw,
+                             serialization.NoEncryption())
+
+
+def public_hex(key: Ed25519PrivateKey) -> str:
+    """Raw public key as hex (64 characters)."""
+    return key.public_key().public_bytes(serialization.Encoding.Raw, serialization.PublicFormat.Raw).hex()
+
+
+def public_key(hex_key: str) -> Ed25519PublicKey:
+    return Ed25519PublicKey.from_public_bytes(bytes.fromhex(hex_key))
+
+
+def sign(key: Ed25519PrivateKey, data: bytes) -> bytes:
+    return key.sign(data)
+
+
+def verify(pub: Ed25519PublicKey, signature: bytes, data: bytes) -> bool:
+    try:
+        pub.verify(signature, data)
+        return True
+    except (InvalidSignature, ValueError, TypeError):
+        return False

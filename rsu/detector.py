@@ -1,0 +1,222 @@
+"""Incident detection of a roadside unit from what it senses each step. Pure.
+
+Rules (DESIGN.md section 4; units in names):
+
+* a SUMO-registered collision in the sensing area raises an *accident* event (cause 2) at once;
+  later collisions involving the same vehicles join it (pile-up);
+* a vehicle stationary (speed < ``STOP_SPEED_MPS``) for ``stationary_delay_s`` that is not
+  explained by a red/amber light ahead (within ``RED_LIGHT_EXPLAINS_M``) or by queueing behind
+  another vehicle in its lane (gap < ``QUEUE_GAP_M``) raises a *stationary vehicle* event (94);
+* an event ends when none of its vehicles has been sensed for ``GONE_S``;
+* optionally (``conflict_ttc_s`` > 0) two moving vehicles on crossing paths whose closest
+  approach is under ``CONFLICT_MISS_M`` within ``conflict_ttc_s`` raise a *collision risk* event
+  (97) with ``t_h_s`` > 0; it becomes an accident if they do collide. A vehicle approaching a red
+  light that brakes, or could still stop gently, is expected to stop and is left out;
+* settable imperfections: ``delay_s`` before the first report, ``miss_prob`` per event (never
+  reported), and ``false_alarm_per_min`` bogus stationary-vehicle events, all drawn from the
+  seeded generator handed in.
+
+Observation rows: ``[id, cx_m, cy_m, yaw_rad, length_m, width_m, speed_mps, edge, lane_index,
+lane_pos_m, tls_dist_m | None, tls_state | None, lane_id]``; ``lane_pos_m`` is the front bumper.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from react_cosim import denm
+
+STOP_SPEED_MPS = 0.3
+RED_LIGHT_EXPLAINS_M = 40.0
+QUEUE_GAP_M = 15.0
+GONE_S = 1.0
+FALSE_ALARM_LIFETIME_S = 3.0
+CONFLICT_MIN_SPEED_MPS = 2.0
+CONFLICT_MISS_M = 2.5
+RISK_GRACE_S = 2.0
+RED_LIGHT_WATCH_M = 80.0
+BRAKING_MPS2 = 0.5
+GENTLE_STOP_MPS2 = 2.0
+
+
+@dataclass(frozen=True)
+class DetectionSettings:
+    stationary_delay_s: float = 2.0
+    delay_s: float = 0.0
+    miss_prob: float = 0.0
+    false_alarm_per_min: float = 0.0
+    conflict_ttc_s: float = 0.0  # 0: no collision-risk prediction
+
+
+@dataclass
+class Event:
+    sequence: int
+    cause: int
+    vehicles: set
+    detection_time_s: float
+    x_m: float = 0.0
+    y_m: float = 0.0
+    edge: str = ""
+    lane_index: int = 0
+    lane_pos_m: float = 0.0
+    direction_rad: float = 0.0
+    last_seen_s: float = 0.0
+    last_sent_s: float | None = None
+    missed: bool = False
+    false_alarm: bool = False
+    ended: bool = False
+    termination_sent: bool = False
+    t_h_s: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+
+class Detector:
+    """Keeps the events of one RSU for one episode."""
+
+    def __init__(self, settings: DetectionSettings, rng: np.random.Generator, step_length_s: float):
+        self.s = settings
+        self.rng = rng
+        self.dt = step_length_s
+        self.events: list[Event] = []
+        self._since: dict[str, float] = {}
+        self._prev_speed: dict[str, float] = {}
+        self._accel: dict[str, float] = {}
+        self._next_seq = 0
+
+    def _new(self, cause: int, vehicles: set, t_s: float) -> Event:
+        ev = Event(sequence=self._next_seq, cause=cause, vehicles=set(vehicles), detection_time_s=t_s, last_seen_s=t_s)
+        self._next_seq = (self._next_seq + 1) % 65536
+        ev.missed = bool(self.rng.random() < self.s.miss_prob)
+        self.events.append(ev)
+        return ev
+
+    def _event_of(self, vid: str) -> Event | None:
+        for ev in self.events:
+            if not ev.ended and vid in ev.vehicles:
+                return ev
+        return None
+
+    def update(self, t_s: float, vehicles: list, collisions: list) -> None:
+        """Digest one step of observations."""
+        rows = {r[0]: r for r in vehicles}
+        self._accel = {v: (r[6] - self._prev_speed[v]) / self.dt for v, r in rows.items() if v in self._prev_speed}
+        self._prev_speed = {v: r[6] for v, r in rows.items()}
+        for a, b in collisions:
+            ev = self._event_of(a) or self._event_of(b)
+            if ev is None:
+                ev = self._new(denm.CAUSE_ACCIDENT, {a, b}, t_s)
+            elif ev.cause != denm.CAUSE_ACCIDENT:
+                ev.cause, ev.t_h_s = denm.CAUSE_ACCIDENT, 0.0
+            ev.vehicles |= {a, b}
+        for vid, r in rows.items():  # time since stationary *and unexplained*
+            if r[6] < STOP_SPEED_MPS and not self._explained(r, rows):
+                self._since.setdefault(vid, t_s)
+            else:
+                self._since.pop(vid, None)
+        for vid in list(self._since):
+            if vid not in rows:
+                del self._since[vid]
+                continue
+            if t_s - self._since[vid] >= self.s.stationary_delay_s and self._event_of(vid) is None:
+                self._new(denm.CAUSE_STATIONARY_VEHICLE, {vid}, t_s)
+        if self.s.conflict_ttc_s > 0:
+            self._predict_conflicts(t_s, rows)
+        if self.s.false_alarm_per_min > 0 and rows:
+            if self.rng.random() < self.s.false_alarm_per_min / 60.0 * self.dt:
+                vid = sorted(rows)[int(self.rng.integers(len(rows)))]
+                ev = self._new(denm.CAUSE_STATIONARY_VEHICLE, set(), t_s)
+                ev.false_alarm = True
+                self._place(ev, [rows[vid]])
+        for ev in self.events:
+            if ev.ended:
+                continue
+            seen = [rows[v] for v in sorted(ev.vehicles) if v in rows]
+            if seen:
+                ev.last_seen_s = t_s
+                self._place(ev, seen)
+                if ev.cause == denm.CAUSE_COLLISION_RISK:
+                    ev.x_m, ev.y_m = ev.extra["conflict_xy"]
+                    if t_s > ev.detection_time_s + ev.t_h_s + RISK_GRACE_S:
+                        ev.ended = True  # the predicted collision did not happen
+                        continue
+            limit = FALSE_ALARM_LIFETIME_S if ev.false_alarm else GONE_S
+            if t_s - (ev.detection_time_s if ev.false_alarm else ev.last_seen_s) > limit:
+                ev.ended = True
+
+    @staticmethod
+    def _place(ev: Event, seen: list) -> None:
+        ev.x_m = float(np.mean([r[1] for r in seen]))
+        ev.y_m = float(np.mean([r[2] for r in seen]))
+        ev.direction_rad = float(math.atan2(np.mean([math.sin(r[3]) for r in seen]),
+                                            np.mean([math.cos(r[3]) for r in seen])))
+        rear = min(seen, key=lambda r: (r[9] - r[4], r[0]))  # upstream end of the blockage
+        ev.edge, ev.lane_index, ev.lane_pos_m = str(rear[7]), int(rear[8]), max(0.0, float(rear[9] - rear[4]))
+
+    @staticmethod
+    def _explained(r: list, rows: dict) -> bool:
+        tls_dist, tls_state = r[10], r[11]
+        if tls_state is not None and tls_state in ("r", "y", "u") and tls_dist is not None and tls_dist < RED_LIGHT_EXPLAINS_M:
+            return True
+        for o in rows.values():
+            if o[0] != r[0] and o[12] == r[12]:
+                gap = (o[9] - o[4]) - r[9]
+                if 0.0 <= gap < QUEUE_GAP_M:
+                    return True
+        return False
+
+    def _predict_conflicts(self, t_s: float, rows: dict) -> None:
+        """Collision-risk events (cause 97, ``t_h > 0``) for moving pairs on crossing paths whose
+        constant-velocity closest approach comes within ``CONFLICT_MISS_M`` in under
+        ``conflict_ttc_s``. Pairs in the same lane (ordinary following) are left to the
+        stationary/collision rules."""
+        moving = [r for r in rows.values() if r[6] > CONFLICT_MIN_SPEED_MPS and not self._will_stop(r)]
+        for i, a in enumerate(moving):
+            for b in moving[i + 1:]:
+                if a[12] == b[12] or abs(math.cos(a[3] - b[3])) > 0.9:
+                    continue  # same lane, or (anti)parallel traffic
+                if self._event_of(a[0]) or self._event_of(b[0]):
+                    continue
+                pa, pb = np.array(a[1:3]), np.array(b[1:3])
+                va = a[6] * np.array([math.cos(a[3]), math.sin(a[3])])
+                vb = b[6] * np.array([math.cos(b[3]), math.sin(b[3])])
+                dp, dv = pb - pa, vb - va
+                tca = -float(dp @ dv) / max(float(dv @ dv), 1e-9)
+                if not 0.0 < tca <= self.s.conflict_ttc_s:
+                    continue
+                miss = float(np.linalg.norm(dp + tca * dv))
+                if miss < CONFLICT_MISS_M:
+                    ev = self._new(denm.CAUSE_COLLISION_RISK, {a[0], b[0]}, t_s)
+                    ev.t_h_s = round(tca, 3)
+                    cp = pa + tca * va
+                    ev.extra["conflict_xy"] = (float(cp[0]), float(cp[1]))
+                    self._place(ev, [a, b])
+                    ev.x_m, ev.y_m = ev.extra["conflict_xy"]
+
+    def _will_stop(self, r: list) -> bool:
+        """A vehicle approaching a red/amber light that is braking, or can still stop gently."""
+        tls_dist, tls_state = r[10], r[11]
+        if tls_state not in ("r", "y", "u") or tls_dist is None or tls_dist > RED_LIGHT_WATCH_M:
+            return False
+        braking = self._accel.get(r[0], 0.0) <= -BRAKING_MPS2
+        need = r[6] * r[6] / (2.0 * max(tls_dist, 0.5))
+        return braking or need <= GENTLE_STOP_MPS2
+
+    def due(self, t_s: float, repeat_interval_s: float) -> list[tuple[Event, bool]]:
+        """Events to send now: ``(event, termination)`` (first report, repetition or termination)."""
+        out = []
+        for ev in self.events:
+            if ev.missed or t_s < ev.detection_time_s + self.s.delay_s:
+                continue
+            if ev.ended:
+                if ev.last_sent_s is not None and not ev.termination_sent:
+                    ev.termination_sent = True
+                    out.append((ev, True))
+                continue
+            if ev.last_seen_s < t_s - 1e-9 and not ev.false_alarm:
+                continue  # not sensed this step: no update until it is seen again or ends
+            if ev.last_sent_s is None or t_s - ev.last_sent_s >= repeat_interval_s - 1e-9:
+                ev.last_sent_s = t_s
+                out.append((ev, False))
+        return out

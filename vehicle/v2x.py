@@ -1,0 +1,137 @@
+"""Hazard-alert intake of the ego: decode, authenticate, de-duplicate and validate DENMs.
+
+Checks, in order (the first that fails names the reason the alert is dropped and counted):
+
+1. ``malformed``: not a well-formed schema-1 DENM;
+2. ``stale``: generation time more than ``max_age_s`` away from now (old or from the future);
+3. ``out_of_area``: the ego is farther than the alert's relevance distance from the event;
+4. ``unknown_key``: the signer is not a trusted RSU; ``bad_signature``: it does not verify;
+5. ``replay``: this action id with this reference time was seen before;
+6. the paper's validity rule (``eq:valid1``) generalised to curved roads and junctions:
+   ``not_ahead``: the event does not lie on the ego's remaining route within ``lookahead_m``
+   (measured along the route, not along a straight axis; an event on an edge off the route, such
+   as inside a junction, counts when it lies within ``PATH_MATCH_M`` of the path ahead); ``outdated``: ``|t_h - t_now| >=
+   delta_t_s`` with ``t_h`` the absolute hazard time (reference time + ``t_h_s``).
+
+A termination that passes 1-5 removes its hazard. Accepted alerts form ``hazards`` (the paper's
+H_val), keyed by action id, and expire after their validity. Nothing raises on bad input.
+"""
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from react_cosim import denm, geometry, signing
+
+PATH_MATCH_M = 8.0  # an event this close to the path ahead lies on it
+REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated")
+
+
+@dataclass(frozen=True)
+class ValidationSettings:
+    max_age_s: float = 1.0
+    delta_t_s: float = 5.0
+    lookahead_m: float = 400.0
+    behind_margin_m: float = 10.0
+
+
+class RoutePosition:
+    """Arc-length positions along the ego's route: ``[[edge, offset_m], ...]`` (offset of the edge start)."""
+
+    def __init__(self, route: list):
+        self.edges = [str(e) for e, _ in route]
+        self.offsets = [float(o) for _, o in route]
+
+    def of(self, edge: str, lane_pos_m: float, from_index: int) -> float | None:
+        """Route position (m) of a point on ``edge`` at or after route index ``from_index``."""
+        for i in range(max(0, from_index), len(self.edges)):
+            if self.edges[i] == edge:
+                return self.offsets[i] + lane_pos_m
+        return None
+
+
+class AlertValidator:
+    """Per-ego alert validation state for one episode."""
+
+    def __init__(self, trusted_keys: dict[str, str], route: RoutePosition, settings: ValidationSettings,
+                 replay_cache: int = 4096):
+        self.keys = {}
+        for name, hex_key in trusted_keys.items():
+            try:
+                self.keys[name] = signing.public_key(hex_key)
+            except ValueError:
+                pass
+        self.route = route
+        self.s = settings
+        self._seen: OrderedDict = OrderedDict()
+        self._cache = replay_cache
+        self.hazards: dict[tuple[int, int], dict] = {}
+        self.accepted = 0
+        self.terminations = 0
+        self.rejected = {r: 0 for r in REASONS}
+        self.first_valid_t_s: float | None = None
+
+    def ingest(self, payload, t_now_s: float, ego_xy: tuple[float, float], ego_route_pos_m: float,
+               route_index: int, path_xy: np.ndarray | None = None) -> str:
+        """Process one received payload; return ``accepted``, ``terminated`` or the rejection reason.
+
+        ``path_xy`` (P, 2), the ego's path ahead from its front bumper, places events whose edge
+        is not on the route (inside a junction, say) by their map position instead."""
+        reason = self._check(payload, t_now_s, ego_xy, ego_route_pos_m, route_index, path_xy)
+        if reason in REASONS:
+            self.rejected[reason] += 1
+        return reason
+
+    def _check(self, payload, t_now, ego_xy, ego_pos, route_index, path_xy) -> str:
+        try:
+            body, sig = denm.decode(payload)
+        except denm.DenmError:
+            return "malformed"
+        if abs(body["generation_time_s"] - t_now) > self.s.max_age_s:
+            return "stale"
+        if math.hypot(body["event_x_m"] - ego_xy[0], body["event_y_m"] - ego_xy[1]) > body["relevance_distance_m"]:
+            return "out_of_area"
+        key = self.keys.get(body["signer"])
+        if key is None:
+            return "unknown_key"
+        if not signing.verify(key, sig, denm.canonical(body)):
+            return "bad_signature"
+        rid = (body["station_id"], body["sequence"], body["reference_time_s"], body["termination"])
+        if rid in self._seen:
+            return "replay"
+        self._seen[rid] = True
+        if len(self._seen) > self._cache:
+            self._seen.popitem(last=False)
+        action = (body["station_id"], body["sequence"])
+        if body["termination"]:
+            self.terminations += 1
+            self.hazards.pop(action, None)
+            return "terminated"
+        ev = self.route.of(body["edge"], body["lane_pos_m"], route_index)
+        ahead = None if ev is None else ev - ego_pos
+        if ahead is None and path_xy is not None and len(path_xy) >= 2:
+            s, lat = geometry.polyline_project(path_xy, np.array([[body["event_x_m"], body["event_y_m"]]]))
+            if abs(lat[0]) <= PATH_MATCH_M and s[0] <= geometry.polyline_lengths(path_xy)[-1]:
+                ahead = float(s[0])
+        if ahead is None or not (-self.s.behind_margin_m <= ahead <= self.s.lookahead_m):
+            return "not_ahead"
+        if abs(body["reference_time_s"] + body["t_h_s"] - t_now) >= self.s.delta_t_s:
+            return "outdated"
+        self.hazards[action] = body
+        self.accepted += 1
+        if self.first_valid_t_s is None:
+            self.first_valid_t_s = t_now
+        return "accepted"
+
+    def expire(self, t_now_s: float) -> None:
+        """Drop hazards whose validity ran out."""
+        for action, body in list(self.hazards.items()):
+            if body["reference_time_s"] + body["validity_s"] < t_now_s:
+                del self.hazards[action]
+
+    def stats(self) -> dict:
+        return {"accepted": self.accepted, "terminations": self.terminations, "rejected": dict(self.rejected),
+                "first_valid_t_s": self.first_valid_t_s, "active": len(self.hazards)}

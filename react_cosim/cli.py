@@ -25,11 +25,11 @@ def _fail(msg: str) -> int:
     return EXIT_USAGE
 
 
-def _load(path: str):
+def _load(path: str, overrides: list[str] | None = None):
     from .scenario import ScenarioError, load  # noqa: PLC0415
 
     try:
-        return load(path), None
+        return load(path, overrides), None
     except ScenarioError as exc:
         return None, str(exc)
 
@@ -43,6 +43,9 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
     p.add_argument("--out", default=None, help="output folder (default: results/<scenario name>)")
     p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
     p.add_argument("--quiet", action="store_true", help="no progress lines or table")
+    p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                   help="override a scenario field before validation, e.g. --set rsus.0.comm_range_m=50 "
+                        "or --set channel.loss_p=0.3 (repeatable)")
 
 
 def _table(summary: dict, out: Path) -> None:
@@ -58,7 +61,7 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
     from . import runner, zsession  # noqa: PLC0415
     from .seeds import parse_seed_range  # noqa: PLC0415
 
-    sc, err = _load(args.scenario)
+    sc, err = _load(args.scenario, args.set)
     if err:
         print(err, file=sys.stderr)
         return EXIT_USAGE

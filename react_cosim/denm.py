@@ -108,6 +108,8 @@ def decode(payload: Any) -> tuple[dict, bytes]:
         raise DenmError("signature is not base64") from None
     if len(sig) != 64:
         raise DenmError("signature is not 64 bytes")
+    if base64.b64encode(sig).decode("ascii") != msg["sig"]:
+        raise DenmError("signature is not in canonical base64")  # no malleable re-encodings
     return body, sig
 
 

@@ -64,7 +64,7 @@ def v2x_summary(rows: list[dict]) -> dict:
         "alerts_sent": total("alerts_sent"), "alerts_delivered": total("alerts_delivered"),
         "alerts_lost": total("alerts_lost"), "alerts_out_of_range": total("alerts_out_of_range"),
         "alerts_accepted": total("alerts_accepted"), "alerts_rejected": dict(sorted(reasons.items())),
-        "attack_sent": total("attack_sent"),
+        "attack_sent": total("attack_sent"), "attack_delivered": total("attack_delivered"),
         "median_alert_lead_time_s": median(leads),
         "episodes_without_lead_time": len(rows) - len(leads),
     }

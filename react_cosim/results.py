@@ -16,7 +16,7 @@ EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status
                    "collision_with", "min_clearance_m", "sim_time_s", "arrived", "travel_time_s",
                    "mean_tracking_error_m", "alerts_sent", "alerts_delivered", "alerts_lost", "alerts_out_of_range",
                    "alerts_accepted", "alerts_rejected", "rejected_by_reason", "first_valid_alert_s", "closest_approach_s",
-                   "alert_lead_time_s", "attack_sent", "message"]
+                   "alert_lead_time_s", "attack_sent", "attack_delivered", "message"]
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor"]
 
 
@@ -49,7 +49,7 @@ def episode_rows(result) -> list[dict]:
             "rejected_by_reason": ";".join(f"{k}={v}" for k, v in sorted(rej.items()) if v),
             "first_valid_alert_s": _fmt(e.v2x.get("first_valid_t_s"), 1),
             "closest_approach_s": _fmt(e.closest_hazard_s, 1), "alert_lead_time_s": _fmt(e.alert_lead_time_s, 1),
-            "attack_sent": att.get("sent", 0),
+            "attack_sent": att.get("sent", 0), "attack_delivered": att.get("delivered", 0),
             "message": result.message if result.status != "ok" else ("" if e.departed_s is not None else "ego never departed"),
         })
     return rows

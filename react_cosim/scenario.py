@@ -309,8 +309,48 @@ def _tname(v: Any) -> str:
 # ---------------------------------------------------------------------------------------------
 
 
-def load(path: str | Path) -> Scenario:
-    """Read and validate one scenario file; raise ScenarioError listing every problem found."""
+def apply_overrides(data: Any, overrides: list[str]) -> list[str]:
+    """Apply ``KEY.PATH=VALUE`` overrides (YAML values; list items by index, e.g.
+    ``rsus.0.comm_range_m=50``) to loaded YAML data in place; return problems."""
+    problems = []
+    for item in overrides:
+        if "=" not in item:
+            problems.append(f"--set {item}: expected KEY.PATH=VALUE")
+            continue
+        key, raw = item.split("=", 1)
+        parts = [p for p in key.strip().split(".") if p]
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            problems.append(f"--set {item}: value is not valid YAML")
+            continue
+        node = data
+        for j, part in enumerate(parts):
+            last = j == len(parts) - 1
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    problems.append(f"--set {item}: '{part}' is not an index of {'.'.join(parts[:j]) or 'the list'}")
+                    break
+                if last:
+                    node[int(part)] = value
+                else:
+                    node = node[int(part)]
+            elif isinstance(node, dict):
+                if last:
+                    node[part] = value
+                else:
+                    node = node.setdefault(part, {})
+            else:
+                problems.append(f"--set {item}: '{'.'.join(parts[:j])}' is not a mapping or list")
+                break
+        if not parts:
+            problems.append(f"--set {item}: empty key")
+    return problems
+
+
+def load(path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Read and validate one scenario file, after applying ``overrides`` (``--set``); raise
+    ScenarioError listing every problem found."""
     path = Path(path)
     fname = str(path)
     if not path.is_file():
@@ -321,6 +361,10 @@ def load(path: str | Path) -> Scenario:
         raise ScenarioError(fname, [f"not valid YAML: {exc}".replace("\n", " ")]) from None
     except UnicodeDecodeError:
         raise ScenarioError(fname, ["not a UTF-8 text file"]) from None
+    if overrides:
+        problems = apply_overrides(data, overrides)
+        if problems:
+            raise ScenarioError(fname, problems)
     r = _Reader()
     scen = _read(data, path, r)
     if r.problems:

@@ -1,0 +1,199 @@
+"""DENM codec and signing, alert validation by reason, fuzzing, channel model, RSU detection."""
+import random
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from react_cosim import denm, signing
+from react_cosim.channel import Channel, ChannelSpec
+from rsu.detector import DetectionSettings, Detector
+from vehicle.v2x import AlertValidator, RoutePosition, ValidationSettings
+
+KEY = signing.private_key(signing.derive_private_seed("test:rsu0"))
+OTHER = signing.private_key(signing.derive_private_seed("test:rogue"))
+
+
+def body(**kw):
+    b = {"station_id": 1000, "sequence": 1, "signer": "rsu0", "cause": 2, "sub_cause": 0,
+         "event_x_m": 100.0, "event_y_m": 0.0, "event_z_m": 0.0, "x_h_m": 1.0, "y_h_m": 2.0, "z_h_m": -6.0,
+         "edge": "e1", "lane_index": 0, "lane_pos_m": 50.0, "detection_time_s": 10.0, "reference_time_s": 10.0,
+         "generation_time_s": 10.0, "t_h_s": 0.0, "validity_s": 10.0, "relevance_distance_m": 500.0,
+         "traffic_direction_rad": 0.0, "termination": False}
+    b.update(kw)
+    return b
+
+
+def signed(b, key=KEY):
+    return denm.encode(b, signing.sign(key, denm.canonical(b)))
+
+
+def validator():
+    route = RoutePosition([["e0", 0.0], ["e1", 60.0], ["e2", 200.0]])
+    return AlertValidator({"rsu0": signing.public_hex(KEY)}, route, ValidationSettings(max_age_s=1.0, delta_t_s=5.0,
+                                                                                         lookahead_m=400.0))
+
+
+def ingest(v, payload, t=10.2, ego=(20.0, 0.0), pos=20.0, idx=0):
+    return v.ingest(payload, t, ego, pos, idx)
+
+
+def test_round_trip_and_signature():
+    b = body()
+    got, sig = denm.decode(signed(b))
+    assert got == b
+    assert signing.verify(KEY.public_key(), sig, denm.canonical(got))
+    assert not signing.verify(KEY.public_key(), sig, denm.canonical(dict(got, event_x_m=101.0)))
+    assert signed(b) == signed(b)  # Ed25519 is deterministic
+
+
+def test_rsu_frame():
+    x, y, z = denm.rsu_frame((10.0, 0.0), 0.0, (0.0, 0.0), 6.0, 0.0)
+    assert (x, y, z) == pytest.approx((10.0, 0.0, -6.0))
+    x, y, _ = denm.rsu_frame((0.0, -5.0), 0.0, (0.0, 0.0), 0.0, 0.0)  # 5 m to the right
+    assert (x, y) == pytest.approx((0.0, 5.0))
+
+
+def test_each_rejection_reason():
+    v = validator()
+    assert ingest(v, signed(body())) == "accepted"
+    assert ingest(v, signed(body())) == "replay"
+    assert ingest(v, b"{nope") == "malformed"
+    assert ingest(v, signed(body(generation_time_s=2.0, reference_time_s=2.0))) == "stale"
+    assert ingest(v, signed(body(event_x_m=5000.0, reference_time_s=10.1))) == "out_of_area"
+    assert ingest(v, signed(body(signer="rogue", reference_time_s=10.1), OTHER)) == "unknown_key"
+    assert ingest(v, signed(body(reference_time_s=10.1), OTHER)) == "bad_signature"
+    assert ingest(v, signed(body(edge="elsewhere", reference_time_s=10.2))) == "not_ahead"
+    assert ingest(v, signed(body(edge="e0", lane_pos_m=1.0, reference_time_s=10.3))) == "not_ahead"  # behind
+    assert ingest(v, signed(body(reference_time_s=10.4, t_h_s=20.0))) == "outdated"
+    assert v.hazards and v.first_valid_t_s == pytest.approx(10.2)
+    assert ingest(v, signed(body(reference_time_s=10.5, termination=True))) == "terminated"
+    assert not v.hazards
+    assert v.rejected == {"malformed": 1, "stale": 1, "out_of_area": 1, "unknown_key": 1, "bad_signature": 1,
+                          "replay": 1, "not_ahead": 2, "outdated": 1}
+
+
+def test_event_off_route_matched_by_path():
+    v = validator()
+    path = np.array([[20.0, 0.0], [200.0, 0.0]])
+    ok = v.ingest(signed(body(edge=":junction")), 10.2, (20.0, 0.0), 20.0, 0, path)
+    assert ok == "accepted"
+    off = v.ingest(signed(body(edge=":junction", event_y_m=30.0, reference_time_s=10.1)), 10.2, (20.0, 0.0), 20.0, 0, path)
+    assert off == "not_ahead"
+
+
+def test_fuzz_ten_thousand_payloads_all_rejected_memory_bounded():
+    rng = random.Random(1)
+    v = validator()
+    good = signed(body())
+    tracemalloc.start()
+    base, _ = tracemalloc.get_traced_memory()
+    results = []
+    for i in range(10000):
+        kind = i % 5
+        if kind == 0:
+            p = bytes(rng.randrange(256) for _ in range(rng.randint(0, 300)))
+        elif kind == 1:
+            b = bytearray(good)
+            while bytes(b) == good:  # flipping the same bit twice would give back the genuine alert
+                for _ in range(rng.randint(1, 8)):
+                    b[rng.randrange(len(b))] ^= 1 << rng.randrange(8)
+            p = bytes(b)
+        elif kind == 2:
+            p = good[: rng.randint(0, len(good) - 1)]
+        elif kind == 3:
+            bb = body(reference_time_s=rng.random())
+            key = rng.choice(list(bb))
+            bb[key] = rng.choice([None, "x", [], {}, True, 1e309 if False else -1, "9" * 50])
+            p = denm.encode(bb, b"\0" * 64) if rng.random() < 0.5 else str(bb).encode()
+        else:
+            p = b'{"schema":1,"type":"denm","body":"' + b"A" * rng.randint(1000, 2_000_000) + b'"}'
+        results.append(ingest(v, p))
+    peak = tracemalloc.get_traced_memory()[1] - base
+    tracemalloc.stop()
+    assert "accepted" not in results and "terminated" not in results
+    assert sum(v.rejected.values()) == 10000
+    assert peak < 50_000_000
+    assert len(v._seen) <= 4096
+
+
+def test_channel_loss_range_and_determinism():
+    def run(spec, seed=0, dist=10.0):
+        ch = Channel(spec, seed)
+        for k in range(2000):
+            ch.transmit(k * 0.1, "rsu0", "ego0", dist, 300.0, b"x")
+        return ch.totals()
+    assert run(ChannelSpec())["delivered"] == 2000
+    assert run(ChannelSpec(loss_p=1.0))["delivered"] == 0
+    t = run(ChannelSpec(loss_p=0.3))
+    assert 0.6 <= t["delivered"] / t["sent"] <= 0.8
+    assert run(ChannelSpec(), dist=400.0)["out_of_range"] == 2000
+    assert run(ChannelSpec(loss_p=0.3), seed=4) == run(ChannelSpec(loss_p=0.3), seed=4)
+    ge = run(ChannelSpec(loss_model="gilbert_elliott", ge_loss_bad=1.0))
+    assert 0 < ge["lost"] < ge["sent"]
+
+
+def test_gilbert_elliott_losses_are_bursty():
+    ch = Channel(ChannelSpec(loss_model="gilbert_elliott", ge_p_good_to_bad=0.05, ge_p_bad_to_good=0.2,
+                             ge_loss_bad=1.0), 0)
+    outcome = [ch.transmit(k, "a", "b", 1.0, 10.0, b"x") for k in range(5000)]
+    losses = [not o for o in outcome]
+    p = sum(losses) / len(losses)
+    after_loss = sum(1 for a, b in zip(losses, losses[1:]) if a and b) / max(1, sum(losses[:-1]))
+    assert after_loss > p + 0.3  # a loss makes the next loss much more likely than average
+
+
+def test_channel_delivers_in_time_order():
+    ch = Channel(ChannelSpec(latency_s=0.05, jitter_s=0.0), 0)
+    ch.transmit(1.0, "rsu0", "ego0", 1.0, 10.0, b"a")
+    assert ch.due(1.0) == {}
+    assert ch.due(1.1) == {"ego0": [b"a"]}
+
+
+def _row(vid, x, speed, lane="e1_0", pos=None, tls=(None, None)):
+    return [vid, x, 0.0, 0.0, 4.6, 1.8, speed, "e1", 0, pos if pos is not None else x, tls[0], tls[1], lane]
+
+
+def test_detector_collision_stationary_explanations_and_end():
+    det = Detector(DetectionSettings(stationary_delay_s=2.0), np.random.default_rng(0), 0.1)
+    det.update(0.0, [_row("a", 50, 0.0), _row("b", 45, 0.0)], [["a", "b"]])
+    assert [(e.cause, e.vehicles) for e in det.events] == [(2, {"a", "b"})]
+    assert det.due(0.0, 0.5)[0][1] is False
+    # stalled car alone: reported after 2 s; the car queued behind it and a car at a red light are not
+    det2 = Detector(DetectionSettings(stationary_delay_s=2.0), np.random.default_rng(0), 0.1)
+    for k in range(31):
+        t = k * 0.1
+        det2.update(t, [_row("stall", 100, 0.0), _row("queued", 93, 0.0),
+                        _row("red", 30, 0.0, lane="e9_0", tls=(5.0, "r"))], [])
+        det2.due(t, 0.5)
+    assert [(e.cause, e.vehicles) for e in det2.events] == [(94, {"stall"})]
+    assert det2.events[0].detection_time_s == pytest.approx(2.0)
+    det2.update(3.2, [], [])
+    det2.update(4.4, [], [])
+    sent = det2.due(4.4, 0.5)
+    assert sent and sent[0][1] is True  # termination once the vehicle is gone
+
+
+def test_detector_misses_and_delay():
+    det = Detector(DetectionSettings(delay_s=1.0, miss_prob=0.0), np.random.default_rng(0), 0.1)
+    det.update(0.0, [_row("a", 50, 0.0), _row("b", 45, 0.0)], [["a", "b"]])
+    det.update(0.5, [_row("a", 50, 0.0), _row("b", 45, 0.0)], [])
+    assert det.due(0.5, 0.5) == []
+    det.update(1.0, [_row("a", 50, 0.0), _row("b", 45, 0.0)], [])
+    assert len(det.due(1.0, 0.5)) == 1
+    miss = Detector(DetectionSettings(miss_prob=1.0), np.random.default_rng(0), 0.1)
+    miss.update(0.0, [_row("a", 50, 0.0), _row("b", 45, 0.0)], [["a", "b"]])
+    assert miss.due(0.0, 0.5) == []
+
+
+def test_conflict_prediction_flags_crossing_runner_not_a_car_braking_for_red():
+    det = Detector(DetectionSettings(conflict_ttc_s=3.0), np.random.default_rng(0), 0.1)
+    east = [ "e", 0.0, 0.0, 0.0, 4.6, 1.8, 10.0, "w2c", 0, 0.0, None, None, "w2c_0"]
+    north = ["n", 20.0, -20.0, np.pi / 2, 4.6, 1.8, 10.0, "s2c", 0, 0.0, 10.0, "r", "s2c_0"]  # cannot stop
+    det.update(0.0, [east, north], [])
+    assert [e.cause for e in det.events] == [97] and 0 < det.events[0].t_h_s <= 3.0
+    det2 = Detector(DetectionSettings(conflict_ttc_s=3.0), np.random.default_rng(0), 0.1)
+    gentle = list(north)
+    gentle[10] = 60.0  # 10 m/s, 60 m before a red light: can stop gently
+    det2.update(0.0, [east, gentle], [])
+    assert det2.events == []

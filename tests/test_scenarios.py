@@ -74,3 +74,19 @@ def test_not_yaml_and_not_mapping(tmp_path):
 def test_missing_file_named():
     with pytest.raises(scenario.ScenarioError, match="file not found"):
         scenario.load("does/not/exist.yaml")
+
+
+def test_set_overrides_apply_and_bad_ones_fail_cleanly(tmp_path):
+    sc = scenario.load(SCENARIOS[0], ["rsus.0.comm_range_m=50", "channel.loss_p=0.25"])
+    assert sc.rsus[0].comm_range_m == 50.0 and sc.channel.loss_p == 0.25
+    for bad in ("rsus.7.comm_range_m=1", "channel.loss_p=2", "nonsense", "duration_s.x=1"):
+        out = run_cli("run", SCENARIOS[0], "--seeds", "0:1", "--set", bad, "--out", tmp_path)
+        assert out.returncode == 2 and "Traceback" not in out.stderr, (bad, out.stderr)
+
+
+def test_rsu_placement_and_attackers_validated(tmp_path):
+    path = _broken(tmp_path, lambda d: d.update(rsus=[{"id": "r", "at": {"edge": "nope", "pos_m": 1}}],
+                                                attackers=[{"id": "x", "position": [0, 0], "kinds": ["teleport"]}]))
+    out = run_cli("validate", path)
+    assert out.returncode == 2
+    assert "rsus[0].at.edge" in out.stderr and "attackers[0].kinds" in out.stderr

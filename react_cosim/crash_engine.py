@@ -24,7 +24,6 @@ LC_MODE_TRACI_SAFE = 256   # no own lane changes; TraCI requests avoid immediate
 STRIKER_SPEED_MPS = 12.0
 PILEUP_SPEED_MPS = 11.0
 RENDEZVOUS_LOCK_S = 1.5
-PULL_OUT_AHEAD_M = 9.0
 
 
 @dataclass
@@ -141,7 +140,7 @@ class CrashEngine:
         elif inc.type == "rear_end" and inc.victim:
             # a car pulls out in front of the victim (an actor ahead of the ego), which rams it
             lane_id = self.api.vehicle.getLaneID(inc.victim)
-            pos = self.api.vehicle.getLanePosition(inc.victim) + PULL_OUT_AHEAD_M
+            pos = self.api.vehicle.getLanePosition(inc.victim) + inc.pull_out_ahead_m
             edge = self.api.vehicle.getRoadID(inc.victim)
             if edge.startswith(":") or pos > self.api.lane.getLength(lane_id) - 1.0:
                 st.triggered_s = None  # wait until the victim is on a normal edge with room ahead
@@ -233,8 +232,8 @@ class CrashEngine:
         v_victim = max(self.api.vehicle.getSpeed(victim), 1.0)
         t_meet = (d_victim + 0.5 * self.api.vehicle.getLength(victim)) / v_victim
         speed = float(np.clip(d_striker / max(t_meet, 0.1), 3.0, 22.0))
-        if d_striker / max(speed, 0.1) <= RENDEZVOUS_LOCK_S:
-            st.locked_speed_mps = speed
+        if self._is_ego(victim) and d_striker / max(speed, 0.1) <= RENDEZVOUS_LOCK_S:
+            st.locked_speed_mps = speed  # an ego may react: the striker no longer adapts to it
         self.api.vehicle.setSpeed(striker, speed)
 
     # ------------------------------------------------------------------ occluder

@@ -121,6 +121,7 @@ class Incident:
     striker_route: tuple[str, ...] = ()
     striker_lane: int = 0
     striker_depart_pos_m: float = 0.0
+    pull_out_ahead_m: float = 9.0
 
 
 @dataclass(frozen=True)
@@ -579,7 +580,7 @@ def _incident(v: Any, path: str, c: _Ctx) -> Incident | None:
     r = c.r
     m = r.mapping(v, path, {"id", "type", "trigger", "edge", "pos_m", "duration_s"},
                   {"lane", "lanes", "vehicles_per_lane", "occluder", "victim", "striker_route", "striker_lane",
-                   "striker_depart_pos_m"})
+                   "striker_depart_pos_m", "pull_out_ahead_m"})
     if not m:
         return None
     itype = r.string(m, "type", path, "", INCIDENT_TYPES)
@@ -638,7 +639,8 @@ def _incident(v: Any, path: str, c: _Ctx) -> Incident | None:
                     lanes=lanes or (lane,), vehicles_per_lane=r.num(m, "vehicles_per_lane", path, 2, lo=1, hi=8, integer=True),
                     occluder=occ, victim=victim, striker_route=striker_route,
                     striker_lane=c.lane(m, "striker_lane", path, s_first),
-                    striker_depart_pos_m=c.pos(m, "striker_depart_pos_m", path, s_first))
+                    striker_depart_pos_m=c.pos(m, "striker_depart_pos_m", path, s_first),
+                    pull_out_ahead_m=r.num(m, "pull_out_ahead_m", path, 9.0, lo=1, hi=200))
 
 
 def _position(m: dict, path: str, c: _Ctx) -> tuple[float, float] | None:

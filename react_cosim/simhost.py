@@ -357,10 +357,12 @@ class Episode:
                 route, ri = veh.getRoute(vid), veh.getRouteIndex(vid)
                 edge, pos = (route[ri + 1], 0.0) if 0 <= ri + 1 < len(route) else (edge, pos)
             tls = veh.getNextTLS(vid)
+            nxt = veh.getNextLinks(vid)[:1]  # turn indicator and right of way at the next junction
             b = boxes[j]
             rows.append([vid, round(float(b[0]), 3), round(float(b[1]), 3), round(float(b[2]), 5), float(b[3]),
                          float(b[4]), round(float(speeds[j]), 3), edge, int(veh.getLaneIndex(vid)), round(float(pos), 3),
-                         round(float(tls[0][2]), 3) if tls else None, tls[0][3] if tls else None, lane_id])
+                         round(float(tls[0][2]), 3) if tls else None, tls[0][3] if tls else None, lane_id,
+                         nxt[0][6] if nxt else None, nxt[0][5] if nxt else None])
         cols = [[a, b] for a, b in self.new_pairs if a in inside or b in inside]
         return messages.make("rsu_obs", rsu_id=rsu.rsu_id, seed=self.seed, step=step, t_s=round(t_s, 6),
                              vehicles=rows, collisions=cols)

@@ -17,7 +17,10 @@ Rules (DESIGN.md section 4; units in names):
   seeded generator handed in.
 
 Observation rows: ``[id, cx_m, cy_m, yaw_rad, length_m, width_m, speed_mps, edge, lane_index,
-lane_pos_m, tls_dist_m | None, tls_state | None, lane_id]``; ``lane_pos_m`` is the front bumper.
+lane_pos_m, tls_dist_m | None, tls_state | None, lane_id, next_dir | None, next_state | None]``;
+``lane_pos_m`` is the front bumper; ``next_dir`` is SUMO's direction of the vehicle's next link
+(``l`` left, ``s`` straight, ``r`` right: what its turn indicator shows) and ``next_state`` that
+link's state (``g`` = green but must yield).
 """
 from __future__ import annotations
 
@@ -29,7 +32,7 @@ import numpy as np
 from react_cosim import denm
 
 STOP_SPEED_MPS = 0.3
-RED_LIGHT_EXPLAINS_M = 40.0
+RED_LIGHT_EXPLAINS_M = 8.0  # stopped at the stop line; those queued behind are explained by the queue rule
 QUEUE_GAP_M = 15.0
 GONE_S = 1.0
 FALSE_ALARM_LIFETIME_S = 3.0
@@ -39,6 +42,7 @@ RISK_GRACE_S = 2.0
 RED_LIGHT_WATCH_M = 80.0
 BRAKING_MPS2 = 0.5
 GENTLE_STOP_MPS2 = 2.0
+LTAP_WINDOW_S = 1.5
 
 
 @dataclass(frozen=True)
@@ -123,6 +127,7 @@ class Detector:
                 self._new(denm.CAUSE_STATIONARY_VEHICLE, {vid}, t_s)
         if self.s.conflict_ttc_s > 0:
             self._predict_conflicts(t_s, rows)
+            self._left_turn_across_path(t_s, rows)
         if self.s.false_alarm_per_min > 0 and rows:
             if self.rng.random() < self.s.false_alarm_per_min / 60.0 * self.dt:
                 vid = sorted(rows)[int(self.rng.integers(len(rows)))]
@@ -193,6 +198,31 @@ class Detector:
                     ev.extra["conflict_xy"] = (float(cp[0]), float(cp[1]))
                     self._place(ev, [a, b])
                     ev.x_m, ev.y_m = ev.extra["conflict_xy"]
+
+    def _left_turn_across_path(self, t_s: float, rows: dict) -> None:
+        """Left-turn-across-path risk (cause 97): a vehicle indicating left on a yield-green link
+        keeps its speed towards the junction while an oncoming straight-through vehicle will arrive
+        within ``LTAP_WINDOW_S`` of it; ``t_h`` is the turner's time to the junction."""
+        def eta(r):
+            return r[10] / r[6] if r[10] is not None and r[6] > CONFLICT_MIN_SPEED_MPS else None
+
+        turners = [r for r in rows.values() if len(r) > 14 and r[13] == "l" and r[14] == "g"
+                   and self._accel.get(r[0], 0.0) > -BRAKING_MPS2 and eta(r) is not None]
+        for a in turners:
+            ta = eta(a)
+            if ta > self.s.conflict_ttc_s or self._event_of(a[0]):
+                continue
+            for b in rows.values():
+                if b[0] == a[0] or len(b) < 15 or b[13] != "s" or b[14] not in ("G", "g") or eta(b) is None:
+                    continue
+                if math.cos(a[3] - b[3]) > -0.7 or abs(eta(b) - ta) > LTAP_WINDOW_S:
+                    continue
+                ev = self._new(denm.CAUSE_COLLISION_RISK, {a[0], b[0]}, t_s)
+                ev.t_h_s = round(ta, 3)
+                self._place(ev, [b])
+                ev.extra["conflict_xy"] = (ev.x_m + b[6] * ta * math.cos(b[3]), ev.y_m + b[6] * ta * math.sin(b[3]))
+                ev.x_m, ev.y_m = ev.extra["conflict_xy"]
+                break
 
     def _will_stop(self, r: list) -> bool:
         """A vehicle approaching a red/amber light that is braking, or can still stop gently."""

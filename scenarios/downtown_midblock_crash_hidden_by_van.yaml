@@ -1,5 +1,7 @@
-# Downtown grid, two lanes each way. Mid-block, a parked car pulls out in front of the van the
-# ego follows; the van rams it and stops dead a second ahead of the ego.
+# Downtown grid, two lanes each way. Mid-block, a parked car pulls out 25 m in front of the van
+# the ego follows and stalls; the van driver does not react, rams it and stops dead a second ahead
+# of the ego, which could not see the stalled car behind the van. The RSU flags the stalled car
+# 0.3 s after it stops.
 version: 1
 name: downtown_midblock_crash_hidden_by_van
 description: >
@@ -30,6 +32,7 @@ incidents:
   - id: pull_out
     type: rear_end
     victim: van0
+    pull_out_ahead_m: 25
     trigger: {ego: ego0, distance_m: 60}
     edge: A1B1
     lane: 0
@@ -41,3 +44,4 @@ rsus:
     height_m: 6
     sensing_radius_m: 150
     comm_range_m: 600
+    detection: {stationary_delay_s: 0.3}

@@ -1,8 +1,6 @@
 """One RSU for one episode: detector + DENM building + signing (no I/O)."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from react_cosim import denm, signing
@@ -54,7 +52,3 @@ class Station:
             "termination": bool(termination),
         }
         return denm.encode(body, signing.sign(self.key, denm.canonical(body)))
-
-
-def distance_m(a: tuple[float, float], b: tuple[float, float]) -> float:
-    return math.hypot(a[0] - b[0], a[1] - b[1])

@@ -48,5 +48,8 @@ def test_random_mutations_never_crash():
 def test_keys():
     assert keys.ego_down("r1", "ego0") == "react/r1/ego/ego0/down"
     assert keys.ego_up("r1", "ego0") == "react/r1/ego/ego0/up"
+    assert keys.down("r1", "rsu", "rsu0") == "react/r1/rsu/rsu0/down"
     with pytest.raises(ValueError):
         keys.ego_up("r/1", "ego0")
+    with pytest.raises(ValueError):
+        keys.up("r1", "attacker", "x")

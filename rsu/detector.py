@@ -5,8 +5,9 @@ Rules (DESIGN.md section 4; units in names):
 * a SUMO-registered collision in the sensing area raises an *accident* event (cause 2) at once;
   later collisions involving the same vehicles join it (pile-up);
 * a vehicle stationary (speed < ``STOP_SPEED_MPS``) for ``stationary_delay_s`` that is not
-  explained by a red/amber light ahead (within ``RED_LIGHT_EXPLAINS_M``) or by queueing behind
-  another vehicle in its lane (gap < ``QUEUE_GAP_M``) raises a *stationary vehicle* event (94);
+  explained by a red/amber stop line (within ``RED_LIGHT_EXPLAINS_M``), by waiting inside a
+  junction, or by queueing behind another road user just ahead (gap < ``QUEUE_GAP_M``, lateral
+  offset < ``QUEUE_LATERAL_M``) raises a *stationary vehicle* event (94);
 * an event ends when none of its vehicles has been sensed for ``GONE_S``;
 * optionally (``conflict_ttc_s`` > 0) two moving vehicles on crossing paths whose closest
   approach is under ``CONFLICT_MISS_M`` within ``conflict_ttc_s`` raise a *collision risk* event
@@ -34,6 +35,7 @@ from react_cosim import denm
 STOP_SPEED_MPS = 0.3
 RED_LIGHT_EXPLAINS_M = 8.0  # stopped at the stop line; those queued behind are explained by the queue rule
 QUEUE_GAP_M = 15.0
+QUEUE_LATERAL_M = 1.6
 GONE_S = 1.0
 FALSE_ALARM_LIFETIME_S = 3.0
 CONFLICT_MIN_SPEED_MPS = 2.0
@@ -161,14 +163,22 @@ class Detector:
 
     @staticmethod
     def _explained(r: list, rows: dict) -> bool:
+        """A stop explained by traffic control: at a red/amber stop line, waiting inside a junction
+        (yielding to oncoming traffic), or queued behind another road user just ahead of it."""
         tls_dist, tls_state = r[10], r[11]
-        if tls_state is not None and tls_state in ("r", "y", "u") and tls_dist is not None and tls_dist < RED_LIGHT_EXPLAINS_M:
+        if tls_state in ("r", "y", "u") and tls_dist is not None and tls_dist < RED_LIGHT_EXPLAINS_M:
             return True
+        if str(r[12]).startswith(":"):
+            return True
+        c, s = math.cos(r[3]), math.sin(r[3])
         for o in rows.values():
-            if o[0] != r[0] and o[12] == r[12]:
-                gap = (o[9] - o[4]) - r[9]
-                if 0.0 <= gap < QUEUE_GAP_M:
-                    return True
+            if o[0] == r[0]:
+                continue
+            dx, dy = o[1] - r[1], o[2] - r[2]
+            lon, lat = dx * c + dy * s, -dx * s + dy * c
+            gap = lon - 0.5 * (r[4] + o[4])
+            if 0.0 <= gap < QUEUE_GAP_M and abs(lat) < QUEUE_LATERAL_M:
+                return True
         return False
 
     def _predict_conflicts(self, t_s: float, rows: dict) -> None:

@@ -35,7 +35,7 @@ def test_rsu_out_of_range_and_total_loss_deliver_nothing(tmp_path):
 
 
 def test_thirty_percent_loss_delivers_sixty_to_eighty_percent(tmp_path):
-    s, _ = _run(STALLED, tmp_path, seeds="0:3", overrides=["channel.loss_p=0.3"])
+    s, _ = _run(STALLED, tmp_path, seeds="0:5", overrides=["channel.loss_p=0.3"])
     in_range = s["alerts_delivered"] + s["alerts_lost"]
     assert in_range > 200
     assert 0.6 <= s["alerts_delivered"] / in_range <= 0.8

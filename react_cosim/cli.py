@@ -38,7 +38,16 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
     p.add_argument("scenario", nargs="?" if role == "run" else None, default=str(DEFAULT_SCENARIO) if role == "run" else None,
                    help="scenario YAML file" + (f" (default: {DEFAULT_SCENARIO.relative_to(REPO_ROOT)})" if role == "run" else ""))
     p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded); default: the scenario's")
-    p.add_argument("--planner", default="nominal", choices=["nominal"], help="ego planner backend (default: nominal)")
+    p.add_argument("--planner", default=None, choices=["nominal", "alert_brake", "rule"],
+                   help="ego planner: nominal (no REACT), alert_brake (stop on any valid alert), rule (transparent "
+                        "REACT planner); default: the scenario's (nominal)")
+    p.add_argument("--baseline", default=None, choices=["nominal", "alert_brake", "rule"],
+                   help="also run this planner on the same seeds and report paired metrics (CRR with a 95%% "
+                        "bootstrap interval, travel-time cost)")
+    p.add_argument("--planner-latency-s", type=float, default=None,
+                   help="REACT query latency in sim time (default: the backend's, 0.1 s for rule)")
+    p.add_argument("--dump-bev", default=None, metavar="DIR",
+                   help="write each REACT query's BEV pair (PNG) and prompt text under DIR")
     p.add_argument("--no-incidents", action="store_true", help="run the same traffic without scripted incidents")
     p.add_argument("--out", default=None, help="output folder (default: results/<scenario name>)")
     p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
@@ -50,10 +59,14 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
 
 def _table(summary: dict, out: Path) -> None:
     keys = ["scenario", "planner", "incidents", "seeds", "episodes", "failed_episodes", "ego_collisions", "collision_rate",
-            "collision_rate_ci95", "mean_min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor"]
+            "collision_rate_ci95", "mean_min_clearance_m", "alerts_delivered", "alerts_accepted", "alerts_rejected",
+            "median_alert_lead_time_s", "planner_calls", "framewise_collision_rate", "mean_mcd_m",
+            "baseline_planner", "baseline_collision_rate", "crr", "crr_ci95", "travel_time_cost",
+            "sim_time_s", "wall_time_s", "real_time_factor"]
     width = max(len(k) for k in keys)
     for k in keys:
-        print(f"{k:<{width}}  {summary.get(k)}")
+        if k in summary:
+            print(f"{k:<{width}}  {summary.get(k)}")
     print(f"{'results':<{width}}  {out}/episodes.csv, {out}/summary.json")
 
 
@@ -82,11 +95,16 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         return _fail(f"--out {out}: cannot create folder ({exc.strerror})")
+    if args.planner_latency_s is not None and not 0 <= args.planner_latency_s <= 10:
+        return _fail("--planner-latency-s: expected a value within 0..10 s")
+    kw = dict(incidents=not args.no_incidents, endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
+              gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False), quiet=args.quiet,
+              latency_s=args.planner_latency_s, dump_bev=args.dump_bev)
     try:
-        summary = runner.run(sc, seeds, out, planner=args.planner, incidents=not args.no_incidents,
-                             endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
-                             gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False),
-                             quiet=args.quiet)
+        if args.baseline:
+            summary = runner.run_paired(sc, seeds, out, planner=args.planner or "rule", baseline=args.baseline, **kw)
+        else:
+            summary = runner.run(sc, seeds, out, planner=args.planner, **kw)
     except KeyboardInterrupt:
         print("interrupted; episodes finished so far are in " + str(out / "episodes.csv"), file=sys.stderr)
         return 130

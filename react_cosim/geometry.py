@@ -20,19 +20,18 @@ def front_to_center(x_m: float, y_m: float, yaw_rad: float, length_m: float) -> 
     return x_m - 0.5 * length_m * math.cos(yaw_rad), y_m - 0.5 * length_m * math.sin(yaw_rad)
 
 
+_UNIT_CORNERS = np.array([[0.5, 0.5], [0.5, -0.5], [-0.5, -0.5], [-0.5, 0.5]])  # (forward, left) per unit
+
+
 def box_corners(boxes: np.ndarray) -> np.ndarray:
     """(N, 5) boxes -> (N, 4, 2) corners in order front-left, front-right, rear-right, rear-left."""
     boxes = np.asarray(boxes, dtype=float).reshape(-1, 5)
-    c, s = np.cos(boxes[:, 2]), np.sin(boxes[:, 2])
-    hl, hw = boxes[:, 3] / 2.0, boxes[:, 4] / 2.0
-    fx, fy = c * hl, s * hl          # forward half-vector
-    lx, ly = -s * hw, c * hw         # left half-vector
-    cx, cy = boxes[:, 0], boxes[:, 1]
+    c, s = np.cos(boxes[:, 2:3]), np.sin(boxes[:, 2:3])           # (N, 1)
+    f = _UNIT_CORNERS[None, :, 0] * boxes[:, 3:4]                   # (N, 4) forward offsets
+    l = _UNIT_CORNERS[None, :, 1] * boxes[:, 4:5]                   # (N, 4) left offsets
     out = np.empty((len(boxes), 4, 2))
-    out[:, 0] = np.stack([cx + fx + lx, cy + fy + ly], 1)
-    out[:, 1] = np.stack([cx + fx - lx, cy + fy - ly], 1)
-    out[:, 2] = np.stack([cx - fx - lx, cy - fy - ly], 1)
-    out[:, 3] = np.stack([cx - fx + lx, cy - fy + ly], 1)
+    out[:, :, 0] = boxes[:, 0:1] + f * c - l * s
+    out[:, :, 1] = boxes[:, 1:2] + f * s + l * c
     return out
 
 

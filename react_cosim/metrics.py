@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 
 def summarize(rows: list[dict], *, scenario: str, planner: str, seeds: range, incidents: bool,
               sim_time_s: float, wall_time_s: float) -> dict:
@@ -28,6 +30,7 @@ def summarize(rows: list[dict], *, scenario: str, planner: str, seeds: range, in
         "collision_rate_ci95": [round(x, 4) for x in wilson_interval(len(collided), len(ok))] if ok else None,
         "mean_min_clearance_m": round(sum(clear) / len(clear), 4) if clear else None,
         **v2x_summary(ok),
+        **planner_summary(ok),
         "sim_time_s": round(sim_time_s, 3),
         "wall_time_s": round(wall_time_s, 3),
         "real_time_factor": round(sim_time_s / wall_time_s, 2) if wall_time_s > 0 else None,
@@ -76,3 +79,63 @@ def median(values: list[float]) -> float | None:
     v = sorted(values)
     n = len(v)
     return round(v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2]), 4)
+
+
+def planner_summary(rows: list[dict]) -> dict:
+    """REACT query counts, frame-wise collision rate (paper ``eq:collision3`` over accident-related
+    frames) and mean MCD (m) over ego-episodes."""
+    frames = sum(int(r["accident_frames"]) for r in rows)
+    hits = sum(int(r["framewise_collision_frames"]) for r in rows)
+    mcd = [float(r["mean_mcd_m"]) for r in rows if r["mean_mcd_m"] != ""]
+    calls = sum(int(r["planner_calls"]) for r in rows)
+    walls = [float(r["planner_wall_ms_mean"]) for r in rows if r["planner_wall_ms_mean"] != ""]
+    return {
+        "planner_calls": calls, "deadline_misses": sum(int(r["deadline_misses"]) for r in rows),
+        "planner_wall_ms_mean": round(sum(walls) / len(walls), 4) if walls else None,
+        "framewise_collision_rate": round(hits / frames, 6) if frames else None,
+        "mean_mcd_m": round(sum(mcd) / len(mcd), 4) if mcd else None,
+        "mean_progress_m": round(sum(float(r["progress_m"]) for r in rows) / len(rows), 2) if rows else None,
+    }
+
+
+def crr(c_base: float, c_react: float) -> float | None:
+    """Collision-rate reduction (paper ``eq:crr``); None when the baseline has no collisions."""
+    return None if c_base == 0 else (c_base - c_react) / c_base
+
+
+def paired(react_rows: list[dict], base_rows: list[dict], n_boot: int = 2000, boot_seed: int = 0) -> dict:
+    """Paired comparison on the same seeds and egos: collision rates, CRR with a 95% bootstrap
+    interval (resampling paired ego-episodes), and the travel-time cost of REACT against the
+    baseline: mean over pairs where neither collided of travel-time ratio - 1 (both arrived) or
+    baseline progress / REACT progress - 1 (same episode length)."""
+    key = lambda r: (int(r["seed"]), r["ego_id"])  # noqa: E731
+    base = {key(r): r for r in base_rows if r["status"] == "ok"}
+    pairs = [(r, base[key(r)]) for r in react_rows if r["status"] == "ok" and key(r) in base]
+    if not pairs:
+        return {"paired_episodes": 0}
+    cr = np.array([int(a["collided"]) for a, _ in pairs], dtype=float)
+    cb = np.array([int(b["collided"]) for _, b in pairs], dtype=float)
+    rng = np.random.default_rng(boot_seed)
+    idx = rng.integers(0, len(pairs), size=(n_boot, len(pairs)))
+    bb, br = cb[idx].mean(1), cr[idx].mean(1)
+    boots = np.where(bb > 0, (bb - br) / np.where(bb > 0, bb, 1.0), np.nan)
+    boots = boots[~np.isnan(boots)]
+    costs = []
+    for a, b in pairs:
+        if int(a["collided"]) or int(b["collided"]):
+            continue
+        if a["travel_time_s"] and b["travel_time_s"]:
+            costs.append(float(a["travel_time_s"]) / float(b["travel_time_s"]) - 1.0)
+        elif float(a["progress_m"]) > 0:
+            costs.append(float(b["progress_m"]) / float(a["progress_m"]) - 1.0)
+    value = crr(cb.mean(), cr.mean())
+    return {
+        "paired_episodes": len(pairs),
+        "baseline_collision_rate": round(float(cb.mean()), 6),
+        "collision_rate": round(float(cr.mean()), 6),
+        "crr": round(value, 4) if value is not None else None,
+        "crr_ci95": [round(float(np.percentile(boots, 2.5)), 4), round(float(np.percentile(boots, 97.5)), 4)]
+        if len(boots) else None,
+        "travel_time_cost": round(float(np.mean(costs)), 5) if costs else None,
+        "travel_time_pairs": len(costs),
+    }

@@ -16,7 +16,9 @@ EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status
                    "collision_with", "min_clearance_m", "sim_time_s", "arrived", "travel_time_s",
                    "mean_tracking_error_m", "alerts_sent", "alerts_delivered", "alerts_lost", "alerts_out_of_range",
                    "alerts_accepted", "alerts_rejected", "rejected_by_reason", "first_valid_alert_s", "closest_approach_s",
-                   "alert_lead_time_s", "attack_sent", "attack_delivered", "message"]
+                   "alert_lead_time_s", "attack_sent", "attack_delivered", "progress_m", "planner_calls",
+                   "planner_active_steps", "deadline_misses", "planner_wall_ms_mean", "clipped_plans",
+                   "accident_frames", "framewise_collision_frames", "mean_mcd_m", "message"]
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor"]
 
 
@@ -50,6 +52,12 @@ def episode_rows(result) -> list[dict]:
             "first_valid_alert_s": _fmt(e.v2x.get("first_valid_t_s"), 1),
             "closest_approach_s": _fmt(e.closest_hazard_s, 1), "alert_lead_time_s": _fmt(e.alert_lead_time_s, 1),
             "attack_sent": att.get("sent", 0), "attack_delivered": att.get("delivered", 0),
+            "progress_m": _fmt(e.progress_m, 1), "planner_calls": e.react.get("calls", 0),
+            "planner_active_steps": e.react.get("active_steps", 0), "deadline_misses": e.react.get("deadline_misses", 0),
+            "planner_wall_ms_mean": _fmt(e.react["wall_ms_sum"] / e.react["calls"] if e.react.get("calls") else None),
+            "clipped_plans": e.react.get("clipped", 0), "accident_frames": e.accident_frames,
+            "framewise_collision_frames": e.framewise_collision_frames,
+            "mean_mcd_m": _fmt(e.mcd_sum_m / e.mcd_n if e.mcd_n else None),
             "message": result.message if result.status != "ok" else ("" if e.departed_s is not None else "ego never departed"),
         })
     return rows

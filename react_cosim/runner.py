@@ -83,10 +83,38 @@ class RoleProcesses:
                     p.wait()
 
 
-def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str = "nominal", incidents: bool = True,
+def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str, baseline: str, **kw) -> dict:
+    """Run the baseline planner and then the REACT planner on the same seeds; the baseline's files go
+    to ``out_dir/baseline_<name>/``, the planner's to ``out_dir``, whose summary.json gains the
+    paired comparison (``baseline_planner``, ``baseline_collision_rate``, ``crr``, ``crr_ci95``,
+    ``travel_time_cost``)."""
+    import csv  # noqa: PLC0415
+    import json  # noqa: PLC0415
+
+    base_dir = Path(out_dir) / f"baseline_{baseline}"
+    base = run(scenario, seeds, base_dir, planner=baseline, **kw)
+    summary = run(scenario, seeds, out_dir, planner=planner, **kw)
+    rows = list(csv.DictReader(open(Path(out_dir) / "episodes.csv", encoding="utf-8")))
+    base_rows = list(csv.DictReader(open(base_dir / "episodes.csv", encoding="utf-8")))
+    pair = metrics.paired(rows, base_rows)
+    summary.update({"baseline_planner": baseline, "baseline_collision_rate": pair.get("baseline_collision_rate"),
+                    "crr": pair.get("crr"), "crr_ci95": pair.get("crr_ci95"),
+                    "travel_time_cost": pair.get("travel_time_cost"), "paired_episodes": pair.get("paired_episodes"),
+                    "baseline_summary": f"baseline_{baseline}/summary.json",
+                    "baseline_median_alert_lead_time_s": base.get("median_alert_lead_time_s")})
+    path = Path(out_dir) / "summary.json"
+    path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None = None, incidents: bool = True,
         endpoint: str | None = None, spawn_egos: bool = True, run_id: str = "react", gui: bool = False,
-        in_process: bool = False, quiet: bool = False) -> dict:
-    """Run every seed; write episodes.csv, timing.csv and summary.json under out_dir; return the summary."""
+        in_process: bool = False, quiet: bool = False, latency_s: float | None = None,
+        dump_bev: str | None = None) -> dict:
+    """Run every seed; write episodes.csv, timing.csv and summary.json under out_dir; return the summary.
+
+    ``planner`` overrides the scenario's ego planner (nominal, alert_brake, rule)."""
+    planner_name = planner or (scenario.egos[0].planner.name if scenario.egos else "nominal")
     writer = ResultWriter(out_dir)
     progress = Progress(len(seeds), quiet)
     ego_ids = [e.ego_id for e in scenario.egos]
@@ -112,13 +140,14 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str = "nomi
                 try:
                     link.wait_for_participants(scenario.sim.startup_timeout_s)
                 except RoleFailure as exc:
-                    result = EpisodeResult(scenario.name, seed, planner, incidents, "failed", str(exc), 0.0, 0.0,
+                    result = EpisodeResult(scenario.name, seed, planner_name, incidents, "failed", str(exc), 0.0, 0.0,
                                            egos=[EgoRecord(e) for e in ego_ids])
                     writer.add(result)
                     progress.episode(result)
                     continue
             ep = Episode(scenario, seed, link, incidents=incidents, planner=planner, gui=gui,
-                         progress=progress.step(seed))
+                         progress=progress.step(seed), latency_s=latency_s,
+                         dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None)
             result = ep.run()
             if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
                 link.hello_seen.discard(result.failed_pid)
@@ -134,7 +163,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str = "nomi
             procs.stop()
         if session is not None:
             zsession.close_all(session, link.parts() if isinstance(link, ZenohLink) else [])
-    summary = metrics.summarize(writer.rows, scenario=scenario.name, planner=planner, seeds=seeds,
+    summary = metrics.summarize(writer.rows, scenario=scenario.name, planner=planner_name, seeds=seeds,
                                 incidents=incidents, sim_time_s=writer.sim_s, wall_time_s=writer.wall_s)
     writer.close(summary)
     return summary

@@ -25,7 +25,7 @@ from .seeds import parse_seed_range
 SCHEMA_VERSION = 1
 INCIDENT_TYPES = ("stalled_vehicle", "rear_end", "side_impact", "pileup")
 VTYPES = ("passenger", "van", "truck")
-PLANNERS = ("nominal",)
+PLANNERS = ("nominal", "alert_brake", "rule")
 ATTACK_KINDS = ("forged", "unknown_key", "replayed", "stale", "out_of_area", "malformed")
 
 
@@ -74,6 +74,7 @@ class PlannerSettings:
     max_accel_mps2: float = 2.0
     comfort_decel_mps2: float = 3.0
     horizon_s: float = 3.0
+    latency_s: float | None = None  # REACT backend latency in sim time; None: the backend's default
 
 
 @dataclass(frozen=True)
@@ -562,7 +563,7 @@ def _ego(v: Any, path: str, c: _Ctx) -> Ego | None:
     if "planner" in m:
         pp = _join(path, "planner")
         pm = r.mapping(m["planner"], pp, set(), {"name", "desired_speed_mps", "time_headway_s", "min_gap_m",
-                                                 "max_accel_mps2", "comfort_decel_mps2", "horizon_s"})
+                                                 "max_accel_mps2", "comfort_decel_mps2", "horizon_s", "latency_s"})
         planner = PlannerSettings(
             name=r.string(pm, "name", pp, "nominal", PLANNERS),
             desired_speed_mps=r.num(pm, "desired_speed_mps", pp, None, lo=0, lo_open=True, hi=70),
@@ -570,7 +571,8 @@ def _ego(v: Any, path: str, c: _Ctx) -> Ego | None:
             min_gap_m=r.num(pm, "min_gap_m", pp, 2.5, lo=0.5, hi=20),
             max_accel_mps2=r.num(pm, "max_accel_mps2", pp, 2.0, lo=0.1, hi=6),
             comfort_decel_mps2=r.num(pm, "comfort_decel_mps2", pp, 3.0, lo=0.5, hi=8),
-            horizon_s=r.num(pm, "horizon_s", pp, 3.0, lo=0.5, hi=10))
+            horizon_s=r.num(pm, "horizon_s", pp, 3.0, lo=0.5, hi=10),
+            latency_s=r.num(pm, "latency_s", pp, None, lo=0, hi=10))
     return Ego(ego_id=r.string(m, "id", path, ""), route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0),
                depart_lane=c.lane(m, "depart_lane", path, first), depart_pos_m=c.pos(m, "depart_pos_m", path, first),
                depart_speed_mps=r.num(m, "depart_speed_mps", path, 0.0, lo=0, hi=70), planner=planner)

@@ -36,6 +36,8 @@ TLS_LOOKAHEAD_M = 150.0
 LIMIT_LOOKAHEAD_M = 150.0
 CLEARANCE_RADIUS_M = 60.0
 WRECK_HOLD_S = 1e6
+FRAMEWISE_M = 5.0
+LANE_CHANGE_LOOKAHEAD_S = 1.0
 
 
 class RoleFailure(Exception):
@@ -75,6 +77,12 @@ class EgoRecord:
     v2x: dict = field(default_factory=dict)
     closest_hazard_m: float = math.inf
     closest_hazard_s: float | None = None
+    react: dict = field(default_factory=dict)
+    progress_m: float = 0.0
+    accident_frames: int = 0
+    framewise_collision_frames: int = 0
+    mcd_sum_m: float = 0.0
+    mcd_n: int = 0
 
     @property
     def alert_lead_time_s(self) -> float | None:
@@ -196,7 +204,8 @@ def rsu_episode_message(scenario: Scenario, rsu, seed: int) -> dict:
                          key_seed_hex=rsu_key_seed(scenario, rsu).hex())
 
 
-def episode_message(scenario: Scenario, ego: Ego, seed: int) -> dict:
+def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: str | None = None,
+                    latency_s: float | None = None, dump_dir: str | None = None) -> dict:
     """The ``episode`` message for one ego: planner settings, this seed's driver noise, its route
     (for alert validation), the trusted RSU keys and the validation settings."""
     cond = conditions_mod.get(scenario.conditions)
@@ -204,28 +213,35 @@ def episode_message(scenario: Scenario, ego: Ego, seed: int) -> dict:
     p = ego.planner
     return messages.make("episode", ego_id=ego.ego_id, seed=seed, step_length_s=scenario.step_length_s,
                          sensing_range_m=cond.sensing_range_m,
-                         planner={"name": p.name, "desired_speed_mps": p.desired_speed_mps,
+                         planner={"name": planner or p.name, "desired_speed_mps": p.desired_speed_mps,
                                   "time_headway_s": p.time_headway_s, "min_gap_m": p.min_gap_m,
                                   "max_accel_mps2": p.max_accel_mps2, "comfort_decel_mps2": p.comfort_decel_mps2,
-                                  "horizon_s": p.horizon_s},
+                                  "horizon_s": p.horizon_s,
+                                  "latency_s": latency_s if latency_s is not None else p.latency_s},
                          driver={"reaction_time_s": driver.reaction_time_s,
                                  "brake_limit_mps2": driver.brake_limit_mps2,
                                  "accel_noise_std_mps2": driver.accel_noise_std_mps2},
                          route=route_offsets(scenario, ego.route), trusted_keys=trusted_keys(scenario),
                          v2x={"max_age_s": scenario.v2x.max_age_s, "delta_t_s": scenario.v2x.delta_t_s,
-                              "lookahead_m": scenario.v2x.lookahead_m})
+                              "lookahead_m": scenario.v2x.lookahead_m},
+                         scenario=scenario.name, network=str(scenario.network),
+                         buildings=str(scenario.buildings) if scenario.buildings else None, dump_dir=dump_dir)
 
 
 class Episode:
     """One scenario x seed run. ``run()`` returns an EpisodeResult."""
 
     def __init__(self, scenario: Scenario, seed: int, link: EgoLink, *, incidents: bool = True,
-                 planner: str = "nominal", gui: bool = False, progress=None, buildings: np.ndarray | None = None):
+                 planner: str | None = None, gui: bool = False, progress=None, buildings: np.ndarray | None = None,
+                 latency_s: float | None = None, dump_dir: str | None = None):
         self.sc = scenario
         self.seed = seed
         self.link = link
         self.incidents = incidents
-        self.planner = planner
+        self.planner_override = planner
+        self.planner = planner or (scenario.egos[0].planner.name if scenario.egos else "nominal")
+        self.latency_s = latency_s
+        self.dump_dir = dump_dir
         self.gui = gui
         self.progress = progress
         self.cond = conditions_mod.get(scenario.conditions)
@@ -259,7 +275,8 @@ class Episode:
         for r in sc.rsus:
             self.link.start_episode(("rsu", r.rsu_id), rsu_episode_message(sc, r, self.seed))
         for e in sc.egos:
-            self.link.start_episode(("ego", e.ego_id), episode_message(sc, e, self.seed))
+            self.link.start_episode(("ego", e.ego_id), episode_message(sc, e, self.seed, self.planner_override,
+                                                                       self.latency_s, self.dump_dir))
 
     # ------------------------------------------------------------------ world state
 
@@ -380,13 +397,16 @@ class Episode:
 
     # ------------------------------------------------------------------ plans
 
-    def _drive(self, ego_id: str, plan: list, t_s: float, box: np.ndarray) -> None:
-        """Make SUMO drive the plan: the plan's speed at the next step (lateral: lane keeping)."""
+    def _drive(self, ego_id: str, plan: list, t_s: float, box: np.ndarray, path: list | None = None) -> None:
+        """Make SUMO drive the plan: the plan's speed at the next step; for a REACT-fused plan
+        (``path`` given) also its lateral offset, as a lane change."""
         rec = self.records[ego_id]
         t_next = t_s + self.sc.step_length_s
         wp = np.asarray(plan, dtype=float)
         v_cmd = float(np.interp(t_next, wp[:, 0], wp[:, 3]))
         self.api.vehicle.setSpeed(ego_id, max(0.0, v_cmd))
+        if path is not None:
+            self._lateral(ego_id, wp, t_s, np.asarray(path, dtype=float))
         if rec.plan is not None:
             prev = rec.plan
             if prev[0, 0] - 1e-9 <= t_s <= prev[-1, 0]:
@@ -394,6 +414,25 @@ class Episode:
                 rec.tracking_err_sum_m += float(math.hypot(px - box[0], py - box[1]))
                 rec.tracking_n += 1
         rec.plan = wp
+
+    def _lateral(self, ego_id: str, wp: np.ndarray, t_s: float, path: np.ndarray) -> None:
+        """Follow the plan's lateral offset: request a lane change when the planned position one
+        second ahead lies beyond half a lane width from the ego's path (its lane's centre line)."""
+        veh = self.api.vehicle
+        lane_id = veh.getLaneID(ego_id)
+        if lane_id.startswith(":"):
+            return
+        t_look = min(t_s + LANE_CHANGE_LOOKAHEAD_S, float(wp[-1, 0]))
+        target = np.array([[np.interp(t_look, wp[:, 0], wp[:, 1]), np.interp(t_look, wp[:, 0], wp[:, 2])]])
+        if len(path) < 2:
+            return
+        _, lat = geometry.polyline_project(path, target)
+        width = float(self.api.lane.getWidth(lane_id))
+        if abs(lat[0]) > 0.5 * width:
+            idx = int(veh.getLaneIndex(ego_id)) + (1 if lat[0] > 0 else -1)
+            n_lanes = int(self.api.edge.getLaneNumber(veh.getRoadID(ego_id)))
+            if 0 <= idx < n_lanes:
+                veh.changeLane(ego_id, idx, 2.0)
 
     # ------------------------------------------------------------------ loop
 
@@ -466,8 +505,12 @@ class Episode:
                 self._v2x_step(t_s, replies, index, boxes)
                 for (role, pid), reply in replies.items():
                     if role == "ego":
-                        self.records[pid].v2x = reply["v2x"]
-                        self._drive(pid, reply["waypoints"], t_s, boxes[index[pid]])
+                        rec = self.records[pid]
+                        rec.v2x, rec.react = reply["v2x"], reply["react"]
+                        rec.progress_m = float(outgoing[(role, pid)]["route_pos_m"])
+                        self._frame_metrics(pid, index[pid], reply["waypoints"], t_s, boxes, speeds)
+                        self._drive(pid, reply["waypoints"], t_s, boxes[index[pid]],
+                                    outgoing[(role, pid)]["path"] if rec.react.get("fused_now") else None)
             if sc.sim.stop_when_egos_done and all(self.records[e].done for e in self.ego_ids):
                 break
             api.simulationStep()
@@ -496,6 +539,29 @@ class Episode:
             if sent:
                 self._broadcast(t_s, att.spec.attacker_id, (att.spec.x_m, att.spec.y_m), att.spec.comm_range_m,
                                 [p for _, p in sent], index, boxes)
+
+    def _frame_metrics(self, ego_id: str, i: int, plan: list, t_s: float, boxes: np.ndarray, speeds: np.ndarray) -> None:
+        """In accident-related frames (an incident is active): the paper's frame-wise collision
+        (ego centre within FRAMEWISE_M of another vehicle's centre, ``eq:collision2``) and MCD
+        (``eq:mcd_overall``: minimum over the plan's horizon of the distance from the planned ego
+        centre to every other vehicle, extrapolated at constant velocity)."""
+        if not self.crash.active_hazards():
+            return
+        rec = self.records[ego_id]
+        others = np.arange(len(boxes)) != i
+        if not others.any():
+            return
+        rec.accident_frames += 1
+        d_now = np.hypot(boxes[others, 0] - boxes[i, 0], boxes[others, 1] - boxes[i, 1])
+        rec.framewise_collision_frames += int(d_now.min() < FRAMEWISE_M)
+        near = np.nonzero(others & (np.hypot(boxes[:, 0] - boxes[i, 0], boxes[:, 1] - boxes[i, 1]) < 120.0))[0]
+        if len(near):
+            wp = np.asarray(plan, dtype=float)
+            dtt = (wp[:, 0] - t_s)[:, None]
+            ox = boxes[near, 0][None, :] + speeds[near][None, :] * np.cos(boxes[near, 2])[None, :] * dtt
+            oy = boxes[near, 1][None, :] + speeds[near][None, :] * np.sin(boxes[near, 2])[None, :] * dtt
+            rec.mcd_sum_m += float(np.hypot(ox - wp[:, 1:2], oy - wp[:, 2:3]).min())
+            rec.mcd_n += 1
 
     def _hazard_distance(self, t_s: float, ego_id: str, i: int, index: dict, boxes: np.ndarray) -> None:
         """Track the ego's closest approach (m, s) to the vehicles of triggered incidents."""

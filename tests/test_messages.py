@@ -7,7 +7,7 @@ from react_cosim import keys, messages as m
 
 
 def _plan():
-    return m.make("plan", ego_id="ego0", seed=3, step=7, waypoints=[[0.1, 1.0, 2.0, 3.0], [0.35, 1.5, 2.0, 3.1]], v2x={})
+    return m.make("plan", ego_id="ego0", seed=3, step=7, waypoints=[[0.1, 1.0, 2.0, 3.0], [0.35, 1.5, 2.0, 3.1]], v2x={}, react={})
 
 
 def test_round_trip_is_exact():
@@ -18,7 +18,7 @@ def test_round_trip_is_exact():
 
 @pytest.mark.parametrize("payload", [b"", b"not json", b"[1,2]", b'{"schema":2,"type":"plan"}',
                                      b'{"schema":1,"type":"nope"}', b'{"schema":1,"type":"plan","ego_id":"e"}',
-                                     b'{"schema":1,"type":"plan","ego_id":"e","seed":1,"step":1,"waypoints":[[0,0,0,NaN]],"v2x":{}}',
+                                     b'{"schema":1,"type":"plan","ego_id":"e","seed":1,"step":1,"waypoints":[[0,0,0,NaN]],"v2x":{},"react":{}}',
                                      b'{"schema":1,"type":"plan","ego_id":"e","seed":true,"step":1,"waypoints":[[0,0,0,1]]}',
                                      b'\xff\xfe', b"{" * 100000])
 def test_malformed_rejected(payload):

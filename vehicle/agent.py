@@ -1,35 +1,150 @@
-"""One ego for one episode: alert validation (``v2x``) then the planner. No I/O."""
+"""One ego for one episode: alert validation (``v2x``), the nominal stack, and (for REACT
+planners) data structuring, backend query with simulated latency, and RTF. No I/O except the
+optional ``--dump-bev`` files.
+
+REACT runs only while a valid hazard lies ahead on the route; otherwise the nominal plan is sent
+unchanged. A backend's answer computed from step k takes effect at step k + latency / step
+length (until then the previous answer, or the nominal plan, is driven); a query whose wall time
+exceeds that latency counts as a deadline miss.
+"""
 from __future__ import annotations
+
+import time
+from collections import deque
+from pathlib import Path
 
 import numpy as np
 
 from react_cosim import messages
 
+from . import prompt, react, rtf
 from .planners import make_planner
 from .v2x import AlertValidator, RoutePosition, ValidationSettings
 
+BEV_HISTORY_S = 1.0
+
 
 class EgoAgent:
-    """One ego for one episode: validates the alerts in each sensor message, then plans."""
+    """Validates the alerts in each sensor message, then plans (see module docstring)."""
 
     def __init__(self, episode_msg: dict):
+        self.msg = episode_msg
         self.ego_id = episode_msg["ego_id"]
         self.seed = episode_msg["seed"]
+        self.dt = float(episode_msg["step_length_s"])
         self.planner = make_planner(episode_msg)
+        p = episode_msg["planner"]
+        name = p.get("name", "nominal")
+        self.backend = react.BACKENDS[name]() if name in react.BACKENDS else None
+        latency = p.get("latency_s")
+        self.latency_s = float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
+        self.delay_steps = int(round(self.latency_s / self.dt))
         v = episode_msg["v2x"]
         self.alerts = AlertValidator(episode_msg["trusted_keys"], RoutePosition(episode_msg["route"]),
                                      ValidationSettings(max_age_s=float(v["max_age_s"]), delta_t_s=float(v["delta_t_s"]),
                                                         lookahead_m=float(v["lookahead_m"])))
+        self.history = react.History()
+        self.pending: deque = deque()
+        self.current = None
+        self.stats = {"calls": 0, "active_steps": 0, "deadline_misses": 0, "wall_ms_sum": 0.0, "wall_ms_max": 0.0,
+                      "clipped": 0, "fused_now": False}
+        self.dump_dir = episode_msg.get("dump_dir")
+        self._seen: deque = deque()
+        self._bev_cfg = None
 
     def sensor_reply(self, sensor: dict) -> dict:
         """The ``plan`` message answering one ``sensor`` message."""
         t = float(sensor["t_s"])
         ego = sensor["ego"]
         path = np.asarray(sensor["path"], dtype=float).reshape(-1, 2)
+        route_pos, route_index = float(sensor["route_pos_m"]), int(sensor["route_index"])
         for payload in sensor["alerts"]:
-            self.alerts.ingest(payload, t, (ego["x_m"], ego["y_m"]), float(sensor["route_pos_m"]),
-                               int(sensor["route_index"]), path)
+            self.alerts.ingest(payload, t, (ego["x_m"], ego["y_m"]), route_pos, route_index, path)
         self.alerts.expire(t)
-        wps = self.planner.plan(sensor)
+        self.history.add(t, ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["speed_mps"])
+        if self.dump_dir:
+            self._remember(sensor)
+        nominal = self.planner.plan(sensor)
+        wps = nominal
+        self.stats["fused_now"] = False
+        if self.backend is not None:
+            wps = self._react(sensor, nominal, path, route_pos, route_index)
         return messages.make("plan", ego_id=self.ego_id, seed=self.seed, step=sensor["step"], waypoints=wps,
-                             v2x=self.alerts.stats())
+                             v2x=self.alerts.stats(), react=dict(self.stats))
+
+    def _react(self, sensor, nominal, path, route_pos, route_index):
+        t = float(sensor["t_s"])
+        ego = sensor["ego"]
+        hazards = []
+        for body in self.alerts.hazards.values():
+            ahead = self.alerts.ahead_m(body, route_pos, route_index, path)
+            if ahead is not None:
+                hazards.append((body, ahead))
+        if not hazards:
+            self.pending.clear()
+            self.current = None
+            return nominal
+        self.stats["active_steps"] += 1
+        w0 = time.perf_counter()
+        times = rtf.residual_times(t)
+        pts = rtf.nominal_points(nominal, t, (ego["x_m"], ego["y_m"]), times)
+        ctx = react.build_context(sensor, hazards, self.history, pts, times)
+        nearest = min(hazards, key=lambda h: h[1])
+        drv = self.msg["driver"]
+        st = react.QueryState(speed_mps=float(ego["speed_mps"]), hazard_ahead_m=float(nearest[1]),
+                              half_length_m=0.5 * float(ego["length_m"]), brake_limit_mps2=float(drv["brake_limit_mps2"]),
+                              t_h_s=float(nearest[0]["t_h_s"]))
+        dw = self.backend.residuals(ctx, st)
+        wall_ms = (time.perf_counter() - w0) * 1e3
+        self.stats["calls"] += 1
+        self.stats["wall_ms_sum"] = round(self.stats["wall_ms_sum"] + wall_ms, 3)
+        self.stats["wall_ms_max"] = round(max(self.stats["wall_ms_max"], wall_ms), 3)
+        if self.latency_s > 0 and wall_ms > self.latency_s * 1e3:
+            self.stats["deadline_misses"] += 1
+        step = int(sensor["step"])
+        self.pending.append((step + self.delay_steps, dw))
+        while self.pending and self.pending[0][0] <= step:
+            self.current = self.pending.popleft()[1]
+        if self.dump_dir:
+            self._dump(sensor, ctx, dw)
+        if self.current is None:
+            return nominal
+        lim = rtf.Limits(max_accel_mps2=float(self.msg["planner"]["max_accel_mps2"]),
+                         brake_limit_mps2=float(drv["brake_limit_mps2"]))
+        rows, clipped = rtf.fuse(nominal, self.current, t, (ego["x_m"], ego["y_m"]), float(ego["yaw_rad"]),
+                                 float(ego["speed_mps"]), path, 0.5 * float(ego["length_m"]), lim, self.dt)
+        self.stats["clipped"] += int(clipped)
+        self.stats["fused_now"] = True
+        return rows
+
+    # -------------------------------------------------------------- --dump-bev
+
+    def _remember(self, sensor: dict) -> None:
+        ego = sensor["ego"]
+        box = np.array([ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["length_m"], ego["width_m"]])
+        agents = np.array([r[1:6] for r in sensor["visible"]], dtype=float).reshape(-1, 5)
+        self._seen.append((float(sensor["t_s"]), box, agents))
+        while self._seen and self._seen[0][0] < float(sensor["t_s"]) - BEV_HISTORY_S:
+            self._seen.popleft()
+
+    def _dump(self, sensor: dict, ctx: prompt.Context, dw) -> None:
+        from . import bev  # noqa: PLC0415 - opencv only when dumping
+
+        if self._bev_cfg is None:
+            self._bev_cfg = bev.BevConfig()
+        cfg = self._bev_cfg
+        t = float(sensor["t_s"])
+        past = min(self._seen, key=lambda r: abs(r[0] - (t - cfg.dt_s)))
+        now = self._seen[-1]
+        road = bev.road_raster(self.msg["network"], self.msg.get("buildings"), cfg.m_per_px)
+        pair = bev.render_pair((now[1], now[2]), (past[1], past[2]), cfg, road)
+        out = Path(self.dump_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        stem = f"{self.msg.get('scenario', 'run')}_seed{self.seed}_{self.ego_id}_step{int(sensor['step']):05d}"
+        scale = np.ones((4, 4, 1), dtype=np.uint8)
+        gap = np.full((cfg.size_px * 4, 8, 3), 255, dtype=np.uint8)
+        bev.save_png(out / f"{stem}_bev.png", np.concatenate([np.kron(pair[0], scale), gap, np.kron(pair[1], scale)], 1))
+        answer = prompt.format_residuals(dw) if dw is not None else "dW: keep the nominal plan"
+        (out / f"{stem}_prompt.txt").write_text(
+            prompt.build(ctx, "full", cfg.dt_s, cfg.tick_m) + "\n\n[compact]\n" + prompt.build(ctx, "compact")
+            + f"\n\n[{self.backend.name} answer]\n{answer}\n", encoding="utf-8")

@@ -1,12 +1,16 @@
-"""Planner registry of the vehicle role: name -> factory(episode message) -> object with ``plan``."""
+"""Planner names of the vehicle role. Every planner drives on the nominal AD stack; REACT
+backends (``vehicle.react``: alert_brake, rule) add residual corrections while a valid hazard is
+active."""
 from __future__ import annotations
 
 from .nominal import NominalStack, StackConfig
 
+PLANNERS = ("nominal", "alert_brake", "rule")
 
-def make_planner(episode_msg: dict):
-    """Build the planner named in an ``episode`` message (only ``nominal`` in this release)."""
+
+def make_planner(episode_msg: dict) -> NominalStack:
+    """The nominal stack for an ``episode`` message (raise ValueError for an unknown planner name)."""
     name = episode_msg["planner"].get("name", "nominal")
-    if name == "nominal":
-        return NominalStack(StackConfig.from_episode(episode_msg))
-    raise ValueError(f"unknown planner '{name}'; available: nominal")
+    if name not in PLANNERS:
+        raise ValueError(f"unknown planner '{name}'; available: {', '.join(PLANNERS)}")
+    return NominalStack(StackConfig.from_episode(episode_msg))

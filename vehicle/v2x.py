@@ -110,13 +110,8 @@ class AlertValidator:
             self.terminations += 1
             self.hazards.pop(action, None)
             return "terminated"
-        ev = self.route.of(body["edge"], body["lane_pos_m"], route_index)
-        ahead = None if ev is None else ev - ego_pos
-        if ahead is None and path_xy is not None and len(path_xy) >= 2:
-            s, lat = geometry.polyline_project(path_xy, np.array([[body["event_x_m"], body["event_y_m"]]]))
-            if abs(lat[0]) <= PATH_MATCH_M and s[0] <= geometry.polyline_lengths(path_xy)[-1]:
-                ahead = float(s[0])
-        if ahead is None or not (-self.s.behind_margin_m <= ahead <= self.s.lookahead_m):
+        ahead = self.ahead_m(body, ego_pos, route_index, path_xy)
+        if ahead is None:
             return "not_ahead"
         if abs(body["reference_time_s"] + body["t_h_s"] - t_now) >= self.s.delta_t_s:
             return "outdated"
@@ -125,6 +120,19 @@ class AlertValidator:
         if self.first_valid_t_s is None:
             self.first_valid_t_s = t_now
         return "accepted"
+
+    def ahead_m(self, body: dict, ego_route_pos_m: float, route_index: int, path_xy: np.ndarray | None) -> float | None:
+        """Distance (m) along the route from the ego's front bumper to the event, or None when the
+        event is not on the remaining route within the look-ahead."""
+        ev = self.route.of(body["edge"], body["lane_pos_m"], route_index)
+        ahead = None if ev is None else ev - ego_route_pos_m
+        if ahead is None and path_xy is not None and len(path_xy) >= 2:
+            s, lat = geometry.polyline_project(path_xy, np.array([[body["event_x_m"], body["event_y_m"]]]))
+            if abs(lat[0]) <= PATH_MATCH_M and s[0] <= geometry.polyline_lengths(path_xy)[-1]:
+                ahead = float(s[0])
+        if ahead is None or not (-self.s.behind_margin_m <= ahead <= self.s.lookahead_m):
+            return None
+        return ahead
 
     def expire(self, t_now_s: float) -> None:
         """Drop hazards whose validity ran out."""

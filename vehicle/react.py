@@ -1,0 +1,136 @@
+"""REACT planner backends behind one interface, and the data structuring they share. Pure.
+
+``Backend.residuals(ctx, state)`` returns M ego-frame residuals ``(dx, dy)`` (m) for the nominal
+plan's positions at ``t0 + 0.5 j`` s (see ``rtf``). Backends:
+
+* ``alert_brake``: the naive baseline: on any valid hazard, brake to a stop at ``BRAKE_MPS2``;
+* ``rule``: a transparent REACT planner using only REACT's inputs (the alert's position along the
+  route, the navigation path, the ego's speed): keep the nominal plan while a comfortable stop
+  short of the hazard is still possible, otherwise follow the speed profile that stops
+  ``STOP_MARGIN_M`` before the hazard's upstream end (harder when needed, up to the braking limit).
+
+The backends' output format equals the VLM's, so the same RTF and sim path serve both.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from react_cosim import geometry
+
+from . import prompt
+
+BRAKE_MPS2 = 3.5
+STOP_MARGIN_M = 8.0
+RULE_COMFORT_MPS2 = 2.5
+HISTORY_S = 2.0
+HISTORY_DT_S = 0.5
+WAYPOINT_SPACING_M = 10.0
+N_WAYPOINTS = 8
+
+
+@dataclass
+class QueryState:
+    """What a backend sees besides the prompt context: ego speed (m/s), nearest hazard distance
+    along the path from the front bumper (m), the path (P, 2) and limits."""
+
+    speed_mps: float
+    hazard_ahead_m: float
+    half_length_m: float
+    brake_limit_mps2: float
+    t_h_s: float
+
+
+class History:
+    """Ego states of the last ``HISTORY_S`` seconds: rows ``(t_s, x_m, y_m, yaw_rad, speed_mps)``."""
+
+    def __init__(self) -> None:
+        self.rows: deque = deque()
+
+    def add(self, t_s: float, x: float, y: float, yaw: float, v: float) -> None:
+        self.rows.append((t_s, x, y, yaw, v))
+        while self.rows and self.rows[0][0] < t_s - HISTORY_S - 1e-9:
+            self.rows.popleft()
+
+    def sampled(self, t_s: float) -> list:
+        """Rows at ``HISTORY_DT_S`` spacing ending now (oldest first)."""
+        want = [t_s - k * HISTORY_DT_S for k in range(int(HISTORY_S / HISTORY_DT_S), -1, -1)]
+        rows = list(self.rows)
+        out = []
+        for w in want:
+            best = min(rows, key=lambda r: abs(r[0] - w)) if rows else None
+            if best is not None and abs(best[0] - w) < HISTORY_DT_S / 2 and (not out or out[-1] != best):
+                out.append(best)
+        return out
+
+
+def build_context(sensor: dict, hazards: list, history: History, nominal_pts: np.ndarray, times: np.ndarray) -> prompt.Context:
+    """C_t = {H_val, N_eff, S_ego} in the ego frame (plus the nominal plan points).
+
+    ``hazards``: rows ``(body, ahead_m)`` of valid alerts with their distance along the route."""
+    ego = sensor["ego"]
+    ex, ey, yaw = ego["x_m"], ego["y_m"], ego["yaw_rad"]
+    t0 = float(sensor["t_s"])
+    hz = []
+    for body, ahead in hazards:
+        x, y = prompt.to_ego_frame(body["event_x_m"], body["event_y_m"], ex, ey, yaw)
+        hz.append((body["cause"], x, y, body["reference_time_s"] + body["t_h_s"] - t0, ahead))
+    path = np.asarray(sensor["path"], dtype=float).reshape(-1, 2)
+    wps = []
+    if len(path) >= 2:
+        total = geometry.polyline_lengths(path)[-1]
+        for s in np.arange(WAYPOINT_SPACING_M, min(total, WAYPOINT_SPACING_M * N_WAYPOINTS) + 1e-6, WAYPOINT_SPACING_M):
+            px, py = geometry.polyline_point_at(path, [s])[0]
+            wps.append(prompt.to_ego_frame(px, py, ex, ey, yaw))
+    hist = [(t - t0, *prompt.to_ego_frame(x, y, ex, ey, yaw), v) for t, x, y, _, v in history.sampled(t0)]
+    nom = [(t - t0, *prompt.to_ego_frame(x, y, ex, ey, yaw)) for t, (x, y) in zip(times, nominal_pts)]
+    return prompt.Context(hazards=tuple(hz), waypoints=tuple(wps), history=tuple(hist), nominal=tuple(nom),
+                          speed_mps=float(ego["speed_mps"]), speed_limit_mps=float(ego["speed_limit_mps"]))
+
+
+def _profile_residuals(ctx: prompt.Context, st: QueryState, speeds_fn) -> list[tuple[float, float]]:
+    """Residuals that move each nominal point to the along-path distance of a speed profile."""
+    out = []
+    for (t, nx, ny) in ctx.nominal:
+        d = speeds_fn(t)  # distance travelled by time t (m)
+        # the nominal point's forward coordinate approximates its distance along the path
+        out.append((round(d - nx, 3), 0.0))
+    return out
+
+
+def braking_distance(v: float, a: float, t: float) -> float:
+    """Distance (m) after t seconds braking at a from speed v, stopping at 0."""
+    t_stop = v / a if a > 0 else math.inf
+    tt = min(t, t_stop)
+    return v * tt - 0.5 * a * tt * tt
+
+
+class AlertBrake:
+    name = "alert_brake"
+    latency_s = 0.0
+
+    def residuals(self, ctx: prompt.Context, st: QueryState) -> list[tuple[float, float]]:
+        return _profile_residuals(ctx, st, lambda t: braking_distance(st.speed_mps, BRAKE_MPS2, t))
+
+
+class RulePlanner:
+    name = "rule"
+    latency_s = 0.1
+
+    def residuals(self, ctx: prompt.Context, st: QueryState) -> list[tuple[float, float]] | None:
+        """None when the nominal plan may stay (the hazard is still far enough for a gentle stop)."""
+        room = st.hazard_ahead_m - STOP_MARGIN_M
+        v = st.speed_mps
+        if room > 0 and v * v / (2.0 * room) < RULE_COMFORT_MPS2 * 0.8 and room > v * 2.0:
+            return None
+        if room <= 0.5:
+            decel = st.brake_limit_mps2 if v > 0.1 else 1.0
+        else:
+            decel = min(max(v * v / (2.0 * room), RULE_COMFORT_MPS2 * 0.8), st.brake_limit_mps2)
+        return _profile_residuals(ctx, st, lambda t: min(braking_distance(v, decel, t), max(room, 0.0) + 0.5))
+
+
+BACKENDS = {"alert_brake": AlertBrake, "rule": RulePlanner}

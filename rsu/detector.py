@@ -193,6 +193,8 @@ class Detector:
                     continue  # same lane, or (anti)parallel traffic
                 if self._event_of(a[0]) or self._event_of(b[0]):
                     continue
+                if "y" in (a[11], b[11]) and "r" in (a[11], b[11]):
+                    continue  # phase change: one clears on amber while the other anticipates its green
                 pa, pb = np.array(a[1:3]), np.array(b[1:3])
                 va = a[6] * np.array([math.cos(a[3]), math.sin(a[3])])
                 vb = b[6] * np.array([math.cos(b[3]), math.sin(b[3])])

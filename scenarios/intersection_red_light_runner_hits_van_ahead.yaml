@@ -44,4 +44,4 @@ rsus:
     height_m: 6
     sensing_radius_m: 150
     comm_range_m: 600
-    detection: {conflict_ttc_s: 3.0}
+    detection: {conflict_ttc_s: 2.5}

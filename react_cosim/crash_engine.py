@@ -42,11 +42,13 @@ class CrashEngine:
     """Drives every incident of one episode. Call ``before_step`` then, after stepping,
     ``after_step`` with that step's collisions."""
 
-    def __init__(self, api, scenario: Scenario, rng: np.random.Generator, lane_shape, enabled: bool = True):
+    def __init__(self, api, scenario: Scenario, rng: np.random.Generator, lane_shape, enabled: bool = True,
+                 next_links=None):
         self.api = api
         self.scenario = scenario
         self.rng = rng
         self.lane_shape = lane_shape
+        self.next_links = next_links or (lambda vid, lane: list(self.api.vehicle.getNextLinks(vid))[:3])
         self.enabled = enabled
         self.states = [IncidentState(spec=i) for i in scenario.incidents] if enabled else []
         self.wreck_release_s: dict[str, float] = {}
@@ -212,7 +214,8 @@ class CrashEngine:
     def _path(self, vid: str, ahead_m: float = 150.0) -> np.ndarray:
         """Centre line ahead of a vehicle's front bumper along its next links (60, 2)."""
         veh = self.api.vehicle
-        poly = lanepath.lane_chain(self.lane_shape, veh.getLaneID(vid), veh.getNextLinks(vid)[:3])
+        lane = veh.getLaneID(vid)
+        poly = lanepath.lane_chain(self.lane_shape, lane, self.next_links(vid, lane))
         return lanepath.sample_ahead(poly, veh.getLanePosition(vid), ahead_m, n_points=60)
 
     def _rendezvous(self, st: IncidentState, present: set[str]) -> None:

@@ -271,7 +271,8 @@ class Episode:
         for name, params in VTYPE_PARAMS.items():
             self.dims[name] = (params[0], params[1])
         self.actor_lc = {a.actor_id: a.lane_changes for a in sc.actors}
-        self.crash = CrashEngine(self.api, sc, rng_for(self.seed, "incidents"), self.sim.lane_shape, enabled=self.incidents)
+        self.crash = CrashEngine(self.api, sc, rng_for(self.seed, "incidents"), self.sim.lane_shape, enabled=self.incidents,
+                                 next_links=self.sim.next_links)
         for r in sc.rsus:
             self.link.start_episode(("rsu", r.rsu_id), rsu_episode_message(sc, r, self.seed))
         for e in sc.egos:
@@ -331,7 +332,7 @@ class Episode:
         box = boxes[i]
         lane_id = veh.getLaneID(ego_id)
         lane_pos = veh.getLanePosition(ego_id)
-        links = veh.getNextLinks(ego_id)[:3]  # queried once per step, used for path and limits
+        links = self.sim.next_links(ego_id, lane_id)  # queried once per step, used for path and limits
         rng_m = self.cond.sensing_range_m
         eye = box[:2] + 0.3 * box[3] * np.array([math.cos(box[2]), math.sin(box[2])])
         near = np.nonzero(np.linalg.norm(boxes[:, :2] - eye, axis=1) <= rng_m + 20.0)[0]
@@ -379,7 +380,8 @@ class Episode:
             rows.append([vid, round(float(b[0]), 3), round(float(b[1]), 3), round(float(b[2]), 5), float(b[3]),
                          float(b[4]), round(float(speeds[j]), 3), edge, int(veh.getLaneIndex(vid)), round(float(pos), 3),
                          round(float(tls[0][2]), 3) if tls else None, tls[0][3] if tls else None, lane_id,
-                         nxt[0][6] if nxt else None, nxt[0][5] if nxt else None])
+                         nxt[0][6] if nxt else None, nxt[0][5] if nxt else None,
+                         0.0 if lane_id.startswith(":") else round(self.sim.lane_length(lane_id) - float(pos), 3)])
         cols = [[a, b] for a, b in self.new_pairs if a in inside or b in inside]
         return messages.make("rsu_obs", rsu_id=rsu.rsu_id, seed=self.seed, step=step, t_s=round(t_s, 6),
                              vehicles=rows, collisions=cols)

@@ -63,6 +63,23 @@ class SumoSim:
     def lane_length(self, lane_id: str) -> float:
         return float(self.api.lane.getLength(lane_id))
 
+    @functools.lru_cache(maxsize=4096)
+    def internal_successor(self, lane_id: str) -> tuple:
+        """For a junction-internal lane, its link to the next normal lane (as a getNextLinks row)."""
+        for link in self.api.lane.getLinks(lane_id):
+            return (link[0], link[1], link[2], link[3], "", link[5], link[6], 0.0)
+        return ()
+
+    def next_links(self, vid: str, lane_id: str, n: int = 3) -> list:
+        """The vehicle's next links, starting with the exit of the junction it is in, if any
+        (TraCI's getNextLinks skips it)."""
+        links = list(self.api.vehicle.getNextLinks(vid))
+        if lane_id.startswith(":"):
+            succ = self.internal_successor(lane_id)
+            if succ and (not links or links[0][0] != succ[0]):
+                links.insert(0, succ)
+        return links[:n]
+
     def close(self) -> None:
         if not self._closed:
             self._closed = True
@@ -73,6 +90,7 @@ class SumoSim:
             self.lane_shape.cache_clear()
             self.lane_max_speed.cache_clear()
             self.lane_length.cache_clear()
+            self.internal_successor.cache_clear()
 
 
 INVALID_DOUBLE = -1073741824.0  # libsumo's INVALID_DOUBLE_VALUE

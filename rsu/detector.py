@@ -18,7 +18,8 @@ Rules (DESIGN.md section 4; units in names):
   seeded generator handed in.
 
 Observation rows: ``[id, cx_m, cy_m, yaw_rad, length_m, width_m, speed_mps, edge, lane_index,
-lane_pos_m, tls_dist_m | None, tls_state | None, lane_id, next_dir | None, next_state | None]``;
+lane_pos_m, tls_dist_m | None, tls_state | None, lane_id, next_dir | None, next_state | None,
+junction_dist_m]``;
 ``lane_pos_m`` is the front bumper; ``next_dir`` is SUMO's direction of the vehicle's next link
 (``l`` left, ``s`` straight, ``r`` right: what its turn indicator shows) and ``next_state`` that
 link's state (``g`` = green but must yield).
@@ -212,23 +213,29 @@ class Detector:
                     ev.x_m, ev.y_m = ev.extra["conflict_xy"]
 
     def _left_turn_across_path(self, t_s: float, rows: dict) -> None:
-        """Left-turn-across-path risk (cause 97): a vehicle indicating left on a yield-green link
-        keeps its speed towards the junction while an oncoming straight-through vehicle will arrive
-        within ``LTAP_WINDOW_S`` of it; ``t_h`` is the turner's time to the junction."""
+        """Failure-to-yield risk (cause 97): a vehicle that must yield at the next junction (a left
+        turn on a yield-green link, or a minor-road link ``m`` / stop ``s``) keeps its speed towards
+        it while a vehicle with right of way (``G`` / ``M``) on a crossing or oncoming path will
+        arrive within ``LTAP_WINDOW_S`` of it; ``t_h`` is the yielding vehicle's time to the junction."""
         def eta(r):
-            return r[10] / r[6] if r[10] is not None and r[6] > CONFLICT_MIN_SPEED_MPS else None
+            if len(r) < 16 or r[6] <= CONFLICT_MIN_SPEED_MPS:
+                return None
+            return r[15] / r[6]
 
-        turners = [r for r in rows.values() if len(r) > 14 and r[13] == "l" and r[14] == "g"
-                   and self._accel.get(r[0], 0.0) > -BRAKING_MPS2 and eta(r) is not None]
-        for a in turners:
+        def must_yield(r):
+            return (r[13] == "l" and r[14] == "g") or r[14] in ("m", "s")
+
+        yielding = [r for r in rows.values() if len(r) > 15 and must_yield(r)
+                    and self._accel.get(r[0], 0.0) > -BRAKING_MPS2 and eta(r) is not None]
+        for a in yielding:
             ta = eta(a)
             if ta > self.s.conflict_ttc_s or self._event_of(a[0]):
                 continue
             for b in rows.values():
-                if b[0] == a[0] or len(b) < 15 or b[13] != "s" or b[14] not in ("G", "g") or eta(b) is None:
+                if b[0] == a[0] or len(b) < 16 or b[14] not in ("G", "M") or eta(b) is None:
                     continue
-                if math.cos(a[3] - b[3]) > -0.7 or abs(eta(b) - ta) > LTAP_WINDOW_S:
-                    continue
+                if math.cos(a[3] - b[3]) > 0.7 or abs(eta(b) - ta) > LTAP_WINDOW_S:
+                    continue  # same direction, or not arriving together
                 ev = self._new(denm.CAUSE_COLLISION_RISK, {a[0], b[0]}, t_s)
                 ev.t_h_s = round(ta, 3)
                 self._place(ev, [b])

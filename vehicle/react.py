@@ -96,8 +96,10 @@ def _profile_residuals(ctx: prompt.Context, st: QueryState, speeds_fn) -> list[t
     out = []
     for (t, nx, ny) in ctx.nominal:
         d = speeds_fn(t)  # distance travelled by time t (m)
-        # the nominal point's forward coordinate approximates its distance along the path
-        out.append((round(d - nx, 3), 0.0))
+        # the nominal point's forward coordinate approximates its distance along the path; a stop
+        # profile only ever holds the ego back, so the nominal stack's own limits (a braking leader,
+        # a red light) still apply
+        out.append((round(min(d - nx, 0.0), 3), 0.0))
     return out
 
 

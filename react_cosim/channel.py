@@ -30,6 +30,9 @@ class ChannelSpec:
 
 @dataclass
 class LinkStats:
+    """Per link: ``sent`` = ``out_of_range`` + ``lost`` + ``delivered`` + still in flight or
+    addressed to a receiver that had left (``undelivered``)."""
+
     sent: int = 0
     out_of_range: int = 0
     lost: int = 0
@@ -57,7 +60,7 @@ class Channel:
 
     def transmit(self, t_s: float, sender: str, receiver: str, distance_m: float, range_m: float,
                  payload: bytes) -> bool:
-        """Send one message on a link; True when it will be delivered."""
+        """Send one message on a link; True when it is on its way (in range and not lost)."""
         link = (sender, receiver)
         st = self.stats.setdefault(link, LinkStats())
         st.sent += 1
@@ -77,23 +80,27 @@ class Channel:
             st.lost += 1
             return False
         latency = max(0.0, sp.latency_s + sp.jitter_s * jitter)
-        st.delivered += 1
-        st.latencies_s.append(latency)
         self._n += 1
-        heapq.heappush(self._queue, (t_s + latency, self._n, receiver, payload))
+        heapq.heappush(self._queue, (t_s + latency, self._n, sender, receiver, payload, latency))
         return True
 
-    def due(self, t_s: float) -> dict[str, list[bytes]]:
-        """Messages whose delivery time is <= t_s, by receiver, in delivery order."""
+    def due(self, t_s: float, receivers: set[str] | None = None) -> dict[str, list[bytes]]:
+        """Messages whose delivery time is <= t_s, by receiver, in delivery order. Messages for a
+        receiver not in ``receivers`` (it has left the road) are dropped, not delivered."""
         out: dict[str, list[bytes]] = {}
         while self._queue and self._queue[0][0] <= t_s + 1e-9:
-            _, _, receiver, payload = heapq.heappop(self._queue)
+            _, _, sender, receiver, payload, latency = heapq.heappop(self._queue)
+            if receivers is not None and receiver not in receivers:
+                continue
+            st = self.stats[(sender, receiver)]
+            st.delivered += 1
+            st.latencies_s.append(latency)
             out.setdefault(receiver, []).append(payload)
         return out
 
     def totals(self, senders: set[str] | None = None, receiver: str | None = None) -> dict:
         """Summed stats over links (optionally only from the given senders, to one receiver)."""
-        tot = {"sent": 0, "out_of_range": 0, "lost": 0, "delivered": 0}
+        tot = {"sent": 0, "out_of_range": 0, "lost": 0, "delivered": 0, "undelivered": 0}
         lat = []
         for (snd, rcv), st in self.stats.items():
             if (senders is not None and snd not in senders) or (receiver is not None and rcv != receiver):
@@ -102,6 +109,7 @@ class Channel:
             tot["out_of_range"] += st.out_of_range
             tot["lost"] += st.lost
             tot["delivered"] += st.delivered
+            tot["undelivered"] += st.sent - st.out_of_range - st.lost - st.delivered
             lat.extend(st.latencies_s)
         tot["latency_s_mean"] = round(sum(lat) / len(lat), 6) if lat else None
         return tot

@@ -482,7 +482,7 @@ class Episode:
             ids, boxes, speeds = self._snapshot()
             present = set(ids)
             index = {vid: i for i, vid in enumerate(ids)}
-            delivered = self.channel.due(t_s)
+            delivered = self.channel.due(t_s, {e for e in self.ego_ids if e in present and not self.records[e].done})
             outgoing = {("rsu", r.rsu_id): self._rsu_obs(step, t_s, r, ids, boxes, speeds) for r in sc.rsus}
             for e in self.ego_ids:
                 rec = self.records[e]

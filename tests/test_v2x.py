@@ -122,6 +122,7 @@ def test_channel_loss_range_and_determinism():
         ch = Channel(spec, seed)
         for k in range(2000):
             ch.transmit(k * 0.1, "rsu0", "ego0", dist, 300.0, b"x")
+        ch.due(1e9)
         return ch.totals()
     assert run(ChannelSpec())["delivered"] == 2000
     assert run(ChannelSpec(loss_p=1.0))["delivered"] == 0
@@ -137,6 +138,7 @@ def test_gilbert_elliott_losses_are_bursty():
     ch = Channel(ChannelSpec(loss_model="gilbert_elliott", ge_p_good_to_bad=0.05, ge_p_bad_to_good=0.2,
                              ge_loss_bad=1.0), 0)
     outcome = [ch.transmit(k, "a", "b", 1.0, 10.0, b"x") for k in range(5000)]
+    ch.due(1e9)
     losses = [not o for o in outcome]
     p = sum(losses) / len(losses)
     after_loss = sum(1 for a, b in zip(losses, losses[1:]) if a and b) / max(1, sum(losses[:-1]))
@@ -148,6 +150,10 @@ def test_channel_delivers_in_time_order():
     ch.transmit(1.0, "rsu0", "ego0", 1.0, 10.0, b"a")
     assert ch.due(1.0) == {}
     assert ch.due(1.1) == {"ego0": [b"a"]}
+    ch.transmit(2.0, "rsu0", "ego0", 1.0, 10.0, b"b")
+    assert ch.due(3.0, receivers=set()) == {}                  # the receiver has left: not delivered
+    assert ch.totals() == {"sent": 2, "out_of_range": 0, "lost": 0, "delivered": 1, "undelivered": 1,
+                           "latency_s_mean": 0.05}
 
 
 def _row(vid, x, speed, lane="e1_0", pos=None, tls=(None, None)):

@@ -119,9 +119,9 @@ def test_rtf_lateral_shift_is_rate_limited():
 
 
 def test_rule_and_alert_brake_backends():
-    st = react.QueryState(speed_mps=15.0, hazard_ahead_m=200.0, half_length_m=2.3, brake_limit_mps2=7.0, t_h_s=0.0)
+    st = react.QueryState(speed_mps=15.0, hazard_ahead_m=200.0, brake_limit_mps2=7.0, t_h_s=0.0)
     assert react.RulePlanner().residuals(CTX, st) is None          # far: a gentle stop is still possible
-    near = react.QueryState(speed_mps=15.0, hazard_ahead_m=40.0, half_length_m=2.3, brake_limit_mps2=7.0, t_h_s=0.0)
+    near = react.QueryState(speed_mps=15.0, hazard_ahead_m=40.0, brake_limit_mps2=7.0, t_h_s=0.0)
     dw = react.RulePlanner().residuals(CTX, near)
     # stop within 40 - 8 = 32 m: decel 15^2 / 64 = 3.52 m/s^2; at 1 s: 15 - 1.76 = 13.24 m travelled
     assert dw[1][0] == pytest.approx(15.0 - 0.5 * 3.515625 - 15.0, abs=0.01)

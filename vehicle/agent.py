@@ -92,7 +92,7 @@ class EgoAgent:
         nearest = min(hazards, key=lambda h: h[1])
         drv = self.msg["driver"]
         st = react.QueryState(speed_mps=float(ego["speed_mps"]), hazard_ahead_m=float(nearest[1]),
-                              half_length_m=0.5 * float(ego["length_m"]), brake_limit_mps2=float(drv["brake_limit_mps2"]),
+                              brake_limit_mps2=float(drv["brake_limit_mps2"]),
                               t_h_s=float(nearest[0]["t_h_s"]))
         dw = self.backend.residuals(ctx, st)
         wall_ms = (time.perf_counter() - w0) * 1e3

@@ -34,12 +34,12 @@ N_WAYPOINTS = 8
 
 @dataclass
 class QueryState:
-    """What a backend sees besides the prompt context: ego speed (m/s), nearest hazard distance
-    along the path from the front bumper (m), the path (P, 2) and limits."""
+    """What a backend sees besides the prompt context: ego speed (m/s), the nearest hazard's
+    distance along the route from the front bumper (m) and its time ``t_h_s`` (s, 0 = occurred),
+    and the braking limit (m/s^2)."""
 
     speed_mps: float
     hazard_ahead_m: float
-    half_length_m: float
     brake_limit_mps2: float
     t_h_s: float
 

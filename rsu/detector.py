@@ -223,7 +223,10 @@ class Detector:
             return r[15] / r[6]
 
         def must_yield(r):
-            return (r[13] == "l" and r[14] == "g") or r[14] in ("m", "s")
+            if r[13] == "l" and r[14] == "g":
+                return True
+            # minor road / stop sign: only once it can no longer stop gently before the junction
+            return r[14] in ("m", "s") and r[6] * r[6] / (2.0 * max(r[15], 0.5)) > GENTLE_STOP_MPS2
 
         yielding = [r for r in rows.values() if len(r) > 15 and must_yield(r)
                     and self._accel.get(r[0], 0.0) > -BRAKING_MPS2 and eta(r) is not None]

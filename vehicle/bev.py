@@ -117,28 +117,43 @@ def map_to_bev(ego_xy: tuple[float, float], ego_yaw: float, cfg: BevConfig) -> n
     return to_px @ to_ego
 
 
+def _road_layer(m: np.ndarray, cfg: BevConfig, road: RoadRaster | None) -> np.ndarray:
+    n = cfg.size_px
+    if road is None:
+        return np.zeros((n, n, 3), dtype=np.uint8)
+    lab = cv2.warpAffine(road.labels, (m @ road.to_map())[:2], (n, n), flags=cv2.INTER_NEAREST,
+                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return cv2.merge([cv2.LUT(lab, _LUTS[k]) for k in range(3)])
+
+
+def _draw(base: np.ndarray, ego_box: np.ndarray, agents: np.ndarray, m: np.ndarray, cfg: BevConfig) -> np.ndarray:
+    img = base.copy()
+    agents = np.asarray(agents, dtype=float).reshape(-1, 5)
+    if len(agents):
+        img = _boxes(img, agents, m, AGENT_RGB)
+    img = _boxes(img, np.asarray(ego_box, dtype=float).reshape(1, 5), m, EGO_RGB)
+    img[_axis_mask(cfg)] = AXIS_RGB
+    return img
+
+
 def render(ego_box: np.ndarray, agents: np.ndarray, cfg: BevConfig, road: RoadRaster | None = None,
            anchor_pose: tuple[float, float, float] | None = None) -> np.ndarray:
     """One BEV (H, W, 3) uint8. ``ego_box`` (5,) and ``agents`` (N, 5) are map-frame boxes
     ``[cx, cy, yaw, length, width]``; the image is anchored at ``anchor_pose`` (x, y, yaw), by
     default the ego box's own pose."""
-    n = cfg.size_px
     ax, ay, ayaw = anchor_pose if anchor_pose is not None else (ego_box[0], ego_box[1], ego_box[2])
     m = map_to_bev((ax, ay), ayaw, cfg)
-    if road is not None:
-        lab = cv2.warpAffine(road.labels, (m @ road.to_map())[:2], (n, n), flags=cv2.INTER_NEAREST,
-                             borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        img = cv2.merge([cv2.LUT(lab, _LUTS[k]) for k in range(3)])
-    else:
-        img = np.zeros((n, n, 3), dtype=np.uint8)
-    agents = np.asarray(agents, dtype=float).reshape(-1, 5)
-    if len(agents):
-        img = _boxes(img, agents, m, AGENT_RGB)
-    img = _boxes(img, np.asarray(ego_box, dtype=float).reshape(1, 5), m, EGO_RGB)
-    return axis_overlay(img, cfg)
+    return _draw(_road_layer(m, cfg, road), ego_box, agents, m, cfg)
 
 
 def _boxes(img: np.ndarray, boxes: np.ndarray, m: np.ndarray, rgb) -> np.ndarray:
+    img = np.ascontiguousarray(img)
+    cv2.fillPoly(img, _pixels(boxes, m), rgb)                  # one call for all boxes
+    return img
+
+
+def _pixels(boxes: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """(N, 5) map-frame boxes -> (N, 4, 2) int32 pixel corners under the affine ``m``."""
     # box centres to pixels, then corners in pixel space (the map -> pixel map is a scaled rotation)
     cu = m[0, 0] * boxes[:, 0] + m[0, 1] * boxes[:, 1] + m[0, 2]
     cv = m[1, 0] * boxes[:, 0] + m[1, 1] * boxes[:, 1] + m[1, 2]
@@ -150,29 +165,36 @@ def _boxes(img: np.ndarray, boxes: np.ndarray, m: np.ndarray, rgb) -> np.ndarray
     px[:, 1, 0], px[:, 1, 1] = cu + fu - lu, cv + fv - lv
     px[:, 2, 0], px[:, 2, 1] = cu - fu - lu, cv - fv - lv
     px[:, 3, 0], px[:, 3, 1] = cu - fu + lu, cv - fv + lv
-    img = np.ascontiguousarray(img)
-    cv2.fillPoly(img, np.rint(px).astype(np.int32), rgb)       # one call for all boxes
-    return img
+    return np.rint(px).astype(np.int32)
 
 
-def axis_overlay(img: np.ndarray, cfg: BevConfig) -> np.ndarray:
-    """The paper's ``eq:axis_overlay_compact``: strokes through the ego pixel along both image
-    axes (full width and height) and ticks every ``tick_m`` metres; other pixels unchanged."""
+@functools.lru_cache(maxsize=8)
+def _axis_mask(cfg: BevConfig) -> np.ndarray:
+    """The stroked pixel set Omega of ``eq:axis_overlay_compact`` as an (H, W) bool mask."""
     u0, v0 = cfg.anchor
     n = cfg.size_px
-    out = img.copy()
-    out[v0, :] = AXIS_RGB
-    out[:, u0] = AXIS_RGB
+    mask = np.zeros((n, n), dtype=bool)
+    mask[v0, :] = True
+    mask[:, u0] = True
     k = cfg.tick_m / cfg.m_per_px
     t = cfg.tick_len_px
     for i in range(1, int(n / k) + 1):
         d = int(round(i * k))
         for u in (u0 - d, u0 + d):
             if 0 <= u < n:
-                out[max(0, v0 - t):v0 + t + 1, u] = AXIS_RGB
+                mask[max(0, v0 - t):v0 + t + 1, u] = True
         for v in (v0 - d, v0 + d):
             if 0 <= v < n:
-                out[v, max(0, u0 - t):u0 + t + 1] = AXIS_RGB
+                mask[v, max(0, u0 - t):u0 + t + 1] = True
+    mask.setflags(write=False)
+    return mask
+
+
+def axis_overlay(img: np.ndarray, cfg: BevConfig) -> np.ndarray:
+    """The paper's ``eq:axis_overlay_compact``: strokes through the ego pixel along both image
+    axes (full width and height) and ticks every ``tick_m`` metres; other pixels unchanged."""
+    out = img.copy()
+    out[_axis_mask(cfg)] = AXIS_RGB
     return out
 
 
@@ -180,8 +202,23 @@ def render_pair(now: tuple[np.ndarray, np.ndarray], past: tuple[np.ndarray, np.n
                 road: RoadRaster | None = None) -> np.ndarray:
     """BEV pair (2, H, W, 3) uint8: frame at t and at t - dt, both anchored at the ego pose at t.
     ``now`` and ``past`` are ``(ego_box (5,), agents (N, 5))``."""
-    anchor = (float(now[0][0]), float(now[0][1]), float(now[0][2]))
-    return np.stack([render(now[0], now[1], cfg, road, anchor), render(past[0], past[1], cfg, road, anchor)])
+    m = map_to_bev((float(now[0][0]), float(now[0][1])), float(now[0][2]), cfg)
+    base = _road_layer(m, cfg, road)  # same anchor for both frames: the road layer is shared
+    a_now, a_past = (np.asarray(a, dtype=float).reshape(-1, 5) for a in (now[1], past[1]))
+    boxes = np.concatenate([a_now, a_past, np.asarray(now[0], dtype=float).reshape(1, 5),
+                            np.asarray(past[0], dtype=float).reshape(1, 5)])
+    px = _pixels(boxes, m)                                       # both frames in one pass
+    k = len(a_now)
+    out = np.empty((2,) + base.shape, dtype=np.uint8)
+    mask = _axis_mask(cfg)
+    for f, (agents_px, ego_px) in enumerate(((px[:k], px[-2:-1]), (px[k:-2], px[-1:]))):
+        img = base.copy()
+        if len(agents_px):
+            cv2.fillPoly(img, agents_px, AGENT_RGB)
+        cv2.fillPoly(img, ego_px, EGO_RGB)
+        img[mask] = AXIS_RGB
+        out[f] = img
+    return out
 
 
 def save_png(path: str | Path, img: np.ndarray) -> None:

@@ -5,8 +5,8 @@ Rules (DESIGN.md section 4; units in names):
 * a SUMO-registered collision in the sensing area raises an *accident* event (cause 2) at once;
   later collisions involving the same vehicles join it (pile-up);
 * a vehicle stationary (speed < ``STOP_SPEED_MPS``) for ``stationary_delay_s`` that is not
-  explained by a red/amber stop line (within ``RED_LIGHT_EXPLAINS_M``), by waiting inside a
-  junction, or by queueing behind another road user just ahead (gap < ``QUEUE_GAP_M``, lateral
+  explained by a red/amber stop line or a give-way/stop line (within ``RED_LIGHT_EXPLAINS_M``),
+  by waiting inside a junction, or by queueing behind another road user just ahead (gap < ``QUEUE_GAP_M``, lateral
   offset < ``QUEUE_LATERAL_M``) raises a *stationary vehicle* event (94);
 * an event ends when none of its vehicles has been sensed for ``GONE_S``;
 * optionally (``conflict_ttc_s`` > 0) two moving vehicles on crossing paths whose closest
@@ -171,6 +171,8 @@ class Detector:
             return True
         if str(r[12]).startswith(":"):
             return True
+        if len(r) > 15 and r[14] in ("m", "s", "=", "g") and r[15] < RED_LIGHT_EXPLAINS_M:
+            return True  # waiting at a give-way or stop line
         c, s = math.cos(r[3]), math.sin(r[3])
         for o in rows.values():
             if o[0] == r[0]:

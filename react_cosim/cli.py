@@ -113,26 +113,21 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
     return 0 if summary["failed_episodes"] == 0 else 1
 
 
-def cmd_vehicle(args: argparse.Namespace) -> int:
+def cmd_participant(args: argparse.Namespace) -> int:
+    """One ego (``vehicle``) or RSU (``rsu``) process connected to a sim."""
     from react_cosim import zsession  # noqa: PLC0415
-    from vehicle.process import serve  # noqa: PLC0415
 
     try:
         zsession.check_endpoint(args.connect)
     except ValueError as exc:
         return _fail(str(exc))
-    return serve(args.run_id, args.ego, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s)
-
-
-def cmd_rsu(args: argparse.Namespace) -> int:
-    from react_cosim import zsession  # noqa: PLC0415
-    from rsu.process import serve  # noqa: PLC0415
-
-    try:
-        zsession.check_endpoint(args.connect)
-    except ValueError as exc:
-        return _fail(str(exc))
-    return serve(args.run_id, args.rsu, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s)
+    if args.command == "vehicle":
+        from vehicle.process import serve  # noqa: PLC0415
+        name = args.ego
+    else:
+        from rsu.process import serve  # noqa: PLC0415
+        name = args.rsu
+    return serve(args.run_id, name, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -193,10 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command in ("run", "sim"):
         return cmd_run(args, args.command)
-    if args.command == "vehicle":
-        return cmd_vehicle(args)
-    if args.command == "rsu":
-        return cmd_rsu(args)
+    if args.command in ("vehicle", "rsu"):
+        return cmd_participant(args)
     if args.command == "validate":
         return cmd_validate(args)
     return cmd_list(args)

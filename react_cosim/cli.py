@@ -154,9 +154,9 @@ def cmd_list(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="react-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("run", help="run a scenario over seeds with spawned ego processes",
+    p = sub.add_parser("run", help="run a scenario over seeds with spawned ego and RSU processes",
                        description="Run one episode per seed. Starts the sim here, listening on 127.0.0.1, and one "
-                                   "process per ego (Zenoh peer mode, multicast scouting off).")
+                                   "process per ego and per RSU (Zenoh peer mode, multicast scouting off).")
     _add_run_args(p, "run")
     p.add_argument("--zenoh-endpoint", default=None, help="where the sim listens, tcp/HOST:PORT (default: tcp/127.0.0.1:<free port>)")
     p.add_argument("--gui", action="store_true", help="show the run in sumo-gui (needs a display)")

@@ -37,7 +37,7 @@ LIMIT_LOOKAHEAD_M = 150.0
 CLEARANCE_RADIUS_M = 60.0
 WRECK_HOLD_S = 1e6
 FRAMEWISE_M = 5.0
-LANE_CHANGE_LOOKAHEAD_S = 1.0
+LANE_CHANGE_LOOKAHEAD_S = 2.0
 
 
 class RoleFailure(Exception):
@@ -353,13 +353,23 @@ class Episode:
                "speed_mps": round(float(speeds[i]), 4), "accel_mps2": round(float(veh.getAcceleration(ego_id)), 4),
                "length_m": float(box[3]), "width_m": float(box[4]), "lane_id": lane_id,
                "lane_index": int(veh.getLaneIndex(ego_id)), "lane_pos_m": round(float(lane_pos), 3),
-               "speed_limit_mps": self.sim.lane_max_speed(lane_id)}
+               "speed_limit_mps": self.sim.lane_max_speed(lane_id), **self._lanes_beside(ego_id, lane_id)}
         route_index, route_pos = self._route_pos(ego_id, lane_id, lane_pos)
         return messages.make("sensor", ego_id=ego_id, seed=self.seed, step=step, t_s=round(t_s, 6), ego=ego,
                              path=self._path_ahead(links, lane_id, lane_pos, rng_m + PATH_AHEAD_EXTRA_M),
                              visible=visible, tls=tls, limits=self._limits(links, lane_id, lane_pos),
                              alerts=[a.decode("utf-8", "surrogateescape") for a in alerts],
                              route_index=route_index, route_pos_m=route_pos)
+
+    def _lanes_beside(self, ego_id: str, lane_id: str) -> dict:
+        """Width of the ego's lane and how many lanes of its edge lie left / right of it (0 inside
+        a junction)."""
+        width = float(self.api.lane.getWidth(lane_id))
+        if lane_id.startswith(":"):
+            return {"lane_width_m": width, "lanes_left": 0, "lanes_right": 0}
+        idx = int(self.api.vehicle.getLaneIndex(ego_id))
+        n = int(self.api.edge.getLaneNumber(self.api.vehicle.getRoadID(ego_id)))
+        return {"lane_width_m": width, "lanes_left": n - 1 - idx, "lanes_right": idx}
 
     def _rsu_obs(self, step: int, t_s: float, rsu, ids, boxes, speeds) -> dict:
         """What one RSU senses: road users within its sensing radius and new collisions there."""

@@ -91,9 +91,13 @@ class EgoAgent:
         ctx = react.build_context(sensor, hazards, self.history, pts, times)
         nearest = min(hazards, key=lambda h: h[1])
         drv = self.msg["driver"]
+        width_m = float(ego.get("lane_width_m", 3.2))
+        left, right = int(ego.get("lanes_left", 0)), int(ego.get("lanes_right", 0))
+        lanes = react.lane_view(path, (nearest[0]["event_x_m"], nearest[0]["event_y_m"]), float(nearest[1]),
+                                sensor["visible"], width_m, left, right, float(self.msg["sensing_range_m"]))
         st = react.QueryState(speed_mps=float(ego["speed_mps"]), hazard_ahead_m=float(nearest[1]),
                               brake_limit_mps2=float(drv["brake_limit_mps2"]),
-                              t_h_s=float(nearest[0]["t_h_s"]))
+                              t_h_s=float(nearest[0]["t_h_s"]), lanes=lanes)
         dw = self.backend.residuals(ctx, st)
         wall_ms = (time.perf_counter() - w0) * 1e3
         self.stats["calls"] += 1
@@ -110,7 +114,8 @@ class EgoAgent:
         if self.current is None:
             return nominal
         lim = rtf.Limits(max_accel_mps2=float(self.msg["planner"]["max_accel_mps2"]),
-                         brake_limit_mps2=float(drv["brake_limit_mps2"]))
+                         brake_limit_mps2=float(drv["brake_limit_mps2"]),
+                         max_lateral_m=(width_m if right > 0 else 0.0, width_m if left > 0 else 0.0))
         rows, clipped = rtf.fuse(nominal, self.current, t, (ego["x_m"], ego["y_m"]), float(ego["yaw_rad"]),
                                  float(ego["speed_mps"]), path, 0.5 * float(ego["length_m"]), lim, self.dt)
         self.stats["clipped"] += int(clipped)

@@ -5,9 +5,14 @@ plan's positions at ``t0 + 0.5 j`` s (see ``rtf``). Backends:
 
 * ``alert_brake``: the naive baseline: on any valid hazard, brake to a stop at ``BRAKE_MPS2``;
 * ``rule``: a transparent REACT planner using only REACT's inputs (the alert's position along the
-  route, the navigation path, the ego's speed): keep the nominal plan while a comfortable stop
-  short of the hazard is still possible, otherwise follow the speed profile that stops
-  ``STOP_MARGIN_M`` before the hazard's upstream end (harder when needed, up to the braking limit).
+  route and beside the path, the navigation path, the ego's speed, the lanes beside the ego and the
+  road users its sensors show). If the hazard blocks the ego's lane and an adjacent lane is free of
+  visible road users up to past the hazard, shift into it (lateral residuals of one lane width);
+  once the hazard is beside the ego's lane and its surroundings are in sensor range and clear,
+  hand back to the nominal plan (which then returns to the route). Otherwise keep the nominal
+  plan while a comfortable stop short of the hazard is still possible, and follow the speed
+  profile that stops ``STOP_MARGIN_M`` before the hazard's upstream end once it is not (harder
+  when needed, up to the braking limit).
 
 The backends' output format equals the VLM's, so the same RTF and sim path serve both.
 """
@@ -30,6 +35,9 @@ HISTORY_S = 2.0
 HISTORY_DT_S = 0.5
 WAYPOINT_SPACING_M = 10.0
 N_WAYPOINTS = 8
+SHIFT_BEHIND_M = 30.0      # the adjacent lane must be free from this far behind the front bumper
+SHIFT_PAST_HAZARD_M = 20.0  # ... to this far past the hazard
+PASS_STOPPED_MPS = 2.0      # a visible road user slower than this near the hazard blocks a pass
 
 
 @dataclass
@@ -42,6 +50,25 @@ class QueryState:
     hazard_ahead_m: float
     brake_limit_mps2: float
     t_h_s: float
+    lanes: "LaneView | None" = None
+
+
+@dataclass
+class LaneView:
+    """The ego's lane situation for a lane-shift decision (all from its own sensors and map).
+
+    ``hazard_lateral_m``: signed offset (m, left +) of the hazard from the ego's path (its lane's
+    centre line ahead), None when the hazard lies beyond the known path. ``lanes_left`` /
+    ``lanes_right``: lanes of the ego's edge beside its own. ``road_users``: (N, 4) rows ``(s_m,
+    lateral_m, speed_mps, length_m)`` of the visible road users projected on the path (s from the
+    front bumper)."""
+
+    lane_width_m: float
+    lanes_left: int
+    lanes_right: int
+    sensing_range_m: float
+    hazard_lateral_m: float | None
+    road_users: np.ndarray
 
 
 class History:
@@ -118,12 +145,73 @@ class AlertBrake:
         return _profile_residuals(ctx, st, lambda t: braking_distance(st.speed_mps, BRAKE_MPS2, t))
 
 
+def lane_view(path: np.ndarray, hazard_xy: tuple[float, float], hazard_ahead_m: float, visible: list,
+              lane_width_m: float, lanes_left: int, lanes_right: int, sensing_range_m: float) -> LaneView:
+    """Project the hazard and the visible road users (sensor rows ``[id, cx, cy, yaw, L, W, v]``)
+    on the ego's path (P, 2)."""
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    lat_h = None
+    users = np.zeros((0, 4))
+    if len(path) >= 2:
+        if hazard_ahead_m <= geometry.polyline_lengths(path)[-1]:
+            lat_h = float(geometry.polyline_project(path, np.array([hazard_xy]))[1][0])
+        if visible:
+            arr = np.asarray([r[1:7] for r in visible], dtype=float)
+            s, lat = geometry.polyline_project(path, arr[:, :2])
+            users = np.stack([s, lat, arr[:, 5], arr[:, 3]], 1)
+    return LaneView(lane_width_m, lanes_left, lanes_right, sensing_range_m, lat_h, users)
+
+
+def _band_users(lv: LaneView, centre_m: float, s_from_m: float, s_to_m: float) -> np.ndarray:
+    """Road users whose centre lies in the lane band around lateral ``centre_m`` between s bounds."""
+    u = lv.road_users
+    inside = (np.abs(u[:, 1] - centre_m) < 0.75 * lv.lane_width_m) & (u[:, 0] + 0.5 * u[:, 3] > s_from_m) \
+        & (u[:, 0] - 0.5 * u[:, 3] < s_to_m)
+    return u[inside]
+
+
+def shift_side(lv: LaneView, hazard_ahead_m: float) -> int:
+    """+1 (left) or -1 (right) when the hazard blocks the ego's lane and that adjacent lane shows
+    no road user from ``SHIFT_BEHIND_M`` behind to ``SHIFT_PAST_HAZARD_M`` past the hazard; else 0."""
+    if lv.hazard_lateral_m is None or abs(lv.hazard_lateral_m) > 0.5 * lv.lane_width_m:
+        return 0
+    for side, n in ((1, lv.lanes_left), (-1, lv.lanes_right)):
+        if n > 0 and not len(_band_users(lv, side * lv.lane_width_m, -SHIFT_BEHIND_M, hazard_ahead_m + SHIFT_PAST_HAZARD_M)):
+            return side
+    return 0
+
+
+def clear_to_pass(lv: LaneView, hazard_ahead_m: float) -> bool:
+    """The hazard lies beside the ego's lane, its surroundings are within sensor range, and no
+    slow or stopped road user is seen in the ego's lane up to past it."""
+    if lv.hazard_lateral_m is None or abs(lv.hazard_lateral_m) < 0.5 * lv.lane_width_m:
+        return False
+    if hazard_ahead_m + SHIFT_PAST_HAZARD_M > lv.sensing_range_m:
+        return False
+    near = _band_users(lv, 0.0, 0.0, hazard_ahead_m + SHIFT_PAST_HAZARD_M)
+    return not bool((near[:, 2] < PASS_STOPPED_MPS).any()) if len(near) else True
+
+
 class RulePlanner:
     name = "rule"
     latency_s = 0.1
 
     def residuals(self, ctx: prompt.Context, st: QueryState) -> list[tuple[float, float]] | None:
-        """None when the nominal plan may stay (the hazard is still far enough for a gentle stop)."""
+        """None when the nominal plan may stay: the hazard is still far enough for a gentle stop,
+        or it lies beside the ego's lane and the sensors show the way past it clear."""
+        lv = st.lanes
+        if lv is not None and clear_to_pass(lv, st.hazard_ahead_m):
+            return None
+        side = shift_side(lv, st.hazard_ahead_m) if lv is not None else 0
+        lon = self._stop_short(ctx, st)
+        if side == 0:
+            return lon
+        dy = side * lv.lane_width_m
+        if lon is None:
+            return [(0.0, round(dy, 3)) for _ in ctx.nominal]
+        return [(dx, round(dy, 3)) for dx, _ in lon]
+
+    def _stop_short(self, ctx: prompt.Context, st: QueryState) -> list[tuple[float, float]] | None:
         room = st.hazard_ahead_m - STOP_MARGIN_M
         v = st.speed_mps
         if room > 0 and v * v / (2.0 * room) < RULE_COMFORT_MPS2 * 0.8 and room > v * 2.0:

@@ -7,6 +7,9 @@ Commands:
   rsu       one roadside-unit process: connects to a sim with --connect
   validate  check scenario files strictly (exit 2 on any problem)
   list      list the packaged scenarios
+  dataset   record a chain-of-thought training set from the closed loop
+  train     train a SmolVLM-architecture planner model on such a set
+  eval-model  offline metrics of a model (minADE, minFDE, mIOU, VPQ, latency)
 """
 from __future__ import annotations
 
@@ -14,6 +17,8 @@ import argparse
 import os
 import sys
 from pathlib import Path
+
+from . import cli_ml
 
 EXIT_USAGE = 2
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -38,10 +43,10 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
     p.add_argument("scenario", nargs="?" if role == "run" else None, default=str(DEFAULT_SCENARIO) if role == "run" else None,
                    help="scenario YAML file" + (f" (default: {DEFAULT_SCENARIO.relative_to(REPO_ROOT)})" if role == "run" else ""))
     p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded); default: the scenario's")
-    p.add_argument("--planner", default=None, choices=["nominal", "alert_brake", "rule"],
+    p.add_argument("--planner", default=None, choices=["nominal", "alert_brake", "rule", "vlm"],
                    help="ego planner: nominal (no REACT), alert_brake (stop on any valid alert), rule (transparent "
-                        "REACT planner); default: the scenario's (nominal)")
-    p.add_argument("--baseline", default=None, choices=["nominal", "alert_brake", "rule"],
+                        "REACT planner), vlm (the vision-language model); default: the scenario's (nominal)")
+    p.add_argument("--baseline", default=None, choices=["nominal", "alert_brake", "rule", "vlm"],
                    help="also run this planner on the same seeds and report paired metrics (CRR with a 95%% "
                         "bootstrap interval, travel-time cost)")
     p.add_argument("--planner-latency-s", type=float, default=None,
@@ -55,6 +60,7 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a scenario field before validation, e.g. --set rsus.0.comm_range_m=50 "
                         "or --set channel.loss_p=0.3 (repeatable)")
+    cli_ml.add_vlm_run_args(p)
 
 
 def _table(summary: dict, out: Path) -> None:
@@ -97,9 +103,14 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
         return _fail(f"--out {out}: cannot create folder ({exc.strerror})")
     if args.planner_latency_s is not None and not 0 <= args.planner_latency_s <= 10:
         return _fail("--planner-latency-s: expected a value within 0..10 s")
+    vlm = cli_ml.vlm_overrides(args)
+    if "vlm" in (args.planner, args.baseline) or any(e.planner.name == "vlm" for e in sc.egos):
+        err = cli_ml.check_vlm({**(sc.egos[0].planner.vlm if sc.egos else {}), **vlm})
+        if err:
+            return _fail(err)
     kw = dict(incidents=not args.no_incidents, endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
               gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False), quiet=args.quiet,
-              latency_s=args.planner_latency_s, dump_bev=args.dump_bev)
+              latency_s=args.planner_latency_s, dump_bev=args.dump_bev, vlm=vlm)
     try:
         if args.baseline:
             summary = runner.run_paired(sc, seeds, out, planner=args.planner or "rule", baseline=args.baseline, **kw)
@@ -181,6 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="validate scenario files", description="Strictly validate scenario files.")
     p.add_argument("scenarios", nargs="+", help="scenario YAML files")
     sub.add_parser("list", help="list packaged scenarios")
+    cli_ml.add_parsers(sub)
     return ap
 
 
@@ -192,6 +204,12 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_participant(args)
     if args.command == "validate":
         return cmd_validate(args)
+    if args.command == "dataset":
+        return cli_ml.cmd_dataset(args, _load)
+    if args.command == "train":
+        return cli_ml.cmd_train(args)
+    if args.command == "eval-model":
+        return cli_ml.cmd_eval(args)
     return cmd_list(args)
 
 

@@ -5,9 +5,11 @@ import math
 
 import numpy as np
 
+from .results import percentile
+
 
 def summarize(rows: list[dict], *, scenario: str, planner: str, seeds: range, incidents: bool,
-              sim_time_s: float, wall_time_s: float) -> dict:
+              sim_time_s: float, wall_time_s: float, planner_wall_ms: list[float] | None = None) -> dict:
     """summary.json content. Collision rate = ego-episodes that collided / ego-episodes that ran.
 
     Failed episodes (an ego process died or stopped answering) are counted apart and excluded
@@ -31,6 +33,7 @@ def summarize(rows: list[dict], *, scenario: str, planner: str, seeds: range, in
         "mean_min_clearance_m": round(sum(clear) / len(clear), 4) if clear else None,
         **v2x_summary(ok),
         **planner_summary(ok),
+        **latency_summary(planner_wall_ms or []),
         "sim_time_s": round(sim_time_s, 3),
         "wall_time_s": round(wall_time_s, 3),
         "real_time_factor": round(sim_time_s / wall_time_s, 2) if wall_time_s > 0 else None,
@@ -81,6 +84,14 @@ def median(values: list[float]) -> float | None:
     return round(v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2]), 4)
 
 
+def latency_summary(walls_ms: list[float]) -> dict:
+    """Wall time per REACT query (ms): mean, p50, p95 (None without queries)."""
+    def r(v):
+        return round(v, 4) if v is not None else None
+    return {"planner_wall_ms_mean": r(sum(walls_ms) / len(walls_ms)) if walls_ms else None,
+            "planner_latency_ms_p50": r(percentile(walls_ms, 50)), "planner_latency_ms_p95": r(percentile(walls_ms, 95))}
+
+
 def planner_summary(rows: list[dict]) -> dict:
     """REACT query counts, frame-wise collision rate (paper ``eq:collision3`` over accident-related
     frames) and mean MCD (m) over ego-episodes."""
@@ -88,10 +99,9 @@ def planner_summary(rows: list[dict]) -> dict:
     hits = sum(int(r["framewise_collision_frames"]) for r in rows)
     mcd = [float(r["mean_mcd_m"]) for r in rows if r["mean_mcd_m"] != ""]
     calls = sum(int(r["planner_calls"]) for r in rows)
-    walls = [float(r["planner_wall_ms_mean"]) for r in rows if r["planner_wall_ms_mean"] != ""]
     return {
         "planner_calls": calls, "deadline_misses": sum(int(r["deadline_misses"]) for r in rows),
-        "planner_wall_ms_mean": round(sum(walls) / len(walls), 4) if walls else None,
+        "format_failures": sum(int(r.get("format_failures") or 0) for r in rows),
         "framewise_collision_rate": round(hits / frames, 6) if frames else None,
         "mean_mcd_m": round(sum(mcd) / len(mcd), 4) if mcd else None,
         "mean_progress_m": round(sum(float(r["progress_m"]) for r in rows) / len(rows), 2) if rows else None,
@@ -139,3 +149,65 @@ def paired(react_rows: list[dict], base_rows: list[dict], n_boot: int = 2000, bo
         "travel_time_cost": round(float(np.mean(costs)), 5) if costs else None,
         "travel_time_pairs": len(costs),
     }
+
+
+# ---------------------------------------------------------------- offline trajectory metrics
+
+def ade(pred: list, ref: list, n: int | None = None) -> float:
+    """Average displacement error (m) over the first ``n`` points (all when None) of two (M, 2)
+    trajectories (or residual lists: residuals on the same nominal plan differ as positions do)."""
+    p, r = np.asarray(pred, dtype=float)[:n], np.asarray(ref, dtype=float)[:n]
+    return float(np.linalg.norm(p - r, axis=1).mean())
+
+
+def fde(pred: list, ref: list) -> float:
+    """Final displacement error (m) at the last point."""
+    p, r = np.asarray(pred, dtype=float), np.asarray(ref, dtype=float)
+    return float(np.linalg.norm(p[-1] - r[-1]))
+
+
+def footprint_masks(points_xy: np.ndarray, length_m: float, width_m: float, yaw_rad: np.ndarray, grid_m: float = 0.25,
+                    extent_m: float = 80.0) -> np.ndarray:
+    """Occupancy of the ego's footprint at each of K positions (K, 2) (box centres, ego frame,
+    heading ``yaw_rad`` (K,)) on a ``grid_m`` grid covering x in [-extent/4, extent], y in
+    [-extent/2, extent/2]: bool (K, H, W)."""
+    xs = np.arange(-extent_m / 4, extent_m, grid_m) + grid_m / 2
+    ys = np.arange(-extent_m / 2, extent_m / 2, grid_m) + grid_m / 2
+    gx, gy = np.meshgrid(xs, ys, indexing="xy")
+    out = np.zeros((len(points_xy), len(ys), len(xs)), dtype=bool)
+    for k, ((cx, cy), yaw) in enumerate(zip(points_xy, yaw_rad)):
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = gx - cx, gy - cy
+        lon, lat = dx * c + dy * s, -dx * s + dy * c
+        out[k] = (np.abs(lon) <= length_m / 2) & (np.abs(lat) <= width_m / 2)
+    return out
+
+
+def footprint_iou(pred_xy: np.ndarray, ref_xy: np.ndarray, length_m: float = 4.6, width_m: float = 1.8) -> tuple[list, float]:
+    """Per-time-step IoU of predicted vs reference ego footprints and the tube IoU over the whole
+    horizon (sum of intersections / sum of unions). Headings follow each trajectory's direction."""
+    pred_xy, ref_xy = np.asarray(pred_xy, dtype=float), np.asarray(ref_xy, dtype=float)
+    mp = footprint_masks(pred_xy, length_m, width_m, _headings(pred_xy))
+    mr = footprint_masks(ref_xy, length_m, width_m, _headings(ref_xy))
+    inter = (mp & mr).reshape(len(mp), -1).sum(1)
+    union = (mp | mr).reshape(len(mp), -1).sum(1)
+    per = [float(i / u) if u else 1.0 for i, u in zip(inter, union)]
+    return per, float(inter.sum() / union.sum()) if union.sum() else 1.0
+
+
+def _headings(xy: np.ndarray) -> np.ndarray:
+    prev = np.vstack([[0.0, 0.0], xy[:-1]])
+    d = xy - prev
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    yaw[np.hypot(d[:, 0], d[:, 1]) < 0.05] = 0.0  # standing still: keep the ego's heading
+    return yaw
+
+
+def vpq(tube_ious: list[float], threshold: float = 0.5) -> float:
+    """Video panoptic quality (x100) of one ego instance per sample: a sample whose tube IoU
+    exceeds ``threshold`` is a true positive contributing its IoU; otherwise it is a false
+    positive and a false negative. VPQ = sum(TP IoU) / (TP + FP/2 + FN/2)."""
+    tp = [u for u in tube_ious if u > threshold]
+    miss = len(tube_ious) - len(tp)
+    denom = len(tp) + 0.5 * miss + 0.5 * miss
+    return 100.0 * sum(tp) / denom if denom else 0.0

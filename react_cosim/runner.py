@@ -110,10 +110,11 @@ def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str,
 def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None = None, incidents: bool = True,
         endpoint: str | None = None, spawn_egos: bool = True, run_id: str = "react", gui: bool = False,
         in_process: bool = False, quiet: bool = False, latency_s: float | None = None,
-        dump_bev: str | None = None) -> dict:
+        dump_bev: str | None = None, vlm: dict | None = None, record: dict | None = None) -> dict:
     """Run every seed; write episodes.csv, timing.csv and summary.json under out_dir; return the summary.
 
-    ``planner`` overrides the scenario's ego planner (nominal, alert_brake, rule)."""
+    ``planner`` overrides the scenario's ego planner (nominal, alert_brake, rule, vlm); ``vlm``
+    overrides its VLM options; ``record`` makes the egos write training samples (see dataset)."""
     planner_name = planner or (scenario.egos[0].planner.name if scenario.egos else "nominal")
     writer = ResultWriter(out_dir)
     progress = Progress(len(seeds), quiet)
@@ -147,7 +148,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
                     continue
             ep = Episode(scenario, seed, link, incidents=incidents, planner=planner, gui=gui,
                          progress=progress.step(seed), latency_s=latency_s,
-                         dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None)
+                         dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None, vlm=vlm, record=record)
             result = ep.run()
             if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
                 link.hello_seen.discard(result.failed_pid)
@@ -164,6 +165,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
         if session is not None:
             zsession.close_all(session, link.parts() if isinstance(link, ZenohLink) else [])
     summary = metrics.summarize(writer.rows, scenario=scenario.name, planner=planner_name, seeds=seeds,
-                                incidents=incidents, sim_time_s=writer.sim_s, wall_time_s=writer.wall_s)
+                                incidents=incidents, sim_time_s=writer.sim_s, wall_time_s=writer.wall_s,
+                                planner_wall_ms=writer.planner_wall_ms)
     writer.close(summary)
     return summary

@@ -25,7 +25,7 @@ from .seeds import parse_seed_range
 SCHEMA_VERSION = 1
 INCIDENT_TYPES = ("stalled_vehicle", "rear_end", "side_impact", "pileup")
 VTYPES = ("passenger", "van", "truck")
-PLANNERS = ("nominal", "alert_brake", "rule")
+PLANNERS = ("nominal", "alert_brake", "rule", "vlm")
 ATTACK_KINDS = ("forged", "unknown_key", "replayed", "stale", "out_of_area", "malformed")
 
 
@@ -75,6 +75,7 @@ class PlannerSettings:
     comfort_decel_mps2: float = 3.0
     horizon_s: float = 3.0
     latency_s: float | None = None  # REACT backend latency in sim time; None: the backend's default
+    vlm: dict = field(default_factory=dict)  # VLM backend options (model, dtype, attn, prompt, ...)
 
 
 @dataclass(frozen=True)
@@ -551,6 +552,24 @@ def _actor(v: Any, path: str, c: _Ctx) -> Actor | None:
                  lane_changes=r.boolean(m, "lane_changes", path, True))
 
 
+VLM_DTYPES = ("fp32", "bf16", "int8")
+
+
+def _vlm_options(v: Any, path: str, r: "_Reader") -> dict:
+    """``planner.vlm``: options of the VLM backend (see vehicle.vlm.model.VlmOptions)."""
+    m = r.mapping(v, path, set(), {"model", "dtype", "attn", "prompt", "max_new_tokens", "max_reason_tokens", "device"})
+    out = {"model": r.string(m, "model", path, ""), "dtype": r.string(m, "dtype", path, "fp32", VLM_DTYPES),
+           "attn": r.string(m, "attn", path, "sdpa", ("sdpa", "eager")),
+           "prompt": r.string(m, "prompt", path, "compact", ("full", "compact")),
+           "device": r.string(m, "device", path, "cpu")}
+    for key, default, lo, hi in (("max_new_tokens", 96, 8, 1024), ("max_reason_tokens", 12, 0, 256)):
+        val = r.num(m, key, path, default, lo=lo, hi=hi)
+        if val is not None and val != int(val):
+            r.err(_join(path, key), f"expected an integer, got {val}")
+        out[key] = int(val) if val is not None else default
+    return {k: v for k, v in out.items() if v is not None}
+
+
 def _ego(v: Any, path: str, c: _Ctx) -> Ego | None:
     r = c.r
     m = r.mapping(v, path, {"id", "route", "depart_s"},
@@ -563,7 +582,8 @@ def _ego(v: Any, path: str, c: _Ctx) -> Ego | None:
     if "planner" in m:
         pp = _join(path, "planner")
         pm = r.mapping(m["planner"], pp, set(), {"name", "desired_speed_mps", "time_headway_s", "min_gap_m",
-                                                 "max_accel_mps2", "comfort_decel_mps2", "horizon_s", "latency_s"})
+                                                 "max_accel_mps2", "comfort_decel_mps2", "horizon_s", "latency_s",
+                                                 "vlm"})
         planner = PlannerSettings(
             name=r.string(pm, "name", pp, "nominal", PLANNERS),
             desired_speed_mps=r.num(pm, "desired_speed_mps", pp, None, lo=0, lo_open=True, hi=70),
@@ -572,7 +592,8 @@ def _ego(v: Any, path: str, c: _Ctx) -> Ego | None:
             max_accel_mps2=r.num(pm, "max_accel_mps2", pp, 2.0, lo=0.1, hi=6),
             comfort_decel_mps2=r.num(pm, "comfort_decel_mps2", pp, 3.0, lo=0.5, hi=8),
             horizon_s=r.num(pm, "horizon_s", pp, 3.0, lo=0.5, hi=10),
-            latency_s=r.num(pm, "latency_s", pp, None, lo=0, hi=10))
+            latency_s=r.num(pm, "latency_s", pp, None, lo=0, hi=10),
+            vlm=_vlm_options(pm.get("vlm"), _join(pp, "vlm"), r) if "vlm" in pm else {})
     return Ego(ego_id=r.string(m, "id", path, ""), route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0),
                depart_lane=c.lane(m, "depart_lane", path, first), depart_pos_m=c.pos(m, "depart_pos_m", path, first),
                depart_speed_mps=r.num(m, "depart_speed_mps", path, 0.0, lo=0, hi=70), planner=planner)

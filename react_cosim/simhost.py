@@ -78,6 +78,7 @@ class EgoRecord:
     closest_hazard_m: float = math.inf
     closest_hazard_s: float | None = None
     react: dict = field(default_factory=dict)
+    wall_ms: list = field(default_factory=list)  # wall time of each REACT query (ms; not deterministic)
     progress_m: float = 0.0
     accident_frames: int = 0
     framewise_collision_frames: int = 0
@@ -205,9 +206,12 @@ def rsu_episode_message(scenario: Scenario, rsu, seed: int) -> dict:
 
 
 def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: str | None = None,
-                    latency_s: float | None = None, dump_dir: str | None = None) -> dict:
+                    latency_s: float | None = None, dump_dir: str | None = None, vlm: dict | None = None,
+                    record: dict | None = None) -> dict:
     """The ``episode`` message for one ego: planner settings, this seed's driver noise, its route
-    (for alert validation), the trusted RSU keys and the validation settings."""
+    (for alert validation), the trusted RSU keys and the validation settings. ``vlm`` overrides the
+    scenario's ``planner.vlm`` options; ``record`` (``{"dir", "every_steps"}``) makes the ego write
+    its REACT queries as training samples (``react-cosim dataset``)."""
     cond = conditions_mod.get(scenario.conditions)
     driver = cond.sample_driver(rng_for(seed, f"driver:{ego.ego_id}"))
     p = ego.planner
@@ -217,7 +221,8 @@ def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: str | None
                                   "time_headway_s": p.time_headway_s, "min_gap_m": p.min_gap_m,
                                   "max_accel_mps2": p.max_accel_mps2, "comfort_decel_mps2": p.comfort_decel_mps2,
                                   "horizon_s": p.horizon_s,
-                                  "latency_s": latency_s if latency_s is not None else p.latency_s},
+                                  "latency_s": latency_s if latency_s is not None else p.latency_s,
+                                  "vlm": {**p.vlm, **(vlm or {})}, "record": record},
                          driver={"reaction_time_s": driver.reaction_time_s,
                                  "brake_limit_mps2": driver.brake_limit_mps2,
                                  "accel_noise_std_mps2": driver.accel_noise_std_mps2},
@@ -233,8 +238,11 @@ class Episode:
 
     def __init__(self, scenario: Scenario, seed: int, link: EgoLink, *, incidents: bool = True,
                  planner: str | None = None, gui: bool = False, progress=None, buildings: np.ndarray | None = None,
-                 latency_s: float | None = None, dump_dir: str | None = None):
+                 latency_s: float | None = None, dump_dir: str | None = None, vlm: dict | None = None,
+                 record: dict | None = None):
         self.sc = scenario
+        self.vlm = vlm
+        self.record = record
         self.seed = seed
         self.link = link
         self.incidents = incidents
@@ -277,7 +285,8 @@ class Episode:
             self.link.start_episode(("rsu", r.rsu_id), rsu_episode_message(sc, r, self.seed))
         for e in sc.egos:
             self.link.start_episode(("ego", e.ego_id), episode_message(sc, e, self.seed, self.planner_override,
-                                                                       self.latency_s, self.dump_dir))
+                                                                       self.latency_s, self.dump_dir, self.vlm,
+                                                                       self.record))
 
     # ------------------------------------------------------------------ world state
 
@@ -519,6 +528,7 @@ class Episode:
                     if role == "ego":
                         rec = self.records[pid]
                         rec.v2x, rec.react = reply["v2x"], reply["react"]
+                        rec.wall_ms.extend(float(w) for w in rec.react.get("wall_ms_new", ()))
                         rec.progress_m = float(outgoing[(role, pid)]["route_pos_m"])
                         self._frame_metrics(pid, index[pid], reply["waypoints"], t_s, boxes, speeds)
                         self._drive(pid, reply["waypoints"], t_s, boxes[index[pid]],

@@ -130,6 +130,34 @@ def test_rule_and_alert_brake_backends():
     assert all(dx <= 0 for dx, _ in dw + ab)
 
 
+def _lanes(users, lat_h=0.0, left=1, right=1, rng=60.0):
+    return react.LaneView(lane_width_m=3.2, lanes_left=left, lanes_right=right, sensing_range_m=rng,
+                          hazard_lateral_m=lat_h, road_users=np.asarray(users, dtype=float).reshape(-1, 4))
+
+
+def test_rule_shifts_into_a_free_adjacent_lane_then_passes():
+    planner = react.RulePlanner()
+    near = dict(speed_mps=15.0, hazard_ahead_m=40.0, brake_limit_mps2=7.0, t_h_s=0.0)
+    # hazard in the ego's lane; a car beside on the left (s = 10 m, lateral 3.2 m): shift right
+    lv = _lanes([(10.0, 3.2, 15.0, 4.6), (40.0, 0.0, 0.0, 4.6)])
+    dw = planner.residuals(CTX, react.QueryState(**near, lanes=lv))
+    assert all(dy == pytest.approx(-3.2) for _, dy in dw) and dw[1][0] < 0  # right, still ready to stop
+    assert planner.reason == "right free shift stop"
+    # both adjacent lanes taken: no shift, stop short
+    lv = _lanes([(10.0, 3.2, 15.0, 4.6), (-20.0, -3.2, 15.0, 4.6)])
+    dw = planner.residuals(CTX, react.QueryState(**near, lanes=lv))
+    assert all(dy == 0.0 for _, dy in dw) and planner.reason == "in reach stop"
+    # no lane on either side: stop short
+    dw = planner.residuals(CTX, react.QueryState(**near, lanes=_lanes([], left=0, right=0)))
+    assert all(dy == 0.0 for _, dy in dw)
+    # after the shift the hazard is beside (left), in sensor range, and the ego's lane is clear: pass
+    assert planner.residuals(CTX, react.QueryState(**near, lanes=_lanes([(40.0, 3.2, 0.0, 4.6)], lat_h=3.2, left=1, right=0))) is None
+    assert planner.reason == "beside lane clear keep"
+    # ... but not with a stopped car in the ego's lane, nor beyond sensor range, nor two lanes off
+    for lv in (_lanes([(30.0, 0.1, 0.0, 4.6)], lat_h=3.2), _lanes([], lat_h=3.2, rng=50.0), _lanes([], lat_h=9.6)):
+        assert planner.residuals(CTX, react.QueryState(**near, lanes=lv)) is not None
+
+
 def test_crr_and_paired_bootstrap():
     assert metrics.crr(0.5, 0.1) == pytest.approx(0.8)
     assert metrics.crr(0.0, 0.0) is None

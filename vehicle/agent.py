@@ -35,7 +35,7 @@ class EgoAgent:
         self.planner = make_planner(episode_msg)
         p = episode_msg["planner"]
         name = p.get("name", "nominal")
-        self.backend = react.BACKENDS[name]() if name in react.BACKENDS else None
+        self.backend = self._make_backend(name, p)
         latency = p.get("latency_s")
         self.latency_s = float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
         self.delay_steps = int(round(self.latency_s / self.dt))
@@ -47,10 +47,23 @@ class EgoAgent:
         self.pending: deque = deque()
         self.current = None
         self.stats = {"calls": 0, "active_steps": 0, "deadline_misses": 0, "wall_ms_sum": 0.0, "wall_ms_max": 0.0,
-                      "clipped": 0, "fused_now": False}
+                      "clipped": 0, "fused_now": False, "format_failures": 0, "wall_ms_new": []}
         self.dump_dir = episode_msg.get("dump_dir")
+        self.recorder = None
+        if p.get("record") and self.backend is not None:
+            from .recorder import Recorder  # noqa: PLC0415
+            self.recorder = Recorder(episode_msg, p["record"])
+        self.needs_bev = bool(self.dump_dir or self.recorder or getattr(self.backend, "needs_bev", False))
         self._seen: deque = deque()
         self._bev_cfg = None
+        self._road = None
+
+    @staticmethod
+    def _make_backend(name: str, p: dict):
+        if name == "vlm":
+            from .vlm.backend import VlmPlanner  # noqa: PLC0415 - torch only for the VLM planner
+            return VlmPlanner(p.get("vlm") or {}, rtf.M_RESIDUALS)
+        return react.BACKENDS[name]() if name in react.BACKENDS else None
 
     def sensor_reply(self, sensor: dict) -> dict:
         """The ``plan`` message answering one ``sensor`` message."""
@@ -62,11 +75,12 @@ class EgoAgent:
             self.alerts.ingest(payload, t, (ego["x_m"], ego["y_m"]), route_pos, route_index, path)
         self.alerts.expire(t)
         self.history.add(t, ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["speed_mps"])
-        if self.dump_dir:
+        if self.needs_bev:
             self._remember(sensor)
         nominal = self.planner.plan(sensor)
         wps = nominal
         self.stats["fused_now"] = False
+        self.stats["wall_ms_new"] = []
         if self.backend is not None:
             wps = self._react(sensor, nominal, path, route_pos, route_index)
         return messages.make("plan", ego_id=self.ego_id, seed=self.seed, step=sensor["step"], waypoints=wps,
@@ -98,8 +112,12 @@ class EgoAgent:
         st = react.QueryState(speed_mps=float(ego["speed_mps"]), hazard_ahead_m=float(nearest[1]),
                               brake_limit_mps2=float(drv["brake_limit_mps2"]),
                               t_h_s=float(nearest[0]["t_h_s"]), lanes=lanes)
+        pair = self._bev_pair(sensor) if self.needs_bev else None
+        st.bev_pair = pair
         dw = self.backend.residuals(ctx, st)
         wall_ms = (time.perf_counter() - w0) * 1e3
+        self.stats["format_failures"] = int(getattr(self.backend, "format_failures", 0))
+        self.stats["wall_ms_new"] = [round(wall_ms, 3)]
         self.stats["calls"] += 1
         self.stats["wall_ms_sum"] = round(self.stats["wall_ms_sum"] + wall_ms, 3)
         self.stats["wall_ms_max"] = round(max(self.stats["wall_ms_max"], wall_ms), 3)
@@ -110,7 +128,9 @@ class EgoAgent:
         while self.pending and self.pending[0][0] <= step:
             self.current = self.pending.popleft()[1]
         if self.dump_dir:
-            self._dump(sensor, ctx, dw)
+            self._dump(sensor, ctx, pair, dw)
+        if self.recorder is not None:
+            self.recorder.add(sensor, ctx, pair, self.backend, dw)
         if self.current is None:
             return nominal
         lim = rtf.Limits(max_accel_mps2=float(self.msg["planner"]["max_accel_mps2"]),
@@ -132,17 +152,23 @@ class EgoAgent:
         while self._seen and self._seen[0][0] < float(sensor["t_s"]) - BEV_HISTORY_S:
             self._seen.popleft()
 
-    def _dump(self, sensor: dict, ctx: prompt.Context, dw) -> None:
-        from . import bev  # noqa: PLC0415 - opencv only when dumping
+    def _bev_pair(self, sensor: dict) -> np.ndarray:
+        """(2, S, S, 3) uint8: the BEV now and ``dt_s`` ago (the nearest remembered frame)."""
+        from . import bev  # noqa: PLC0415 - opencv only when a BEV is needed
 
         if self._bev_cfg is None:
             self._bev_cfg = bev.BevConfig()
+            self._road = bev.road_raster(self.msg["network"], self.msg.get("buildings"), self._bev_cfg.m_per_px)
         cfg = self._bev_cfg
         t = float(sensor["t_s"])
         past = min(self._seen, key=lambda r: abs(r[0] - (t - cfg.dt_s)))
         now = self._seen[-1]
-        road = bev.road_raster(self.msg["network"], self.msg.get("buildings"), cfg.m_per_px)
-        pair = bev.render_pair((now[1], now[2]), (past[1], past[2]), cfg, road)
+        return bev.render_pair((now[1], now[2]), (past[1], past[2]), cfg, self._road)
+
+    def _dump(self, sensor: dict, ctx: prompt.Context, pair: np.ndarray, dw) -> None:
+        from . import bev  # noqa: PLC0415
+
+        cfg = self._bev_cfg
         out = Path(self.dump_dir)
         out.mkdir(parents=True, exist_ok=True)
         stem = f"{self.msg.get('scenario', 'run')}_seed{self.seed}_{self.ego_id}_step{int(sensor['step']):05d}"

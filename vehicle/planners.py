@@ -1,11 +1,11 @@
 """Planner names of the vehicle role. Every planner drives on the nominal AD stack; REACT
-backends (``vehicle.react``: alert_brake, rule) add residual corrections while a valid hazard is
+backends (``vehicle.react``: alert_brake, rule; ``vehicle.vlm``: vlm) add residual corrections while a valid hazard is
 active."""
 from __future__ import annotations
 
 from .nominal import NominalStack, StackConfig
 
-PLANNERS = ("nominal", "alert_brake", "rule")
+PLANNERS = ("nominal", "alert_brake", "rule", "vlm")
 
 
 def make_planner(episode_msg: dict) -> NominalStack:

@@ -26,7 +26,8 @@ class Context:
 
     hazards: rows ``(cause, x_m, y_m, t_rel_s, along_path_m)``; waypoints: N_eff rows ``(x_m, y_m)``;
     history: S_ego rows ``(t_rel_s, x_m, y_m, speed_mps)``; nominal: the nominal plan at the residual
-    times, rows ``(t_rel_s, x_m, y_m)``."""
+    times, rows ``(t_rel_s, x_m, y_m)``; lanes_left / lanes_right: lanes of the ego's road beside its
+    own (from the map)."""
 
     hazards: tuple
     waypoints: tuple
@@ -34,6 +35,8 @@ class Context:
     nominal: tuple
     speed_mps: float
     speed_limit_mps: float
+    lanes_left: int = 0
+    lanes_right: int = 0
 
 
 def to_ego_frame(x: float, y: float, ego_x: float, ego_y: float, ego_yaw: float) -> tuple[float, float]:
@@ -67,7 +70,8 @@ def build(ctx: Context, variant: str = "full", dt_s: float = 0.5, tick_m: float 
         lines.append("Navigation waypoints: " + " ".join(f"({_f(x, 1)},{_f(y, 1)})" for x, y in ctx.waypoints))
         lines.append("Ego history (t, x, y, v): " + " ".join(f"({_f(t, 1)},{_f(x, 1)},{_f(y, 1)},{_f(v, 1)})"
                                                              for t, x, y, v in ctx.history))
-        lines.append(f"Ego speed {_f(ctx.speed_mps, 1)} m/s, limit {_f(ctx.speed_limit_mps, 1)} m/s.")
+        lines.append(f"Ego speed {_f(ctx.speed_mps, 1)} m/s, limit {_f(ctx.speed_limit_mps, 1)} m/s; "
+                     f"lanes beside the ego: {ctx.lanes_left} left, {ctx.lanes_right} right.")
         lines.append("Nominal plan (t, x, y): " + " ".join(f"({_f(t, 1)},{_f(x, 1)},{_f(y, 1)})" for t, x, y in ctx.nominal))
         lines.append(f"Answer: one short reasoning line, then 'dW:' and {m} residuals (dx,dy) in metres, one per "
                      "nominal waypoint.")
@@ -79,6 +83,7 @@ def build(ctx: Context, variant: str = "full", dt_s: float = 0.5, tick_m: float 
         hist = " ".join(f"{_f(t, 0)},{_f(x, 0)},{_f(y, 0)},{_f(v, 0)}" for t, x, y, v in ctx.history[::2])
         nom = " ".join(f"{_f(x, 0)},{_f(y, 0)}" for _, x, y in ctx.nominal)
         return (f"Ego frame x fwd y left m. H:{hz}. N:{wp}. S:{hist}. v{_f(ctx.speed_mps, 0)}/{_f(ctx.speed_limit_mps, 0)}. "
+                f"L{ctx.lanes_left}R{ctx.lanes_right}. "
                 f"W:{nom}. Out dW:{m}x(dx,dy)")
     raise ValueError(f"unknown prompt variant '{variant}'; expected full or compact")
 

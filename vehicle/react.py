@@ -51,6 +51,7 @@ class QueryState:
     brake_limit_mps2: float
     t_h_s: float
     lanes: "LaneView | None" = None
+    bev_pair: np.ndarray | None = None  # (2, S, S, 3) uint8, now and dt ago (for backends that read it)
 
 
 @dataclass
@@ -115,7 +116,8 @@ def build_context(sensor: dict, hazards: list, history: History, nominal_pts: np
     hist = [(t - t0, *prompt.to_ego_frame(x, y, ex, ey, yaw), v) for t, x, y, _, v in history.sampled(t0)]
     nom = [(t - t0, *prompt.to_ego_frame(x, y, ex, ey, yaw)) for t, (x, y) in zip(times, nominal_pts)]
     return prompt.Context(hazards=tuple(hz), waypoints=tuple(wps), history=tuple(hist), nominal=tuple(nom),
-                          speed_mps=float(ego["speed_mps"]), speed_limit_mps=float(ego["speed_limit_mps"]))
+                          speed_mps=float(ego["speed_mps"]), speed_limit_mps=float(ego["speed_limit_mps"]),
+                          lanes_left=int(ego.get("lanes_left", 0)), lanes_right=int(ego.get("lanes_right", 0)))
 
 
 def _profile_residuals(ctx: prompt.Context, st: QueryState, speeds_fn) -> list[tuple[float, float]]:
@@ -140,6 +142,7 @@ def braking_distance(v: float, a: float, t: float) -> float:
 class AlertBrake:
     name = "alert_brake"
     latency_s = 0.0
+    reason = "alert brake"
 
     def residuals(self, ctx: prompt.Context, st: QueryState) -> list[tuple[float, float]]:
         return _profile_residuals(ctx, st, lambda t: braking_distance(st.speed_mps, BRAKE_MPS2, t))
@@ -182,9 +185,13 @@ def shift_side(lv: LaneView, hazard_ahead_m: float) -> int:
 
 
 def clear_to_pass(lv: LaneView, hazard_ahead_m: float) -> bool:
-    """The hazard lies beside the ego's lane, its surroundings are within sensor range, and no
-    slow or stopped road user is seen in the ego's lane up to past it."""
-    if lv.hazard_lateral_m is None or abs(lv.hazard_lateral_m) < 0.5 * lv.lane_width_m:
+    """The hazard lies in the lane beside the ego's (one that exists on that side), its
+    surroundings are within sensor range, and no slow or stopped road user is seen in the ego's
+    lane up to past it. A hazard on the route but further off the path is not trusted to be beside."""
+    lat = lv.hazard_lateral_m
+    if lat is None or not 0.5 * lv.lane_width_m <= abs(lat) <= 1.5 * lv.lane_width_m:
+        return False
+    if (lv.lanes_left if lat > 0 else lv.lanes_right) < 1:
         return False
     if hazard_ahead_m + SHIFT_PAST_HAZARD_M > lv.sensing_range_m:
         return False
@@ -196,17 +203,24 @@ class RulePlanner:
     name = "rule"
     latency_s = 0.1
 
+    def __init__(self) -> None:
+        self.reason = ""  # a short chain-of-thought line for the last answer (training traces)
+
     def residuals(self, ctx: prompt.Context, st: QueryState) -> list[tuple[float, float]] | None:
         """None when the nominal plan may stay: the hazard is still far enough for a gentle stop,
         or it lies beside the ego's lane and the sensors show the way past it clear."""
         lv = st.lanes
         if lv is not None and clear_to_pass(lv, st.hazard_ahead_m):
+            self.reason = "beside lane clear keep"
             return None
         side = shift_side(lv, st.hazard_ahead_m) if lv is not None else 0
         lon = self._stop_short(ctx, st)
+        word = "stop" if lon is not None else "keep"
         if side == 0:
+            self.reason = f"in reach {word}" if lon is not None else "far keep"
             return lon
         dy = side * lv.lane_width_m
+        self.reason = f"{'left' if side > 0 else 'right'} free shift {word}"
         if lon is None:
             return [(0.0, round(dy, 3)) for _ in ctx.nominal]
         return [(dx, round(dy, 3)) for dx, _ in lon]

@@ -1,0 +1,73 @@
+"""The whole learning path on a micro model: dataset from the closed loop, a few training steps,
+save, reload through the Auto classes, constrained generation, strict parsing; and the VLM planner
+in the closed loop with the shipped model."""
+import json
+import os
+import time
+
+import pytest
+
+from conftest import ROOT, run_cli
+
+pytest.importorskip("torch")
+pytest.importorskip("transformers")
+
+SCEN = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
+
+
+def test_micro_model_learning_path(tmp_path):
+    from react_cosim import dataset
+    from react_cosim.scenario import load
+    from vehicle import prompt
+    from vehicle.vlm import chat, model as vm
+    from vehicle.vlm.train import TrainConfig, load_pairs, train
+    from transformers import AutoModelForImageTextToText
+
+    t0 = time.perf_counter()
+    data = tmp_path / "data"
+    man = dataset.build([load(SCEN)], range(0, 2), data, every_steps=4, val_every=2, quiet=True)
+    assert man["samples"]["train"] > 5 and man["samples"]["val"] > 5
+    assert json.loads((data / "dataset.json").read_text())["val_seeds"] == [0]
+    train_ids = {json.loads(ln)["seed"] for ln in (data / "train.jsonl").read_text().splitlines()}
+    assert train_ids == {1}  # split by seed
+
+    out = tmp_path / "model"
+    res = train(data, out, TrainConfig(preset="micro", steps=6, batch_size=4, eval_every=3, eval_samples=4, save_every=3,
+                                       warmup_steps=2, threads=1), quiet=True)
+    assert res["steps"] == 6 and (out / "model.safetensors").is_file() and (out / "checkpoint" / "state.pt").is_file()
+    log = [json.loads(ln) for ln in (out / "train_log.jsonl").read_text().splitlines()]
+    assert [e["step"] for e in log] == [3, 6] and all(e["val_minADE_1s_m"] is not None for e in log)
+
+    model = AutoModelForImageTextToText.from_pretrained(str(out))
+    assert model.config.model_type == "smolvlm"
+    runner = vm.VlmRunner.load(out, vm.VlmOptions(model=str(out)))
+    samples = dataset.load_samples(data, "val")[:3]
+    for rec, pair in zip(samples, load_pairs(data, samples)):
+        text, n_tokens, ms = runner.generate(rec["prompt_compact"], pair)
+        pairs = prompt.parse_residuals(text.replace(chat.EOU, ""), 6)
+        assert len(pairs) == 6 and n_tokens > 6 and ms > 0
+    # resuming continues from the checkpoint to the new step count
+    res2 = train(data, out, TrainConfig(preset="micro", steps=8, batch_size=4, eval_every=100, eval_samples=4,
+                                        save_every=100, warmup_steps=2, threads=1), resume=True, quiet=True)
+    assert res2["steps"] == 8
+    assert time.perf_counter() - t0 < 60
+
+
+def test_vlm_planner_closed_loop_with_the_shipped_model(tmp_path):
+    from vehicle.vlm.paths import shipped_model_dir
+
+    if not (shipped_model_dir() / "model.safetensors").is_file():
+        pytest.fail("the shipped react-tiny model is missing from the package")
+    env = dict(os.environ, HF_HUB_OFFLINE="1")
+    proc = run_cli("run", SCEN, "--seeds", "0:1", "--planner", "vlm", "--out", tmp_path, "--quiet", env=env, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["planner"] == "vlm" and summary["planner_calls"] > 10
+    assert summary["format_failures"] == 0 and summary["planner_latency_ms_p50"] > 0
+
+
+def test_vlm_planner_clear_error_for_a_missing_or_hub_model(tmp_path):
+    for name, expect in (("HuggingFaceTB/SmolVLM2-500M-Video-Instruct", "offline"), (str(tmp_path / "x"), "does not exist")):
+        proc = run_cli("run", SCEN, "--seeds", "0:1", "--planner", "vlm", "--vlm-model", name, "--out", tmp_path / "o",
+                       "--quiet", timeout=60)
+        assert proc.returncode == 2 and expect in proc.stderr and "Traceback" not in proc.stderr

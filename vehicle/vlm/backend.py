@@ -1,0 +1,37 @@
+"""``--planner vlm``: the REACT backend that asks a SmolVLM-architecture model for the residuals.
+
+The only vehicle module that imports torch / transformers (through ``model``). Per query: the
+aligned prompt (``vehicle.prompt``, variant from the options) and the BEV pair (2, S, S, 3) go to
+the model; its grammar-constrained answer is parsed strictly; an unusable answer falls back to the
+nominal plan (``None``) and is counted in ``format_failures``.
+"""
+from __future__ import annotations
+
+from vehicle import prompt
+
+from . import model as vm
+
+
+class VlmPlanner:
+    name = "vlm"
+    latency_s = 0.1  # sim-time latency by default: the shipped model's p50 on 2 CPU cores, rounded up to a step
+    needs_bev = True
+
+    def __init__(self, options: dict, m_residuals: int):
+        self.opts = vm.VlmOptions(**{k: v for k, v in (options or {}).items() if k in vm.VlmOptions.__dataclass_fields__})
+        self.m = m_residuals
+        self.runner = vm.get_runner(self.opts, m_residuals)
+        self.format_failures = 0
+        self.reason = ""
+        self.last_text = ""
+        self.last_tokens = 0
+
+    def residuals(self, ctx: prompt.Context, st) -> list[tuple[float, float]] | None:
+        text, n_tokens, _ = self.runner.generate(prompt.build(ctx, self.opts.prompt), st.bev_pair)
+        self.last_text, self.last_tokens = text, n_tokens
+        self.reason = text.split("\n", 1)[0] if "\n" in text else ""
+        try:
+            return prompt.parse_residuals(text.replace(vm.chat.EOU, ""), self.m)
+        except prompt.ResidualFormatError:
+            self.format_failures += 1
+            return None

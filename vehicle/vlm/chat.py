@@ -1,0 +1,49 @@
+"""Chat text for a SmolVLM-architecture model, with image tokens expanded as the SmolVLM
+processor does for an unsplit image, and the training target (chain-of-thought + answer). Pure.
+
+Template (SmolVLM2's)::
+
+    <|im_start|>User:{IMG now}{IMG past}{prompt}<end_of_utterance>\\nAssistant:{reasoning}\\n{answer}<end_of_utterance>
+
+with ``IMG = <fake_token_around_image><global-img>`` + ``<image>`` x image_seq_len +
+``<fake_token_around_image>``; ``image_seq_len = (image_size / patch_size)^2 / scale_factor^2``.
+"""
+from __future__ import annotations
+
+BOS = "<|im_start|>"
+EOU = "<end_of_utterance>"
+IMAGE = "<image>"
+FAKE = "<fake_token_around_image>"
+GLOBAL_IMG = "<global-img>"
+SPECIAL_TOKENS = (BOS, EOU, IMAGE, FAKE, GLOBAL_IMG, "<pad>", "<unk>")
+N_IMAGES = 2  # the BEV pair: now, then dt ago
+
+
+def image_seq_len(image_size_px: int, patch_size_px: int, scale_factor: int) -> int:
+    return int((image_size_px // patch_size_px) ** 2 // (scale_factor ** 2))
+
+
+def image_block(seq_len: int) -> str:
+    return FAKE + GLOBAL_IMG + IMAGE * seq_len + FAKE
+
+
+def user_text(prompt: str, seq_len: int, n_images: int = N_IMAGES) -> str:
+    """Everything up to and including ``Assistant:`` (what the model is conditioned on)."""
+    return f"{BOS}User:" + image_block(seq_len) * n_images + prompt + f"{EOU}\nAssistant:"
+
+
+def fmt(v: float) -> str:
+    r = round(float(v), 1)
+    return f"{0.0 if r == 0 else r:.1f}"
+
+
+def answer_text(residuals: list) -> str:
+    """The answer line, one decimal (what training targets contain)."""
+    return "dW: " + " ".join(f"({fmt(dx)},{fmt(dy)})" for dx, dy in residuals)
+
+
+def target_text(reasoning: str, residuals: list) -> str:
+    """Chain-of-thought line, newline, answer (the end-of-utterance token is appended by the tokenizer step)."""
+    if "\n" in reasoning:
+        raise ValueError("the reasoning must be one line")
+    return f"{reasoning}\n{answer_text(residuals)}"

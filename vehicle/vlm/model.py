@@ -1,0 +1,271 @@
+"""SmolVLM-architecture models for the VLM planner: presets, tokenizer, image processor, loading
+and grammar-constrained greedy decoding. Imports torch and transformers (set ``HF_HUB_OFFLINE=1``
+before importing this module on a machine without hub access).
+
+A model directory is what ``save_pretrained`` writes: ``config.json``, ``model.safetensors``, the
+tokenizer files and ``preprocessor_config.json``. ``load_model`` accepts any such directory,
+including a local copy of HuggingFaceTB/SmolVLM2-500M-Video-Instruct; image splitting is always
+off (one 64-token image per BEV for the 500M model instead of 17 tiles and 1,088 tokens).
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from transformers import (AutoModelForImageTextToText, PreTrainedTokenizerFast, SmolVLMConfig,  # noqa: E402
+                          SmolVLMForConditionalGeneration)
+
+try:  # transformers >= 5.2x: the PIL backend needs no torchvision (the default backend does)
+    from transformers import SmolVLMImageProcessorPil as _ImageProcessor
+except ImportError:  # pragma: no cover - older transformers
+    from transformers import SmolVLMImageProcessor as _ImageProcessor
+
+from . import chat, grammar  # noqa: E402
+
+# (vision: hidden, layers, heads, patch; text: hidden, layers, heads, kv heads, mlp; scale factor)
+PRESETS = {
+    "micro": dict(v_hidden=32, v_layers=1, v_heads=2, patch=16, t_hidden=64, t_layers=2, t_heads=2, t_kv=1, t_mlp=128,
+                  scale=2, image_px=64),
+    "tiny": dict(v_hidden=96, v_layers=2, v_heads=4, patch=8, t_hidden=192, t_layers=4, t_heads=6, t_kv=2, t_mlp=512,
+                 scale=2, image_px=64),
+}
+# SmolVLM2-500M's shapes (SigLIP-B/16 at 512 px, SmolLM2-360M), for random-weight latency checks
+SMOLVLM2_500M = dict(v_hidden=768, v_layers=12, v_heads=12, v_mlp=3072, patch=16, t_hidden=960, t_layers=32, t_heads=15,
+                     t_kv=5, t_mlp=2560, scale=4, image_px=512, vocab=49280)
+DTYPES = ("fp32", "bf16", "int8")
+ATTN = ("sdpa", "eager")
+
+
+# ---------------------------------------------------------------- tokenizer
+
+_SPLIT = r"<[^<>\s]+>|-?\d+|\.\d+|[A-Za-z]+|\s|[^\sA-Za-z\d]"
+
+
+def train_tokenizer(texts: list[str], min_frequency: int = 1) -> PreTrainedTokenizerFast:
+    """A word-level tokenizer over the prompt corpus (the ``tokenizers`` library): numbers split
+    into a signed integer part and a decimal part, every integer -99..99 and decimal .0-.9 in the
+    vocabulary, single characters and spaces kept, so any grammar-valid answer is encodable and
+    decoding is exact."""
+    from tokenizers import Regex, Tokenizer, decoders, models, pre_tokenizers, trainers  # noqa: PLC0415
+
+    tok = Tokenizer(models.WordLevel(unk_token="<unk>"))
+    tok.pre_tokenizer = pre_tokenizers.Split(Regex(_SPLIT), behavior="isolated")
+    tok.decoder = decoders.Fuse()
+    base = [str(i) for i in range(-99, 100)] + [f".{d}" for d in range(10)] + list("dW: (),.-\n") \
+        + [chr(c) for c in range(33, 127)]
+    trainer = trainers.WordLevelTrainer(special_tokens=list(chat.SPECIAL_TOKENS), min_frequency=min_frequency)
+    tok.train_from_iterator(list(texts) + [" ".join(base)] * max(1, min_frequency), trainer=trainer)
+    fast = PreTrainedTokenizerFast(tokenizer_object=tok, bos_token=chat.BOS, eos_token=chat.EOU, pad_token="<pad>",
+                                   unk_token="<unk>",
+                                   extra_special_tokens={"image_token": chat.IMAGE, "fake_image_token": chat.FAKE,
+                                                         "global_image_token": chat.GLOBAL_IMG})
+    fast.add_special_tokens({"additional_special_tokens": [chat.IMAGE, chat.FAKE, chat.GLOBAL_IMG]})
+    return fast
+
+
+# ---------------------------------------------------------------- config and processor
+
+def make_config(preset: str, tokenizer, image_px: int | None = None) -> SmolVLMConfig:
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset '{preset}'; available: {', '.join(PRESETS)}")
+    p = dict(PRESETS[preset])
+    return _config(p, len(tokenizer), tokenizer, image_px or p["image_px"])
+
+
+def smolvlm2_500m_config(tokenizer=None) -> SmolVLMConfig:
+    """SmolVLM2-500M's architecture (random weights), for latency checks without the checkpoint."""
+    p = dict(SMOLVLM2_500M)
+    return _config(p, p["vocab"] if tokenizer is None else max(p["vocab"], len(tokenizer)), tokenizer, p["image_px"])
+
+
+def _config(p: dict, vocab: int, tokenizer, image_px: int) -> SmolVLMConfig:
+    ids = _special_ids(tokenizer) if tokenizer is not None else {"pad": 2, "bos": 1, "eos": 0, "image": 3}
+    return SmolVLMConfig(
+        vision_config=dict(hidden_size=p["v_hidden"], intermediate_size=p.get("v_mlp", 2 * p["v_hidden"]),
+                           num_hidden_layers=p["v_layers"], num_attention_heads=p["v_heads"], image_size=image_px,
+                           patch_size=p["patch"]),
+        text_config=dict(model_type="llama", vocab_size=vocab, hidden_size=p["t_hidden"], intermediate_size=p["t_mlp"],
+                         num_hidden_layers=p["t_layers"], num_attention_heads=p["t_heads"],
+                         num_key_value_heads=p["t_kv"], max_position_embeddings=2048, rope_theta=10000.0,
+                         pad_token_id=ids["pad"], bos_token_id=ids["bos"], eos_token_id=ids["eos"],
+                         tie_word_embeddings=False),
+        scale_factor=p["scale"], image_token_id=ids["image"], pad_token_id=ids["pad"],
+        bos_token_id=ids["bos"], eos_token_id=ids["eos"])
+
+
+def _special_ids(tokenizer) -> dict:
+    return {"pad": tokenizer.pad_token_id, "bos": tokenizer.convert_tokens_to_ids(chat.BOS),
+            "eos": tokenizer.eos_token_id, "image": tokenizer.convert_tokens_to_ids(chat.IMAGE)}
+
+
+def image_processor(image_px: int):
+    """SmolVLM's image processor (its PIL backend: no torchvision) with splitting off: one image
+    of ``image_px`` per BEV frame."""
+    return _ImageProcessor(do_image_splitting=False, do_resize=True, size={"longest_edge": image_px},
+                                 max_image_size={"longest_edge": image_px}, do_pad=True)
+
+
+# ---------------------------------------------------------------- loading
+
+@dataclass(frozen=True)
+class VlmOptions:
+    """Options of the VLM backend (config ``planner.vlm`` or CLI flags)."""
+
+    model: str = ""                 # model directory ('' = the shipped react-tiny)
+    dtype: str = "fp32"             # fp32 | bf16 | int8 (dynamic quantization of Linear layers, CPU)
+    attn: str = "sdpa"              # sdpa | eager
+    prompt: str = "compact"         # full | compact
+    max_new_tokens: int = 96
+    max_reason_tokens: int = 12
+    device: str = "cpu"
+    threads: int = 1                # torch intra-op threads per ego process
+
+    def __post_init__(self) -> None:
+        if self.dtype not in DTYPES:
+            raise ValueError(f"dtype '{self.dtype}': expected one of {', '.join(DTYPES)}")
+        if self.attn not in ATTN:
+            raise ValueError(f"attn '{self.attn}': expected one of {', '.join(ATTN)}")
+        if self.prompt not in ("full", "compact"):
+            raise ValueError(f"prompt '{self.prompt}': expected full or compact")
+        if self.max_new_tokens < 8 or self.max_reason_tokens < 0:
+            raise ValueError("max_new_tokens must be >= 8 and max_reason_tokens >= 0")
+        if self.dtype == "int8" and self.device != "cpu":
+            raise ValueError("int8 dynamic quantization runs on the CPU only")
+
+
+from .paths import ModelError, resolve_model_dir, shipped_model_dir  # noqa: E402,F401 - re-exported
+
+
+class VlmRunner:
+    """A model + tokenizer + image processor and the answer grammar, ready to query."""
+
+    def __init__(self, model, tokenizer, opts: VlmOptions, m_residuals: int = 6, model_dir: Path | None = None):
+        self.dir = model_dir
+        self.opts = opts
+        self.tokenizer = tokenizer
+        self.model = model
+        cfg = model.config
+        self.image_px = int(cfg.vision_config.image_size)
+        self.seq_len = chat.image_seq_len(self.image_px, int(cfg.vision_config.patch_size), int(cfg.scale_factor))
+        self.processor = image_processor(self.image_px)
+        self.table = token_table(self.tokenizer, m_residuals)
+        self._reason_mask = torch.full((len(self.table.token_strings),), float("-inf"))
+        self._reason_mask[self.table.reason_ids + self.table.newline_ids] = 0.0
+        self._allowed: dict = {}
+
+    @classmethod
+    def load(cls, model_dir: Path, opts: VlmOptions, m_residuals: int = 6) -> "VlmRunner":
+        model_dir = Path(model_dir)
+        torch.set_num_threads(max(1, opts.threads))
+        from transformers.utils import logging as hf_logging  # noqa: PLC0415
+        hf_logging.disable_progress_bar()
+        try:
+            tokenizer = PreTrainedTokenizerFast.from_pretrained(str(model_dir))
+            dtype = torch.bfloat16 if opts.dtype == "bf16" else torch.float32
+            model = AutoModelForImageTextToText.from_pretrained(str(model_dir), dtype=dtype, attn_implementation=opts.attn)
+        except (OSError, ValueError, KeyError) as exc:
+            raise ModelError(f"{model_dir}: cannot load a SmolVLM-architecture model: {exc}") from None
+        if getattr(model.config, "model_type", "") not in ("smolvlm", "idefics3"):
+            raise ModelError(f"{model_dir}: model_type '{model.config.model_type}' is not SmolVLM")
+        model.eval().to(opts.device)
+        if opts.dtype == "int8":
+            model = torch.ao.quantization.quantize_dynamic(model, {torch.nn.Linear}, dtype=torch.qint8)
+        return cls(model, tokenizer, opts, m_residuals, model_dir)
+
+    def pixels(self, bev_pair: np.ndarray) -> dict:
+        """(2, H, W, 3) uint8 BEV pair -> processor tensors ``pixel_values`` (1, 2, 3, S, S)."""
+        return pixel_inputs(self.processor, [bev_pair], self.model.dtype, self.opts.device)
+
+    def encode_prompt(self, prompt: str) -> torch.Tensor:
+        ids = self.tokenizer(chat.user_text(prompt, self.seq_len), add_special_tokens=False)["input_ids"]
+        return torch.tensor([ids], device=self.opts.device)
+
+    @torch.no_grad()
+    def generate(self, prompt: str, bev_pair: np.ndarray) -> tuple[str, int, float]:
+        """Greedy decoding under the answer grammar: (text, generated tokens, wall ms). Tokens the
+        grammar forces are fed without a forward pass of their own (jump-forward)."""
+        t0 = time.perf_counter()
+        ids = self.encode_prompt(prompt)
+        out = self.model(input_ids=ids, **self.pixels(bev_pair), use_cache=True)
+        cache, logits = out.cache, out.logits[0, -1].float()
+        table, text_ids = self.table, []
+        reasoning, n_reason, state = True, 0, table.automaton.start
+        while len(text_ids) < self.opts.max_new_tokens:
+            if reasoning:
+                if n_reason >= self.opts.max_reason_tokens:
+                    tok = table.newline_ids[0]
+                else:
+                    tok = int(torch.argmax(logits + self._reason_mask))
+                n_reason += 1
+                feed = [tok]
+                if tok in table.newline_ids:
+                    reasoning = False
+            else:
+                allowed = self._allowed_tensor(state)
+                tok = int(allowed[torch.argmax(logits[allowed])])
+                feed = [tok]
+                if tok == table.eos_id:
+                    text_ids.append(tok)
+                    break
+                state = table.advance(state, tok)
+            if not reasoning:  # jump forward over tokens the grammar forces
+                while True:
+                    nxt = table.allowed(state)
+                    if len(nxt) != 1 or nxt[0] == table.eos_id:
+                        break
+                    feed.append(nxt[0])
+                    state = table.advance(state, nxt[0])
+            text_ids.extend(feed)
+            if table.automaton.is_final(state) and not reasoning:
+                text_ids.append(table.eos_id)
+                break
+            out = self.model(input_ids=torch.tensor([feed], device=self.opts.device), cache=cache, use_cache=True)
+            cache, logits = out.cache, out.logits[0, -1].float()
+        text = "".join(table.token_strings[i] for i in text_ids)
+        return text, len(text_ids), (time.perf_counter() - t0) * 1e3
+
+    def _allowed_tensor(self, state) -> torch.Tensor:
+        t = self._allowed.get(state)
+        if t is None:
+            t = torch.tensor(self.table.allowed(state), dtype=torch.long)
+            self._allowed[state] = t
+        return t
+
+
+def pixel_inputs(processor, pairs: list, dtype, device: str = "cpu") -> dict:
+    """B BEV pairs (each (2, H, W, 3) uint8) -> ``pixel_values`` (B, 2, 3, S, S) and its mask."""
+    out = processor(images=[[p[0], p[1]] for p in pairs], return_tensors="pt")
+    return {"pixel_values": out["pixel_values"].to(device, dtype),
+            "pixel_attention_mask": out["pixel_attention_mask"].to(device)}
+
+
+def token_table(tokenizer, m_residuals: int) -> grammar.TokenTable:
+    """Decoded text of every token id ('' for special tokens) and the grammar masks over it."""
+    special = set(tokenizer.all_special_ids)
+    strings = []
+    for i in range(len(tokenizer)):
+        strings.append("" if i in special else tokenizer.decode([i], clean_up_tokenization_spaces=False))
+    return grammar.TokenTable(strings, int(tokenizer.eos_token_id), grammar.AnswerGrammar(m=m_residuals))
+
+
+_RUNNERS: dict = {}
+
+
+def get_runner(opts: VlmOptions, m_residuals: int = 6) -> VlmRunner:
+    """One loaded model per process and option set (episodes reuse it)."""
+    path = resolve_model_dir(opts.model)
+    key = (str(path.resolve()), opts, m_residuals)
+    if key not in _RUNNERS:
+        _RUNNERS[key] = VlmRunner.load(path, opts, m_residuals)
+    return _RUNNERS[key]
+
+
+def new_model(config: SmolVLMConfig, seed: int) -> SmolVLMForConditionalGeneration:
+    torch.manual_seed(seed)
+    return SmolVLMForConditionalGeneration(config)

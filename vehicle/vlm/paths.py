@@ -1,0 +1,27 @@
+"""Where VLM model directories are found. Pure: never downloads (the machines are offline)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+
+class ModelError(RuntimeError):
+    """A model directory is missing, incomplete or not a SmolVLM-architecture model."""
+
+
+def shipped_model_dir() -> Path:
+    """The shipped task model ``react-tiny`` inside the package."""
+    return Path(__file__).resolve().parent / "models" / "react-tiny"
+
+
+def resolve_model_dir(name: str) -> Path:
+    """A local model directory ('' = the shipped model), or a ModelError that says why not."""
+    path = Path(name).expanduser() if name else shipped_model_dir()
+    if path.is_dir():
+        if not (path / "config.json").is_file():
+            raise ModelError(f"{path}: not a model directory (no config.json)")
+        return path
+    if re.fullmatch(r"[\w.-]+/[\w.-]+", name or "") and not path.exists():
+        raise ModelError(f"'{name}' looks like a Hugging Face hub name, but models are never downloaded here "
+                         f"(offline). Download it elsewhere and pass its local directory, e.g. --vlm-model ./SmolVLM2-500M")
+    raise ModelError(f"model directory '{path}' does not exist")

@@ -64,6 +64,7 @@ def add_parsers(sub) -> None:
     p.add_argument("--batch-size", type=int, default=16)
     p.add_argument("--lr", type=float, default=2e-3)
     p.add_argument("--eval-every", type=int, default=500, help="validation (loss, minADE) every N steps")
+    p.add_argument("--eval-samples", type=int, default=64, help="validation samples decoded for minADE (default 64)")
     p.add_argument("--save-every", type=int, default=500, help="checkpoint every N steps")
     p.add_argument("--max-minutes", type=float, default=0.0, help="stop and save after this much wall time")
     p.add_argument("--seed", type=int, default=0)
@@ -115,7 +116,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     try:
         from vehicle.vlm import train as tr  # noqa: PLC0415
         cfg = tr.TrainConfig(preset=args.preset, prompt=args.prompt, steps=args.steps, batch_size=args.batch_size,
-                             lr=args.lr, eval_every=args.eval_every, save_every=args.save_every, seed=args.seed,
+                             lr=args.lr, eval_every=args.eval_every, eval_samples=args.eval_samples, save_every=args.save_every, seed=args.seed,
                              threads=args.threads, max_minutes=args.max_minutes, base=args.base, lora=args.lora)
         res = tr.train(Path(args.data), Path(args.out), cfg, resume=args.resume, quiet=args.quiet)
     except (FileNotFoundError, ValueError, RuntimeError) as exc:

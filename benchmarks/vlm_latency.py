@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -75,12 +74,7 @@ def main() -> int:
         t0 = time.perf_counter()
         cfg = vm.smolvlm2_500m_config(tiny.tokenizer)
         big = vm.new_model(cfg, 0).eval()
-        with tempfile.TemporaryDirectory() as d:  # same loading path as a real checkpoint directory
-            big.save_pretrained(d)
-            tiny.tokenizer.save_pretrained(d)
-            vm.image_processor(512).save_pretrained(d)
-            del big
-            runner = vm.VlmRunner.load(Path(d), opts)
+        runner = vm.VlmRunner(big, tiny.tokenizer, opts)
         print(f"built the random-weight SmolVLM2-500M architecture in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
         rows.append(("SmolVLM2-500M arch (random)", sum(p.numel() for p in runner.model.parameters()),
                      bench(runner, text, pair, args.repeats_500m)))

@@ -13,19 +13,21 @@ from vehicle.vlm.paths import ModelError, resolve_model_dir
 def test_automaton_accepts_exactly_the_grammar():
     a = grammar.AnswerAutomaton(grammar.AnswerGrammar(m=2))
     done = lambda t: (s := a.run(a.start, t)) is not None and a.is_final(s)  # noqa: E731
-    assert done("dW: (-1.5,0) (3,0.25)")
-    assert done("dW: (59.99,-59) (0.0,0.0)")
-    assert not done("dW: (-1.5,0)(3,0)")          # missing space
-    assert not done("dW: (60,0) (1,1)")            # integer part above 59
-    assert not done("dW: (-1.,0) (1,1)")           # no digit after the point
-    assert not done("dW: (1.234,0) (1,1)")         # three decimals
-    assert a.run(a.start, "dW: (1.5,0) (3,0.2") is not None and not done("dW: (1.5,0) (3,0.2")
-    assert not done("dW: (1,1) (1,1) (1,1)")       # more pairs than m
+    assert done("dW: (-1.5,0.0) (3.0,0.2)")
+    assert done("dW: (59.9,-59.0) (0.0,0.0)")
+    assert not done("dW: (-1.5,0.0)(3.0,0.0)")      # missing space
+    assert not done("dW: (60.0,0.0) (1.0,1.0)")     # integer part above 59
+    assert not done("dW: (-1.,0.0) (1.0,1.0)")      # no digit after the point
+    assert not done("dW: (1.23,0.0) (1.0,1.0)")     # two decimals (one by default)
+    assert not done("dW: (1,0.0) (1.0,1.0)")        # no decimal point
+    assert grammar.AnswerAutomaton(grammar.AnswerGrammar(m=1, frac_digits=2)).run(a.start, "dW: (1.25,0.0)") is not None
+    assert a.run(a.start, "dW: (1.5,0.0) (3.0,0.") is not None and not done("dW: (1.5,0.0) (3.0,0.")
+    assert not done("dW: (1.0,1.0) (1.0,1.0) (1.0,1.0)")  # more pairs than m
 
 
 def _toy_table(m=3):
     vocab = ["<eos>", "\n", "keep", " ", "stop", "dW", ":", "(", ")", ",", " (", "-", ".", "dW:", ".5", "-12", "3",
-             "45", "7", "0", "abc", "x\ny", "(1,", "1"]
+             "45", "7", "0", "abc", "x\ny", "(1,", "1", ".0"]
     return grammar.TokenTable(vocab, 0, grammar.AnswerGrammar(m=m))
 
 
@@ -54,7 +56,7 @@ def test_token_table_masks():
     assert {table.token_strings[i] for i in table.allowed(s)} == {"dW", "dW:"}
     assert "x\ny" not in [table.token_strings[i] for i in table.reason_ids]
     assert table.newline_ids == [1]
-    final = table.automaton.run(s, "dW: (1,2)")
+    final = table.automaton.run(s, "dW: (1.0,2.5)")
     assert table.allowed(final) == [0]  # only end of sequence once complete
     with pytest.raises(ValueError, match="newline"):
         grammar.TokenTable(["<eos>", "a"], 0)

@@ -50,6 +50,10 @@ def test_micro_model_learning_path(tmp_path):
     res2 = train(data, out, TrainConfig(preset="micro", steps=8, batch_size=4, eval_every=100, eval_samples=4,
                                         save_every=100, warmup_steps=2, threads=1), resume=True, quiet=True)
     assert res2["steps"] == 8
+    # fine-tuning an existing model directory (--base) keeps its tokenizer and architecture
+    res3 = train(data, tmp_path / "ft", TrainConfig(steps=2, batch_size=4, eval_every=100, eval_samples=4, save_every=100,
+                                                    warmup_steps=1, threads=1, base=str(out)), quiet=True)
+    assert res3["parameters"] == res["parameters"]
     assert time.perf_counter() - t0 < 60
 
 

@@ -4,7 +4,10 @@ Output = reasoning line + ``"\\n"`` + answer + end-of-sequence, where the reason
 ``max_reason_tokens`` tokens without a newline, and the answer is::
 
     dW: (NUM,NUM) (NUM,NUM) ... (NUM,NUM)      # exactly M pairs
-    NUM = -?D{1,int_digits}(.D{1,frac_digits})?   with an integer part of at most ``max_int``
+    NUM = -?D{1,int_digits}.D{1,frac_digits}     with an integer part of at most ``max_int``
+
+(one decimal by default: the training targets' format, and every character the grammar forces
+is one forward pass less).
 
 A character automaton walks the answer; ``TokenTable`` caches, per automaton state, which
 vocabulary tokens keep the text a valid prefix. A decoder that only picks allowed tokens therefore
@@ -22,7 +25,7 @@ DIGITS = frozenset("0123456789")
 class AnswerGrammar:
     m: int = 6
     int_digits: int = 2
-    frac_digits: int = 2
+    frac_digits: int = 1
     max_int: int = 59  # keeps |value| < 60 m, the parser's range
 
     def items(self) -> tuple:
@@ -55,7 +58,7 @@ def _num_step(sub: tuple, ch: str, g: AnswerGrammar) -> tuple | None:
 
 
 def _num_can_end(sub: tuple) -> bool:
-    return sub[0] in (2, 4)
+    return sub[0] == 4
 
 
 class AnswerAutomaton:

@@ -186,7 +186,18 @@ class VlmRunner:
         ids = self.tokenizer(chat.user_text(prompt, self.seq_len), add_special_tokens=False)["input_ids"]
         return torch.tensor([ids], device=self.opts.device)
 
-    @torch.no_grad()
+    def _decode_step(self, feed: list[int], cache):
+        """One forward of the text decoder over the fed tokens with the KV cache (the images are
+        already in the cache): (next-token logits (V,), cache)."""
+        ids = torch.tensor([feed], device=self.opts.device)
+        text_model = getattr(getattr(self.model, "model", None), "text_model", None)
+        if text_model is None or not hasattr(self.model, "lm_head"):
+            out = self.model(input_ids=ids, cache=cache, use_cache=True)
+            return out.logits[0, -1].float(), out.cache
+        out = text_model(input_ids=ids, cache=cache, use_cache=True)
+        return self.model.lm_head(out.last_hidden_state[:, -1])[0].float(), out.cache
+
+    @torch.inference_mode()
     def generate(self, prompt: str, bev_pair: np.ndarray) -> tuple[str, int, float]:
         """Greedy decoding under the answer grammar: (text, generated tokens, wall ms). Tokens the
         grammar forces are fed without a forward pass of their own (jump-forward)."""
@@ -225,8 +236,7 @@ class VlmRunner:
             if table.automaton.is_final(state) and not reasoning:
                 text_ids.append(table.eos_id)
                 break
-            out = self.model(input_ids=torch.tensor([feed], device=self.opts.device), cache=cache, use_cache=True)
-            cache, logits = out.cache, out.logits[0, -1].float()
+            logits, cache = self._decode_step(feed, cache)
         text = "".join(table.token_strings[i] for i in text_ids)
         return text, len(text_ids), (time.perf_counter() - t0) * 1e3
 

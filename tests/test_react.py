@@ -156,6 +156,10 @@ def test_rule_shifts_into_a_free_adjacent_lane_then_passes():
     # ... but not with a stopped car in the ego's lane, nor beyond sensor range, nor two lanes off
     for lv in (_lanes([(30.0, 0.1, 0.0, 4.6)], lat_h=3.2), _lanes([], lat_h=3.2, rng=50.0), _lanes([], lat_h=9.6)):
         assert planner.residuals(CTX, react.QueryState(**near, lanes=lv)) is not None
+    # a predicted crossing conflict (t_h > 0) beside the lane still means stopping short, never passing
+    predicted = dict(near, t_h_s=1.5)
+    dw = planner.residuals(CTX, react.QueryState(**predicted, lanes=_lanes([], lat_h=3.2, left=1, right=0)))
+    assert dw is not None and all(dy == 0.0 for _, dy in dw) and planner.reason == "in reach stop"
 
 
 def test_crr_and_paired_bootstrap():

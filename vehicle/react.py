@@ -6,7 +6,7 @@ plan's positions at ``t0 + 0.5 j`` s (see ``rtf``). Backends:
 * ``alert_brake``: the naive baseline: on any valid hazard, brake to a stop at ``BRAKE_MPS2``;
 * ``rule``: a transparent REACT planner using only REACT's inputs (the alert's position along the
   route and beside the path, the navigation path, the ego's speed, the lanes beside the ego and the
-  road users its sensors show). If the hazard blocks the ego's lane and an adjacent lane is free of
+  road users its sensors show). If a standing hazard (``t_h <= 0``) blocks the ego's lane and an adjacent lane is free of
   visible road users up to past the hazard, shift into it (lateral residuals of one lane width);
   once the hazard is beside the ego's lane and its surroundings are in sensor range and clear,
   hand back to the nominal plan (which then returns to the route). Otherwise keep the nominal
@@ -209,7 +209,9 @@ class RulePlanner:
     def residuals(self, ctx: prompt.Context, st: QueryState) -> list[tuple[float, float]] | None:
         """None when the nominal plan may stay: the hazard is still far enough for a gentle stop,
         or it lies beside the ego's lane and the sensors show the way past it clear."""
-        lv = st.lanes
+        # lane logic only for a hazard that stands (an accident, a stopped vehicle); a predicted
+        # crossing conflict (t_h > 0) sweeps across every lane, so only stopping short helps
+        lv = st.lanes if st.t_h_s <= 0 else None
         if lv is not None and clear_to_pass(lv, st.hazard_ahead_m):
             self.reason = "beside lane clear keep"
             return None

@@ -204,7 +204,8 @@ class VlmRunner:
         t0 = time.perf_counter()
         ids = self.encode_prompt(prompt)
         out = self.model(input_ids=ids, **self.pixels(bev_pair), use_cache=True)
-        cache, logits = out.cache, out.logits[0, -1].float()
+        n_tok = len(self.table.token_strings)  # a model's vocabulary may be padded beyond the tokenizer's
+        cache, logits = out.cache, out.logits[0, -1, :n_tok].float()
         table, text_ids = self.table, []
         reasoning, n_reason, state = True, 0, table.automaton.start
         while len(text_ids) < self.opts.max_new_tokens:
@@ -237,6 +238,7 @@ class VlmRunner:
                 text_ids.append(table.eos_id)
                 break
             logits, cache = self._decode_step(feed, cache)
+            logits = logits[:n_tok]
         text = "".join(table.token_strings[i] for i in text_ids)
         return text, len(text_ids), (time.perf_counter() - t0) * 1e3
 

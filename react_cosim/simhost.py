@@ -358,11 +358,12 @@ class Episode:
             if tl[2] <= TLS_LOOKAHEAD_M:
                 tls = [round(float(tl[2]), 3), tl[3]]
             break
+        lane_index = int(veh.getLaneIndex(ego_id))
         ego = {"x_m": round(float(box[0]), 3), "y_m": round(float(box[1]), 3), "yaw_rad": round(float(box[2]), 5),
                "speed_mps": round(float(speeds[i]), 4), "accel_mps2": round(float(veh.getAcceleration(ego_id)), 4),
                "length_m": float(box[3]), "width_m": float(box[4]), "lane_id": lane_id,
-               "lane_index": int(veh.getLaneIndex(ego_id)), "lane_pos_m": round(float(lane_pos), 3),
-               "speed_limit_mps": self.sim.lane_max_speed(lane_id), **self._lanes_beside(ego_id, lane_id)}
+               "lane_index": lane_index, "lane_pos_m": round(float(lane_pos), 3),
+               "speed_limit_mps": self.sim.lane_max_speed(lane_id), **self._lanes_beside(ego_id, lane_id, lane_index)}
         route_index, route_pos = self._route_pos(ego_id, lane_id, lane_pos)
         return messages.make("sensor", ego_id=ego_id, seed=self.seed, step=step, t_s=round(t_s, 6), ego=ego,
                              path=self._path_ahead(links, lane_id, lane_pos, rng_m + PATH_AHEAD_EXTRA_M),
@@ -370,13 +371,12 @@ class Episode:
                              alerts=[a.decode("utf-8", "surrogateescape") for a in alerts],
                              route_index=route_index, route_pos_m=route_pos)
 
-    def _lanes_beside(self, ego_id: str, lane_id: str) -> dict:
+    def _lanes_beside(self, ego_id: str, lane_id: str, idx: int) -> dict:
         """Width of the ego's lane and how many lanes of its edge lie left / right of it (0 inside
         a junction)."""
         width = float(self.api.lane.getWidth(lane_id))
         if lane_id.startswith(":"):
             return {"lane_width_m": width, "lanes_left": 0, "lanes_right": 0}
-        idx = int(self.api.vehicle.getLaneIndex(ego_id))
         n = int(self.api.edge.getLaneNumber(self.api.vehicle.getRoadID(ego_id)))
         return {"lane_width_m": width, "lanes_left": n - 1 - idx, "lanes_right": idx}
 

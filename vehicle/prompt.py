@@ -96,9 +96,9 @@ class ResidualFormatError(ValueError):
     """The answer does not follow the fixed grammar."""
 
 
-def format_residuals(dw: list[tuple[float, float]]) -> str:
-    """The answer line for residuals (what the rule planner and training labels emit)."""
-    return "dW: " + " ".join(f"({_f(dx, 2)},{_f(dy, 2)})" for dx, dy in dw)
+def format_residuals(dw: list[tuple[float, float]], decimals: int = 2) -> str:
+    """The answer line for residuals (``--dump-bev`` writes 2 decimals, training targets 1)."""
+    return "dW: " + " ".join(f"({_f(dx, decimals)},{_f(dy, decimals)})" for dx, dy in dw)
 
 
 def parse_residuals(text: str, m: int) -> list[tuple[float, float]]:

@@ -27,11 +27,9 @@ class VlmPlanner:
         self.last_tokens = 0
 
     def residuals(self, ctx: prompt.Context, st) -> list[tuple[float, float]] | None:
-        text, n_tokens, _ = self.runner.generate(prompt.build(ctx, self.opts.prompt), st.bev_pair)
+        pairs, text, n_tokens, _ = self.runner.residuals(prompt.build(ctx, self.opts.prompt), st.bev_pair, self.m)
         self.last_text, self.last_tokens = text, n_tokens
         self.reason = text.split("\n", 1)[0] if "\n" in text else ""
-        try:
-            return prompt.parse_residuals(text.replace(vm.chat.EOU, ""), self.m)
-        except prompt.ResidualFormatError:
+        if pairs is None:
             self.format_failures += 1
-            return None
+        return pairs

@@ -10,6 +10,8 @@ with ``IMG = <fake_token_around_image><global-img>`` + ``<image>`` x image_seq_l
 """
 from __future__ import annotations
 
+from vehicle import prompt
+
 BOS = "<|im_start|>"
 EOU = "<end_of_utterance>"
 IMAGE = "<image>"
@@ -32,14 +34,9 @@ def user_text(prompt: str, seq_len: int, n_images: int = N_IMAGES) -> str:
     return f"{BOS}User:" + image_block(seq_len) * n_images + prompt + f"{EOU}\nAssistant:"
 
 
-def fmt(v: float) -> str:
-    r = round(float(v), 1)
-    return f"{0.0 if r == 0 else r:.1f}"
-
-
 def answer_text(residuals: list) -> str:
     """The answer line, one decimal (what training targets contain)."""
-    return "dW: " + " ".join(f"({fmt(dx)},{fmt(dy)})" for dx, dy in residuals)
+    return prompt.format_residuals(residuals, 1)
 
 
 def target_text(reasoning: str, residuals: list) -> str:

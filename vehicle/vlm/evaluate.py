@@ -17,9 +17,7 @@ import numpy as np
 
 from react_cosim import dataset, metrics
 from react_cosim.results import percentile
-from vehicle import prompt
 
-from . import chat
 from . import model as vm
 from .train import load_pairs
 
@@ -57,11 +55,9 @@ def evaluate(data_dir, model_dir: str, split: str = "val", ablate: str = "none",
     for rec, pair in zip(samples, pairs):
         if ablate == "bev":
             pair = np.zeros_like(pair)
-        text, _, ms = runner.generate(ablate_prompt(rec[key], ablate), pair)
+        pred, _, _, ms = runner.residuals(ablate_prompt(rec[key], ablate), pair, len(rec["residuals"]))
         lat.append(ms)
-        try:
-            pred = prompt.parse_residuals(text.replace(chat.EOU, ""), len(rec["residuals"]))
-        except prompt.ResidualFormatError:
+        if pred is None:
             fails += 1
             pred = [(0.0, 0.0)] * len(rec["residuals"])  # the fallback: the nominal plan
         nom = np.asarray([r[1:3] for r in rec["nominal"]], dtype=float)

@@ -26,6 +26,8 @@ try:  # transformers >= 5.2x: the PIL backend needs no torchvision (the default 
 except ImportError:  # pragma: no cover - older transformers
     from transformers import SmolVLMImageProcessor as _ImageProcessor
 
+from vehicle import prompt as prompt_mod  # noqa: E402
+
 from . import chat, grammar  # noqa: E402
 
 # (vision: hidden, layers, heads, patch; text: hidden, layers, heads, kv heads, mlp; scale factor)
@@ -241,6 +243,16 @@ class VlmRunner:
             logits = logits[:n_tok]
         text = "".join(table.token_strings[i] for i in text_ids)
         return text, len(text_ids), (time.perf_counter() - t0) * 1e3
+
+    def residuals(self, prompt_text: str, bev_pair: np.ndarray, m: int) -> tuple[list | None, str, int, float]:
+        """Generate and strictly parse: (M residual pairs or None when unusable, text, generated
+        tokens, wall ms)."""
+        text, n_tokens, ms = self.generate(prompt_text, bev_pair)
+        try:
+            pairs = prompt_mod.parse_residuals(text.replace(chat.EOU, ""), m)
+        except prompt_mod.ResidualFormatError:
+            pairs = None
+        return pairs, text, n_tokens, ms
 
     def _allowed_tensor(self, state) -> torch.Tensor:
         t = self._allowed.get(state)

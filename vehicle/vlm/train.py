@@ -21,7 +21,6 @@ import numpy as np
 import torch
 
 from react_cosim import dataset
-from vehicle import prompt
 
 from . import chat
 from . import model as vm
@@ -100,10 +99,8 @@ def evaluate_generation(runner: vm.VlmRunner, samples: list[dict], pairs: np.nda
     a1, a2, f, fails = [], [], [], 0
     m = len(samples[0]["residuals"]) if samples else 6
     for rec, pair in zip(samples, pairs):
-        text, _, _ = runner.generate(rec[key], pair)
-        try:
-            pred = prompt.parse_residuals(text.replace(chat.EOU, ""), m)
-        except prompt.ResidualFormatError:
+        pred, _, _, _ = runner.residuals(rec[key], pair, m)
+        if pred is None:
             fails += 1
             continue
         x1, x2, xf = ade_fde(pred, rec["residuals"])

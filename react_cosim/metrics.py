@@ -9,7 +9,8 @@ from .results import percentile
 
 
 def summarize(rows: list[dict], *, scenario: str, planner: str, seeds: range, incidents: bool,
-              sim_time_s: float, wall_time_s: float, planner_wall_ms: list[float] | None = None) -> dict:
+              sim_time_s: float, wall_time_s: float, planner_wall_ms: list[float] | None = None,
+              deadline_misses: int = 0) -> dict:
     """summary.json content. Collision rate = ego-episodes that collided / ego-episodes that ran.
 
     Failed episodes (an ego process died or stopped answering) are counted apart and excluded
@@ -34,6 +35,7 @@ def summarize(rows: list[dict], *, scenario: str, planner: str, seeds: range, in
         **v2x_summary(ok),
         **planner_summary(ok),
         **latency_summary(planner_wall_ms or []),
+        "deadline_misses": deadline_misses,  # wall-clock dependent, like the latencies
         "sim_time_s": round(sim_time_s, 3),
         "wall_time_s": round(wall_time_s, 3),
         "real_time_factor": round(sim_time_s / wall_time_s, 2) if wall_time_s > 0 else None,
@@ -100,7 +102,7 @@ def planner_summary(rows: list[dict]) -> dict:
     mcd = [float(r["mean_mcd_m"]) for r in rows if r["mean_mcd_m"] != ""]
     calls = sum(int(r["planner_calls"]) for r in rows)
     return {
-        "planner_calls": calls, "deadline_misses": sum(int(r["deadline_misses"]) for r in rows),
+        "planner_calls": calls,
         "format_failures": sum(int(r.get("format_failures") or 0) for r in rows),
         "framewise_collision_rate": round(hits / frames, 6) if frames else None,
         "mean_mcd_m": round(sum(mcd) / len(mcd), 4) if mcd else None,

@@ -17,10 +17,10 @@ EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status
                    "mean_tracking_error_m", "alerts_sent", "alerts_delivered", "alerts_lost", "alerts_out_of_range",
                    "alerts_accepted", "alerts_rejected", "rejected_by_reason", "first_valid_alert_s", "closest_approach_s",
                    "alert_lead_time_s", "attack_sent", "attack_delivered", "progress_m", "planner_calls",
-                   "planner_active_steps", "deadline_misses", "format_failures", "clipped_plans",
+                   "planner_active_steps", "format_failures", "clipped_plans",
                    "accident_frames", "framewise_collision_frames", "mean_mcd_m", "message"]
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor", "planner_calls",
-                  "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95"]
+                  "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses"]
 
 
 def _fmt(v: float | None, nd: int = 3) -> str:
@@ -65,7 +65,7 @@ def episode_rows(result) -> list[dict]:
             "closest_approach_s": _fmt(e.closest_hazard_s, 1), "alert_lead_time_s": _fmt(e.alert_lead_time_s, 1),
             "attack_sent": att.get("sent", 0), "attack_delivered": att.get("delivered", 0),
             "progress_m": _fmt(e.progress_m, 1), "planner_calls": e.react.get("calls", 0),
-            "planner_active_steps": e.react.get("active_steps", 0), "deadline_misses": e.react.get("deadline_misses", 0),
+            "planner_active_steps": e.react.get("active_steps", 0),
             "format_failures": e.react.get("format_failures", 0),
             "clipped_plans": e.react.get("clipped", 0), "accident_frames": e.accident_frames,
             "framewise_collision_frames": e.framewise_collision_frames,
@@ -91,20 +91,24 @@ class ResultWriter:
         self.wall_s = 0.0
         self.sim_s = 0.0
         self.planner_wall_ms: list[float] = []  # every REACT query's wall time (ms), all episodes
+        self.deadline_misses = 0  # queries whose wall time exceeded their sim-time latency
 
     def add(self, result) -> list[dict]:
         rows = episode_rows(result)
         for r in rows:
             self.ep_writer.writerow(r)
             rtf = result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else 0.0
-            walls = next((e.wall_ms for e in result.egos if e.ego_id == r["ego_id"]), [])
+            ego = next((e for e in result.egos if e.ego_id == r["ego_id"]), None)
+            walls = ego.wall_ms if ego else []
+            misses = int(ego.react.get("deadline_misses", 0)) if ego else 0
             self.planner_wall_ms.extend(walls)
+            self.deadline_misses += misses
             self.tm_writer.writerow({"seed": result.seed, "ego_id": r["ego_id"], "wall_time_s": _fmt(result.wall_time_s),
                                      "sim_time_s": _fmt(result.sim_time_s, 1), "real_time_factor": _fmt(rtf, 1),
                                      "planner_calls": len(walls),
                                      "planner_wall_ms_mean": _fmt(sum(walls) / len(walls) if walls else None),
                                      "planner_wall_ms_p50": _fmt(percentile(walls, 50)),
-                                     "planner_wall_ms_p95": _fmt(percentile(walls, 95))})
+                                     "planner_wall_ms_p95": _fmt(percentile(walls, 95)), "deadline_misses": misses})
         self._ep.flush()
         self._tm.flush()
         self.rows.extend(rows)

@@ -166,6 +166,6 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
             zsession.close_all(session, link.parts() if isinstance(link, ZenohLink) else [])
     summary = metrics.summarize(writer.rows, scenario=scenario.name, planner=planner_name, seeds=seeds,
                                 incidents=incidents, sim_time_s=writer.sim_s, wall_time_s=writer.wall_s,
-                                planner_wall_ms=writer.planner_wall_ms)
+                                planner_wall_ms=writer.planner_wall_ms, deadline_misses=writer.deadline_misses)
     writer.close(summary)
     return summary

@@ -51,11 +51,17 @@ def add_parsers(sub) -> None:
     p.add_argument("--out", required=True, help="new or empty output folder")
     p.add_argument("--every-steps", type=int, default=3, help="record every N-th REACT query (default 3)")
     p.add_argument("--val-every", type=int, default=5, help="seeds with seed %% N == 0 go to val.jsonl (default 5)")
-    p.add_argument("--planner", default="rule", choices=["rule", "alert_brake"], help="reference planner (default rule)")
+    p.add_argument("--planner", default="rule", choices=["rule", "alert_brake", "vlm"],
+                   help="planner that drives the egos (default rule)")
+    p.add_argument("--label", default=None, choices=["rule", "alert_brake"],
+                   help="reference planner whose answers are recorded (default: --planner; rule when --planner is vlm). "
+                        "'--planner vlm --label rule' records the states a model visits with the rule's answers")
+    p.add_argument("--vlm-model", default=None, metavar="DIR", help="with --planner vlm: the driving model directory")
     p.add_argument("--quiet", action="store_true")
     p = sub.add_parser("train", help="train a SmolVLM-architecture planner model (CoT SFT)",
                        description="Train a model from a data set built by 'react-cosim dataset'.")
-    p.add_argument("--data", required=True, help="data set folder")
+    p.add_argument("--data", required=True, nargs="+", metavar="DIR",
+                   help="data set folder(s); several are pooled (e.g. a rule-driven and a model-driven set)")
     p.add_argument("--out", required=True, help="model output folder (a checkpoint/ subfolder is kept for --resume)")
     p.add_argument("--preset", default="tiny", choices=["tiny", "micro"],
                    help="model size preset: tiny (the shipped react-tiny) or micro (tests)")
@@ -69,6 +75,8 @@ def add_parsers(sub) -> None:
     p.add_argument("--save-every", type=int, default=500, help="checkpoint every N steps")
     p.add_argument("--max-minutes", type=float, default=0.0, help="stop and save after this much wall time")
     p.add_argument("--seed", type=int, default=0, help="seeds initialisation and data order (default 0)")
+    p.add_argument("--hard-weight", type=float, default=1.0,
+                   help="draw hard-stop samples (last reference dx <= -10 m) this many times as often (default 1)")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
     p.add_argument("--prompt", default="compact", choices=["full", "compact"], help="prompt variant (default compact)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint (same options)")
@@ -106,8 +114,16 @@ def cmd_dataset(args: argparse.Namespace, load) -> int:
             print(err, file=sys.stderr)
             return EXIT_USAGE
         scenarios.append(sc)
+    label = args.label or ("rule" if args.planner == "vlm" else args.planner)
+    vlm = {"model": args.vlm_model} if args.vlm_model else {}
+    if args.planner == "vlm":
+        err = check_vlm(vlm)
+        if err:
+            return _fail(err)
+    elif args.vlm_model:
+        return _fail("--vlm-model needs --planner vlm")
     man = dataset.build(scenarios, seeds, out, every_steps=args.every_steps, val_every=args.val_every,
-                        planner=args.planner, quiet=args.quiet)
+                        planner=args.planner, label=label, vlm=vlm or None, quiet=args.quiet)
     print(f"{man['samples']['train']} training and {man['samples']['val']} validation samples in {out} "
           f"(validation seeds {man['val_seeds']})")
     return 0
@@ -118,8 +134,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         from vehicle.vlm import train as tr  # noqa: PLC0415
         cfg = tr.TrainConfig(preset=args.preset, prompt=args.prompt, steps=args.steps, batch_size=args.batch_size,
                              lr=args.lr, eval_every=args.eval_every, eval_samples=args.eval_samples, save_every=args.save_every, seed=args.seed,
-                             threads=args.threads, max_minutes=args.max_minutes, base=args.base, lora=args.lora)
-        res = tr.train(Path(args.data), Path(args.out), cfg, resume=args.resume, quiet=args.quiet)
+                             threads=args.threads, max_minutes=args.max_minutes, base=args.base, lora=args.lora,
+                             hard_weight=args.hard_weight)
+        res = tr.train([Path(d) for d in args.data], Path(args.out), cfg, resume=args.resume, quiet=args.quiet)
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         return _fail(str(exc))
     print(json.dumps(res, indent=2))

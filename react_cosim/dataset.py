@@ -2,7 +2,10 @@
 
 Each scenario runs on the given seeds with a reference planner (``rule`` by default); its egos
 record every ``every_steps``-th REACT query (see ``vehicle.recorder``): several frames around each
-hazard encounter per episode, as the paper augments. The result under ``out``::
+hazard encounter per episode, as the paper augments. With ``label`` set, ``planner`` (e.g. ``vlm``)
+drives and the ``label`` planner answers every recorded frame: the states a learned planner
+really visits, with the reference's answers (DAgger-style data aggregation). The result under
+``out``::
 
     dataset.json     manifest: format version, scenarios, seeds, split, counts
     train.jsonl      samples of the training seeds
@@ -26,20 +29,25 @@ def split_of(seed: int, val_every: int) -> str:
 
 
 def build(scenarios: list, seeds: range, out: Path, *, every_steps: int = 3, val_every: int = 5,
-          planner: str = "rule", in_process: bool = True, quiet: bool = False) -> dict:
-    """Run and record; return the manifest. ``scenarios``: loaded Scenario objects."""
+          planner: str = "rule", label: str | None = None, vlm: dict | None = None, in_process: bool = True,
+          quiet: bool = False) -> dict:
+    """Run and record; return the manifest. ``scenarios``: loaded Scenario objects; ``planner``
+    drives; ``label`` (default: ``planner``) gives the recorded answers; ``vlm``: options of a
+    driving VLM planner."""
     from . import runner  # noqa: PLC0415
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = {}
+    label = label or planner
     for sc in scenarios:
         summary = runner.run(sc, seeds, out / "runs" / sc.name, planner=planner, in_process=in_process, quiet=quiet,
-                             record={"dir": str(out.resolve()), "every_steps": every_steps})
+                             vlm=vlm, record={"dir": str(out.resolve()), "every_steps": every_steps, "label": label})
         runs[sc.name] = {"episodes": summary["episodes"], "ego_collisions": summary["ego_collisions"],
                          "planner_calls": summary["planner_calls"]}
     counts = merge(out, val_every)
-    manifest = {"format_version": FORMAT_VERSION, "reference_planner": planner, "scenarios": [s.name for s in scenarios],
+    manifest = {"format_version": FORMAT_VERSION, "reference_planner": label, "driving_planner": planner,
+                **({"driving_vlm": vlm} if planner == "vlm" and vlm else {}), "scenarios": [s.name for s in scenarios],
                 "seeds": f"{seeds.start}:{seeds.stop}", "val_every": val_every,
                 "val_seeds": [s for s in seeds if split_of(s, val_every) == "val"], "every_steps": every_steps,
                 "samples": counts, "runs": runs}

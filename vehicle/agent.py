@@ -50,9 +50,15 @@ class EgoAgent:
                       "clipped": 0, "fused_now": False, "format_failures": 0, "wall_ms_new": []}
         self.dump_dir = episode_msg.get("dump_dir")
         self.recorder = None
+        self.labeler = None  # records another planner's answers while this one drives (DAgger-style data)
         if p.get("record") and self.backend is not None:
             from .recorder import Recorder  # noqa: PLC0415
             self.recorder = Recorder(episode_msg, p["record"])
+            label = p["record"].get("label")
+            if label and label != name:
+                if label not in react.BACKENDS:
+                    raise ValueError(f"record label planner '{label}': expected one of {', '.join(react.BACKENDS)}")
+                self.labeler = react.BACKENDS[label]()
         self.needs_bev = bool(self.dump_dir or self.recorder or getattr(self.backend, "needs_bev", False))
         self._seen: deque = deque()
         self._bev_cfg = None
@@ -130,7 +136,10 @@ class EgoAgent:
         if self.dump_dir:
             self._dump(sensor, ctx, pair, dw)
         if self.recorder is not None:
-            self.recorder.add(sensor, ctx, pair, self.backend, dw)
+            if self.labeler is None:
+                self.recorder.add(sensor, ctx, pair, self.backend, dw)
+            else:
+                self.recorder.add(sensor, ctx, pair, self.labeler, self.labeler.residuals(ctx, st), driver=self.backend.name)
         if self.current is None:
             return nominal
         lim = rtf.Limits(max_accel_mps2=float(self.msg["planner"]["max_accel_mps2"]),

@@ -31,8 +31,10 @@ class Recorder:
         self._fh = open(self.path, "w", encoding="utf-8")
         self.n_queries = 0
 
-    def add(self, sensor: dict, ctx: prompt.Context, pair: np.ndarray, backend, dw) -> None:
-        """Record one REACT query (every ``every``-th); ``dw`` None means keep the nominal plan."""
+    def add(self, sensor: dict, ctx: prompt.Context, pair: np.ndarray, backend, dw, driver: str | None = None) -> None:
+        """Record one REACT query (every ``every``-th): ``backend``'s answer ``dw`` (None means keep
+        the nominal plan) and reasoning; ``driver``: the planner that drives the ego when it is not
+        ``backend`` (states from another policy, labelled by the reference planner)."""
         self.n_queries += 1
         if (self.n_queries - 1) % self.every:
             return
@@ -47,6 +49,7 @@ class Recorder:
                "prompt_full": prompt.build(ctx, "full"), "prompt_compact": prompt.build(ctx, "compact"),
                "reasoning": reason, "residuals": [[round(a, 3), round(b, 3)] for a, b in residuals],
                "target": chat.target_text(reason, residuals), "reference_planner": backend.name,
+               "driving_planner": driver or backend.name,
                "nominal": [list(r) for r in ctx.nominal], "speed_mps": ctx.speed_mps,
                "hazards": [list(h) for h in ctx.hazards], "bev": names}
         self._fh.write(json.dumps(rec, separators=(",", ":")) + "\n")

@@ -115,6 +115,7 @@ class TokenTable:
         self._answer_ids = [i for i, s in enumerate(self.token_strings) if s and set(s) <= chars]
         self.reason_ids = [i for i, s in enumerate(self.token_strings) if s and "\n" not in s and i != self.eos_id]
         self._cache: dict = {}
+        self._forced: dict = {}
 
     def allowed(self, state) -> list[int]:
         """Token ids allowed in answer state ``state`` (EOS only once the answer is complete)."""
@@ -126,6 +127,29 @@ class TokenTable:
             ids = [i for i in self._answer_ids if self.automaton.run(state, self.token_strings[i]) is not None]
         self._cache[state] = ids
         return ids
+
+    def forced(self, state) -> int | None:
+        """The token to feed without a decision in ``state``, or None when the model must choose.
+        At a literal of the grammar (``dW: (``, ``,``, ``) (``) the text is fixed, so the longest
+        token spelling a prefix of it is forced (``dW`` rather than ``d`` then ``W``); elsewhere a
+        token is forced when it is the only one allowed (never the end of sequence)."""
+        if state in self._forced:
+            return self._forced[state]
+        tok = None
+        i, sub = state
+        items = self.automaton.items
+        if i < len(items) and items[i] is not None and sub == (0, 0, 0):
+            j = i
+            while j < len(items) and items[j] is not None:
+                j += 1
+            literal = "".join(items[i:j])
+            best = [k for k in self._answer_ids if literal.startswith(self.token_strings[k])]
+            tok = max(best, key=lambda k: len(self.token_strings[k])) if best else None
+        else:
+            ids = self.allowed(state)
+            tok = ids[0] if len(ids) == 1 and ids[0] != self.eos_id else None
+        self._forced[state] = tok
+        return tok
 
     def advance(self, state, token_id: int):
         return self.automaton.run(state, self.token_strings[token_id])

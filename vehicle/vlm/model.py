@@ -46,23 +46,34 @@ ATTN = ("sdpa", "eager")
 
 # ---------------------------------------------------------------- tokenizer
 
-_SPLIT = r"<[^<>\s]+>|-?\d+|\.\d+|[A-Za-z]+|\s|[^\sA-Za-z\d]"
+# pre-tokenizer pieces: special tokens; a word with its leading space; a one-decimal number of at
+# most two integer digits as ONE token (an answer number costs one decoding step); other signed
+# integers and decimal parts; whitespace and single characters
+_SPLIT = r"<[^<>\s]+>| ?[A-Za-z]+|-?\d{1,2}\.\d|-?\d+|\.\d+|\s|[^\sA-Za-z\d]"
+
+
+def answer_numbers(max_int: int = 59) -> list[str]:
+    """Every one-decimal number the answer grammar allows (|value| <= max_int.9), signed zero included."""
+    mags = [f"{i}.{d}" for i in range(max_int + 1) for d in range(10)]
+    return mags + ["-" + m for m in mags]
 
 
 def train_tokenizer(texts: list[str], min_frequency: int = 1) -> PreTrainedTokenizerFast:
-    """A word-level tokenizer over the prompt corpus (the ``tokenizers`` library): numbers split
-    into a signed integer part and a decimal part, every integer -99..99 and decimal .0-.9 in the
-    vocabulary, single characters and spaces kept, so any grammar-valid answer is encodable and
-    decoding is exact."""
+    """A word-level tokenizer over the prompt corpus (the ``tokenizers`` library). Every answer
+    number (-59.9..59.9, one decimal) is a single token, words carry their leading space, and every
+    integer -99..99, decimal .0-.9 and printable character is in the vocabulary, so any text the
+    answer grammar allows is encodable and decoding is exact. Fewer, larger tokens mean fewer
+    decoding steps per answer (about 17 instead of 30 for the shipped model)."""
     from tokenizers import Regex, Tokenizer, decoders, models, pre_tokenizers, trainers  # noqa: PLC0415
 
     tok = Tokenizer(models.WordLevel(unk_token="<unk>"))
     tok.pre_tokenizer = pre_tokenizers.Split(Regex(_SPLIT), behavior="isolated")
     tok.decoder = decoders.Fuse()
-    base = [str(i) for i in range(-99, 100)] + [f".{d}" for d in range(10)] + list("dW: (),.-\n") \
-        + [chr(c) for c in range(33, 127)]
+    base = [str(i) for i in range(-99, 100)] + [f".{d}" for d in range(10)] + answer_numbers() \
+        + list("dW: (),.-\n") + [chr(c) for c in range(33, 127)]
     trainer = trainers.WordLevelTrainer(special_tokens=list(chat.SPECIAL_TOKENS), min_frequency=min_frequency)
-    tok.train_from_iterator(list(texts) + [" ".join(base)] * max(1, min_frequency), trainer=trainer)
+    # each base piece on its own line, so the pre-tokenizer keeps it whole (no leading space)
+    tok.train_from_iterator(list(texts) + ["\n".join(base)] * max(1, min_frequency), trainer=trainer)
     fast = PreTrainedTokenizerFast(tokenizer_object=tok, bos_token=chat.BOS, eos_token=chat.EOU, pad_token="<pad>",
                                    unk_token="<unk>",
                                    extra_special_tokens={"image_token": chat.IMAGE, "fake_image_token": chat.FAKE,
@@ -229,12 +240,9 @@ class VlmRunner:
                     break
                 state = table.advance(state, tok)
             if not reasoning:  # jump forward over tokens the grammar forces
-                while True:
-                    nxt = table.allowed(state)
-                    if len(nxt) != 1 or nxt[0] == table.eos_id:
-                        break
-                    feed.append(nxt[0])
-                    state = table.advance(state, nxt[0])
+                while (nxt := table.forced(state)) is not None:
+                    feed.append(nxt)
+                    state = table.advance(state, nxt)
             text_ids.extend(feed)
             if table.automaton.is_final(state) and not reasoning:
                 text_ids.append(table.eos_id)

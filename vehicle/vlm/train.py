@@ -41,8 +41,33 @@ class TrainConfig:
     seed: int = 0
     threads: int = 2
     max_minutes: float = 0.0  # stop early (and save) after this much wall time; 0 = no limit
+    hard_weight: float = 1.0  # sampling weight of hard-stop samples (HARD_STOP_DX_M) relative to the others
     base: str = ""            # fine-tune this model directory instead of training from scratch
     lora: bool = False
+
+
+HARD_STOP_DX_M = -10.0  # a sample is a hard stop when its last reference residual dx is at or below this
+
+
+def sampling_weights(samples: list[dict], hard_weight: float) -> np.ndarray | None:
+    """Per-sample draw probabilities (N,), or None for uniform epochs: hard-stop samples (the last
+    reference residual at least 10 m behind the nominal plan) weigh ``hard_weight``, others 1."""
+    if hard_weight == 1.0:
+        return None
+    if hard_weight <= 0:
+        raise ValueError(f"hard_weight must be > 0, got {hard_weight}")
+    w = np.array([hard_weight if r["residuals"][-1][0] <= HARD_STOP_DX_M else 1.0 for r in samples])
+    return w / w.sum()
+
+
+def load_split(data_dirs: list[Path], split: str) -> list[dict]:
+    """The samples of one split of several data sets, their BEV paths made absolute."""
+    out = []
+    for d in data_dirs:
+        for rec in dataset.load_samples(d, split):
+            rec["bev"] = [str((Path(d) / n).resolve()) for n in rec["bev"]]
+            out.append(rec)
+    return out
 
 
 def load_pairs(data_dir: Path, samples: list[dict]) -> np.ndarray:
@@ -112,14 +137,17 @@ def evaluate_generation(runner: vm.VlmRunner, samples: list[dict], pairs: np.nda
             "n": len(samples)}
 
 
-def train(data_dir: Path, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bool = False) -> dict:
+def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bool = False) -> dict:
+    """Train on one data set folder or a list of them (their train and val splits are pooled)."""
     from tqdm import tqdm  # noqa: PLC0415 - comes with transformers
 
-    data_dir, out = Path(data_dir), Path(out)
-    train_s = dataset.load_samples(data_dir, "train")
-    val_s = dataset.load_samples(data_dir, "val")
+    dirs = [Path(d) for d in data_dir] if isinstance(data_dir, (list, tuple)) else [Path(data_dir)]
+    out = Path(out)
+    train_s = load_split(dirs, "train")
+    val_s = load_split(dirs, "val")
     if not train_s:
-        raise ValueError(f"{data_dir}/train.jsonl has no samples")
+        raise ValueError(f"{', '.join(str(d) for d in dirs)}: train.jsonl has no samples")
+    weights = sampling_weights(train_s, cfg.hard_weight)
     random.seed(cfg.seed)
     np.random.seed(cfg.seed)
     torch.manual_seed(cfg.seed)
@@ -152,10 +180,13 @@ def train(data_dir: Path, out: Path, cfg: TrainConfig, resume: bool = False, qui
     processor = vm.image_processor(int(model.config.vision_config.image_size))
     enc = Encoded(tokenizer, train_s, cfg.prompt, seq_len)
     if not quiet:
-        print(f"loading {len(train_s)} training and {len(val_s)} validation samples from {data_dir}", file=sys.stderr)
-    pairs = load_pairs(data_dir, train_s)
-    val_pick = val_s[:cfg.eval_samples]
-    val_pairs = load_pairs(data_dir, val_pick)
+        print(f"loading {len(train_s)} training and {len(val_s)} validation samples from "
+              f"{', '.join(str(d) for d in dirs)}", file=sys.stderr)
+    pairs = load_pairs(Path("."), train_s)
+    # validation picks spread over the whole val split (several data sets: each contributes)
+    n_eval = max(0, cfg.eval_samples)
+    val_pick = val_s[::max(1, len(val_s) // n_eval)][:n_eval] if val_s and n_eval else []
+    val_pairs = load_pairs(Path("."), val_pick)
     opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay)
 
     def lr_at(step: int) -> float:
@@ -166,7 +197,13 @@ def train(data_dir: Path, out: Path, cfg: TrainConfig, resume: bool = False, qui
 
     step, log = 0, []
     order_rng = np.random.default_rng(cfg.seed)
-    perm, pos = order_rng.permutation(len(train_s)), 0
+
+    def epoch_order() -> np.ndarray:
+        if weights is None:
+            return order_rng.permutation(len(train_s))
+        return order_rng.choice(len(train_s), size=len(train_s), replace=True, p=weights)
+
+    perm, pos = epoch_order(), 0
     if resume:
         state = torch.load(ckpt / "state.pt", weights_only=False)
         opt.load_state_dict(state["optimizer"])
@@ -174,7 +211,7 @@ def train(data_dir: Path, out: Path, cfg: TrainConfig, resume: bool = False, qui
         order_rng.bit_generator.state = state["order_rng"]
         torch.set_rng_state(state["torch_rng"])
     out.mkdir(parents=True, exist_ok=True)
-    (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": str(data_dir),
+    (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": [str(d) for d in dirs],
                                                        "train_samples": len(train_s), "val_samples": len(val_s)},
                                                       indent=2) + "\n", encoding="utf-8")
     t_start = time.perf_counter()
@@ -183,7 +220,7 @@ def train(data_dir: Path, out: Path, cfg: TrainConfig, resume: bool = False, qui
     stopped_early = False
     while step < cfg.steps:
         if pos + cfg.batch_size > len(perm):
-            perm, pos = order_rng.permutation(len(train_s)), 0
+            perm, pos = epoch_order(), 0
         idx = [int(i) for i in perm[pos:pos + cfg.batch_size]]
         pos += cfg.batch_size
         batch = enc.batch(idx)

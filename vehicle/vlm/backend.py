@@ -14,7 +14,7 @@ from . import model as vm
 
 class VlmPlanner:
     name = "vlm"
-    latency_s = 0.1  # sim-time latency by default: the shipped model's p50 on 2 CPU cores, rounded up to a step
+    latency_s = 0.1  # sim-time latency by default: the shipped model's p50 (about 37 ms, 1 thread) rounded up to a step
     needs_bev = True
 
     def __init__(self, options: dict, m_residuals: int):

@@ -63,7 +63,7 @@ def train_tokenizer(texts: list[str], min_frequency: int = 1) -> PreTrainedToken
     number (-59.9..59.9, one decimal) is a single token, words carry their leading space, and every
     integer -99..99, decimal .0-.9 and printable character is in the vocabulary, so any text the
     answer grammar allows is encodable and decoding is exact. Fewer, larger tokens mean fewer
-    decoding steps per answer (16 instead of 30 for the shipped model and a three-word reasoning line)."""
+    decoding steps per answer (median 15 after the prompt pass for the shipped model, was 30)."""
     from tokenizers import Regex, Tokenizer, decoders, models, pre_tokenizers, trainers  # noqa: PLC0415
 
     tok = Tokenizer(models.WordLevel(unk_token="<unk>"))

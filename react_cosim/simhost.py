@@ -210,7 +210,7 @@ def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: str | None
                     record: dict | None = None) -> dict:
     """The ``episode`` message for one ego: planner settings, this seed's driver noise, its route
     (for alert validation), the trusted RSU keys and the validation settings. ``vlm`` overrides the
-    scenario's ``planner.vlm`` options; ``record`` (``{"dir", "every_steps"}``) makes the ego write
+    scenario's ``planner.vlm`` options; ``record`` (``{"dir", "every_steps", "label"}``) makes the ego write
     its REACT queries as training samples (``react-cosim dataset``)."""
     cond = conditions_mod.get(scenario.conditions)
     driver = cond.sample_driver(rng_for(seed, f"driver:{ego.ego_id}"))

@@ -135,10 +135,10 @@ class EgoAgent:
             self.current = self.pending.popleft()[1]
         if self.dump_dir:
             self._dump(sensor, ctx, pair, dw)
-        if self.recorder is not None:
+        if self.recorder is not None and self.recorder.due():
             if self.labeler is None:
                 self.recorder.add(sensor, ctx, pair, self.backend, dw)
-            else:
+            else:  # the reference answers only the frames that are recorded
                 self.recorder.add(sensor, ctx, pair, self.labeler, self.labeler.residuals(ctx, st), driver=self.backend.name)
         if self.current is None:
             return nominal

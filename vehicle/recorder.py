@@ -31,13 +31,15 @@ class Recorder:
         self._fh = open(self.path, "w", encoding="utf-8")
         self.n_queries = 0
 
-    def add(self, sensor: dict, ctx: prompt.Context, pair: np.ndarray, backend, dw, driver: str | None = None) -> None:
-        """Record one REACT query (every ``every``-th): ``backend``'s answer ``dw`` (None means keep
-        the nominal plan) and reasoning; ``driver``: the planner that drives the ego when it is not
-        ``backend`` (states from another policy, labelled by the reference planner)."""
+    def due(self) -> bool:
+        """Count one REACT query; True when it is one to record (every ``every``-th, the first included)."""
         self.n_queries += 1
-        if (self.n_queries - 1) % self.every:
-            return
+        return (self.n_queries - 1) % self.every == 0
+
+    def add(self, sensor: dict, ctx: prompt.Context, pair: np.ndarray, backend, dw, driver: str | None = None) -> None:
+        """Record one REACT query (call it when ``due()``): ``backend``'s answer ``dw`` (None means
+        keep the nominal plan) and reasoning; ``driver``: the planner that drives the ego when it is
+        not ``backend`` (states from another policy, labelled by the reference planner)."""
         sid = f"{self.scenario}_s{self.seed}_{self.ego}_k{int(sensor['step']):05d}"
         residuals = [[0.0, 0.0] for _ in ctx.nominal] if dw is None else [[float(a), float(b)] for a, b in dw]
         names = [f"bev/{sid}_t0.png", f"bev/{sid}_t1.png"]

@@ -171,6 +171,9 @@ class VlmRunner:
         self._reason_mask = torch.full((len(self.table.token_strings),), float("-inf"))
         self._reason_mask[self.table.reason_ids + self.table.newline_ids] = 0.0
         self._allowed: dict = {}
+        # decode steps run the text decoder and the head alone (None: a model without that layout)
+        tm = getattr(getattr(model, "model", None), "text_model", None)
+        self._text_model = tm if tm is not None and hasattr(model, "lm_head") else None
 
     @classmethod
     def load(cls, model_dir: Path, opts: VlmOptions, m_residuals: int = 6) -> "VlmRunner":
@@ -203,8 +206,8 @@ class VlmRunner:
         """One forward of the text decoder over the fed tokens with the KV cache (the images are
         already in the cache): (next-token logits (V,), cache)."""
         ids = torch.tensor([feed], device=self.opts.device)
-        text_model = getattr(getattr(self.model, "model", None), "text_model", None)
-        if text_model is None or not hasattr(self.model, "lm_head"):
+        text_model = self._text_model
+        if text_model is None:
             out = self.model(input_ids=ids, cache=cache, use_cache=True)
             return out.logits[0, -1].float(), out.cache
         out = text_model(input_ids=ids, cache=cache, use_cache=True)

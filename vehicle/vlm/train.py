@@ -71,7 +71,8 @@ def load_split(data_dirs: list[Path], split: str) -> list[dict]:
 
 
 def load_pairs(data_dir: Path, samples: list[dict]) -> np.ndarray:
-    """(N, 2, S, S, 3) uint8 BEV pairs of the samples."""
+    """(N, 2, S, S, 3) uint8 BEV pairs of the samples (their ``bev`` names relative to
+    ``data_dir``, or absolute as ``load_split`` makes them)."""
     import cv2  # noqa: PLC0415
 
     out = []
@@ -182,7 +183,7 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
     if not quiet:
         print(f"loading {len(train_s)} training and {len(val_s)} validation samples from "
               f"{', '.join(str(d) for d in dirs)}", file=sys.stderr)
-    pairs = load_pairs(Path("."), train_s)
+    pairs = load_pairs(Path("."), train_s)  # load_split made the BEV paths absolute
     # validation picks spread over the whole val split (several data sets: each contributes)
     n_eval = max(0, cfg.eval_samples)
     val_pick = val_s[::max(1, len(val_s) // n_eval)][:n_eval] if val_s and n_eval else []

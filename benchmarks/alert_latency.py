@@ -20,7 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from react_cosim import denm, signing, zsession  # noqa: E402
+from react_cosim.wire import denm  # noqa: E402
+from react_cosim.wire import signing  # noqa: E402
+from react_cosim.wire import zsession  # noqa: E402
 
 KEY_LABEL = "bench:rsu0"
 
@@ -47,13 +49,14 @@ def rsu(endpoint: str, rate_hz: float, count: int) -> None:
 
 
 def vehicle(endpoint: str) -> None:
-    from vehicle.v2x import AlertValidator, RoutePosition, ValidationSettings  # noqa: PLC0415
+    from react_cosim.scenario.settings import V2xSettings  # noqa: PLC0415
+    from vehicle.v2x import AlertValidator, RoutePosition  # noqa: PLC0415
 
     s = zsession.open_session(connect=[endpoint])
     inbox = zsession.Inbox(s, "bench/ego0/down")
     ready = zsession.Outbox(s, "bench/ego_ready")
     pub = signing.public_hex(signing.private_key(signing.derive_private_seed(KEY_LABEL)))
-    v = AlertValidator({"rsu0": pub}, RoutePosition([["e0", 0.0], ["e1", 60.0]]), ValidationSettings())
+    v = AlertValidator({"rsu0": pub}, RoutePosition([["e0", 0.0], ["e1", 60.0]]), V2xSettings())
     lat, results = [], []
     for _ in range(100):
         ready.put(b"up")

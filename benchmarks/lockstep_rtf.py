@@ -16,8 +16,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from react_cosim import runner, scenario  # noqa: E402
-from react_cosim.seeds import parse_seed_range  # noqa: E402
+from react_cosim import runner  # noqa: E402
+from react_cosim import scenario  # noqa: E402
+from react_cosim.world.seeds import parse_seed_range  # noqa: E402
 
 
 def main() -> int:

@@ -26,15 +26,16 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from react_cosim.results import percentile  # noqa: E402
-from vehicle import prompt  # noqa: E402
+from react_cosim.report.results import percentile  # noqa: E402
+from vehicle.react import prompt  # noqa: E402
 from vehicle.vlm import model as vm  # noqa: E402
+from react_cosim.scenario.settings import VlmSettings  # noqa: E402
 
 
 def sample(data: str | None):
     if data:
-        from react_cosim import dataset  # noqa: PLC0415
-        from vehicle.vlm.train import load_pairs  # noqa: PLC0415
+        from react_cosim.learn import dataset  # noqa: PLC0415
+        from react_cosim.learn.train import load_pairs  # noqa: PLC0415
         recs = dataset.load_samples(Path(data), "val")[:1]
         return recs[0]["prompt_compact"], load_pairs(Path(data), recs)[0]
     ctx = prompt.Context(hazards=((2, 71.7, 6.2, -0.4, 65.4),), waypoints=tuple((10.0 * k, 0.1 * k) for k in range(1, 9)),
@@ -67,7 +68,7 @@ def main() -> int:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     text, pair = sample(args.data)
-    opts = vm.VlmOptions(model=args.model, threads=args.threads)
+    opts = VlmSettings(model=args.model, threads=args.threads)
     tiny = vm.VlmRunner.load(vm.resolve_model_dir(args.model), opts)
     rows = [("react-tiny (shipped)", sum(p.numel() for p in tiny.model.parameters()), bench(tiny, text, pair, args.repeats))]
     if not args.skip_500m:

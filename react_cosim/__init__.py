@@ -1,8 +1,17 @@
 """REACT co-simulation: libsumo + Zenoh closed loop for V2X hazard alerts and on-board planners.
 
-Pure modules (no libsumo, zenoh, torch or transformers): ``scenario``, ``conditions``, ``geometry``,
-``messages``, ``keys``, ``metrics``, ``results``, ``seeds``. ``sumo_adapter`` is the only libsumo
-importer and ``zsession`` the only zenoh importer.
+Subpackages by role, from the bottom layer up (``docs/architecture.md`` has the whole picture):
+
+* ``world``: geometry, lane paths, the SUMO network and buildings parser, seeded random streams (pure);
+* ``scenario``: scenario schema, the frozen settings of every concern with their defaults, the strict loader (pure);
+* ``wire``: messages and named rows, Zenoh keys, DENM codec, signing, the Zenoh session and the participant loop;
+* ``report``: results files, run metrics and statistics, offline trajectory metrics (pure);
+* ``sim``: the sim host process (the SUMO adapter, host loop, observations, crash engine, channel, attackers);
+* ``runner``: the composition root (wires the sim to in-process or spawned participants);
+* ``learn``: data sets, training and offline evaluation of the VLM planner;
+* ``cli``: the ``react-cosim`` command.
+
+The ego role lives in the top-level ``vehicle`` package and the roadside unit in ``rsu``.
 """
 
 __version__ = "0.1.0"

@@ -1,4 +1,7 @@
-"""Runs a scenario over seeds: the sim role, with ego processes spawned here or joined from elsewhere."""
+"""The composition root: runs a scenario over seeds in the sim process, wiring the host to its
+participants, either spawned here as processes (Zenoh), joined from elsewhere, or called
+in-process (``InProcessLink``: same logic, no processes, no messaging). Only this module builds
+ego and RSU agents in the sim's process."""
 from __future__ import annotations
 
 import os
@@ -7,11 +10,43 @@ import sys
 import time
 from pathlib import Path
 
-from . import metrics, zsession
-from .links import InProcessLink, ZenohLink
-from .results import ResultWriter
-from .scenario import Scenario
-from .simhost import EgoRecord, Episode, EpisodeResult, RoleFailure
+from react_cosim.report import metrics
+from react_cosim.report.results import ResultWriter
+from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, with_overrides
+from react_cosim.sim.host import Episode
+from react_cosim.sim.links import ZenohLink
+from react_cosim.sim.records import EgoRecord, EpisodeResult, RoleFailure
+from react_cosim.wire import zsession
+from rsu.station import Station
+from vehicle.agent import EgoAgent
+
+
+class InProcessLink:
+    """Calls the ego agents and RSU stations directly in the sim's process (no messaging)."""
+
+    FACTORIES = {"ego": EgoAgent, "rsu": Station}
+
+    def __init__(self) -> None:
+        self.agents: dict = {}
+
+    def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
+        """Build the participant's agent from its episode message."""
+        self.agents[pid] = self.FACTORIES[pid[0]](msg)
+
+    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float) -> dict:
+        """Every participant's reply to its message of this step."""
+        return {pid: self.agents[pid].reply(msg) for pid, msg in outgoing.items()}
+
+    def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
+        """Drop the participant's agent."""
+        self.agents.pop(pid, None)
+
+
+def resolve_planners(scenario: Scenario, planner: str | None, latency_s: float | None,
+                     vlm: dict | None) -> dict[str, PlannerSettings]:
+    """Each ego's planner settings: the scenario's, with the run's overrides (planner name,
+    latency, VLM options) applied and validated."""
+    return {e.ego_id: with_overrides(e.planner, name=planner, latency_s=latency_s, vlm=vlm) for e in scenario.egos}
 
 
 class Progress:
@@ -83,11 +118,11 @@ class RoleProcesses:
                     p.wait()
 
 
-def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str, baseline: str, **kw) -> dict:
+def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None, baseline: str, **kw) -> dict:
     """Run the baseline planner and then the REACT planner on the same seeds; the baseline's files go
     to ``out_dir/baseline_<name>/``, the planner's to ``out_dir``, whose summary.json gains the
     paired comparison (``baseline_planner``, ``baseline_collision_rate``, ``crr``, ``crr_ci95``,
-    ``travel_time_cost``)."""
+    ``travel_time_cost``). ``planner`` None means the scenario's."""
     import csv  # noqa: PLC0415
     import json  # noqa: PLC0415
 
@@ -110,12 +145,13 @@ def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str,
 def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None = None, incidents: bool = True,
         endpoint: str | None = None, spawn_egos: bool = True, run_id: str = "react", gui: bool = False,
         in_process: bool = False, quiet: bool = False, latency_s: float | None = None,
-        dump_bev: str | None = None, vlm: dict | None = None, record: dict | None = None) -> dict:
+        dump_bev: str | None = None, vlm: dict | None = None, record: RecordSettings | None = None) -> dict:
     """Run every seed; write episodes.csv, timing.csv and summary.json under out_dir; return the summary.
 
     ``planner`` overrides the scenario's ego planner (nominal, alert_brake, rule, vlm); ``vlm``
     overrides its VLM options; ``record`` makes the egos write training samples (see dataset)."""
-    planner_name = planner or (scenario.egos[0].planner.name if scenario.egos else "nominal")
+    planners = resolve_planners(scenario, planner, latency_s, vlm)
+    planner_name = planners[scenario.egos[0].ego_id].name if scenario.egos else (planner or "nominal")
     writer = ResultWriter(out_dir)
     progress = Progress(len(seeds), quiet)
     ego_ids = [e.ego_id for e in scenario.egos]
@@ -146,9 +182,9 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
                     writer.add(result)
                     progress.episode(result)
                     continue
-            ep = Episode(scenario, seed, link, incidents=incidents, planner=planner, gui=gui,
-                         progress=progress.step(seed), latency_s=latency_s,
-                         dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None, vlm=vlm, record=record)
+            ep = Episode(scenario, seed, link, planners=planners, incidents=incidents, gui=gui,
+                         progress=progress.step(seed), dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None,
+                         record=record)
             result = ep.run()
             if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
                 link.hello_seen.discard(result.failed_pid)

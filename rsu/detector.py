@@ -17,12 +17,10 @@ Rules (DESIGN.md section 4; units in names):
   reported), and ``false_alarm_per_min`` bogus stationary-vehicle events, all drawn from the
   seeded generator handed in.
 
-Observation rows: ``[id, cx_m, cy_m, yaw_rad, length_m, width_m, speed_mps, edge, lane_index,
-lane_pos_m, tls_dist_m | None, tls_state | None, lane_id, next_dir | None, next_state | None,
-junction_dist_m]``;
-``lane_pos_m`` is the front bumper; ``next_dir`` is SUMO's direction of the vehicle's next link
-(``l`` left, ``s`` straight, ``r`` right: what its turn indicator shows) and ``next_state`` that
-link's state (``g`` = green but must yield).
+Observation rows are the named ``rsu_obs.vehicles`` rows of ``react_cosim.wire.rows``
+(``RSU_VEHICLE_FIELDS``); ``lane_pos_m`` is the front bumper; ``turn`` is SUMO's direction of the
+vehicle's next link (``l`` left, ``s`` straight, ``r`` right: what its turn indicator shows) and
+``link_state`` that link's state (``g`` = green but must yield).
 """
 from __future__ import annotations
 
@@ -31,7 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from react_cosim import denm
+from react_cosim.scenario.settings import DetectionSettings
+from react_cosim.wire import denm
 
 STOP_SPEED_MPS = 0.3
 RED_LIGHT_EXPLAINS_M = 8.0  # stopped at the stop line; those queued behind are explained by the queue rule
@@ -46,15 +45,6 @@ RED_LIGHT_WATCH_M = 80.0
 BRAKING_MPS2 = 0.5
 GENTLE_STOP_MPS2 = 2.0
 LTAP_WINDOW_S = 1.5
-
-
-@dataclass(frozen=True)
-class DetectionSettings:
-    stationary_delay_s: float = 2.0
-    delay_s: float = 0.0
-    miss_prob: float = 0.0
-    false_alarm_per_min: float = 0.0
-    conflict_ttc_s: float = 0.0  # 0: no collision-risk prediction
 
 
 @dataclass
@@ -107,9 +97,9 @@ class Detector:
 
     def update(self, t_s: float, vehicles: list, collisions: list) -> None:
         """Digest one step of observations."""
-        rows = {r[0]: r for r in vehicles}
-        self._accel = {v: (r[6] - self._prev_speed[v]) / self.dt for v, r in rows.items() if v in self._prev_speed}
-        self._prev_speed = {v: r[6] for v, r in rows.items()}
+        rows = {r["id"]: r for r in vehicles}
+        self._accel = {v: (r["speed_mps"] - self._prev_speed[v]) / self.dt for v, r in rows.items() if v in self._prev_speed}
+        self._prev_speed = {v: r["speed_mps"] for v, r in rows.items()}
         for a, b in collisions:
             ev = self._event_of(a) or self._event_of(b)
             if ev is None:
@@ -118,7 +108,7 @@ class Detector:
                 ev.cause, ev.t_h_s = denm.CAUSE_ACCIDENT, 0.0
             ev.vehicles |= {a, b}
         for vid, r in rows.items():  # time since stationary *and unexplained*
-            if r[6] < STOP_SPEED_MPS and not self._explained(r, rows):
+            if r["speed_mps"] < STOP_SPEED_MPS and not self._explained(r, rows):
                 self._since.setdefault(vid, t_s)
             else:
                 self._since.pop(vid, None)
@@ -155,31 +145,31 @@ class Detector:
 
     @staticmethod
     def _place(ev: Event, seen: list) -> None:
-        ev.x_m = float(np.mean([r[1] for r in seen]))
-        ev.y_m = float(np.mean([r[2] for r in seen]))
-        ev.direction_rad = float(math.atan2(np.mean([math.sin(r[3]) for r in seen]),
-                                            np.mean([math.cos(r[3]) for r in seen])))
-        rear = min(seen, key=lambda r: (r[9] - r[4], r[0]))  # upstream end of the blockage
-        ev.edge, ev.lane_index, ev.lane_pos_m = str(rear[7]), int(rear[8]), max(0.0, float(rear[9] - rear[4]))
+        ev.x_m = float(np.mean([r["x_m"] for r in seen]))
+        ev.y_m = float(np.mean([r["y_m"] for r in seen]))
+        ev.direction_rad = float(math.atan2(np.mean([math.sin(r["yaw_rad"]) for r in seen]),
+                                            np.mean([math.cos(r["yaw_rad"]) for r in seen])))
+        rear = min(seen, key=lambda r: (r["lane_pos_m"] - r["length_m"], r["id"]))  # upstream end of the blockage
+        ev.edge, ev.lane_index, ev.lane_pos_m = str(rear["edge"]), int(rear["lane_index"]), max(0.0, float(rear["lane_pos_m"] - rear["length_m"]))
 
     @staticmethod
     def _explained(r: list, rows: dict) -> bool:
         """A stop explained by traffic control: at a red/amber stop line, waiting inside a junction
         (yielding to oncoming traffic), or queued behind another road user just ahead of it."""
-        tls_dist, tls_state = r[10], r[11]
+        tls_dist, tls_state = r["tls_dist_m"], r["tls_state"]
         if tls_state in ("r", "y", "u") and tls_dist is not None and tls_dist < RED_LIGHT_EXPLAINS_M:
             return True
-        if str(r[12]).startswith(":"):
+        if str(r["lane_id"]).startswith(":"):
             return True
-        if len(r) > 15 and r[14] in ("m", "s", "=", "g") and r[15] < RED_LIGHT_EXPLAINS_M:
+        if r["link_state"] in ("m", "s", "=", "g") and r["to_lane_end_m"] < RED_LIGHT_EXPLAINS_M:
             return True  # waiting at a give-way or stop line
-        c, s = math.cos(r[3]), math.sin(r[3])
+        c, s = math.cos(r["yaw_rad"]), math.sin(r["yaw_rad"])
         for o in rows.values():
-            if o[0] == r[0]:
+            if o["id"] == r["id"]:
                 continue
-            dx, dy = o[1] - r[1], o[2] - r[2]
+            dx, dy = o["x_m"] - r["x_m"], o["y_m"] - r["y_m"]
             lon, lat = dx * c + dy * s, -dx * s + dy * c
-            gap = lon - 0.5 * (r[4] + o[4])
+            gap = lon - 0.5 * (r["length_m"] + o["length_m"])
             if 0.0 <= gap < QUEUE_GAP_M and abs(lat) < QUEUE_LATERAL_M:
                 return True
         return False
@@ -189,25 +179,25 @@ class Detector:
         constant-velocity closest approach comes within ``CONFLICT_MISS_M`` in under
         ``conflict_ttc_s``. Pairs in the same lane (ordinary following) are left to the
         stationary/collision rules."""
-        moving = [r for r in rows.values() if r[6] > CONFLICT_MIN_SPEED_MPS and not self._will_stop(r)]
+        moving = [r for r in rows.values() if r["speed_mps"] > CONFLICT_MIN_SPEED_MPS and not self._will_stop(r)]
         for i, a in enumerate(moving):
             for b in moving[i + 1:]:
-                if a[12] == b[12] or abs(math.cos(a[3] - b[3])) > 0.9:
+                if a["lane_id"] == b["lane_id"] or abs(math.cos(a["yaw_rad"] - b["yaw_rad"])) > 0.9:
                     continue  # same lane, or (anti)parallel traffic
-                if self._event_of(a[0]) or self._event_of(b[0]):
+                if self._event_of(a["id"]) or self._event_of(b["id"]):
                     continue
-                if "y" in (a[11], b[11]) and "r" in (a[11], b[11]):
+                if "y" in (a["tls_state"], b["tls_state"]) and "r" in (a["tls_state"], b["tls_state"]):
                     continue  # phase change: one clears on amber while the other anticipates its green
-                pa, pb = np.array(a[1:3]), np.array(b[1:3])
-                va = a[6] * np.array([math.cos(a[3]), math.sin(a[3])])
-                vb = b[6] * np.array([math.cos(b[3]), math.sin(b[3])])
+                pa, pb = np.array([a["x_m"], a["y_m"]]), np.array([b["x_m"], b["y_m"]])
+                va = a["speed_mps"] * np.array([math.cos(a["yaw_rad"]), math.sin(a["yaw_rad"])])
+                vb = b["speed_mps"] * np.array([math.cos(b["yaw_rad"]), math.sin(b["yaw_rad"])])
                 dp, dv = pb - pa, vb - va
                 tca = -float(dp @ dv) / max(float(dv @ dv), 1e-9)
                 if not 0.0 < tca <= self.s.conflict_ttc_s:
                     continue
                 miss = float(np.linalg.norm(dp + tca * dv))
                 if miss < CONFLICT_MISS_M:
-                    ev = self._new(denm.CAUSE_COLLISION_RISK, {a[0], b[0]}, t_s)
+                    ev = self._new(denm.CAUSE_COLLISION_RISK, {a["id"], b["id"]}, t_s)
                     ev.t_h_s = round(tca, 3)
                     cp = pa + tca * va
                     ev.extra["conflict_xy"] = (float(cp[0]), float(cp[1]))
@@ -220,41 +210,41 @@ class Detector:
         it while a vehicle with right of way (``G`` / ``M``) on a crossing or oncoming path will
         arrive within ``LTAP_WINDOW_S`` of it; ``t_h`` is the yielding vehicle's time to the junction."""
         def eta(r):
-            if len(r) < 16 or r[6] <= CONFLICT_MIN_SPEED_MPS:
+            if r["speed_mps"] <= CONFLICT_MIN_SPEED_MPS:
                 return None
-            return r[15] / r[6]
+            return r["to_lane_end_m"] / r["speed_mps"]
 
         def must_yield(r):
-            if r[13] == "l" and r[14] == "g":
+            if r["turn"] == "l" and r["link_state"] == "g":
                 return True
             # minor road / stop sign: only once it can no longer stop gently before the junction
-            return r[14] in ("m", "s") and r[6] * r[6] / (2.0 * max(r[15], 0.5)) > GENTLE_STOP_MPS2
+            return r["link_state"] in ("m", "s") and r["speed_mps"] * r["speed_mps"] / (2.0 * max(r["to_lane_end_m"], 0.5)) > GENTLE_STOP_MPS2
 
-        yielding = [r for r in rows.values() if len(r) > 15 and must_yield(r)
-                    and self._accel.get(r[0], 0.0) > -BRAKING_MPS2 and eta(r) is not None]
+        yielding = [r for r in rows.values() if must_yield(r)
+                    and self._accel.get(r["id"], 0.0) > -BRAKING_MPS2 and eta(r) is not None]
         for a in yielding:
             ta = eta(a)
-            if ta > self.s.conflict_ttc_s or self._event_of(a[0]):
+            if ta > self.s.conflict_ttc_s or self._event_of(a["id"]):
                 continue
             for b in rows.values():
-                if b[0] == a[0] or len(b) < 16 or b[14] not in ("G", "M") or eta(b) is None:
+                if b["id"] == a["id"] or b["link_state"] not in ("G", "M") or eta(b) is None:
                     continue
-                if math.cos(a[3] - b[3]) > 0.7 or abs(eta(b) - ta) > LTAP_WINDOW_S:
+                if math.cos(a["yaw_rad"] - b["yaw_rad"]) > 0.7 or abs(eta(b) - ta) > LTAP_WINDOW_S:
                     continue  # same direction, or not arriving together
-                ev = self._new(denm.CAUSE_COLLISION_RISK, {a[0], b[0]}, t_s)
+                ev = self._new(denm.CAUSE_COLLISION_RISK, {a["id"], b["id"]}, t_s)
                 ev.t_h_s = round(ta, 3)
                 self._place(ev, [b])
-                ev.extra["conflict_xy"] = (ev.x_m + b[6] * ta * math.cos(b[3]), ev.y_m + b[6] * ta * math.sin(b[3]))
+                ev.extra["conflict_xy"] = (ev.x_m + b["speed_mps"] * ta * math.cos(b["yaw_rad"]), ev.y_m + b["speed_mps"] * ta * math.sin(b["yaw_rad"]))
                 ev.x_m, ev.y_m = ev.extra["conflict_xy"]
                 break
 
     def _will_stop(self, r: list) -> bool:
         """A vehicle approaching a red/amber light that is braking, or can still stop gently."""
-        tls_dist, tls_state = r[10], r[11]
+        tls_dist, tls_state = r["tls_dist_m"], r["tls_state"]
         if tls_state not in ("r", "y", "u") or tls_dist is None or tls_dist > RED_LIGHT_WATCH_M:
             return False
-        braking = self._accel.get(r[0], 0.0) <= -BRAKING_MPS2
-        need = r[6] * r[6] / (2.0 * max(tls_dist, 0.5))
+        braking = self._accel.get(r["id"], 0.0) <= -BRAKING_MPS2
+        need = r["speed_mps"] * r["speed_mps"] / (2.0 * max(tls_dist, 0.5))
         return braking or need <= GENTLE_STOP_MPS2
 
     def due(self, t_s: float, repeat_interval_s: float) -> list[tuple[Event, bool]]:

@@ -3,9 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from react_cosim import denm, signing
+from react_cosim.wire import denm
+from react_cosim.wire import signing
 
-from .detector import DetectionSettings, Detector
+from react_cosim.scenario import fields
+from react_cosim.scenario.settings import DetectionSettings
+from react_cosim.wire import messages
+from rsu.detector import Detector
 
 
 class Station:
@@ -21,14 +25,15 @@ class Station:
         self.validity_s = float(msg["validity_s"])
         self.relevance_m = float(msg["relevance_distance_m"])
         self.key = signing.private_key(bytes.fromhex(msg["key_seed_hex"]))
-        d = msg["detection"]
-        self.detector = Detector(DetectionSettings(stationary_delay_s=float(d["stationary_delay_s"]),
-                                                   delay_s=float(d["delay_s"]), miss_prob=float(d["miss_prob"]),
-                                                   false_alarm_per_min=float(d["false_alarm_per_min"]),
-                                                   conflict_ttc_s=float(d.get("conflict_ttc_s", 0.0))),
+        self.detector = Detector(fields.from_wire(DetectionSettings, msg["detection"], "rsu_episode.detection"),
                                  np.random.default_rng([int(msg["seed"]), self.station_id]), float(msg["step_length_s"]))
 
+    def reply(self, obs: dict) -> dict:
+        """The participant interface: the ``rsu_out`` message answering one ``rsu_obs`` message."""
+        return messages.make("rsu_out", rsu_id=self.rsu_id, seed=obs["seed"], step=obs["step"], alerts=self.step(obs))
+
     def step(self, obs: dict) -> list[str]:
+        """The signed alerts (DENM JSON text) to send after this observation."""
         t = float(obs["t_s"])
         self.detector.update(t, obs["vehicles"], obs["collisions"])
         out = []
@@ -37,6 +42,7 @@ class Station:
         return out
 
     def alert(self, ev, t_s: float, termination: bool) -> bytes:
+        """One signed DENM for an event (a termination message when the hazard is gone)."""
         x_h, y_h, z_h = denm.rsu_frame((ev.x_m, ev.y_m), 0.0, self.pos[:2], self.pos[2], self.heading)
         body = {
             "station_id": self.station_id, "sequence": ev.sequence, "signer": self.rsu_id,

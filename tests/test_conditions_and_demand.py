@@ -1,8 +1,9 @@
 """Condition presets are realistic; demand is seeded."""
 from conftest import SCENARIOS
-from react_cosim import conditions, scenario
-from react_cosim.demand import background_departures
-from react_cosim.seeds import parse_seed_range, rng_for
+from react_cosim.scenario import conditions
+from react_cosim import scenario
+from react_cosim.sim.demand import background_departures
+from react_cosim.world.seeds import parse_seed_range, rng_for
 
 import pytest
 

@@ -3,9 +3,9 @@ import pytest
 
 from conftest import ROOT
 from react_cosim import scenario
-from react_cosim.links import InProcessLink
-from react_cosim.results import episode_rows
-from react_cosim.simhost import Episode
+from react_cosim.report.results import episode_rows
+from react_cosim.runner import InProcessLink, resolve_planners
+from react_cosim.sim.host import Episode
 
 pytestmark = pytest.mark.sumo
 HIGHWAY = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
@@ -13,7 +13,8 @@ DOWNTOWN = ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml"
 
 
 def _run(path, seed, incidents=True):
-    return Episode(scenario.load(path), seed, InProcessLink(), incidents=incidents).run()
+    sc = scenario.load(path)
+    return Episode(sc, seed, InProcessLink(), planners=resolve_planners(sc, None, None, None), incidents=incidents).run()
 
 
 def test_same_seed_same_rows():

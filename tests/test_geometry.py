@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from react_cosim import geometry as g
+from react_cosim.world import geometry as g
 
 
 def test_box_corners_axis_aligned():

@@ -3,11 +3,12 @@ import random
 
 import pytest
 
-from react_cosim import keys, messages as m
+from react_cosim.wire import keys
+from react_cosim.wire import messages as m
 
 
 def _plan():
-    return m.make("plan", ego_id="ego0", seed=3, step=7, waypoints=[[0.1, 1.0, 2.0, 3.0], [0.35, 1.5, 2.0, 3.1]], v2x={}, react={})
+    return m.make("plan", ego_id="ego0", seed=3, step=7, waypoints=[[0.1, 1.0, 2.0, 3.0], [0.35, 1.5, 2.0, 3.1]], fused=False, v2x={}, react={})
 
 
 def test_round_trip_is_exact():
@@ -16,10 +17,10 @@ def test_round_trip_is_exact():
     assert m.decode(m.encode(msg), "plan") == msg
 
 
-@pytest.mark.parametrize("payload", [b"", b"not json", b"[1,2]", b'{"schema":2,"type":"plan"}',
-                                     b'{"schema":1,"type":"nope"}', b'{"schema":1,"type":"plan","ego_id":"e"}',
-                                     b'{"schema":1,"type":"plan","ego_id":"e","seed":1,"step":1,"waypoints":[[0,0,0,NaN]],"v2x":{},"react":{}}',
-                                     b'{"schema":1,"type":"plan","ego_id":"e","seed":true,"step":1,"waypoints":[[0,0,0,1]]}',
+@pytest.mark.parametrize("payload", [b"", b"not json", b"[1,2]", b'{"schema":3,"type":"plan"}',
+                                     b'{"schema":2,"type":"nope"}', b'{"schema":2,"type":"plan","ego_id":"e"}',
+                                     b'{"schema":2,"type":"plan","ego_id":"e","seed":1,"step":1,"waypoints":[[0,0,0,NaN]],"v2x":{},"react":{}}',
+                                     b'{"schema":2,"type":"plan","ego_id":"e","seed":true,"step":1,"waypoints":[[0,0,0,1]]}',
                                      b'\xff\xfe', b"{" * 100000])
 def test_malformed_rejected(payload):
     with pytest.raises(m.MessageError):

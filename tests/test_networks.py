@@ -3,7 +3,7 @@ import subprocess
 import sys
 
 from conftest import ROOT
-from react_cosim import netinfo
+from react_cosim.world import network as netinfo
 
 
 def test_generated_networks_do_not_drift():

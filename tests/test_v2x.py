@@ -5,10 +5,13 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from react_cosim import denm, signing
-from react_cosim.channel import Channel, ChannelSpec
-from rsu.detector import DetectionSettings, Detector
-from vehicle.v2x import AlertValidator, RoutePosition, ValidationSettings
+from react_cosim.wire import denm
+from react_cosim.wire import signing
+from react_cosim.wire.rows import RSU_VEHICLE_FIELDS, make_row
+from react_cosim.scenario.settings import ChannelSettings, DetectionSettings, V2xSettings
+from react_cosim.sim.channel import Channel
+from rsu.detector import Detector
+from vehicle.v2x import AlertValidator, RoutePosition
 
 KEY = signing.private_key(signing.derive_private_seed("test:rsu0"))
 OTHER = signing.private_key(signing.derive_private_seed("test:rogue"))
@@ -30,7 +33,7 @@ def signed(b, key=KEY):
 
 def validator():
     route = RoutePosition([["e0", 0.0], ["e1", 60.0], ["e2", 200.0]])
-    return AlertValidator({"rsu0": signing.public_hex(KEY)}, route, ValidationSettings(max_age_s=1.0, delta_t_s=5.0,
+    return AlertValidator({"rsu0": signing.public_hex(KEY)}, route, V2xSettings(max_age_s=1.0, delta_t_s=5.0,
                                                                                          lookahead_m=400.0))
 
 
@@ -124,18 +127,18 @@ def test_channel_loss_range_and_determinism():
             ch.transmit(k * 0.1, "rsu0", "ego0", dist, 300.0, b"x")
         ch.due(1e9)
         return ch.totals()
-    assert run(ChannelSpec())["delivered"] == 2000
-    assert run(ChannelSpec(loss_p=1.0))["delivered"] == 0
-    t = run(ChannelSpec(loss_p=0.3))
+    assert run(ChannelSettings())["delivered"] == 2000
+    assert run(ChannelSettings(loss_p=1.0))["delivered"] == 0
+    t = run(ChannelSettings(loss_p=0.3))
     assert 0.6 <= t["delivered"] / t["sent"] <= 0.8
-    assert run(ChannelSpec(), dist=400.0)["out_of_range"] == 2000
-    assert run(ChannelSpec(loss_p=0.3), seed=4) == run(ChannelSpec(loss_p=0.3), seed=4)
-    ge = run(ChannelSpec(loss_model="gilbert_elliott", ge_loss_bad=1.0))
+    assert run(ChannelSettings(), dist=400.0)["out_of_range"] == 2000
+    assert run(ChannelSettings(loss_p=0.3), seed=4) == run(ChannelSettings(loss_p=0.3), seed=4)
+    ge = run(ChannelSettings(loss_model="gilbert_elliott", ge_loss_bad=1.0))
     assert 0 < ge["lost"] < ge["sent"]
 
 
 def test_gilbert_elliott_losses_are_bursty():
-    ch = Channel(ChannelSpec(loss_model="gilbert_elliott", ge_p_good_to_bad=0.05, ge_p_bad_to_good=0.2,
+    ch = Channel(ChannelSettings(loss_model="gilbert_elliott", ge_p_good_to_bad=0.05, ge_p_bad_to_good=0.2,
                              ge_loss_bad=1.0), 0)
     outcome = [ch.transmit(k, "a", "b", 1.0, 10.0, b"x") for k in range(5000)]
     ch.due(1e9)
@@ -146,7 +149,7 @@ def test_gilbert_elliott_losses_are_bursty():
 
 
 def test_channel_delivers_in_time_order():
-    ch = Channel(ChannelSpec(latency_s=0.05, jitter_s=0.0), 0)
+    ch = Channel(ChannelSettings(latency_s=0.05, jitter_s=0.0), 0)
     ch.transmit(1.0, "rsu0", "ego0", 1.0, 10.0, b"a")
     assert ch.due(1.0) == {}
     assert ch.due(1.1) == {"ego0": [b"a"]}
@@ -157,7 +160,8 @@ def test_channel_delivers_in_time_order():
 
 
 def _row(vid, x, speed, lane="e1_0", pos=None, tls=(None, None)):
-    return [vid, x, 0.0, 0.0, 4.6, 1.8, speed, "e1", 0, pos if pos is not None else x, tls[0], tls[1], lane]
+    return make_row(RSU_VEHICLE_FIELDS, (vid, x, 0.0, 0.0, 4.6, 1.8, speed, "e1", 0, pos if pos is not None else x,
+                                         tls[0], tls[1], lane, None, None, 100.0))
 
 
 def test_detector_collision_stationary_explanations_and_end():
@@ -194,12 +198,13 @@ def test_detector_misses_and_delay():
 
 def test_conflict_prediction_flags_crossing_runner_not_a_car_braking_for_red():
     det = Detector(DetectionSettings(conflict_ttc_s=3.0), np.random.default_rng(0), 0.1)
-    east = [ "e", 0.0, 0.0, 0.0, 4.6, 1.8, 10.0, "w2c", 0, 0.0, None, None, "w2c_0"]
-    north = ["n", 20.0, -20.0, np.pi / 2, 4.6, 1.8, 10.0, "s2c", 0, 0.0, 10.0, "r", "s2c_0"]  # cannot stop
+    east = make_row(RSU_VEHICLE_FIELDS, ("e", 0.0, 0.0, 0.0, 4.6, 1.8, 10.0, "w2c", 0, 0.0, None, None, "w2c_0",
+                                         None, None, 100.0))
+    north = make_row(RSU_VEHICLE_FIELDS, ("n", 20.0, -20.0, np.pi / 2, 4.6, 1.8, 10.0, "s2c", 0, 0.0, 10.0, "r",
+                                          "s2c_0", None, None, 100.0))  # cannot stop
     det.update(0.0, [east, north], [])
     assert [e.cause for e in det.events] == [97] and 0 < det.events[0].t_h_s <= 3.0
     det2 = Detector(DetectionSettings(conflict_ttc_s=3.0), np.random.default_rng(0), 0.1)
-    gentle = list(north)
-    gentle[10] = 60.0  # 10 m/s, 60 m before a red light: can stop gently
+    gentle = {**north, "tls_dist_m": 60.0}  # 10 m/s, 60 m before a red light: can stop gently
     det2.update(0.0, [east, gentle], [])
     assert det2.events == []

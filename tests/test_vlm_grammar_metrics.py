@@ -4,9 +4,10 @@ import random
 import numpy as np
 import pytest
 
-from react_cosim import metrics
-from vehicle import prompt
-from vehicle.vlm import chat, grammar
+from react_cosim.report import metrics
+from vehicle.react import prompt
+from vehicle.vlm import chat
+from vehicle.vlm import grammar
 from vehicle.vlm.paths import ModelError, resolve_model_dir
 
 

@@ -16,11 +16,13 @@ SCEN = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
 
 
 def test_micro_model_learning_path(tmp_path):
-    from react_cosim import dataset
+    from react_cosim.learn import dataset
     from react_cosim.scenario import load
-    from vehicle import prompt
-    from vehicle.vlm import chat, model as vm
-    from vehicle.vlm.train import TrainConfig, load_pairs, train
+    from vehicle.react import prompt
+    from vehicle.vlm import chat
+    from vehicle.vlm import model as vm
+    from react_cosim.scenario.settings import VlmSettings
+    from react_cosim.learn.train import TrainConfig, load_pairs, train
     from transformers import AutoModelForImageTextToText
 
     t0 = time.perf_counter()
@@ -40,7 +42,7 @@ def test_micro_model_learning_path(tmp_path):
 
     model = AutoModelForImageTextToText.from_pretrained(str(out))
     assert model.config.model_type == "smolvlm"
-    runner = vm.VlmRunner.load(out, vm.VlmOptions(model=str(out)))
+    runner = vm.VlmRunner.load(out, VlmSettings(model=str(out)))
     samples = dataset.load_samples(data, "val")[:3]
     for rec, pair in zip(samples, load_pairs(data, samples)):
         text, n_tokens, ms = runner.generate(rec["prompt_compact"], pair)
@@ -78,7 +80,8 @@ def test_vlm_planner_clear_error_for_a_missing_or_hub_model(tmp_path):
 
 
 def test_tokenizer_numbers_are_single_tokens_and_answers_need_few_decisions():
-    from vehicle.vlm import chat, model as vm
+    from vehicle.vlm import chat
+    from vehicle.vlm import model as vm
 
     target = chat.target_text("left free shift stop", [(-0.36, 3.2), (-1.43, 3.2), (-3.21, 3.2), (-5.7, 3.2),
                                                        (-8.9, 3.2), (-12.8, -3.2)])
@@ -108,7 +111,7 @@ def test_tokenizer_numbers_are_single_tokens_and_answers_need_few_decisions():
 def test_hard_stop_sampling_weights():
     import numpy as np
 
-    from vehicle.vlm.train import sampling_weights
+    from react_cosim.learn.train import sampling_weights
 
     samples = [{"residuals": [[0.0, 0.0], [dx, 0.0]]} for dx in (0.0, -3.0, -10.0, -25.0)]
     assert sampling_weights(samples, 1.0) is None
@@ -119,7 +122,7 @@ def test_hard_stop_sampling_weights():
 
 
 def test_dataset_from_one_planner_driving_and_another_labelling(tmp_path):
-    from react_cosim import dataset
+    from react_cosim.learn import dataset
     from react_cosim.scenario import load
 
     man = dataset.build([load(SCEN)], range(3, 4), tmp_path / "d", every_steps=5, val_every=0, planner="alert_brake",

@@ -10,7 +10,7 @@ import time
 import pytest
 
 from conftest import ROOT, run_cli
-from react_cosim import zsession
+from react_cosim.wire import zsession
 
 pytestmark = pytest.mark.zenoh
 SCEN = ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml"

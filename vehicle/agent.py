@@ -11,15 +11,21 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from react_cosim import messages
+from react_cosim.scenario import fields
+from react_cosim.scenario.settings import PlannerSettings, RecordSettings, V2xSettings
+from react_cosim.wire import messages
+from react_cosim.wire import rows
 
-from . import prompt, react, rtf
-from .planners import make_planner
-from .v2x import AlertValidator, RoutePosition, ValidationSettings
+from vehicle.react import prompt
+from vehicle.react import backends as react
+from vehicle.react import rtf
+from vehicle import planners
+from vehicle.v2x import AlertValidator, RoutePosition
 
 BEV_HISTORY_S = 1.0
 
@@ -32,44 +38,45 @@ class EgoAgent:
         self.ego_id = episode_msg["ego_id"]
         self.seed = episode_msg["seed"]
         self.dt = float(episode_msg["step_length_s"])
-        self.planner = make_planner(episode_msg)
-        p = episode_msg["planner"]
-        name = p.get("name", "nominal")
-        self.backend = self._make_backend(name, p)
-        latency = p.get("latency_s")
+        self.settings = fields.from_wire(PlannerSettings, episode_msg["planner"], "episode.planner")
+        self.planner = planners.make_stack(episode_msg, self.settings)
+        self.backend = planners.make_backend(self.settings)
+        latency = self.settings.latency_s
         self.latency_s = float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
         self.delay_steps = int(round(self.latency_s / self.dt))
-        v = episode_msg["v2x"]
         self.alerts = AlertValidator(episode_msg["trusted_keys"], RoutePosition(episode_msg["route"]),
-                                     ValidationSettings(max_age_s=float(v["max_age_s"]), delta_t_s=float(v["delta_t_s"]),
-                                                        lookahead_m=float(v["lookahead_m"])))
+                                     fields.from_wire(V2xSettings, episode_msg["v2x"], "episode.v2x"))
         self.history = react.History()
         self.pending: deque = deque()
         self.current = None
+        self.fused = False
         self.stats = {"calls": 0, "active_steps": 0, "deadline_misses": 0, "wall_ms_sum": 0.0, "wall_ms_max": 0.0,
-                      "clipped": 0, "fused_now": False, "format_failures": 0, "wall_ms_new": []}
+                      "clipped": 0, "format_failures": 0, "wall_ms_new": []}
         self.dump_dir = episode_msg.get("dump_dir")
-        self.recorder = None
-        self.labeler = None  # records another planner's answers while this one drives (DAgger-style data)
-        if p.get("record") and self.backend is not None:
-            from .recorder import Recorder  # noqa: PLC0415
-            self.recorder = Recorder(episode_msg, p["record"])
-            label = p["record"].get("label")
-            if label and label != name:
-                if label not in react.BACKENDS:
-                    raise ValueError(f"record label planner '{label}': expected one of {', '.join(react.BACKENDS)}")
-                self.labeler = react.BACKENDS[label]()
-        self.needs_bev = bool(self.dump_dir or self.recorder or getattr(self.backend, "needs_bev", False))
+        self.recorder, self.labeler = self._recording(episode_msg)
+        self.needs_bev = bool(self.dump_dir or self.recorder or (self.backend is not None and self.backend.needs_bev))
         self._seen: deque = deque()
         self._bev_cfg = None
         self._road = None
 
-    @staticmethod
-    def _make_backend(name: str, p: dict):
-        if name == "vlm":
-            from .vlm.backend import VlmPlanner  # noqa: PLC0415 - torch only for the VLM planner
-            return VlmPlanner(p.get("vlm") or {}, rtf.M_RESIDUALS)
-        return react.BACKENDS[name]() if name in react.BACKENDS else None
+    def _recording(self, episode_msg: dict):
+        """The training-sample recorder and, when another planner labels the samples (DAgger-style
+        data), that planner's backend; (None, None) without recording."""
+        if episode_msg.get("record") is None or self.backend is None:
+            return None, None
+        from vehicle.recorder import Recorder  # noqa: PLC0415
+
+        record = fields.from_wire(RecordSettings, episode_msg["record"], "episode.record")
+        labeler = None
+        if record.label and record.label != self.settings.name:
+            if record.label not in ("alert_brake", "rule"):
+                raise ValueError(f"record label planner '{record.label}': expected alert_brake or rule")
+            labeler = planners.make_backend(replace(self.settings, name=record.label))
+        return Recorder(episode_msg, record), labeler
+
+    def reply(self, msg: dict) -> dict:
+        """The participant interface: the reply to one per-step message (a ``sensor`` message)."""
+        return self.sensor_reply(msg)
 
     def sensor_reply(self, sensor: dict) -> dict:
         """The ``plan`` message answering one ``sensor`` message."""
@@ -85,12 +92,12 @@ class EgoAgent:
             self._remember(sensor)
         nominal = self.planner.plan(sensor)
         wps = nominal
-        self.stats["fused_now"] = False
+        self.fused = False
         self.stats["wall_ms_new"] = []
         if self.backend is not None:
             wps = self._react(sensor, nominal, path, route_pos, route_index)
         return messages.make("plan", ego_id=self.ego_id, seed=self.seed, step=sensor["step"], waypoints=wps,
-                             v2x=self.alerts.stats(), react=dict(self.stats))
+                             fused=self.fused, v2x=self.alerts.stats(), react=dict(self.stats))
 
     def _react(self, sensor, nominal, path, route_pos, route_index):
         t = float(sensor["t_s"])
@@ -122,7 +129,7 @@ class EgoAgent:
         st.bev_pair = pair
         dw = self.backend.residuals(ctx, st)
         wall_ms = (time.perf_counter() - w0) * 1e3
-        self.stats["format_failures"] = int(getattr(self.backend, "format_failures", 0))
+        self.stats["format_failures"] = int(self.backend.format_failures)
         self.stats["wall_ms_new"] = [round(wall_ms, 3)]
         self.stats["calls"] += 1
         self.stats["wall_ms_sum"] = round(self.stats["wall_ms_sum"] + wall_ms, 3)
@@ -142,13 +149,13 @@ class EgoAgent:
                 self.recorder.add(sensor, ctx, pair, self.labeler, self.labeler.residuals(ctx, st), driver=self.backend.name)
         if self.current is None:
             return nominal
-        lim = rtf.Limits(max_accel_mps2=float(self.msg["planner"]["max_accel_mps2"]),
+        lim = rtf.Limits(max_accel_mps2=self.settings.max_accel_mps2,
                          brake_limit_mps2=float(drv["brake_limit_mps2"]),
                          max_lateral_m=(width_m if right > 0 else 0.0, width_m if left > 0 else 0.0))
         rows, clipped = rtf.fuse(nominal, self.current, t, (ego["x_m"], ego["y_m"]), float(ego["yaw_rad"]),
                                  float(ego["speed_mps"]), path, 0.5 * float(ego["length_m"]), lim, self.dt)
         self.stats["clipped"] += int(clipped)
-        self.stats["fused_now"] = True
+        self.fused = True
         return rows
 
     # -------------------------------------------------------------- --dump-bev
@@ -156,14 +163,14 @@ class EgoAgent:
     def _remember(self, sensor: dict) -> None:
         ego = sensor["ego"]
         box = np.array([ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["length_m"], ego["width_m"]])
-        agents = np.array([r[1:6] for r in sensor["visible"]], dtype=float).reshape(-1, 5)
+        agents = np.array(rows.columns(sensor["visible"], rows.BOX_SPEED_KEYS[:5]), dtype=float).reshape(-1, 5)
         self._seen.append((float(sensor["t_s"]), box, agents))
         while self._seen and self._seen[0][0] < float(sensor["t_s"]) - BEV_HISTORY_S:
             self._seen.popleft()
 
     def _bev_pair(self, sensor: dict) -> np.ndarray:
         """(2, S, S, 3) uint8: the BEV now and ``dt_s`` ago (the nearest remembered frame)."""
-        from . import bev  # noqa: PLC0415 - opencv only when a BEV is needed
+        from vehicle.react import bev  # noqa: PLC0415 - opencv only when a BEV is needed
 
         if self._bev_cfg is None:
             self._bev_cfg = bev.BevConfig()
@@ -175,7 +182,7 @@ class EgoAgent:
         return bev.render_pair((now[1], now[2]), (past[1], past[2]), cfg, self._road)
 
     def _dump(self, sensor: dict, ctx: prompt.Context, pair: np.ndarray, dw) -> None:
-        from . import bev  # noqa: PLC0415
+        from vehicle.react import bev  # noqa: PLC0415
 
         cfg = self._bev_cfg
         out = Path(self.dump_dir)

@@ -18,7 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from react_cosim import geometry
+from react_cosim.scenario.settings import PlannerSettings
+from react_cosim.wire import rows
+from react_cosim.world import geometry
 
 WAYPOINT_DT_S = 0.25
 STOP_LINE_MARGIN_M = 1.0
@@ -42,13 +44,13 @@ class StackConfig:
     seed: int
 
     @classmethod
-    def from_episode(cls, msg: dict) -> "StackConfig":
-        p, d = msg["planner"], msg["driver"]
-        return cls(step_length_s=float(msg["step_length_s"]), desired_speed_mps=p.get("desired_speed_mps"),
-                   time_headway_s=float(p["time_headway_s"]), min_gap_m=float(p["min_gap_m"]),
-                   max_accel_mps2=float(p["max_accel_mps2"]), comfort_decel_mps2=float(p["comfort_decel_mps2"]),
-                   horizon_s=float(p["horizon_s"]), reaction_time_s=float(d["reaction_time_s"]),
-                   brake_limit_mps2=float(d["brake_limit_mps2"]),
+    def from_episode(cls, msg: dict, p: "PlannerSettings") -> "StackConfig":
+        """From an ``episode`` message (step length, driver noise, seed) and its planner settings."""
+        d = msg["driver"]
+        return cls(step_length_s=float(msg["step_length_s"]), desired_speed_mps=p.desired_speed_mps,
+                   time_headway_s=p.time_headway_s, min_gap_m=p.min_gap_m, max_accel_mps2=p.max_accel_mps2,
+                   comfort_decel_mps2=p.comfort_decel_mps2, horizon_s=p.horizon_s,
+                   reaction_time_s=float(d["reaction_time_s"]), brake_limit_mps2=float(d["brake_limit_mps2"]),
                    accel_noise_std_mps2=float(d["accel_noise_std_mps2"]), seed=int(msg["seed"]))
 
 
@@ -73,7 +75,7 @@ def find_leader(sensor: dict, path: np.ndarray) -> tuple[float, float, str] | No
     if not vis or len(path) < 2:
         return None
     ego = sensor["ego"]
-    arr = np.asarray([row[1:7] for row in vis], dtype=float)  # cx, cy, yaw, L, W, speed
+    arr = np.asarray(rows.columns(vis), dtype=float)  # cx, cy, yaw, L, W, speed
     s, lat = geometry.polyline_project(path, arr[:, :2])
     half = 0.5 * (ego["width_m"] + arr[:, 4]) + 0.3
     total = geometry.polyline_lengths(path)[-1]
@@ -88,7 +90,7 @@ def find_leader(sensor: dict, path: np.ndarray) -> tuple[float, float, str] | No
     d = p1 - p0
     heading = math.atan2(d[1], d[0])
     v_along = arr[j, 5] * math.cos(arr[j, 2] - heading)
-    return float(max(rear[j], 0.0)), float(v_along), str(vis[j][0])
+    return float(max(rear[j], 0.0)), float(v_along), str(vis[j]["id"])
 
 
 def emergency_accel(v: float, gap_m: float, v_lead: float, cfg: StackConfig) -> float:

@@ -13,14 +13,18 @@ from pathlib import Path
 
 import numpy as np
 
-from . import bev, prompt
-from .vlm import chat
+from react_cosim.scenario.settings import RecordSettings
+from vehicle.react import bev
+from vehicle.react import prompt
+from vehicle.vlm import chat
 
 
 class Recorder:
-    def __init__(self, episode_msg: dict, options: dict):
-        self.dir = Path(options["dir"])
-        self.every = max(1, int(options.get("every_steps", 1)))
+    """Writes the recorded REACT queries of one ego-episode (see the module docstring)."""
+
+    def __init__(self, episode_msg: dict, options: RecordSettings):
+        self.dir = Path(options.dir)
+        self.every = max(1, options.every_steps)
         self.msg = episode_msg
         self.seed = int(episode_msg["seed"])
         self.ego = episode_msg["ego_id"]

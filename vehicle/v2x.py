@@ -20,22 +20,16 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from dataclasses import dataclass
 
 import numpy as np
 
-from react_cosim import denm, geometry, signing
+from react_cosim.scenario.settings import V2xSettings
+from react_cosim.wire import denm
+from react_cosim.world import geometry
+from react_cosim.wire import signing
 
 PATH_MATCH_M = 8.0  # an event this close to the path ahead lies on it
 REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated")
-
-
-@dataclass(frozen=True)
-class ValidationSettings:
-    max_age_s: float = 1.0
-    delta_t_s: float = 5.0
-    lookahead_m: float = 400.0
-    behind_margin_m: float = 10.0
 
 
 class RoutePosition:
@@ -56,7 +50,7 @@ class RoutePosition:
 class AlertValidator:
     """Per-ego alert validation state for one episode."""
 
-    def __init__(self, trusted_keys: dict[str, str], route: RoutePosition, settings: ValidationSettings,
+    def __init__(self, trusted_keys: dict[str, str], route: RoutePosition, settings: V2xSettings,
                  replay_cache: int = 4096):
         self.keys = {}
         for name, hex_key in trusted_keys.items():

@@ -1,7 +1,9 @@
-"""The VLM planner (``--planner vlm``): a SmolVLM-architecture model through transformers.
+"""The VLM runtime of the ego process (``--planner vlm``): a SmolVLM-architecture model through
+transformers.
 
 Pure modules (no torch / transformers): ``grammar`` (the answer grammar and its token masks),
-``chat`` (chat template, image-token expansion, chain-of-thought and answer text). Heavy modules:
-``model`` (presets, tokenizer, processor, loading, constrained greedy decoding), ``backend`` (the
-planner), ``train`` and ``evaluate``; only these four load torch and transformers.
+``chat`` (chat template, image-token expansion, chain-of-thought and answer text), ``paths``.
+Heavy modules: ``model`` (presets, tokenizer, processor, loading, constrained greedy decoding) and
+``backend`` (the planner); only these load torch and transformers. Training and offline
+evaluation live in ``react_cosim.learn``.
 """

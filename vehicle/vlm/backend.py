@@ -7,18 +7,21 @@ nominal plan (``None``) and is counted in ``format_failures``.
 """
 from __future__ import annotations
 
-from vehicle import prompt
+from react_cosim.scenario.settings import VlmSettings
+from vehicle.react import prompt
 
-from . import model as vm
+from vehicle.vlm import model as vm
 
 
 class VlmPlanner:
+    """The ``vlm`` backend (see the module docstring)."""
+
     name = "vlm"
     latency_s = 0.1  # sim-time latency by default: the shipped model's p50 (about 37 ms, 1 thread) rounded up to a step
     needs_bev = True
 
-    def __init__(self, options: dict, m_residuals: int):
-        self.opts = vm.VlmOptions(**{k: v for k, v in (options or {}).items() if k in vm.VlmOptions.__dataclass_fields__})
+    def __init__(self, options: VlmSettings, m_residuals: int):
+        self.opts = options
         self.m = m_residuals
         self.runner = vm.get_runner(self.opts, m_residuals)
         self.format_failures = 0

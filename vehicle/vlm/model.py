@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -26,9 +25,11 @@ try:  # transformers >= 5.2x: the PIL backend needs no torchvision (the default 
 except ImportError:  # pragma: no cover - older transformers
     from transformers import SmolVLMImageProcessor as _ImageProcessor
 
-from vehicle import prompt as prompt_mod  # noqa: E402
+from react_cosim.scenario.settings import VlmSettings  # noqa: E402
+from vehicle.react import prompt as prompt_mod  # noqa: E402
 
-from . import chat, grammar  # noqa: E402
+from vehicle.vlm import chat  # noqa: E402
+from vehicle.vlm import grammar  # noqa: E402
 
 # (vision: hidden, layers, heads, patch; text: hidden, layers, heads, kv heads, mlp; scale factor)
 PRESETS = {
@@ -40,8 +41,6 @@ PRESETS = {
 # SmolVLM2-500M's shapes (SigLIP-B/16 at 512 px, SmolLM2-360M), for random-weight latency checks
 SMOLVLM2_500M = dict(v_hidden=768, v_layers=12, v_heads=12, v_mlp=3072, patch=16, t_hidden=960, t_layers=32, t_heads=15,
                      t_kv=5, t_mlp=2560, scale=4, image_px=512, vocab=49280)
-DTYPES = ("fp32", "bf16", "int8")
-ATTN = ("sdpa", "eager")
 
 
 # ---------------------------------------------------------------- tokenizer
@@ -126,39 +125,13 @@ def image_processor(image_px: int):
 
 # ---------------------------------------------------------------- loading
 
-@dataclass(frozen=True)
-class VlmOptions:
-    """Options of the VLM backend (config ``planner.vlm`` or CLI flags)."""
-
-    model: str = ""                 # model directory ('' = the shipped react-tiny)
-    dtype: str = "fp32"             # fp32 | bf16 | int8 (dynamic quantization of Linear layers, CPU)
-    attn: str = "sdpa"              # sdpa | eager
-    prompt: str = "compact"         # full | compact
-    max_new_tokens: int = 96
-    max_reason_tokens: int = 12
-    device: str = "cpu"
-    threads: int = 1                # torch intra-op threads per ego process
-
-    def __post_init__(self) -> None:
-        if self.dtype not in DTYPES:
-            raise ValueError(f"dtype '{self.dtype}': expected one of {', '.join(DTYPES)}")
-        if self.attn not in ATTN:
-            raise ValueError(f"attn '{self.attn}': expected one of {', '.join(ATTN)}")
-        if self.prompt not in ("full", "compact"):
-            raise ValueError(f"prompt '{self.prompt}': expected full or compact")
-        if self.max_new_tokens < 8 or self.max_reason_tokens < 0:
-            raise ValueError("max_new_tokens must be >= 8 and max_reason_tokens >= 0")
-        if self.dtype == "int8" and self.device != "cpu":
-            raise ValueError("int8 dynamic quantization runs on the CPU only")
-
-
-from .paths import ModelError, resolve_model_dir, shipped_model_dir  # noqa: E402,F401 - re-exported
+from vehicle.vlm.paths import ModelError, resolve_model_dir, shipped_model_dir  # noqa: E402,F401 - re-exported
 
 
 class VlmRunner:
     """A model + tokenizer + image processor and the answer grammar, ready to query."""
 
-    def __init__(self, model, tokenizer, opts: VlmOptions, m_residuals: int = 6, model_dir: Path | None = None):
+    def __init__(self, model, tokenizer, opts: VlmSettings, m_residuals: int = 6, model_dir: Path | None = None):
         self.dir = model_dir
         self.opts = opts
         self.tokenizer = tokenizer
@@ -176,7 +149,7 @@ class VlmRunner:
         self._text_model = tm if tm is not None and hasattr(model, "lm_head") else None
 
     @classmethod
-    def load(cls, model_dir: Path, opts: VlmOptions, m_residuals: int = 6) -> "VlmRunner":
+    def load(cls, model_dir: Path, opts: VlmSettings, m_residuals: int = 6) -> "VlmRunner":
         model_dir = Path(model_dir)
         torch.set_num_threads(max(1, opts.threads))
         from transformers.utils import logging as hf_logging  # noqa: PLC0415
@@ -292,7 +265,7 @@ def token_table(tokenizer, m_residuals: int) -> grammar.TokenTable:
 _RUNNERS: dict = {}
 
 
-def get_runner(opts: VlmOptions, m_residuals: int = 6) -> VlmRunner:
+def get_runner(opts: VlmSettings, m_residuals: int = 6) -> VlmRunner:
     """One loaded model per process and option set (episodes reuse it)."""
     path = resolve_model_dir(opts.model)
     key = (str(path.resolve()), opts, m_residuals)

@@ -1,0 +1,243 @@
+"""``react-cosim``: run packaged REACT co-simulation scenarios, or one role of the topology.
+
+Commands:
+  run       run a scenario over seeds (starts the sim here and one process per ego)
+  sim       the sim role alone: listens on --listen and waits for external ego processes
+  vehicle   one ego process: connects to a sim with --connect
+  rsu       one roadside-unit process: connects to a sim with --connect
+  validate  check scenario files strictly (exit 2 on any problem)
+  list      list the packaged scenarios
+  dataset   record a chain-of-thought training set from the closed loop
+  train     train a SmolVLM-architecture planner model on such a set
+  eval-model  offline metrics of a model (minADE, minFDE, mIOU, VPQ, latency)
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from react_cosim.cli import ml as cli_ml
+from react_cosim.scenario import packaged
+from react_cosim.scenario.settings import PLANNERS
+
+EXIT_USAGE = 2
+DEFAULT_SCENARIO = packaged.DEFAULT_SCENARIO_NAME
+
+
+def _fail(msg: str) -> int:
+    print(f"error: {msg}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def _load(path: str, overrides: list[str] | None = None):
+    from react_cosim.scenario import ScenarioError, load  # noqa: PLC0415
+
+    try:
+        return load(packaged.resolve(path), overrides), None
+    except ScenarioError as exc:
+        return None, str(exc)
+
+
+def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
+    p.add_argument("scenario", nargs="?" if role == "run" else None, default=str(DEFAULT_SCENARIO) if role == "run" else None,
+                   help="scenario: a YAML file, or the name of a packaged scenario (see 'react-cosim list')"
+                        + (f" (default: {DEFAULT_SCENARIO})" if role == "run" else ""))
+    p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded); default: the scenario's")
+    p.add_argument("--planner", default=None, choices=PLANNERS,
+                   help="ego planner: nominal (no REACT), alert_brake (stop on any valid alert), rule (transparent "
+                        "REACT planner), vlm (the vision-language model); default: the scenario's (nominal)")
+    p.add_argument("--baseline", default=None, choices=PLANNERS,
+                   help="also run this planner on the same seeds and report paired metrics (CRR with a 95%% "
+                        "bootstrap interval, travel-time cost); the planner compared is --planner, or the "
+                        "scenario's, and must differ from it")
+    p.add_argument("--planner-latency-s", type=float, default=None, metavar="S",
+                   help="REACT query latency in sim time (default: the backend's, 0.1 s for rule)")
+    p.add_argument("--dump-bev", default=None, metavar="DIR",
+                   help="write each REACT query's BEV pair (PNG) and prompt text under DIR")
+    p.add_argument("--no-incidents", action="store_true", help="run the same traffic without scripted incidents")
+    p.add_argument("--out", default=None, help="output folder (default: ./results/<scenario name> under the current folder)")
+    p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines or table")
+    p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                   help="override a scenario field before validation, e.g. --set rsus.0.comm_range_m=50 "
+                        "or --set channel.loss_p=0.3 (repeatable)")
+    cli_ml.add_vlm_run_args(p)
+
+
+def _table(summary: dict, out: Path) -> None:
+    keys = ["scenario", "planner", "incidents", "seeds", "episodes", "failed_episodes", "ego_collisions", "collision_rate",
+            "collision_rate_ci95", "mean_min_clearance_m", "alerts_delivered", "alerts_accepted", "alerts_rejected",
+            "median_alert_lead_time_s", "planner_calls", "format_failures", "planner_latency_ms_p50",
+            "planner_latency_ms_p95", "framewise_collision_rate", "mean_mcd_m",
+            "baseline_planner", "baseline_collision_rate", "crr", "crr_ci95", "travel_time_cost",
+            "sim_time_s", "wall_time_s", "real_time_factor"]
+    width = max(len(k) for k in keys)
+    for k in keys:
+        if k in summary:
+            print(f"{k:<{width}}  {summary.get(k)}")
+    print(f"{'results':<{width}}  {out}/episodes.csv, {out}/summary.json")
+
+
+def cmd_run(args: argparse.Namespace, role: str) -> int:
+    """``run`` and ``sim``: validate everything first, then run the seeds (and the baseline)."""
+    from react_cosim import runner  # noqa: PLC0415
+
+    sc, err = _load(args.scenario, args.set)
+    if err:
+        print(err, file=sys.stderr)
+        return EXIT_USAGE
+    seeds, endpoint, problem = _run_inputs(args, sc)
+    if problem:
+        return _fail(problem)
+    out = Path(args.out or Path.cwd() / "results" / sc.name)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return _fail(f"--out {out}: cannot create folder ({exc.strerror})")
+    kw = dict(incidents=not args.no_incidents, endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
+              gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False), quiet=args.quiet,
+              latency_s=args.planner_latency_s, dump_bev=args.dump_bev, vlm=cli_ml.vlm_overrides(args))
+    try:
+        if args.baseline:
+            summary = runner.run_paired(sc, seeds, out, planner=args.planner, baseline=args.baseline, **kw)
+        else:
+            summary = runner.run(sc, seeds, out, planner=args.planner, **kw)
+    except KeyboardInterrupt:
+        print("interrupted; episodes finished so far are in " + str(out / "episodes.csv"), file=sys.stderr)
+        return 130
+    if not args.quiet:
+        _table(summary, out)
+    return 0 if summary["failed_episodes"] == 0 else 1
+
+
+def _run_inputs(args: argparse.Namespace, sc) -> tuple[range | None, str | None, str | None]:
+    """(seeds, endpoint, problem): the run's inputs checked before anything starts."""
+    from react_cosim.runner import resolve_planners  # noqa: PLC0415
+    from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
+    from react_cosim.wire import zsession  # noqa: PLC0415
+    from react_cosim.world.seeds import parse_seed_range  # noqa: PLC0415
+
+    try:
+        seeds = parse_seed_range(args.seeds) if args.seeds else sc.seeds
+    except ValueError as exc:
+        return None, None, f"--seeds: {exc}"
+    endpoint = getattr(args, "zenoh_endpoint", None) or getattr(args, "listen", None)
+    if endpoint:
+        try:
+            zsession.check_endpoint(endpoint)
+        except ValueError as exc:
+            return None, None, str(exc)
+    if getattr(args, "gui", False) and not os.environ.get("DISPLAY"):
+        return None, None, "--gui needs a display (DISPLAY is not set); run without --gui or under xvfb-run"
+    try:
+        planners = resolve_planners(sc, args.planner, args.planner_latency_s, cli_ml.vlm_overrides(args))
+        if args.baseline:
+            resolve_planners(sc, args.baseline, args.planner_latency_s, cli_ml.vlm_overrides(args))
+    except SettingsError as exc:
+        return None, None, f"planner options: {exc}"
+    names = {p.name for p in planners.values()}
+    if args.baseline and args.baseline in names:
+        return None, None, (f"--baseline {args.baseline}: the planner to compare is {args.baseline} as well "
+                            f"({'--planner' if args.planner else 'the scenario'}); pick another with --planner")
+    if "vlm" in names | {args.baseline}:
+        vlm = next((p.vlm for p in planners.values() if p.name == "vlm"), None)
+        err = cli_ml.check_vlm(vlm.model if vlm is not None else (cli_ml.vlm_overrides(args).get("model") or ""))
+        if err:
+            return None, None, err
+    return seeds, endpoint, None
+
+
+def cmd_participant(args: argparse.Namespace) -> int:
+    """One ego (``vehicle``) or RSU (``rsu``) process connected to a sim."""
+    from react_cosim.wire import zsession  # noqa: PLC0415
+
+    try:
+        zsession.check_endpoint(args.connect)
+    except ValueError as exc:
+        return _fail(str(exc))
+    if args.command == "vehicle":
+        from vehicle.process import serve  # noqa: PLC0415
+        name = args.ego
+    else:
+        from rsu.process import serve  # noqa: PLC0415
+        name = args.rsu
+    return serve(args.run_id, name, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s)
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    bad = 0
+    for path in args.scenarios:
+        sc, err = _load(path)
+        if err:
+            bad += 1
+            print(err, file=sys.stderr)
+        else:
+            print(f"ok  {path}  ({sc.family}, {len(sc.egos)} ego, {len(sc.incidents)} incident(s), "
+                  f"conditions {sc.conditions})")
+    return EXIT_USAGE if bad else 0
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    for path in packaged.scenario_paths():
+        sc, err = _load(str(path))
+        desc = sc.description.split(".")[0] if sc else f"INVALID: {err.splitlines()[0]}"
+        print(f"{path.stem}\n    {desc}")
+    print(f"(packaged in {packaged.scenarios_dir()}; run one by name or by path)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="react-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="run a scenario over seeds with spawned ego and RSU processes",
+                       description="Run one episode per seed. Starts the sim here, listening on 127.0.0.1, and one "
+                                   "process per ego and per RSU (Zenoh peer mode, multicast scouting off).")
+    _add_run_args(p, "run")
+    p.add_argument("--zenoh-endpoint", default=None, help="where the sim listens, tcp/HOST:PORT (default: tcp/127.0.0.1:<free port>)")
+    p.add_argument("--gui", action="store_true", help="show the run in sumo-gui (needs a display)")
+    p.add_argument("--in-process", action="store_true", help="call the planners in this process (no Zenoh; for debugging)")
+    p = sub.add_parser("sim", help="the sim role alone; egos join with 'react-cosim vehicle'",
+                       description="Listen on --listen and wait for 'react-cosim vehicle' processes (one per ego).")
+    _add_run_args(p, "sim")
+    p.add_argument("--listen", required=True, help="endpoint to listen on, e.g. tcp/127.0.0.1:7447")
+    p = sub.add_parser("vehicle", help="one ego process", description="Connect to a sim and plan for one ego.")
+    p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--ego", required=True, help="ego id as in the scenario (e.g. ego0)")
+    p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
+    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
+    p = sub.add_parser("rsu", help="one roadside-unit process",
+                       description="Connect to a sim, detect incidents in the RSU's sensing area, send signed alerts.")
+    p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--rsu", required=True, help="RSU id as in the scenario (e.g. rsu0)")
+    p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
+    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
+    p = sub.add_parser("validate", help="validate scenario files", description="Strictly validate scenario files.")
+    p.add_argument("scenarios", nargs="+", help="scenario YAML files")
+    sub.add_parser("list", help="list packaged scenarios")
+    cli_ml.add_parsers(sub)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command in ("run", "sim"):
+        return cmd_run(args, args.command)
+    if args.command in ("vehicle", "rsu"):
+        return cmd_participant(args)
+    if args.command == "validate":
+        return cmd_validate(args)
+    if args.command == "dataset":
+        return cli_ml.cmd_dataset(args, _load)
+    if args.command == "train":
+        return cli_ml.cmd_train(args)
+    if args.command == "eval-model":
+        return cli_ml.cmd_eval(args)
+    return cmd_list(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,297 @@
+"""``react-cosim train``: chain-of-thought SFT of a SmolVLM-architecture model on a data set from
+``react-cosim dataset``. Causal cross-entropy on the reasoning and answer tokens only (the prompt
+and image tokens are masked with -100), AdamW with warm-up and cosine decay, seeded.
+
+``out`` receives the model folder (``config.json``, ``model.safetensors``, tokenizer files,
+``preprocessor_config.json``), ``train_config.json``, ``train_log.jsonl`` (loss, validation loss and
+minADE per evaluation) and ``checkpoint/`` (model + optimizer + step, rewritten every
+``save_every`` steps; ``--resume`` continues from it with the same data order).
+"""
+from __future__ import annotations
+
+import json
+import math
+import random
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from react_cosim.learn import dataset
+
+from vehicle.vlm import chat
+from vehicle.vlm import model as vm
+from react_cosim.scenario.settings import VlmSettings
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    preset: str = "tiny"
+    prompt: str = "compact"
+    steps: int = 3000
+    batch_size: int = 16
+    lr: float = 2e-3
+    weight_decay: float = 0.01
+    warmup_steps: int = 100
+    eval_every: int = 500
+    eval_samples: int = 64
+    save_every: int = 500
+    seed: int = 0
+    threads: int = 2
+    max_minutes: float = 0.0  # stop early (and save) after this much wall time; 0 = no limit
+    hard_weight: float = 1.0  # sampling weight of hard-stop samples (HARD_STOP_DX_M) relative to the others
+    base: str = ""            # fine-tune this model directory instead of training from scratch
+    lora: bool = False
+
+
+HARD_STOP_DX_M = -10.0  # a sample is a hard stop when its last reference residual dx is at or below this
+
+
+def sampling_weights(samples: list[dict], hard_weight: float) -> np.ndarray | None:
+    """Per-sample draw probabilities (N,), or None for uniform epochs: hard-stop samples (the last
+    reference residual at least 10 m behind the nominal plan) weigh ``hard_weight``, others 1."""
+    if hard_weight == 1.0:
+        return None
+    if hard_weight <= 0:
+        raise ValueError(f"hard_weight must be > 0, got {hard_weight}")
+    w = np.array([hard_weight if r["residuals"][-1][0] <= HARD_STOP_DX_M else 1.0 for r in samples])
+    return w / w.sum()
+
+
+def load_split(data_dirs: list[Path], split: str) -> list[dict]:
+    """The samples of one split of several data sets, their BEV paths made absolute."""
+    out = []
+    for d in data_dirs:
+        for rec in dataset.load_samples(d, split):
+            rec["bev"] = [str((Path(d) / n).resolve()) for n in rec["bev"]]
+            out.append(rec)
+    return out
+
+
+def load_pairs(data_dir: Path, samples: list[dict]) -> np.ndarray:
+    """(N, 2, S, S, 3) uint8 BEV pairs of the samples (their ``bev`` names relative to
+    ``data_dir``, or absolute as ``load_split`` makes them)."""
+    import cv2  # noqa: PLC0415
+
+    out = []
+    for rec in samples:
+        imgs = []
+        for name in rec["bev"]:
+            img = cv2.imread(str(Path(data_dir) / name), cv2.IMREAD_COLOR)
+            if img is None:
+                raise FileNotFoundError(f"{Path(data_dir) / name}: missing or unreadable BEV image")
+            imgs.append(img[:, :, ::-1])
+        out.append(np.stack(imgs))
+    return np.stack(out) if out else np.zeros((0, 2, 64, 64, 3), np.uint8)
+
+
+class Encoded:
+    """Token ids of each sample's conditioning text and its target (target ends with EOS)."""
+
+    def __init__(self, tokenizer, samples: list[dict], variant: str, seq_len: int):
+        key = "prompt_compact" if variant == "compact" else "prompt_full"
+        eos = tokenizer.eos_token_id
+        self.prompt_ids = [tokenizer(chat.user_text(r[key], seq_len), add_special_tokens=False)["input_ids"] for r in samples]
+        self.target_ids = [tokenizer(r["target"], add_special_tokens=False)["input_ids"] + [eos] for r in samples]
+        self.pad = tokenizer.pad_token_id
+
+    def batch(self, idx: list[int]) -> dict:
+        seqs = [self.prompt_ids[i] + self.target_ids[i] for i in idx]
+        n = max(len(s) for s in seqs)
+        ids = torch.full((len(idx), n), self.pad, dtype=torch.long)
+        labels = torch.full((len(idx), n), -100, dtype=torch.long)
+        att = torch.zeros((len(idx), n), dtype=torch.long)
+        for k, i in enumerate(idx):
+            p, t = self.prompt_ids[i], self.target_ids[i]
+            ids[k, :len(p) + len(t)] = torch.tensor(p + t)
+            labels[k, len(p):len(p) + len(t)] = torch.tensor(t)
+            att[k, :len(p) + len(t)] = 1
+        return {"input_ids": ids, "labels": labels, "attention_mask": att}
+
+
+def ade_fde(pred: list, ref: list) -> tuple[float, float, float]:
+    """ADE over the first 1 s and 2 s of residual points and FDE at the last point (m). Residuals
+    share the nominal plan, so position errors equal residual errors."""
+    from react_cosim.report import metrics  # noqa: PLC0415
+
+    return metrics.ade(pred, ref, 2), metrics.ade(pred, ref, 4), metrics.fde(pred, ref)
+
+
+def evaluate_generation(runner: vm.VlmRunner, samples: list[dict], pairs: np.ndarray, variant: str) -> dict:
+    """Generate for each sample; minADE@1s/2s, minFDE (m), format failures."""
+    key = "prompt_compact" if variant == "compact" else "prompt_full"
+    a1, a2, f, fails = [], [], [], 0
+    m = len(samples[0]["residuals"]) if samples else 6
+    for rec, pair in zip(samples, pairs):
+        pred, _, _, _ = runner.residuals(rec[key], pair, m)
+        if pred is None:
+            fails += 1
+            continue
+        x1, x2, xf = ade_fde(pred, rec["residuals"])
+        a1.append(x1)
+        a2.append(x2)
+        f.append(xf)
+    mean = (lambda v: round(float(np.mean(v)), 4) if v else None)
+    return {"minADE_1s_m": mean(a1), "minADE_2s_m": mean(a2), "minFDE_m": mean(f), "format_failures": fails,
+            "n": len(samples)}
+
+
+def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bool = False) -> dict:
+    """Train on one data set folder or a list of them (their train and val splits are pooled)."""
+    from tqdm import tqdm  # noqa: PLC0415 - comes with transformers
+
+    dirs = [Path(d) for d in data_dir] if isinstance(data_dir, (list, tuple)) else [Path(data_dir)]
+    out = Path(out)
+    train_s = load_split(dirs, "train")
+    val_s = load_split(dirs, "val")
+    if not train_s:
+        raise ValueError(f"{', '.join(str(d) for d in dirs)}: train.jsonl has no samples")
+    weights = sampling_weights(train_s, cfg.hard_weight)
+    random.seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(max(1, cfg.threads))
+    key = "prompt_compact" if cfg.prompt == "compact" else "prompt_full"
+    ckpt = out / "checkpoint"
+    if resume and not (ckpt / "state.pt").is_file():
+        raise FileNotFoundError(f"{ckpt}: no checkpoint to resume from")
+    if resume:
+        tokenizer = vm.PreTrainedTokenizerFast.from_pretrained(str(ckpt))
+        model = vm.AutoModelForImageTextToText.from_pretrained(str(ckpt))
+    elif cfg.base:
+        base = vm.resolve_model_dir(cfg.base)
+        tokenizer = vm.PreTrainedTokenizerFast.from_pretrained(str(base))
+        model = vm.AutoModelForImageTextToText.from_pretrained(str(base))
+    else:
+        seq0 = 16
+        corpus = [chat.user_text(r[key], seq0) for r in train_s] + [r["target"] for r in train_s]
+        tokenizer = vm.train_tokenizer(corpus)
+        model = vm.new_model(vm.make_config(cfg.preset, tokenizer), cfg.seed)
+    if cfg.lora:
+        try:
+            import peft  # noqa: PLC0415
+        except ImportError:
+            raise RuntimeError("--lora needs the peft package (pip install peft)") from None
+        model = peft.get_peft_model(model, peft.LoraConfig(r=8, lora_alpha=16, target_modules=["q_proj", "v_proj"]))
+    model.train()
+    seq_len = chat.image_seq_len(int(model.config.vision_config.image_size), int(model.config.vision_config.patch_size),
+                                 int(model.config.scale_factor))
+    processor = vm.image_processor(int(model.config.vision_config.image_size))
+    enc = Encoded(tokenizer, train_s, cfg.prompt, seq_len)
+    if not quiet:
+        print(f"loading {len(train_s)} training and {len(val_s)} validation samples from "
+              f"{', '.join(str(d) for d in dirs)}", file=sys.stderr)
+    pairs = load_pairs(Path("."), train_s)  # load_split made the BEV paths absolute
+    # validation picks spread over the whole val split (several data sets: each contributes)
+    n_eval = max(0, cfg.eval_samples)
+    val_pick = val_s[::max(1, len(val_s) // n_eval)][:n_eval] if val_s and n_eval else []
+    val_pairs = load_pairs(Path("."), val_pick)
+    opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay)
+
+    def lr_at(step: int) -> float:
+        if step < cfg.warmup_steps:
+            return cfg.lr * (step + 1) / cfg.warmup_steps
+        frac = (step - cfg.warmup_steps) / max(1, cfg.steps - cfg.warmup_steps)
+        return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(1.0, frac))))
+
+    step, log = 0, []
+    order_rng = np.random.default_rng(cfg.seed)
+
+    def epoch_order() -> np.ndarray:
+        if weights is None:
+            return order_rng.permutation(len(train_s))
+        return order_rng.choice(len(train_s), size=len(train_s), replace=True, p=weights)
+
+    perm, pos = epoch_order(), 0
+    if resume:
+        state = torch.load(ckpt / "state.pt", weights_only=False)
+        opt.load_state_dict(state["optimizer"])
+        step, log, perm, pos = state["step"], state["log"], np.asarray(state["perm"]), int(state["pos"])
+        order_rng.bit_generator.state = state["order_rng"]
+        torch.set_rng_state(state["torch_rng"])
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": [str(d) for d in dirs],
+                                                       "train_samples": len(train_s), "val_samples": len(val_s)},
+                                                      indent=2) + "\n", encoding="utf-8")
+    t_start = time.perf_counter()
+    bar = tqdm(total=cfg.steps, initial=step, disable=quiet, desc="train", unit="step", file=sys.stderr)
+    loss_avg = None
+    stopped_early = False
+    while step < cfg.steps:
+        if pos + cfg.batch_size > len(perm):
+            perm, pos = epoch_order(), 0
+        idx = [int(i) for i in perm[pos:pos + cfg.batch_size]]
+        pos += cfg.batch_size
+        batch = enc.batch(idx)
+        batch.update(vm.pixel_inputs(processor, [pairs[i] for i in idx], torch.float32))
+        for g in opt.param_groups:
+            g["lr"] = lr_at(step)
+        loss = model(**batch).loss
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        opt.step()
+        step += 1
+        lv = float(loss.detach())
+        loss_avg = lv if loss_avg is None else 0.95 * loss_avg + 0.05 * lv
+        bar.update(1)
+        bar.set_postfix(loss=f"{loss_avg:.3f}")
+        over_time = cfg.max_minutes > 0 and (time.perf_counter() - t_start) / 60.0 >= cfg.max_minutes
+        if step % cfg.eval_every == 0 or step == cfg.steps or over_time:
+            entry = {"step": step, "train_loss": round(loss_avg, 4), "lr": lr_at(step - 1),
+                     "wall_s": round(time.perf_counter() - t_start, 1)}
+            if val_pick:
+                entry.update(_validate(model, tokenizer, val_pick, val_pairs, cfg, seq_len, processor))
+                model.train()
+            log.append(entry)
+            with open(out / "train_log.jsonl", "a", encoding="utf-8") as fh:
+                fh.write(json.dumps(entry) + "\n")
+            if not quiet:
+                bar.write(f"step {step}: " + ", ".join(f"{k} {v}" for k, v in entry.items() if k != "step"))
+        if step % cfg.save_every == 0 or step == cfg.steps or over_time:
+            _save_checkpoint(ckpt, model, tokenizer, processor, opt, {"step": step, "order_rng": order_rng.bit_generator.state,
+                                                                     "perm": perm.tolist(), "pos": pos, "log": log})
+        if over_time:
+            stopped_early = True
+            break
+    bar.close()
+    final = model.merge_and_unload() if cfg.lora else model
+    final.eval()
+    final.save_pretrained(str(out))
+    tokenizer.save_pretrained(str(out))
+    processor.save_pretrained(str(out))
+    result = {"steps": step, "stopped_early": stopped_early, "train_wall_s": round(time.perf_counter() - t_start, 1),
+              "log": log[-1] if log else None, "parameters": int(sum(p.numel() for p in final.parameters()))}
+    (out / "train_result.json").write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    return result
+
+
+def _validate(model, tokenizer, val_pick, val_pairs, cfg: TrainConfig, seq_len: int, processor) -> dict:
+    model.eval()
+    enc = Encoded(tokenizer, val_pick, cfg.prompt, seq_len)
+    with torch.no_grad():
+        losses = []
+        for k in range(0, len(val_pick), cfg.batch_size):
+            idx = list(range(k, min(k + cfg.batch_size, len(val_pick))))
+            b = enc.batch(idx)
+            b.update(vm.pixel_inputs(processor, [val_pairs[i] for i in idx], torch.float32))
+            losses.append(float(model(**b).loss))
+        runner = vm.VlmRunner(model, tokenizer, VlmSettings(prompt=cfg.prompt), len(val_pick[0]["residuals"]))
+        gen = evaluate_generation(runner, val_pick, val_pairs, cfg.prompt)
+    return {"val_loss": round(float(np.mean(losses)), 4), **{f"val_{k}": v for k, v in gen.items() if k != "n"}}
+
+
+def _save_checkpoint(ckpt: Path, model, tokenizer, processor, opt, state: dict) -> None:
+    tmp = ckpt.with_name(ckpt.name + ".tmp")
+    tmp.mkdir(parents=True, exist_ok=True)
+    model.save_pretrained(str(tmp))
+    tokenizer.save_pretrained(str(tmp))
+    processor.save_pretrained(str(tmp))
+    torch.save({**state, "optimizer": opt.state_dict(), "torch_rng": torch.get_rng_state()}, tmp / "state.pt")
+    if ckpt.exists():
+        import shutil  # noqa: PLC0415
+        shutil.rmtree(ckpt)
+    tmp.rename(ckpt)

@@ -1,0 +1,162 @@
+"""The scenario schema: frozen dataclasses with units in every name (see ``docs/scenario.md``).
+
+Settings shared with other processes (sim, detection, V2X, channel, planner, VLM) are defined in
+``react_cosim.scenario.settings``; this module holds what only the scenario file describes. Pure.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from react_cosim.scenario.settings import (ChannelSettings, DetectionSettings, PlannerSettings, SimSettings,
+                                           V2xSettings)
+
+SCHEMA_VERSION = 1
+INCIDENT_TYPES = ("stalled_vehicle", "rear_end", "side_impact", "pileup")
+VTYPES = ("passenger", "van", "truck")
+ATTACK_KINDS = ("forged", "unknown_key", "replayed", "stale", "out_of_area", "malformed")
+
+
+@dataclass(frozen=True)
+class Flow:
+    """Background demand on one route: Poisson departures at ``vehicles_per_hour`` in ``begin_s..end_s``."""
+
+    flow_id: str
+    route: tuple[str, ...]
+    vehicles_per_hour: float
+    vtype: str
+    begin_s: float
+    end_s: float
+    depart_lane: str
+
+
+@dataclass(frozen=True)
+class Actor:
+    """A scripted road user with its own route and departure."""
+
+    actor_id: str
+    vtype: str
+    route: tuple[str, ...]
+    depart_s: float
+    depart_lane: int
+    depart_pos_m: float
+    depart_speed_mps: float
+    lane_changes: bool
+
+
+@dataclass(frozen=True)
+class Ego:
+    """An ego vehicle: its route, departure and planner settings."""
+
+    ego_id: str
+    route: tuple[str, ...]
+    depart_s: float
+    depart_lane: int
+    depart_pos_m: float
+    depart_speed_mps: float
+    planner: PlannerSettings
+
+
+@dataclass(frozen=True)
+class Trigger:
+    """Either at ``time_s`` or when ``ego`` is ``distance_m`` (along its route) from the incident."""
+
+    time_s: float | None = None
+    ego: str | None = None
+    distance_m: float | None = None
+
+
+@dataclass(frozen=True)
+class Occluder:
+    """A scripted actor that hides the incident and swerves to ``to_lane`` at the last moment."""
+
+    actor: str
+    swerve_distance_m: float
+    to_lane: int
+
+
+@dataclass(frozen=True)
+class Incident:
+    """A scripted incident at ``edge``/``lane``/``pos_m`` that blocks its lanes for ``duration_s`` once triggered."""
+
+    incident_id: str
+    type: str
+    trigger: Trigger
+    edge: str
+    lane: int
+    pos_m: float
+    duration_s: float
+    lanes: tuple[int, ...] = ()
+    vehicles_per_lane: int = 2
+    occluder: Occluder | None = None
+    victim: str | None = None
+    striker_route: tuple[str, ...] = ()
+    striker_lane: int = 0
+    striker_depart_pos_m: float = 0.0
+    pull_out_ahead_m: float = 9.0
+
+
+@dataclass(frozen=True)
+class Rsu:
+    """A roadside unit: map position of its antenna, sensing and radio reach, alert settings."""
+
+    rsu_id: str
+    station_id: int
+    x_m: float
+    y_m: float
+    height_m: float
+    heading_rad: float
+    sensing_radius_m: float
+    comm_range_m: float
+    detection: DetectionSettings
+    repeat_interval_s: float
+    validity_s: float
+    relevance_distance_m: float
+    key_file: Path | None
+
+
+@dataclass(frozen=True)
+class Attacker:
+    """A rogue transmitter sending forged, replayed, stale, out-of-area and malformed alerts."""
+
+    attacker_id: str
+    x_m: float
+    y_m: float
+    comm_range_m: float
+    rate_hz: float
+    kinds: tuple[str, ...]
+    start_s: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One validated scenario file; paths are absolute."""
+
+    path: Path
+    name: str
+    description: str
+    network: Path
+    buildings: Path | None
+    duration_s: float
+    step_length_s: float
+    seeds: range
+    conditions: str
+    flows: tuple[Flow, ...]
+    actors: tuple[Actor, ...]
+    egos: tuple[Ego, ...]
+    incidents: tuple[Incident, ...]
+    sim: SimSettings = field(default_factory=SimSettings)
+    rsus: tuple[Rsu, ...] = ()
+    channel: ChannelSettings = field(default_factory=ChannelSettings)
+    v2x: V2xSettings = field(default_factory=V2xSettings)
+    trusted_rsus: tuple[str, ...] | None = None  # v2x.trusted; None: every RSU of the scenario
+    attackers: tuple[Attacker, ...] = ()
+
+    @property
+    def family(self) -> str:
+        """Network family folder name (intersection / highway / downtown / other)."""
+        return self.network.parent.name
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration_s / self.step_length_s))

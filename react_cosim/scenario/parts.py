@@ -1,0 +1,272 @@
+"""Readers for the parts of a scenario file: flows, actors, egos, incidents, RSUs, attackers.
+
+Each ``read_*`` checks one mapping against the network (edges, lanes, positions, connected
+routes) and returns the schema object, collecting problems in the shared ``Reader``. Pure.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from react_cosim.scenario import fields
+from react_cosim.scenario.fields import join as _join
+from react_cosim.scenario.model import (ATTACK_KINDS, INCIDENT_TYPES, VTYPES, Actor, Attacker, Ego, Flow, Incident,
+                                        Occluder, Rsu, Trigger)
+from react_cosim.scenario.reader import Reader
+from react_cosim.scenario.settings import DetectionSettings, PlannerSettings
+from react_cosim.world import geometry, network
+
+
+class Ctx:
+    """What the part readers share: the problem collector, the network, the duration and the known ids."""
+
+    def __init__(self, r: Reader, net: network.NetInfo | None, duration_s: float):
+        self.r, self.net, self.duration_s = r, net, duration_s
+        self.ego_ids: set[str] = set()
+        self.actor_ids: set[str] = set()
+
+    def route(self, m: dict, key: str, path: str) -> tuple[str, ...]:
+        route = self.r.str_list(m, key, path)
+        if self.net is None or not route:
+            return route
+        for j, e in enumerate(route):
+            if e not in self.net.edges:
+                self.r.err(f"{_join(path, key)}[{j}]", f"edge '{e}' is not in the network")
+                return route
+        for j in range(len(route) - 1):
+            if not self.net.connected(route[j], route[j + 1]):
+                self.r.err(f"{_join(path, key)}[{j + 1}]",
+                           f"edge '{route[j + 1]}' is not reachable from '{route[j]}' (no connection)")
+        return route
+
+    def lane(self, m: dict, key: str, path: str, edge: str | None, default: int = 0) -> int:
+        lane = self.r.num(m, key, path, default, lo=0, integer=True)
+        if self.net is not None and edge in self.net.edges and lane is not None:
+            n = self.net.edges[edge].num_lanes
+            if lane >= n:
+                self.r.err(_join(path, key), f"expected a lane index below {n} (edge '{edge}' has {n} lanes), got {lane}")
+        return lane
+
+    def pos(self, m: dict, key: str, path: str, edge: str | None, default: float = 0.0) -> float:
+        pos = self.r.num(m, key, path, default, lo=0)
+        if self.net is not None and edge in self.net.edges and pos is not None:
+            length = self.net.edges[edge].length_m
+            if pos > length:
+                self.r.err(_join(path, key), f"expected a position within edge '{edge}' (0..{length:.1f} m), got {pos}")
+        return pos
+
+
+def read_flow(v: Any, path: str, c: Ctx) -> Flow | None:
+    r = c.r
+    m = r.mapping(v, path, {"id", "route", "vehicles_per_hour"}, {"vtype", "begin_s", "end_s", "depart_lane"})
+    if not m:
+        return None
+    begin = r.num(m, "begin_s", path, 0.0, lo=0)
+    end = r.num(m, "end_s", path, c.duration_s, lo=0)
+    if begin is not None and end is not None and end <= begin:
+        r.err(_join(path, "end_s"), f"expected end_s > begin_s ({begin}), got {end}")
+    lane = m.get("depart_lane", "best")
+    if not (lane in ("best", "random", "free") or (isinstance(lane, int) and not isinstance(lane, bool) and lane >= 0)):
+        r.err(_join(path, "depart_lane"), f"expected best, random, free or a lane index, got {lane!r}")
+    return Flow(flow_id=r.string(m, "id", path, ""), route=c.route(m, "route", path),
+                vehicles_per_hour=r.num(m, "vehicles_per_hour", path, 0.0, lo=0, lo_open=True, hi=4000),
+                vtype=r.string(m, "vtype", path, "passenger", VTYPES), begin_s=begin, end_s=end,
+                depart_lane=str(lane))
+
+
+def read_actor(v: Any, path: str, c: Ctx) -> Actor | None:
+    r = c.r
+    m = r.mapping(v, path, {"id", "route", "depart_s"},
+                  {"vtype", "depart_lane", "depart_pos_m", "depart_speed_mps", "lane_changes"})
+    if not m:
+        return None
+    route = c.route(m, "route", path)
+    first = route[0] if route else None
+    return Actor(actor_id=r.string(m, "id", path, ""), vtype=r.string(m, "vtype", path, "passenger", VTYPES),
+                 route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0),
+                 depart_lane=c.lane(m, "depart_lane", path, first), depart_pos_m=c.pos(m, "depart_pos_m", path, first),
+                 depart_speed_mps=r.num(m, "depart_speed_mps", path, 0.0, lo=0, hi=70),
+                 lane_changes=r.boolean(m, "lane_changes", path, True))
+
+
+
+def read_ego(v: Any, path: str, c: Ctx) -> Ego | None:
+    r = c.r
+    m = r.mapping(v, path, {"id", "route", "depart_s"},
+                  {"depart_lane", "depart_pos_m", "depart_speed_mps", "planner"})
+    if not m:
+        return None
+    route = c.route(m, "route", path)
+    first = route[0] if route else None
+    planner = fields.read(PlannerSettings, m["planner"], _join(path, "planner"), r.problems) if "planner" in m \
+        else PlannerSettings()
+    return Ego(ego_id=r.string(m, "id", path, ""), route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0),
+               depart_lane=c.lane(m, "depart_lane", path, first), depart_pos_m=c.pos(m, "depart_pos_m", path, first),
+               depart_speed_mps=r.num(m, "depart_speed_mps", path, 0.0, lo=0, hi=70), planner=planner)
+
+
+def read_incident(v: Any, path: str, c: Ctx) -> Incident | None:
+    r = c.r
+    m = r.mapping(v, path, {"id", "type", "trigger", "edge", "pos_m", "duration_s"},
+                  {"lane", "lanes", "vehicles_per_lane", "occluder", "victim", "striker_route", "striker_lane",
+                   "striker_depart_pos_m", "pull_out_ahead_m"})
+    if not m:
+        return None
+    itype = r.string(m, "type", path, "", INCIDENT_TYPES)
+    edge = r.string(m, "edge", path, "")
+    if c.net is not None and edge and edge not in c.net.edges:
+        r.err(_join(path, "edge"), f"edge '{edge}' is not in the network")
+    trig = _trigger(m, path, c)
+    lane = c.lane(m, "lane", path, edge)
+    lanes = _lanes(m, path, c, edge)
+    occ = _occluder(m["occluder"], _join(path, "occluder"), c, edge) if "occluder" in m else None
+    victim = r.string(m, "victim", path, None)
+    if itype == "rear_end" and victim is not None and victim not in c.actor_ids:
+        r.err(_join(path, "victim"), f"expected the id of an actor (the vehicle a car pulls out in front of), got '{victim}'")
+    elif victim is not None and victim not in c.ego_ids | c.actor_ids:
+        r.err(_join(path, "victim"), f"expected the id of an actor or ego, got '{victim}'")
+    striker_route = c.route(m, "striker_route", path) if "striker_route" in m else ()
+    if itype == "side_impact":
+        if not striker_route:
+            r.err(_join(path, "striker_route"), "side_impact needs the striker's route (through the junction)")
+        if victim is None:
+            r.err(_join(path, "victim"), "side_impact needs a victim (an actor or ego id) to hit")
+    s_first = striker_route[0] if striker_route else None
+    return Incident(incident_id=r.string(m, "id", path, ""), type=itype, trigger=trig, edge=edge, lane=lane,
+                    pos_m=c.pos(m, "pos_m", path, edge), duration_s=r.num(m, "duration_s", path, 60.0, lo=0, lo_open=True),
+                    lanes=lanes or (lane,), vehicles_per_lane=r.num(m, "vehicles_per_lane", path, 2, lo=1, hi=8, integer=True),
+                    occluder=occ, victim=victim, striker_route=striker_route,
+                    striker_lane=c.lane(m, "striker_lane", path, s_first),
+                    striker_depart_pos_m=c.pos(m, "striker_depart_pos_m", path, s_first),
+                    pull_out_ahead_m=r.num(m, "pull_out_ahead_m", path, 9.0, lo=1, hi=200))
+
+
+def _trigger(m: dict, path: str, c: Ctx) -> Trigger:
+    """``trigger: {time_s}`` or ``trigger: {ego, distance_m}`` (default: at the start)."""
+    r = c.r
+    tp = _join(path, "trigger")
+    if "trigger" not in m:
+        return Trigger()
+    tm = r.mapping(m["trigger"], tp, set(), {"time_s", "ego", "distance_m"})
+    if "time_s" in tm and ("ego" in tm or "distance_m" in tm):
+        r.err(tp, "expected either time_s or ego + distance_m, not both")
+    elif "time_s" in tm:
+        return Trigger(time_s=r.num(tm, "time_s", tp, 0.0, lo=0))
+    elif "ego" in tm and "distance_m" in tm:
+        ego = r.string(tm, "ego", tp, "")
+        if ego and ego not in c.ego_ids:
+            r.err(_join(tp, "ego"), f"expected the id of an ego in egos, got '{ego}'")
+        return Trigger(ego=ego, distance_m=r.num(tm, "distance_m", tp, 100.0, lo=0, lo_open=True, hi=5000))
+    elif tm:
+        r.err(tp, "expected time_s, or ego together with distance_m")
+    return Trigger()
+
+
+def _lanes(m: dict, path: str, c: Ctx, edge: str) -> tuple[int, ...]:
+    """``lanes: [i, ...]`` of a pile-up (empty when absent)."""
+    if "lanes" not in m:
+        return ()
+    lv = m["lanes"]
+    if not isinstance(lv, list) or not lv or not all(isinstance(x, int) and not isinstance(x, bool) for x in lv):
+        c.r.err(_join(path, "lanes"), f"expected a non-empty list of lane indices, got {lv!r}")
+        return ()
+    for j, x in enumerate(lv):
+        c.lane({"l": x}, "l", f"{path}.lanes[{j}]", edge)
+    return tuple(lv)
+
+
+def _occluder(v: Any, op: str, c: Ctx, edge: str) -> Occluder | None:
+    """``occluder: {actor, to_lane, swerve_distance_m}``."""
+    r = c.r
+    om = r.mapping(v, op, {"actor", "to_lane"}, {"swerve_distance_m"})
+    if not om:
+        return None
+    actor = r.string(om, "actor", op, "")
+    if actor and actor not in c.actor_ids:
+        r.err(_join(op, "actor"), f"expected the id of an actor in actors, got '{actor}'")
+    return Occluder(actor=actor, swerve_distance_m=r.num(om, "swerve_distance_m", op, 20.0, lo=1, hi=200),
+                    to_lane=c.lane(om, "to_lane", op, edge))
+
+
+def _position(m: dict, path: str, c: Ctx) -> tuple[float, float] | None:
+    """``position: [x, y]`` (map frame, m) or ``at: {edge, pos_m, offset_m}`` (right of lane 0)."""
+    r = c.r
+    if ("position" in m) == ("at" in m):
+        r.err(path, "expected exactly one of position: [x_m, y_m] or at: {edge, pos_m, offset_m}")
+        return None
+    if "position" in m:
+        v = m["position"]
+        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+            r.err(_join(path, "position"), f"expected [x_m, y_m], got {v!r}")
+            return None
+        return float(v[0]), float(v[1])
+    ap = _join(path, "at")
+    am = r.mapping(m["at"], ap, {"edge", "pos_m"}, {"offset_m"})
+    if not am:
+        return None
+    edge = r.string(am, "edge", ap, "")
+    if c.net is None or edge not in c.net.edges:
+        r.err(_join(ap, "edge"), f"edge '{edge}' is not in the network")
+        return None
+    pos = c.pos(am, "pos_m", ap, edge)
+    off = r.num(am, "offset_m", ap, 6.0, lo=-100, hi=100)
+    shape = np.asarray(c.net.edges[edge].lane0_shape, dtype=float)
+    if len(shape) < 2 or pos is None or off is None:
+        return None
+    p0, p1 = geometry.polyline_point_at(shape, [max(0.0, pos - 1.0), pos + 1.0])
+    d = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-9)
+    centre = geometry.polyline_point_at(shape, [pos])[0]
+    right = np.array([d[1], -d[0]])
+    x, y = centre + off * right
+    return round(float(x), 2), round(float(y), 2)
+
+
+def read_rsu(v: Any, path: str, c: Ctx, base: Path, index: int) -> Rsu | None:
+    r = c.r
+    m = r.mapping(v, path, {"id"}, {"position", "at", "height_m", "heading_deg", "sensing_radius_m", "comm_range_m",
+                                    "detection", "repeat_interval_s", "validity_s", "relevance_distance_m", "key_file",
+                                    "station_id"})
+    if not m:
+        return None
+    pos = _position(m, path, c)
+    det = fields.read(DetectionSettings, m["detection"], _join(path, "detection"), r.problems) if "detection" in m \
+        else DetectionSettings()
+    key_file = None
+    if "key_file" in m:
+        kf = r.string(m, "key_file", path, "")
+        key_file = (base / kf).resolve() if kf else None
+        if key_file is not None and not key_file.is_file():
+            r.err(_join(path, "key_file"), f"file not found: {kf}")
+    return Rsu(rsu_id=r.string(m, "id", path, ""), station_id=r.num(m, "station_id", path, 1000 + index, lo=0, hi=2**32 - 1, integer=True),
+               x_m=pos[0] if pos else 0.0, y_m=pos[1] if pos else 0.0,
+               height_m=r.num(m, "height_m", path, 6.0, lo=0, hi=100),
+               heading_rad=math.radians(r.num(m, "heading_deg", path, 0.0, lo=-360, hi=360)),
+               sensing_radius_m=r.num(m, "sensing_radius_m", path, 150.0, lo=0, lo_open=True, hi=2000),
+               comm_range_m=r.num(m, "comm_range_m", path, 500.0, lo=0, lo_open=True, hi=10000),
+               detection=det, repeat_interval_s=r.num(m, "repeat_interval_s", path, 0.5, lo=0.05, hi=60),
+               validity_s=r.num(m, "validity_s", path, 10.0, lo=0, lo_open=True, hi=3600),
+               relevance_distance_m=r.num(m, "relevance_distance_m", path, 800.0, lo=0, lo_open=True, hi=20000),
+               key_file=key_file)
+
+
+
+def read_attacker(v: Any, path: str, c: Ctx) -> Attacker | None:
+    r = c.r
+    m = r.mapping(v, path, {"id"}, {"position", "at", "comm_range_m", "rate_hz", "kinds", "start_s"})
+    if not m:
+        return None
+    pos = _position(m, path, c)
+    kinds = ATTACK_KINDS
+    if "kinds" in m:
+        kv = m["kinds"]
+        if not isinstance(kv, list) or not kv or not all(k in ATTACK_KINDS for k in kv):
+            r.err(_join(path, "kinds"), f"expected a non-empty list drawn from {', '.join(ATTACK_KINDS)}, got {kv!r}")
+        else:
+            kinds = tuple(kv)
+    return Attacker(attacker_id=r.string(m, "id", path, ""), x_m=pos[0] if pos else 0.0, y_m=pos[1] if pos else 0.0,
+                    comm_range_m=r.num(m, "comm_range_m", path, 500.0, lo=0, lo_open=True, hi=10000),
+                    rate_hz=r.num(m, "rate_hz", path, 5.0, lo=0, lo_open=True, hi=100),
+                    kinds=kinds, start_s=r.num(m, "start_s", path, 0.0, lo=0))

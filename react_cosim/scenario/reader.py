@@ -1,0 +1,128 @@
+"""Strict reading of nested YAML data: a problem collector with typed getters, and ``--set``
+overrides. Every problem is a line ``FIELD.PATH: what was expected (got ...)``. Pure.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+
+from react_cosim.scenario.fields import check_number, join as _join, type_name as _tname
+
+
+class Reader:
+    """Collects problems while reading a nested mapping; ``path`` strings like ``egos[0].route``."""
+
+    def __init__(self) -> None:
+        self.problems: list[str] = []
+
+    def err(self, path: str, msg: str) -> None:
+        self.problems.append(f"{path}: {msg}")
+
+    def mapping(self, value: Any, path: str, required: set[str], optional: set[str]) -> dict:
+        if not isinstance(value, dict):
+            self.err(path or "(top level)", f"expected a mapping, got {_tname(value)}")
+            return {}
+        for k in value:
+            if k not in required and k not in optional:
+                allowed = ", ".join(sorted(required | optional))
+                self.err(_join(path, str(k)), f"unknown key; allowed keys here: {allowed}")
+        for k in sorted(required):
+            if k not in value:
+                self.err(_join(path, k), "required key is missing")
+        return value
+
+    def num(self, m: dict, key: str, path: str, default: Any = None, *, lo: float | None = None,
+            hi: float | None = None, lo_open: bool = False, integer: bool = False) -> Any:
+        """A number (an integer with ``integer``) within ``lo..hi``; the default when absent or bad."""
+        if key not in m:
+            return default
+        meta = {"lo": lo, "hi": hi, "lo_open": lo_open}
+        before = len(self.problems)
+        v = m[key]
+        if integer and isinstance(v, float):  # an integer field refuses 2.0 as well
+            self.err(_join(path, key), f"expected an integer, got {_tname(v)} {v!r}")
+            return default
+        out = check_number(v, meta, _join(path, key), self.problems, integer_only=integer)
+        return default if len(self.problems) > before else out
+
+    def string(self, m: dict, key: str, path: str, default: Any = None, choices: tuple | None = None) -> Any:
+        p = _join(path, key)
+        if key not in m:
+            return default
+        v = m[key]
+        if not isinstance(v, str) or not v.strip():
+            self.err(p, f"expected a non-empty string, got {_tname(v)} {v!r}")
+            return default
+        if choices is not None and v not in choices:
+            self.err(p, f"expected one of {', '.join(choices)}, got '{v}'")
+            return default
+        return v
+
+    def boolean(self, m: dict, key: str, path: str, default: bool) -> bool:
+        if key not in m:
+            return default
+        v = m[key]
+        if not isinstance(v, bool):
+            self.err(_join(path, key), f"expected true or false, got {_tname(v)} {v!r}")
+            return default
+        return v
+
+    def str_list(self, m: dict, key: str, path: str) -> tuple[str, ...]:
+        p = _join(path, key)
+        if key not in m:
+            return ()
+        v = m[key]
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
+            self.err(p, f"expected a non-empty list of edge ids (strings), got {v!r}")
+            return ()
+        return tuple(v)
+
+    def items(self, m: dict, key: str, path: str) -> list:
+        if key not in m or m[key] is None:
+            return []
+        v = m[key]
+        if not isinstance(v, list):
+            self.err(_join(path, key), f"expected a list, got {_tname(v)}")
+            return []
+        return v
+
+
+
+def apply_overrides(data: Any, overrides: list[str]) -> list[str]:
+    """Apply ``KEY.PATH=VALUE`` overrides (YAML values; list items by index, e.g.
+    ``rsus.0.comm_range_m=50``) to loaded YAML data in place; return problems."""
+    problems = []
+    for item in overrides:
+        if "=" not in item:
+            problems.append(f"--set {item}: expected KEY.PATH=VALUE")
+            continue
+        key, raw = item.split("=", 1)
+        parts = [p for p in key.strip().split(".") if p]
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            problems.append(f"--set {item}: value is not valid YAML")
+            continue
+        node = data
+        for j, part in enumerate(parts):
+            last = j == len(parts) - 1
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    problems.append(f"--set {item}: '{part}' is not an index of {'.'.join(parts[:j]) or 'the list'}")
+                    break
+                if last:
+                    node[int(part)] = value
+                else:
+                    node = node[int(part)]
+            elif isinstance(node, dict):
+                if last:
+                    node[part] = value
+                else:
+                    node = node.setdefault(part, {})
+            else:
+                problems.append(f"--set {item}: '{'.'.join(parts[:j])}' is not a mapping or list")
+                break
+        if not parts:
+            problems.append(f"--set {item}: empty key")
+    return problems

@@ -1,0 +1,260 @@
+"""The SUMO adapter: the only module that imports libsumo (or, for ``--gui``, traci with sumo-gui).
+
+``SumoSim`` starts one simulation in this process with the options the co-simulation relies on
+(``docs/architecture.md``): collisions are reported but not resolved (``--collision.action warn``),
+junction collisions are checked, a gap below minGap is not a crash (mingap factor 0), vehicles are
+never teleported away (``--time-to-teleport -1``) and the random seed is explicit.
+
+It hands out no raw TraCI module: the host and the crash engine read the world through named
+queries (``snapshot`` and per-vehicle lookups, units in the names) and change it through named
+commands (``add_vehicle``, ``set_speed``, ``set_speed_mode`` with ``modes.SpeedCheck`` flags, ...).
+``react_cosim.sim.fake.FakeSim`` offers the same methods without SUMO.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from react_cosim.sim.modes import SpeedCheck
+from react_cosim.world import geometry
+
+INVALID_DOUBLE = -1073741824.0  # libsumo's INVALID_DOUBLE_VALUE
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Every vehicle now: ``ids`` (N,), ``boxes`` (N, 5) of centre x, y (m), yaw (rad, from +x,
+    counter-clockwise), length, width (m), and ``speeds_mps`` (N,)."""
+
+    ids: list[str]
+    boxes: np.ndarray
+    speeds_mps: np.ndarray
+
+
+def sumo_options(net: Path, step_length_s: float, seed: int, additional: list[Path] | None = None,
+                 routes: Path | None = None) -> list[str]:
+    """Command-line options for one episode (without the binary name).
+
+    Vehicles added at run time (the crash engine's wrecks) skip insertion checks, so that a wreck
+    appears exactly where the scenario puts it; vehicles from the route file keep every check
+    (they set ``insertionChecks="all"`` themselves).
+    """
+    opts = ["-n", str(net), "--step-length", repr(float(step_length_s)), "--seed", str(int(seed)),
+            "--collision.action", "warn", "--collision.check-junctions", "true",
+            "--collision.mingap-factor", "0", "--time-to-teleport", "-1",
+            "--no-step-log", "true", "--no-warnings", "true", "--duration-log.disable", "true",
+            "--insertion-checks", "none", "--begin", "0"]
+    if routes:
+        opts += ["-r", str(routes)]
+    if additional:
+        opts += ["--additional-files", ",".join(str(p) for p in additional)]
+    return opts
+
+
+class SumoSim:
+    """One running SUMO instance. ``gui=True`` opens sumo-gui through traci instead of libsumo.
+
+    ``dims`` seeds the (length, width) cache of vehicle ids whose size is known in advance."""
+
+    def __init__(self, options: list[str], gui: bool = False, dims: dict[str, tuple[float, float]] | None = None):
+        self.gui = gui
+        if gui:
+            import sumolib  # noqa: PLC0415 - only for the GUI path
+            import traci  # noqa: PLC0415
+
+            self._api = traci
+            traci.start([sumolib.checkBinary("sumo-gui"), "--start", "true", "--quit-on-end", "true", *options])
+        else:
+            import libsumo  # noqa: PLC0415
+
+            self._api = libsumo
+            libsumo.start(["sumo", *options])
+        self._veh = self._api.vehicle
+        self._dims: dict[str, tuple[float, float]] = dict(dims or {})
+        self._closed = False
+
+    # ------------------------------------------------------------------ world queries
+
+    def time_s(self) -> float:
+        """Current simulation time (s)."""
+        return float(self._api.simulation.getTime())
+
+    def vehicle_ids(self) -> list[str]:
+        """Ids of the vehicles on the road, in SUMO's order."""
+        return list(self._veh.getIDList())
+
+    def snapshot(self) -> Snapshot:
+        """Every vehicle's box and speed now (SUMO's front-bumper position turned into the centre)."""
+        veh = self._veh
+        ids = list(veh.getIDList())
+        boxes = np.empty((len(ids), 5))
+        speeds = np.empty(len(ids))
+        for i, vid in enumerate(ids):
+            if vid not in self._dims:
+                self._dims[vid] = (veh.getLength(vid), veh.getWidth(vid))
+            length, width = self._dims[vid]
+            x, y = veh.getPosition(vid)
+            yaw = geometry.sumo_angle_to_yaw(veh.getAngle(vid))
+            cx, cy = geometry.front_to_center(x, y, yaw, length)
+            boxes[i] = (cx, cy, yaw, length, width)
+            speeds[i] = veh.getSpeed(vid)
+        return Snapshot(ids, boxes, speeds)
+
+    def collisions(self) -> list[tuple[str, str]]:
+        """``(collider, victim)`` of every collision SUMO registered in the last step."""
+        return [(c.collider, c.victim) for c in self._api.simulation.getCollisions()]
+
+    # ------------------------------------------------------------------ vehicle queries
+
+    def lane_id(self, vid: str) -> str:
+        """The lane the vehicle is on (``:``-prefixed inside a junction)."""
+        return self._veh.getLaneID(vid)
+
+    def lane_index(self, vid: str) -> int:
+        """Index of the vehicle's lane on its edge (0 = rightmost)."""
+        return int(self._veh.getLaneIndex(vid))
+
+    def lane_pos_m(self, vid: str) -> float:
+        """Distance of the front bumper from the lane start (m)."""
+        return float(self._veh.getLanePosition(vid))
+
+    def road_id(self, vid: str) -> str:
+        """The edge the vehicle is on."""
+        return self._veh.getRoadID(vid)
+
+    def route(self, vid: str) -> tuple[str, ...]:
+        """The vehicle's route (edge ids)."""
+        return tuple(self._veh.getRoute(vid))
+
+    def route_index(self, vid: str) -> int:
+        """Index of the current edge in the route (-1 before departure)."""
+        return int(self._veh.getRouteIndex(vid))
+
+    def speed_mps(self, vid: str) -> float:
+        """Speed (m/s)."""
+        return float(self._veh.getSpeed(vid))
+
+    def accel_mps2(self, vid: str) -> float:
+        """Acceleration in the last step (m/s^2)."""
+        return float(self._veh.getAcceleration(vid))
+
+    def length_m(self, vid: str) -> float:
+        """Vehicle length (m)."""
+        return float(self._veh.getLength(vid))
+
+    def next_tls(self, vid: str) -> list[tuple[str, int, float, str]]:
+        """Traffic lights ahead: ``(tls id, link index, distance m, state char)``, nearest first."""
+        return [tuple(t) for t in self._veh.getNextTLS(vid)]
+
+    def next_links_raw(self, vid: str) -> list[tuple]:
+        """TraCI's getNextLinks rows (lane, via, priority, open, internal lane, state, direction, length)."""
+        return [tuple(link) for link in self._veh.getNextLinks(vid)]
+
+    def next_links(self, vid: str, lane_id: str, n: int = 3) -> list:
+        """The vehicle's next links, starting with the exit of the junction it is in, if any
+        (TraCI's getNextLinks skips it)."""
+        links = list(self._veh.getNextLinks(vid))
+        if lane_id.startswith(":"):
+            succ = self.internal_successor(lane_id)
+            if succ and (not links or links[0][0] != succ[0]):
+                links.insert(0, succ)
+        return links[:n]
+
+    def leader(self, vid: str, lookahead_m: float) -> tuple[str, float] | None:
+        """The vehicle ahead in the same lane within ``lookahead_m``: ``(id, gap m)``, or None."""
+        found = self._veh.getLeader(vid, lookahead_m)
+        return (found[0], float(found[1])) if found and found[0] else None
+
+    def driving_distance_m(self, vid: str, edge: str, pos_m: float, lane: int) -> float:
+        """Route distance from the vehicle to ``pos_m`` on ``edge`` (m; negative or huge when unreachable)."""
+        return float(self._veh.getDrivingDistance(vid, edge, pos_m, lane))
+
+    # ------------------------------------------------------------------ lanes and edges (static, cached)
+
+    @functools.lru_cache(maxsize=4096)
+    def lane_shape(self, lane_id: str) -> tuple:
+        """Centre line of a lane as a tuple of (x, y) points (cached: lanes do not move)."""
+        return tuple(self._api.lane.getShape(lane_id))
+
+    @functools.lru_cache(maxsize=4096)
+    def lane_max_speed(self, lane_id: str) -> float:
+        """Speed limit of a lane (m/s)."""
+        return float(self._api.lane.getMaxSpeed(lane_id))
+
+    @functools.lru_cache(maxsize=4096)
+    def lane_length(self, lane_id: str) -> float:
+        """Length of a lane (m)."""
+        return float(self._api.lane.getLength(lane_id))
+
+    @functools.lru_cache(maxsize=4096)
+    def lane_width_m(self, lane_id: str) -> float:
+        """Width of a lane (m)."""
+        return float(self._api.lane.getWidth(lane_id))
+
+    @functools.lru_cache(maxsize=4096)
+    def edge_lane_count(self, edge_id: str) -> int:
+        """Number of lanes of an edge."""
+        return int(self._api.edge.getLaneNumber(edge_id))
+
+    @functools.lru_cache(maxsize=4096)
+    def internal_successor(self, lane_id: str) -> tuple:
+        """For a junction-internal lane, its link to the next normal lane (as a getNextLinks row)."""
+        for link in self._api.lane.getLinks(lane_id):
+            return (link[0], link[1], link[2], link[3], "", link[5], link[6], 0.0)
+        return ()
+
+    # ------------------------------------------------------------------ commands
+
+    def step(self) -> None:
+        """Advance the simulation by one step."""
+        self._api.simulationStep()
+
+    def add_vehicle(self, vid: str, route: list[str], *, vtype: str, lane: int, pos_m: float, speed_mps: float) -> None:
+        """Insert a vehicle now on its own route ``r_<vid>`` at ``lane`` / ``pos_m`` (m, clipped at 0)."""
+        rid = f"r_{vid}"
+        self._api.route.add(rid, route)
+        self._veh.add(vid, rid, typeID=vtype, depart="now", departLane=str(lane),
+                      departPos=f"{max(0.0, pos_m):.2f}", departSpeed=f"{speed_mps:.2f}")
+
+    def remove(self, vid: str) -> None:
+        """Take a vehicle off the road."""
+        self._veh.remove(vid)
+
+    def set_speed(self, vid: str, speed_mps: float) -> None:
+        """Hold the vehicle at ``speed_mps`` (subject to its speed mode) until released."""
+        self._veh.setSpeed(vid, speed_mps)
+
+    def release_speed(self, vid: str) -> None:
+        """Hand the speed back to SUMO's car-following model."""
+        self._veh.setSpeed(vid, -1)
+
+    def set_speed_mode(self, vid: str, checks: SpeedCheck) -> None:
+        """Which checks SUMO applies to speeds set through ``set_speed`` (``modes.SpeedCheck`` flags)."""
+        self._veh.setSpeedMode(vid, int(checks))
+
+    def set_lane_change_mode(self, vid: str, mode: int) -> None:
+        """A lane-change mode built with ``modes.lane_change_mode`` (or one of its named constants)."""
+        self._veh.setLaneChangeMode(vid, int(mode))
+
+    def change_lane(self, vid: str, lane_index: int, duration_s: float) -> None:
+        """Ask for a change to ``lane_index`` of the current edge, held for ``duration_s``."""
+        self._veh.changeLane(vid, lane_index, duration_s)
+
+    def set_color(self, vid: str, rgba: tuple[int, int, int, int]) -> None:
+        """Colour in sumo-gui."""
+        self._veh.setColor(vid, rgba)
+
+    def close(self) -> None:
+        """End the simulation (idempotent)."""
+        if not self._closed:
+            self._closed = True
+            try:
+                self._api.close()
+            except Exception:
+                pass
+            for cached in (self.lane_shape, self.lane_max_speed, self.lane_length, self.lane_width_m,
+                           self.edge_lane_count, self.internal_successor):
+                cached.cache_clear()

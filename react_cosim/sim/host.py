@@ -1,0 +1,268 @@
+"""The sim host: owns SUMO for one episode at a time and runs the lockstep loop (sim process).
+
+Each step (``docs/architecture.md``): the crash engine acts, the host takes one snapshot of the
+world, builds every RSU's and every active ego's observation (``observe``), sends them through
+the participant link and waits, bounded in wall time, for every reply for *this* step; it then
+puts the RSUs' alerts on the channel, makes each ego drive its plan (the plan's speed at the next
+step, and a lane change for a REACT-fused plan), steps SUMO and records collisions and
+clearances. Results depend only on scenario and seed, never on machine speed.
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario
+from react_cosim.scenario import conditions as conditions_mod
+from react_cosim.sim import episode_metrics
+from react_cosim.sim.adapter import Snapshot, SumoSim, sumo_options
+from react_cosim.sim.attackers import RogueStation
+from react_cosim.sim.channel import Channel
+from react_cosim.sim.crash_engine import CrashEngine
+from react_cosim.sim.demand import VTYPE_PARAMS
+from react_cosim.sim.modes import LC_EGO, LC_NONE, SPEED_NO_CHECKS
+from react_cosim.sim.observe import Observer
+from react_cosim.sim.records import EgoRecord, EpisodeResult, ParticipantLink, RoleFailure
+from react_cosim.sim.setup import episode_message, route_offsets, routes_xml, rsu_episode_message, trusted_keys
+from react_cosim.world import geometry, network
+from react_cosim.world.seeds import rng_for
+
+WRECK_HOLD_S = 1e6
+LANE_CHANGE_LOOKAHEAD_S = 2.0
+
+
+class Episode:
+    """One scenario x seed run. ``planners`` holds each ego's resolved planner settings (by ego
+    id); ``make_sim(options, gui, dims)`` builds the adapter (``SumoSim`` by default). ``run()``
+    returns an EpisodeResult."""
+
+    def __init__(self, scenario: Scenario, seed: int, link: ParticipantLink, *, planners: dict[str, PlannerSettings],
+                 incidents: bool = True, gui: bool = False, progress=None, dump_dir: str | None = None,
+                 record: RecordSettings | None = None, make_sim=SumoSim):
+        self.sc, self.seed, self.link = scenario, seed, link
+        self.incidents, self.gui, self.progress = incidents, gui, progress
+        self.planners, self.dump_dir, self.record, self.make_sim = planners, dump_dir, record, make_sim
+        first = scenario.egos[0].ego_id if scenario.egos else None
+        self.planner = planners[first].name if first else "nominal"
+        self.cond = conditions_mod.get(scenario.conditions)
+        self.ego_ids = [e.ego_id for e in scenario.egos]
+        self.records = {e: EgoRecord(e) for e in self.ego_ids}
+        self.pairs_seen: set[frozenset] = set()
+        self.collisions: list[tuple[float, str, str]] = []
+        self.new_pairs: list[tuple[str, str]] = []
+        self.channel = Channel(scenario.channel, seed)
+        names = list(trusted_keys(scenario)) if scenario.rsus else []
+        self.attackers = [RogueStation(a, seed, names, rng_for(seed, f"attacker:{a.attacker_id}"))
+                          for a in scenario.attackers]
+        self.sim = None
+        self.crash: CrashEngine | None = None
+        self.observer: Observer | None = None
+        self.actor_lc: dict[str, bool] = {}
+
+    # ------------------------------------------------------------------ setup
+
+    def _setup(self, tmp_dir: Path) -> None:
+        sc = self.sc
+        add = [sc.buildings] if (sc.buildings and self.gui) else None
+        routes = tmp_dir / "episode.rou.xml"
+        routes.write_text(routes_xml(sc, self.seed, self.cond), encoding="utf-8")
+        dims = {name: (params[0], params[1]) for name, params in VTYPE_PARAMS.items()}
+        self.sim = self.make_sim(sumo_options(sc.network, sc.step_length_s, self.seed, add, routes), self.gui, dims)
+        self.actor_lc = {a.actor_id: a.lane_changes for a in sc.actors}
+        self.crash = CrashEngine(self.sim, sc, rng_for(self.seed, "incidents"), enabled=self.incidents)
+        offsets = {e.ego_id: route_offsets(sc, e.route) for e in sc.egos}
+        self.observer = Observer(self.sim, self.seed, self.cond.sensing_range_m, network.building_edges(sc.buildings),
+                                 offsets)
+        for r in sc.rsus:
+            self.link.start_episode(("rsu", r.rsu_id), rsu_episode_message(sc, r, self.seed))
+        for e in sc.egos:
+            self.link.start_episode(("ego", e.ego_id), episode_message(sc, e, self.seed, self.planners[e.ego_id],
+                                                                       self.dump_dir, self.record))
+
+    # ------------------------------------------------------------------ loop
+
+    def run(self) -> EpisodeResult:
+        """Run the episode to its end (or to a participant failure) and return its result."""
+        wall0 = time.perf_counter()
+        status, message, failed_pid = "ok", "", None
+        t_s = 0.0
+        with tempfile.TemporaryDirectory(prefix="react_cosim_") as tmp:
+            try:
+                self._setup(Path(tmp))
+                t_s = self._loop()
+            except RoleFailure as exc:
+                status, message, failed_pid = "failed", str(exc), exc.pid
+                t_s = self.sim.time_s() if self.sim is not None else 0.0
+            finally:
+                if self.sim is not None:
+                    self.sim.close()
+        if status == "ok":
+            for e in self.ego_ids:
+                if not self.records[e].done:
+                    try:
+                        self.link.end_episode(("ego", e), self.seed, "episode over")
+                    except Exception:
+                        pass
+        return EpisodeResult(scenario=self.sc.name, seed=self.seed, planner=self.planner, incidents=self.incidents,
+                             status=status, message=message, sim_time_s=round(t_s, 6),
+                             wall_time_s=time.perf_counter() - wall0, egos=[self.records[e] for e in self.ego_ids],
+                             collisions=self.collisions, log=self.crash.log if self.crash is not None else [],
+                             failed_pid=failed_pid, v2x_links=self._v2x_totals(),
+                             attacks_sent=sum(sum(a.sent.values()) for a in self.attackers))
+
+    def _v2x_totals(self) -> dict:
+        rsu_ids = {r.rsu_id for r in self.sc.rsus}
+        att_ids = {a.attacker_id for a in self.sc.attackers}
+        return {e: {"rsu": self.channel.totals(rsu_ids, e), "attack": self.channel.totals(att_ids, e)}
+                for e in self.ego_ids}
+
+    def _loop(self) -> float:
+        sim, sc = self.sim, self.sc
+        dt = sc.step_length_s
+        for step in range(sc.steps):
+            t_s = round(step * dt, 6)
+            self.crash.before_step(t_s, set(sim.vehicle_ids()))
+            snap = sim.snapshot()
+            index = {vid: i for i, vid in enumerate(snap.ids)}
+            outgoing = self._observations(step, t_s, snap, index)
+            for a in [a for a in self.actor_lc if a in index]:
+                if not self.actor_lc.pop(a):
+                    sim.set_lane_change_mode(a, LC_NONE)
+            if outgoing:
+                replies = self.link.exchange(outgoing, self.seed, step, sc.sim.reply_timeout_s)
+                self._v2x_step(t_s, replies, index, snap.boxes)
+                self._apply_plans(t_s, replies, outgoing, index, snap)
+            if sc.sim.stop_when_egos_done and all(self.records[e].done for e in self.ego_ids):
+                break
+            sim.step()
+            self._collisions(round((step + 1) * dt, 6))
+            if self.progress:
+                self.progress(step + 1, sc.steps)
+        return round(sim.time_s(), 6)
+
+    def _observations(self, step: int, t_s: float, snap: Snapshot, index: dict) -> dict:
+        """This step's messages by participant; also departures, arrivals and per-step ego metrics."""
+        active = {e for e in self.ego_ids if e in index and not self.records[e].done}
+        delivered = self.channel.due(t_s, active)
+        outgoing = {("rsu", r.rsu_id): self.observer.rsu_obs(step, t_s, r, snap, self.new_pairs) for r in self.sc.rsus}
+        for e in self.ego_ids:
+            rec = self.records[e]
+            if rec.done:
+                continue
+            if e in index:
+                i = index[e]
+                if rec.departed_s is None:
+                    rec.departed_s = t_s
+                    self.sim.set_speed_mode(e, SPEED_NO_CHECKS)
+                    self.sim.set_lane_change_mode(e, LC_EGO)
+                episode_metrics.clearance(rec, i, snap.boxes)
+                hazard = [index[v] for v in self.crash.wreck_release_s if v in index and v != e]
+                episode_metrics.hazard_distance(rec, t_s, i, hazard, snap.boxes)
+                outgoing[("ego", e)] = self.observer.sensor(step, t_s, e, i, snap, delivered.get(e, []))
+            elif rec.departed_s is not None:
+                rec.done, rec.arrived, rec.arrival_time_s = True, True, t_s
+                self.link.end_episode(("ego", e), self.seed, "arrived")
+        return outgoing
+
+    def _apply_plans(self, t_s: float, replies: dict, outgoing: dict, index: dict, snap: Snapshot) -> None:
+        """Record each ego's reply and make SUMO drive its plan."""
+        for (role, pid), reply in replies.items():
+            if role != "ego":
+                continue
+            rec, i = self.records[pid], index[pid]
+            rec.v2x, rec.react = reply["v2x"], reply["react"]
+            rec.wall_ms.extend(float(w) for w in rec.react.get("wall_ms_new", ()))
+            rec.progress_m = float(outgoing[(role, pid)]["route_pos_m"])
+            if self.crash.active_hazards():
+                episode_metrics.frame_metrics(rec, i, reply["waypoints"], t_s, snap.boxes, snap.speeds_mps)
+            self._drive(pid, reply["waypoints"], t_s, snap.boxes[i],
+                        outgoing[(role, pid)]["path"] if reply["fused"] else None)
+
+    def _v2x_step(self, t_s: float, replies: dict, index: dict, boxes: np.ndarray) -> None:
+        """Put this step's RSU alerts and attacker transmissions on the channel."""
+        for r in self.sc.rsus:
+            reply = replies.get(("rsu", r.rsu_id))
+            if not reply or not reply["alerts"]:
+                continue
+            payloads = [a.encode("utf-8") for a in reply["alerts"]]
+            self._broadcast(t_s, r.rsu_id, (r.x_m, r.y_m), r.comm_range_m, payloads, index, boxes)
+            for att in self.attackers:
+                if math.hypot(att.spec.x_m - r.x_m, att.spec.y_m - r.y_m) <= r.comm_range_m:
+                    for p in payloads:
+                        att.capture(t_s, p)
+        for att in self.attackers:
+            target = next((boxes[index[e], :2] for e in self.ego_ids if e in index), None)
+            if target is None:
+                continue
+            sent = att.step(t_s, (float(target[0]), float(target[1])))
+            if sent:
+                self._broadcast(t_s, att.spec.attacker_id, (att.spec.x_m, att.spec.y_m), att.spec.comm_range_m,
+                                [p for _, p in sent], index, boxes)
+
+    def _broadcast(self, t_s: float, sender: str, xy: tuple[float, float], range_m: float, payloads: list[bytes],
+                   index: dict, boxes: np.ndarray) -> None:
+        """Send payloads from a transmitter to every ego on the road, through the channel model."""
+        for e in self.ego_ids:
+            if e not in index or self.records[e].done:
+                continue
+            b = boxes[index[e]]
+            dist = math.hypot(b[0] - xy[0], b[1] - xy[1])
+            for p in payloads:
+                self.channel.transmit(t_s, sender, e, dist, range_m, p)
+
+    # ------------------------------------------------------------------ plans
+
+    def _drive(self, ego_id: str, plan: list, t_s: float, box: np.ndarray, path: list | None = None) -> None:
+        """Make SUMO drive the plan: the plan's speed at the next step; for a REACT-fused plan
+        (``path`` given) also its lateral offset, as a lane change."""
+        wp = np.asarray(plan, dtype=float)
+        v_cmd = float(np.interp(t_s + self.sc.step_length_s, wp[:, 0], wp[:, 3]))
+        self.sim.set_speed(ego_id, max(0.0, v_cmd))
+        if path is not None:
+            self._lateral(ego_id, wp, t_s, np.asarray(path, dtype=float))
+        episode_metrics.track_plan(self.records[ego_id], wp, t_s, box)
+
+    def _lateral(self, ego_id: str, wp: np.ndarray, t_s: float, path: np.ndarray) -> None:
+        """Follow the plan's lateral offset: request a lane change when the planned position one
+        second ahead lies beyond half a lane width from the ego's path (its lane's centre line)."""
+        sim = self.sim
+        lane_id = sim.lane_id(ego_id)
+        if lane_id.startswith(":") or len(path) < 2:
+            return
+        t_look = min(t_s + LANE_CHANGE_LOOKAHEAD_S, float(wp[-1, 0]))
+        target = np.array([[np.interp(t_look, wp[:, 0], wp[:, 1]), np.interp(t_look, wp[:, 0], wp[:, 2])]])
+        _, lat = geometry.polyline_project(path, target)
+        if abs(lat[0]) > 0.5 * sim.lane_width_m(lane_id):
+            idx = sim.lane_index(ego_id) + (1 if lat[0] > 0 else -1)
+            if 0 <= idx < sim.edge_lane_count(sim.road_id(ego_id)):
+                sim.change_lane(ego_id, idx, 2.0)
+
+    # ------------------------------------------------------------------ collisions
+
+    def _collisions(self, t_s: float) -> None:
+        """Register this step's new collision pairs (once per pair); a colliding ego is done and
+        becomes a wreck."""
+        pairs = self.new_pairs = []
+        for collider, victim in self.sim.collisions():
+            key = frozenset((collider, victim))
+            if key in self.pairs_seen:
+                continue
+            self.pairs_seen.add(key)
+            pairs.append((collider, victim))
+            self.collisions.append((t_s, collider, victim))
+        self.crash.after_step(t_s, pairs)
+        for a, b in pairs:
+            for ego, other in ((a, b), (b, a)):
+                rec = self.records.get(ego)
+                if rec is not None and not rec.collided:
+                    rec.collided, rec.collision_time_s, rec.collision_with = True, t_s, other
+                    rec.min_clearance_m = 0.0
+                    if other in self.crash.wreck_release_s:
+                        rec.closest_hazard_m, rec.closest_hazard_s = 0.0, t_s
+                    rec.done = True
+                    self.crash.make_wreck(ego, t_s, WRECK_HOLD_S)
+                    self.link.end_episode(("ego", ego), self.seed, f"collided with {other}")

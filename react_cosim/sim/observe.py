@@ -1,0 +1,145 @@
+"""What each participant may see at one step, built in the sim process from the adapter.
+
+An ego's ``sensor`` message holds its own state, the path ahead along its route, the road users its
+onboard sensors see (range from the conditions preset, line of sight blocked by other vehicles'
+footprints and by buildings), the next traffic light, speed limits and the alerts delivered to it.
+An RSU's ``rsu_obs`` holds the road users within its sensing radius and new collisions there.
+Rows are named (``react_cosim.wire.rows``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from react_cosim.sim.adapter import Snapshot
+from react_cosim.wire import messages
+from react_cosim.wire.rows import RSU_VEHICLE_FIELDS, VISIBLE_FIELDS, make_row
+from react_cosim.world import geometry, lanepath
+
+PATH_AHEAD_EXTRA_M = 30.0
+TLS_LOOKAHEAD_M = 150.0
+LIMIT_LOOKAHEAD_M = 150.0
+
+
+def _visible_row(vid: str, b: np.ndarray, speed_mps: float) -> dict:
+    return make_row(VISIBLE_FIELDS, (vid, round(float(b[0]), 3), round(float(b[1]), 3), round(float(b[2]), 5),
+                                     float(b[3]), float(b[4]), round(float(speed_mps), 3)))
+
+
+class Observer:
+    """Builds observation messages for one episode. ``sim`` is the adapter (``SumoSim`` or
+    ``FakeSim``); ``buildings`` (E, 2, 2) building edges (m); ``route_offsets`` per ego id the
+    ``[[edge, offset_m], ...]`` of its route."""
+
+    def __init__(self, sim, seed: int, sensing_range_m: float, buildings: np.ndarray, route_offsets: dict):
+        self.sim, self.seed, self.range_m = sim, seed, sensing_range_m
+        self.buildings, self.route_offsets = buildings, route_offsets
+
+    # ------------------------------------------------------------------ ego
+
+    def sensor(self, step: int, t_s: float, ego_id: str, i: int, snap: Snapshot, alerts: list[bytes]) -> dict:
+        """The ``sensor`` message of ego ``ego_id`` (row ``i`` of the snapshot)."""
+        sim = self.sim
+        box = snap.boxes[i]
+        lane_id, lane_pos = sim.lane_id(ego_id), sim.lane_pos_m(ego_id)
+        links = sim.next_links(ego_id, lane_id)  # queried once per step, used for path and limits
+        tls = None
+        for tl in sim.next_tls(ego_id):
+            if tl[2] <= TLS_LOOKAHEAD_M:
+                tls = [round(float(tl[2]), 3), tl[3]]
+            break
+        route_index, route_pos = self._route_pos(ego_id, lane_id, lane_pos)
+        return messages.make("sensor", ego_id=ego_id, seed=self.seed, step=step, t_s=round(t_s, 6),
+                             ego=self._ego_state(ego_id, box, float(snap.speeds_mps[i]), lane_id, lane_pos),
+                             path=self._path_ahead(links, lane_id, lane_pos, self.range_m + PATH_AHEAD_EXTRA_M),
+                             visible=self._visible(i, snap), tls=tls, limits=self._limits(links, lane_id, lane_pos),
+                             alerts=[a.decode("utf-8", "surrogateescape") for a in alerts],
+                             route_index=route_index, route_pos_m=route_pos)
+
+    def _visible(self, i: int, snap: Snapshot) -> list[dict]:
+        """Road users within sensing range and line of sight of the ego's eye point, in snapshot order."""
+        box, boxes = snap.boxes[i], snap.boxes
+        eye = box[:2] + 0.3 * box[3] * np.array([math.cos(box[2]), math.sin(box[2])])
+        near = np.nonzero(np.linalg.norm(boxes[:, :2] - eye, axis=1) <= self.range_m + 20.0)[0]
+        near = near[near != i]
+        if not len(near):
+            return []
+        mask = geometry.visible_targets(eye, boxes[near], self.range_m, self.buildings)
+        return [_visible_row(snap.ids[j], boxes[j], snap.speeds_mps[j]) for j in near[mask]]
+
+    def _ego_state(self, ego_id: str, box: np.ndarray, speed_mps: float, lane_id: str, lane_pos: float) -> dict:
+        sim = self.sim
+        lane_index = sim.lane_index(ego_id)
+        return {"x_m": round(float(box[0]), 3), "y_m": round(float(box[1]), 3), "yaw_rad": round(float(box[2]), 5),
+                "speed_mps": round(speed_mps, 4), "accel_mps2": round(sim.accel_mps2(ego_id), 4),
+                "length_m": float(box[3]), "width_m": float(box[4]), "lane_id": lane_id,
+                "lane_index": lane_index, "lane_pos_m": round(float(lane_pos), 3),
+                "speed_limit_mps": sim.lane_max_speed(lane_id), **self._lanes_beside(ego_id, lane_id, lane_index)}
+
+    def _lanes_beside(self, ego_id: str, lane_id: str, idx: int) -> dict:
+        """Width of the ego's lane and how many lanes of its edge lie left / right of it (0 inside
+        a junction)."""
+        width = self.sim.lane_width_m(lane_id)
+        if lane_id.startswith(":"):
+            return {"lane_width_m": width, "lanes_left": 0, "lanes_right": 0}
+        n = self.sim.edge_lane_count(self.sim.road_id(ego_id))
+        return {"lane_width_m": width, "lanes_left": n - 1 - idx, "lanes_right": idx}
+
+    def _path_ahead(self, links, lane_id: str, lane_pos: float, ahead_m: float) -> list[list[float]]:
+        """Centre line from the front bumper along the next links, sampled every ~2 m (P, 2)."""
+        pts = lanepath.sample_ahead(lanepath.lane_chain(self.sim.lane_shape, lane_id, links), lane_pos, ahead_m)
+        return [[round(float(x), 3), round(float(y), 3)] for x, y in pts]
+
+    def _limits(self, links, lane_id: str, lane_pos: float) -> list[list[float]]:
+        """Upcoming speed limits ``[dist_m, speed_mps]`` (junction internal lanes, next lanes)."""
+        sim = self.sim
+        out = []
+        dist = sim.lane_length(lane_id) - lane_pos
+        for link in links:
+            if dist > LIMIT_LOOKAHEAD_M:
+                break
+            if link[4]:
+                out.append([round(max(dist, 0.0), 3), sim.lane_max_speed(link[4])])
+                dist += sim.lane_length(link[4])
+            out.append([round(max(dist, 0.0), 3), sim.lane_max_speed(link[0])])
+            dist += sim.lane_length(link[0])
+        return out
+
+    def _route_pos(self, ego_id: str, lane_id: str, lane_pos: float) -> tuple[int, float]:
+        """(route index, arc length from the route start of the front bumper, m)."""
+        offs = self.route_offsets[ego_id]
+        idx = min(max(self.sim.route_index(ego_id), 0), len(offs) - 1)
+        if lane_id.startswith(":"):
+            base = offs[idx + 1][1] if idx + 1 < len(offs) else offs[idx][1]
+            return idx, round(base - max(0.0, self.sim.lane_length(lane_id) - lane_pos), 3)
+        return idx, round(offs[idx][1] + lane_pos, 3)
+
+    # ------------------------------------------------------------------ RSU
+
+    def rsu_obs(self, step: int, t_s: float, rsu, snap: Snapshot, new_pairs: list[tuple[str, str]]) -> dict:
+        """What one RSU senses: road users within its sensing radius and new collisions there."""
+        boxes = snap.boxes
+        d = np.hypot(boxes[:, 0] - rsu.x_m, boxes[:, 1] - rsu.y_m)
+        rows = [self._rsu_row(snap.ids[j], boxes[j], float(snap.speeds_mps[j]))
+                for j in np.nonzero(d <= rsu.sensing_radius_m)[0]]
+        inside = {r["id"] for r in rows}
+        cols = [[a, b] for a, b in new_pairs if a in inside or b in inside]
+        return messages.make("rsu_obs", rsu_id=rsu.rsu_id, seed=self.seed, step=step, t_s=round(t_s, 6),
+                             vehicles=rows, collisions=cols)
+
+    def _rsu_row(self, vid: str, b: np.ndarray, speed_mps: float) -> dict:
+        sim = self.sim
+        lane_id = sim.lane_id(vid)
+        edge, pos = sim.road_id(vid), sim.lane_pos_m(vid)
+        if edge.startswith(":"):
+            route, ri = sim.route(vid), sim.route_index(vid)
+            edge, pos = (route[ri + 1], 0.0) if 0 <= ri + 1 < len(route) else (edge, pos)
+        tls = sim.next_tls(vid)
+        nxt = sim.next_links_raw(vid)[:1]  # turn indicator and right of way at the next junction
+        return make_row(RSU_VEHICLE_FIELDS, (
+            vid, round(float(b[0]), 3), round(float(b[1]), 3), round(float(b[2]), 5), float(b[3]), float(b[4]),
+            round(speed_mps, 3), edge, sim.lane_index(vid), round(float(pos), 3),
+            round(float(tls[0][2]), 3) if tls else None, tls[0][3] if tls else None, lane_id,
+            nxt[0][6] if nxt else None, nxt[0][5] if nxt else None,
+            0.0 if lane_id.startswith(":") else round(sim.lane_length(lane_id) - float(pos), 3)))

@@ -1,0 +1,108 @@
+"""What the sim host prepares for an episode: the SUMO route file and the episode messages that
+hand each ego and RSU process its settings, route and keys. Pure (no libsumo).
+"""
+from __future__ import annotations
+
+import math
+
+from react_cosim.scenario import Ego, PlannerSettings, RecordSettings, Scenario, fields
+from react_cosim.scenario import conditions as conditions_mod
+from react_cosim.sim.demand import VTYPE_PARAMS, background_departures
+from react_cosim.wire import messages, signing
+from react_cosim.world import network
+from react_cosim.world.seeds import rng_for
+
+
+def routes_xml(scenario: Scenario, seed: int, cond) -> str:
+    """SUMO route file of one episode: vehicle types, background demand, actors and egos.
+
+    Every vehicle here keeps SUMO's insertion checks (``insertionChecks="all"``).
+    """
+    rows = ['<?xml version="1.0" encoding="UTF-8"?>', "<routes>"]
+    for name, (length, width, vmax, acc, dec, edec, gap, shape) in VTYPE_PARAMS.items():
+        decel = min(dec, cond.background_decel_mps2) if name != "ego" else dec
+        color = ' color="220,30,30"' if name == "ego" else ""
+        if name in ("van", "truck"):
+            color += ' speedFactor="1.0" speedDev="0"'  # professional drivers keep to the limit
+        rows.append(f'    <vType id="{name}" length="{length}" width="{width}" maxSpeed="{vmax}" accel="{acc}" '
+                    f'decel="{decel}" emergencyDecel="{edec}" minGap="{gap}" guiShape="{shape}"{color}/>')
+    for f in scenario.flows:
+        rows.append(f'    <route id="route_{f.flow_id}" edges="{" ".join(f.route)}"/>')
+    for a in scenario.actors:
+        rows.append(f'    <route id="route_{a.actor_id}" edges="{" ".join(a.route)}"/>')
+    for e in scenario.egos:
+        rows.append(f'    <route id="route_{e.ego_id}" edges="{" ".join(e.route)}"/>')
+    vehicles = []
+    for d in background_departures(scenario, seed, scenario.step_length_s):
+        vehicles.append((d.depart_s, f'    <vehicle id="{d.vehicle_id}" type="{d.vtype}" route="route_{d.flow_id}" '
+                         f'depart="{d.depart_s!r}" departLane="{d.depart_lane}" departSpeed="max" insertionChecks="all"/>'))
+    for a in scenario.actors:
+        vehicles.append((a.depart_s, f'    <vehicle id="{a.actor_id}" type="{a.vtype}" route="route_{a.actor_id}" '
+                         f'depart="{a.depart_s!r}" departLane="{a.depart_lane}" departPos="{a.depart_pos_m!r}" '
+                         f'departSpeed="{a.depart_speed_mps!r}" insertionChecks="all" color="60,60,200"/>'))
+    for e in scenario.egos:
+        vehicles.append((e.depart_s, f'    <vehicle id="{e.ego_id}" type="ego" route="route_{e.ego_id}" '
+                         f'depart="{e.depart_s!r}" departLane="{e.depart_lane}" departPos="{e.depart_pos_m!r}" '
+                         f'departSpeed="{e.depart_speed_mps!r}" insertionChecks="all"/>'))
+    vehicles.sort(key=lambda v: v[0])
+    rows.extend(v[1] for v in vehicles)
+    rows.append("</routes>")
+    return "\n".join(rows) + "\n"
+
+
+def rsu_key_seed(scenario: Scenario, rsu) -> bytes:
+    """The RSU's private key seed: from its key file, or derived from scenario name and id."""
+    if rsu.key_file is not None:
+        return signing.private_seed_of(signing.load_private_key_file(rsu.key_file))
+    return signing.derive_private_seed(f"{scenario.name}:{rsu.rsu_id}")
+
+
+def trusted_keys(scenario: Scenario) -> dict[str, str]:
+    """RSU name -> public key (hex) that the egos trust."""
+    names = scenario.trusted_rsus if scenario.trusted_rsus is not None else [r.rsu_id for r in scenario.rsus]
+    by_id = {r.rsu_id: r for r in scenario.rsus}
+    return {n: signing.public_hex(signing.private_key(rsu_key_seed(scenario, by_id[n]))) for n in names}
+
+
+def route_offsets(scenario: Scenario, route: tuple[str, ...]) -> list[list]:
+    """``[[edge, offset_m], ...]``: arc length (m) from the route start to each edge's start,
+    counting the junction between consecutive edges as the straight gap between their lanes."""
+    net = network.load(network.network_path(scenario.network))
+    out, pos = [], 0.0
+    for i, e in enumerate(route):
+        out.append([e, round(pos, 3)])
+        pos += net.edges[e].length_m
+        if i + 1 < len(route):
+            a, b = net.edges[e].lane0_shape, net.edges[route[i + 1]].lane0_shape
+            if a and b:
+                pos += math.hypot(b[0][0] - a[-1][0], b[0][1] - a[-1][1])
+    return out
+
+
+def rsu_episode_message(scenario: Scenario, rsu, seed: int) -> dict:
+    """The ``rsu_episode`` message: the RSU's placement, alert settings, detection settings and
+    private key seed (spawned RSUs only; see docs/protocol.md)."""
+    return messages.make("rsu_episode", rsu_id=rsu.rsu_id, seed=seed, station_id=rsu.station_id, x_m=rsu.x_m,
+                         y_m=rsu.y_m, z_m=rsu.height_m, heading_rad=rsu.heading_rad,
+                         repeat_interval_s=rsu.repeat_interval_s, validity_s=rsu.validity_s,
+                         relevance_distance_m=rsu.relevance_distance_m, step_length_s=scenario.step_length_s,
+                         detection=fields.to_wire(rsu.detection), key_seed_hex=rsu_key_seed(scenario, rsu).hex())
+
+
+def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: PlannerSettings,
+                    dump_dir: str | None = None, record: RecordSettings | None = None) -> dict:
+    """The ``episode`` message for one ego: its planner settings (the scenario's with the run's
+    overrides applied), this seed's driver noise, its route (for alert validation), the trusted
+    RSU keys and the validation settings; ``record`` makes the ego write its REACT queries as
+    training samples (``react-cosim dataset``)."""
+    cond = conditions_mod.get(scenario.conditions)
+    driver = cond.sample_driver(rng_for(seed, f"driver:{ego.ego_id}"))
+    return messages.make("episode", ego_id=ego.ego_id, seed=seed, step_length_s=scenario.step_length_s,
+                         sensing_range_m=cond.sensing_range_m, planner=fields.to_wire(planner),
+                         record=fields.to_wire(record) if record is not None else None,
+                         driver={"reaction_time_s": driver.reaction_time_s,
+                                 "brake_limit_mps2": driver.brake_limit_mps2,
+                                 "accel_noise_std_mps2": driver.accel_noise_std_mps2},
+                         route=route_offsets(scenario, ego.route), trusted_keys=trusted_keys(scenario),
+                         v2x=fields.to_wire(scenario.v2x), scenario=scenario.name, network=str(scenario.network),
+                         buildings=str(scenario.buildings) if scenario.buildings else None, dump_dir=dump_dir)

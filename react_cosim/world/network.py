@@ -1,0 +1,107 @@
+"""The one parser of SUMO network and polygon files: edges, lanes, lengths and connections of a
+``.net.xml`` and the building outlines of a ``.poly.xml``.
+
+Pure: parsed with ElementTree, no libsumo. Used by scenario validation (routes, lanes and
+positions exist), by the sim (buildings block line of sight) and by the ego's BEV raster. Internal (junction) edges, whose ids start with ':',
+are skipped.
+"""
+from __future__ import annotations
+
+import functools
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from react_cosim.world import geometry
+
+
+@dataclass(frozen=True)
+class EdgeInfo:
+    """One normal edge: lane count, length (m, of lane 0) and end nodes."""
+
+    edge_id: str
+    num_lanes: int
+    length_m: float
+    from_node: str
+    to_node: str
+    lane0_shape: tuple = ()  # ((x, y), ...) centre line of the rightmost lane
+
+
+@dataclass(frozen=True)
+class NetInfo:
+    """Edges by id and the set of (from_edge, to_edge) connections."""
+
+    edges: dict
+    connections: frozenset
+
+    def connected(self, a: str, b: str) -> bool:
+        """True when some lane of edge ``a`` connects to edge ``b``."""
+        return (a, b) in self.connections
+
+
+@functools.lru_cache(maxsize=16)
+def load(path: str) -> NetInfo:
+    """Parse ``path`` (a .net.xml file). Raises ValueError if it is not a SUMO network."""
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ValueError(f"cannot read SUMO network {path}: {exc}") from None
+    if root.tag != "net":
+        raise ValueError(f"{path} is not a SUMO network (root element <{root.tag}>, expected <net>)")
+    edges = {}
+    for e in root.iter("edge"):
+        eid = e.get("id", "")
+        if eid.startswith(":") or e.get("function") == "internal":
+            continue
+        lanes = e.findall("lane")
+        if not lanes:
+            continue
+        shape = tuple(tuple(float(v) for v in p.split(",")[:2]) for p in lanes[0].get("shape", "").split())
+        edges[eid] = EdgeInfo(eid, len(lanes), float(lanes[0].get("length", "0")),
+                              e.get("from", ""), e.get("to", ""), shape)
+    conns = frozenset((c.get("from"), c.get("to")) for c in root.iter("connection")
+                      if not str(c.get("from", "")).startswith(":"))
+    return NetInfo(edges=edges, connections=conns)
+
+
+def network_path(path: Path) -> str:
+    """Normalised string key for the cache."""
+    return str(Path(path).resolve())
+
+
+def building_outlines(path: str | Path | None) -> list[np.ndarray]:
+    """Outlines of the ``building`` polygons of a SUMO polygon file, each (K, 2) in metres (map
+    frame); empty without a file. Shared by line of sight in the sim and the ego's BEV."""
+    if path is None:
+        return []
+    out = []
+    for poly in ET.parse(path).getroot().iter("poly"):
+        if poly.get("type", "building") != "building":
+            continue
+        pts = np.asarray([[float(v) for v in p.split(",")[:2]] for p in poly.get("shape", "").split()])
+        if len(pts) >= 3:
+            out.append(pts)
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def building_edges(path: Path | None) -> np.ndarray:
+    """Every building outline edge as (E, 2, 2) segments (m; empty when none; cached per file)."""
+    edges = [geometry.polygon_edges(pts) for pts in building_outlines(path)]
+    return np.concatenate(edges) if edges else np.zeros((0, 2, 2))
+
+
+@functools.lru_cache(maxsize=8)
+def lane_shapes(path: str) -> tuple[tuple[np.ndarray, float, bool], ...]:
+    """Every lane of a ``.net.xml``, junction-internal ones included: ``(centre line (K, 2) m,
+    width m, True for a normal lane / False inside a junction)``, in file order (cached)."""
+    lanes = []
+    for edge in ET.parse(path).getroot().iter("edge"):
+        internal = edge.get("function") == "internal"
+        for lane in edge.iter("lane"):
+            shape = np.array([[float(v) for v in p.split(",")[:2]] for p in lane.get("shape", "").split()])
+            if len(shape) >= 2:
+                lanes.append((shape, float(lane.get("width", "3.2")), not internal))
+    return tuple(lanes)

@@ -1,0 +1,1 @@
+"""Packaged scenario files, installed as ``react_cosim.scenarios`` (package data; no code)."""

@@ -106,7 +106,7 @@ class RecordSettings:
     """Training-sample recording in the ego (``react-cosim dataset``): the folder, every how many
     steps a REACT query is recorded, and which planner labels the samples ('' = the driving one)."""
 
-    dir: str = text("")
+    dir: str = text("", allow_empty=True)  # the data set folder (react-cosim dataset sets it)
     every_steps: int = integer(3, lo=1, hi=10000)
     label: str = text("", allow_empty=True)
 

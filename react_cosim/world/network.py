@@ -93,15 +93,36 @@ def building_edges(path: Path | None) -> np.ndarray:
     return np.concatenate(edges) if edges else np.zeros((0, 2, 2))
 
 
+@dataclass(frozen=True)
+class LaneInfo:
+    """One lane of a network: id, edge, index on the edge (0 = rightmost), centre line (K, 2) in m,
+    width and length (m), speed limit (m/s), and whether it lies inside a junction."""
+
+    lane_id: str
+    edge_id: str
+    index: int
+    shape: np.ndarray
+    width_m: float
+    length_m: float
+    max_speed_mps: float
+    internal: bool
+
+
 @functools.lru_cache(maxsize=8)
-def lane_shapes(path: str) -> tuple[tuple[np.ndarray, float, bool], ...]:
-    """Every lane of a ``.net.xml``, junction-internal ones included: ``(centre line (K, 2) m,
-    width m, True for a normal lane / False inside a junction)``, in file order (cached)."""
-    lanes = []
+def lanes(path: str) -> tuple[LaneInfo, ...]:
+    """Every lane of a ``.net.xml``, junction-internal ones included, in file order (cached)."""
+    out = []
     for edge in ET.parse(path).getroot().iter("edge"):
         internal = edge.get("function") == "internal"
         for lane in edge.iter("lane"):
             shape = np.array([[float(v) for v in p.split(",")[:2]] for p in lane.get("shape", "").split()])
             if len(shape) >= 2:
-                lanes.append((shape, float(lane.get("width", "3.2")), not internal))
-    return tuple(lanes)
+                out.append(LaneInfo(lane.get("id", ""), edge.get("id", ""), int(lane.get("index", "0")), shape,
+                                    float(lane.get("width", "3.2")), float(lane.get("length", "0")),
+                                    float(lane.get("speed", "13.89")), internal))
+    return tuple(out)
+
+
+def lane_shapes(path: str) -> list[tuple[np.ndarray, float, bool]]:
+    """``(centre line (K, 2) m, width m, True for a normal lane)`` of every lane (see ``lanes``)."""
+    return [(ln.shape, ln.width_m, not ln.internal) for ln in lanes(path)]

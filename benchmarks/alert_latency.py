@@ -20,9 +20,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from react_cosim.wire import denm  # noqa: E402
-from react_cosim.wire import signing  # noqa: E402
-from react_cosim.wire import zsession  # noqa: E402
+from react_cosim.wire import (
+    denm,  # noqa: E402
+    signing,  # noqa: E402
+    zsession,  # noqa: E402
+)
 
 KEY_LABEL = "bench:rsu0"
 

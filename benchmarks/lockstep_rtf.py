@@ -16,8 +16,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from react_cosim import runner  # noqa: E402
-from react_cosim import scenario  # noqa: E402
+from react_cosim import (
+    runner,  # noqa: E402
+    scenario,  # noqa: E402
+)
 from react_cosim.world.seeds import parse_seed_range  # noqa: E402
 
 

@@ -27,9 +27,9 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from react_cosim.report.results import percentile  # noqa: E402
+from react_cosim.scenario.settings import VlmSettings  # noqa: E402
 from vehicle.react import prompt  # noqa: E402
 from vehicle.vlm import model as vm  # noqa: E402
-from react_cosim.scenario.settings import VlmSettings  # noqa: E402
 
 
 def sample(data: str | None):

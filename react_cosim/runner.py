@@ -58,6 +58,7 @@ class Progress:
         self.t0 = time.monotonic()
 
     def step(self, seed: int):
+        """A step callback ``cb(k, n)`` that redraws the counter every 50 steps, or None when quiet or not a terminal."""
         if not self.tty or self.quiet:
             return None
 
@@ -67,6 +68,7 @@ class Progress:
         return cb
 
     def episode(self, result: EpisodeResult) -> None:
+        """Count a finished episode and print its outcome, times (s) and the ETA (s) of the rest."""
         self.done += 1
         if self.quiet:
             return
@@ -87,6 +89,7 @@ class RoleProcesses:
             self.spawn(p)
 
     def spawn(self, pid: tuple[str, str]) -> None:
+        """Start the ``react-cosim vehicle`` or ``rsu`` process of participant ``pid`` (role, name)."""
         role, name = pid
         cmd = [sys.executable, "-m", "react_cosim.cli", "vehicle" if role == "ego" else "rsu", "--connect",
                self.endpoint, "--run-id", self.run_id, "--ego" if role == "ego" else "--rsu", name,
@@ -94,16 +97,19 @@ class RoleProcesses:
         self.procs[pid] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
 
     def alive(self, pid: tuple[str, str]) -> bool:
+        """Whether the process of participant ``pid`` was started and is still running."""
         p = self.procs.get(pid)
         return p is not None and p.poll() is None
 
     def respawn_dead(self) -> list[tuple[str, str]]:
+        """Restart every participant whose process has exited; return their ids."""
         dead = [e for e in self.participants if not self.alive(e)]
         for e in dead:
             self.spawn(e)
         return dead
 
     def stop(self, timeout_s: float = 5.0) -> None:
+        """Wait up to ``timeout_s`` (s) for the processes to exit, then terminate (or kill) the rest."""
         deadline = time.monotonic() + timeout_s
         for p in self.procs.values():
             while p.poll() is None and time.monotonic() < deadline:

@@ -1,6 +1,6 @@
 """Incident detection of a roadside unit from what it senses each step. Pure.
 
-Rules (DESIGN.md section 4; units in names):
+Rules (units in names; the roles are in docs/architecture.md):
 
 * a SUMO-registered collision in the sensing area raises an *accident* event (cause 2) at once;
   later collisions involving the same vehicles join it (pile-up);
@@ -49,6 +49,10 @@ LTAP_WINDOW_S = 1.5
 
 @dataclass
 class Event:
+    """One detected incident: DENM sequence and cause code, the vehicle ids involved, detection, last-seen and
+    last-sent times (s), the reported place (map x, y in m; edge, lane, lane position in m; heading in rad),
+    time to the hazard ``t_h_s`` (s, collision risks) and its missed / false-alarm / ended flags."""
+
     sequence: int
     cause: int
     vehicles: set
@@ -150,10 +154,11 @@ class Detector:
         ev.direction_rad = float(math.atan2(np.mean([math.sin(r["yaw_rad"]) for r in seen]),
                                             np.mean([math.cos(r["yaw_rad"]) for r in seen])))
         rear = min(seen, key=lambda r: (r["lane_pos_m"] - r["length_m"], r["id"]))  # upstream end of the blockage
-        ev.edge, ev.lane_index, ev.lane_pos_m = str(rear["edge"]), int(rear["lane_index"]), max(0.0, float(rear["lane_pos_m"] - rear["length_m"]))
+        ev.edge, ev.lane_index, ev.lane_pos_m = (str(rear["edge"]), int(rear["lane_index"]),
+                                                 max(0.0, float(rear["lane_pos_m"] - rear["length_m"])))
 
     @staticmethod
-    def _explained(r: list, rows: dict) -> bool:
+    def _explained(r: dict, rows: dict) -> bool:
         """A stop explained by traffic control: at a red/amber stop line, waiting inside a junction
         (yielding to oncoming traffic), or queued behind another road user just ahead of it."""
         tls_dist, tls_state = r["tls_dist_m"], r["tls_state"]
@@ -218,7 +223,8 @@ class Detector:
             if r["turn"] == "l" and r["link_state"] == "g":
                 return True
             # minor road / stop sign: only once it can no longer stop gently before the junction
-            return r["link_state"] in ("m", "s") and r["speed_mps"] * r["speed_mps"] / (2.0 * max(r["to_lane_end_m"], 0.5)) > GENTLE_STOP_MPS2
+            return (r["link_state"] in ("m", "s")
+                    and r["speed_mps"] * r["speed_mps"] / (2.0 * max(r["to_lane_end_m"], 0.5)) > GENTLE_STOP_MPS2)
 
         yielding = [r for r in rows.values() if must_yield(r)
                     and self._accel.get(r["id"], 0.0) > -BRAKING_MPS2 and eta(r) is not None]
@@ -234,11 +240,12 @@ class Detector:
                 ev = self._new(denm.CAUSE_COLLISION_RISK, {a["id"], b["id"]}, t_s)
                 ev.t_h_s = round(ta, 3)
                 self._place(ev, [b])
-                ev.extra["conflict_xy"] = (ev.x_m + b["speed_mps"] * ta * math.cos(b["yaw_rad"]), ev.y_m + b["speed_mps"] * ta * math.sin(b["yaw_rad"]))
+                ev.extra["conflict_xy"] = (ev.x_m + b["speed_mps"] * ta * math.cos(b["yaw_rad"]),
+                                           ev.y_m + b["speed_mps"] * ta * math.sin(b["yaw_rad"]))
                 ev.x_m, ev.y_m = ev.extra["conflict_xy"]
                 break
 
-    def _will_stop(self, r: list) -> bool:
+    def _will_stop(self, r: dict) -> bool:
         """A vehicle approaching a red/amber light that is braking, or can still stop gently."""
         tls_dist, tls_state = r["tls_dist_m"], r["tls_state"]
         if tls_state not in ("r", "y", "u") or tls_dist is None or tls_dist > RED_LIGHT_WATCH_M:

@@ -3,12 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from react_cosim.wire import denm
-from react_cosim.wire import signing
-
 from react_cosim.scenario import fields
 from react_cosim.scenario.settings import DetectionSettings
-from react_cosim.wire import messages
+from react_cosim.wire import denm, messages, signing
 from rsu.detector import Detector
 
 
@@ -53,7 +50,8 @@ class Station:
             "detection_time_s": round(ev.detection_time_s, 6),
             "reference_time_s": round(t_s if termination else ev.last_seen_s, 6),
             "generation_time_s": round(t_s, 6),
-            "t_h_s": max(0.0, round(ev.t_h_s - (t_s - ev.detection_time_s), 3)) if ev.cause == denm.CAUSE_COLLISION_RISK else 0.0, "validity_s": self.validity_s,
+            "t_h_s": max(0.0, round(ev.t_h_s - (t_s - ev.detection_time_s), 3)) if ev.cause == denm.CAUSE_COLLISION_RISK else 0.0,
+            "validity_s": self.validity_s,
             "relevance_distance_m": self.relevance_m, "traffic_direction_rad": round(ev.direction_rad, 5),
             "termination": bool(termination),
         }

@@ -18,13 +18,10 @@ import numpy as np
 
 from react_cosim.scenario import fields
 from react_cosim.scenario.settings import PlannerSettings, RecordSettings, V2xSettings
-from react_cosim.wire import messages
-from react_cosim.wire import rows
-
-from vehicle.react import prompt
-from vehicle.react import backends as react
-from vehicle.react import rtf
+from react_cosim.wire import messages, rows
 from vehicle import planners
+from vehicle.react import backends as react
+from vehicle.react import prompt, rtf
 from vehicle.v2x import AlertValidator, RoutePosition
 
 BEV_HISTORY_S = 1.0

@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.scenario.settings import RecordSettings
-from vehicle.react import bev
-from vehicle.react import prompt
+from vehicle.react import bev, prompt
 from vehicle.vlm import chat
 
 
@@ -62,4 +61,5 @@ class Recorder:
         self._fh.flush()
 
     def close(self) -> None:
+        """Close the episode's JSONL file."""
         self._fh.close()

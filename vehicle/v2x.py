@@ -24,9 +24,8 @@ from collections import OrderedDict
 import numpy as np
 
 from react_cosim.scenario.settings import V2xSettings
-from react_cosim.wire import denm
+from react_cosim.wire import denm, signing
 from react_cosim.world import geometry
-from react_cosim.wire import signing
 
 PATH_MATCH_M = 8.0  # an event this close to the path ahead lies on it
 REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated")
@@ -135,5 +134,6 @@ class AlertValidator:
                 del self.hazards[action]
 
     def stats(self) -> dict:
+        """Counts of accepted alerts, terminations and rejections by reason, the first valid alert's time (s) and active hazards."""
         return {"accepted": self.accepted, "terminations": self.terminations, "rejected": dict(self.rejected),
                 "first_valid_t_s": self.first_valid_t_s, "active": len(self.hazards)}

@@ -167,6 +167,7 @@ def cmd_participant(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    """``validate``: load each scenario file strictly; exit status 2 if any fails, else 0."""
     bad = 0
     for path in args.scenarios:
         sc, err = _load(path)
@@ -180,6 +181,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    """``list``: print each packaged scenario's name and the first sentence of its description."""
     for path in packaged.scenario_paths():
         sc, err = _load(str(path))
         desc = sc.description.split(".")[0] if sc else f"INVALID: {err.splitlines()[0]}"
@@ -189,6 +191,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``react-cosim`` argument parser with every sub-command."""
     ap = argparse.ArgumentParser(prog="react-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run a scenario over seeds with spawned ego and RSU processes",
@@ -223,6 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default: ``sys.argv[1:]``), dispatch to the sub-command and return its exit status."""
     args = build_parser().parse_args(argv)
     if args.command in ("run", "sim"):
         return cmd_run(args, args.command)

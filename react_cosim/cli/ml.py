@@ -18,6 +18,7 @@ def _fail(msg: str) -> int:
 
 
 def add_vlm_run_args(p: argparse.ArgumentParser) -> None:
+    """Add the ``--vlm-*`` options of ``run`` and ``sim`` to ``p``."""
     g = p.add_argument_group("VLM planner (--planner vlm)")
     g.add_argument("--vlm-model", default=None, metavar="DIR",
                    help="SmolVLM-architecture model directory (default: the shipped react-tiny); never downloaded")
@@ -28,6 +29,7 @@ def add_vlm_run_args(p: argparse.ArgumentParser) -> None:
 
 
 def vlm_overrides(args: argparse.Namespace) -> dict:
+    """The ``--vlm-*`` options that were given, as VLM settings overrides (unset ones left out)."""
     out = {"model": args.vlm_model, "dtype": args.vlm_dtype, "attn": args.vlm_attn, "prompt": args.vlm_prompt,
            "max_new_tokens": args.vlm_max_new_tokens}
     return {k: v for k, v in out.items() if v is not None}
@@ -45,6 +47,7 @@ def check_vlm(model: str) -> str | None:
 
 
 def add_parsers(sub) -> None:
+    """Add the ``dataset``, ``train`` and ``eval-model`` sub-commands to ``sub``."""
     p = sub.add_parser("dataset", help="record a chain-of-thought training set from the closed loop",
                        description="Run scenarios on seeds with a reference planner and record every few REACT "
                                    "queries: prompt, BEV pair, reasoning line and residual answer (docs/dataset.md).")
@@ -97,6 +100,7 @@ def add_parsers(sub) -> None:
 
 
 def cmd_dataset(args: argparse.Namespace, load) -> int:
+    """``dataset``: check the options, then record a training set from the closed loop into ``--out``."""
     from react_cosim.learn import dataset  # noqa: PLC0415
     from react_cosim.world.seeds import parse_seed_range  # noqa: PLC0415
 
@@ -132,10 +136,12 @@ def cmd_dataset(args: argparse.Namespace, load) -> int:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    """``train``: train a model on the data set folders and print the result as JSON."""
     try:
         from react_cosim.learn import train as tr  # noqa: PLC0415
         cfg = tr.TrainConfig(preset=args.preset, prompt=args.prompt, steps=args.steps, batch_size=args.batch_size,
-                             lr=args.lr, eval_every=args.eval_every, eval_samples=args.eval_samples, save_every=args.save_every, seed=args.seed,
+                             lr=args.lr, eval_every=args.eval_every, eval_samples=args.eval_samples, save_every=args.save_every,
+                             seed=args.seed,
                              threads=args.threads, max_minutes=args.max_minutes, base=args.base, lora=args.lora,
                              hard_weight=args.hard_weight)
         res = tr.train([Path(d) for d in args.data], Path(args.out), cfg, resume=args.resume, quiet=args.quiet)
@@ -146,6 +152,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    """``eval-model``: print a model's offline metrics on a data set split (and write them to ``--json``)."""
     try:
         from react_cosim.learn import evaluate as ev  # noqa: PLC0415
         from react_cosim.scenario.settings import VlmSettings

@@ -27,6 +27,7 @@ FORMAT_VERSION = 1
 
 
 def split_of(seed: int, val_every: int) -> str:
+    """The split of a seed: ``"val"`` when ``val_every`` > 0 divides it, else ``"train"``."""
     return "val" if val_every > 0 and seed % val_every == 0 else "train"
 
 

@@ -16,12 +16,11 @@ import time
 import numpy as np
 
 from react_cosim.learn import dataset
+from react_cosim.learn.train import load_pairs
 from react_cosim.report import metrics
 from react_cosim.report.results import percentile
-
-from vehicle.vlm import model as vm
 from react_cosim.scenario.settings import VlmSettings
-from react_cosim.learn.train import load_pairs
+from vehicle.vlm import model as vm
 
 ABLATIONS = ("none", "bev", "hazard", "nav", "ego")
 
@@ -39,6 +38,8 @@ def ablate_prompt(text: str, what: str) -> str:
 
 def evaluate(data_dir, model_dir: str, split: str = "val", ablate: str = "none", limit: int = 0,
              opts: VlmSettings | None = None) -> dict:
+    """Decode every sample of ``split`` (the first ``limit`` if set) and return the offline metrics: minADE at
+    1 s and 2 s and minFDE (m), mIOU and VPQ (%), format failure rate, latency p50/p95 (ms)."""
     if ablate not in ABLATIONS:
         raise ValueError(f"--ablate {ablate}: expected one of {', '.join(ABLATIONS)}")
     opts = opts or VlmSettings(model=model_dir)

@@ -21,14 +21,16 @@ import numpy as np
 import torch
 
 from react_cosim.learn import dataset
-
+from react_cosim.scenario.settings import VlmSettings
 from vehicle.vlm import chat
 from vehicle.vlm import model as vm
-from react_cosim.scenario.settings import VlmSettings
 
 
 @dataclass(frozen=True)
 class TrainConfig:
+    """Options of one training run: model preset, prompt variant, AdamW schedule (steps, samples per step, peak
+    learning rate, warm-up steps), validation and checkpoint intervals (steps), seed, CPU threads and wall-time limit (min)."""
+
     preset: str = "tiny"
     prompt: str = "compact"
     steps: int = 3000
@@ -99,6 +101,7 @@ class Encoded:
         self.pad = tokenizer.pad_token_id
 
     def batch(self, idx: list[int]) -> dict:
+        """Padded ``input_ids``, ``labels`` (-100 outside the target) and ``attention_mask``, each (B, T), of samples ``idx``."""
         seqs = [self.prompt_ids[i] + self.target_ids[i] for i in idx]
         n = max(len(s) for s in seqs)
         ids = torch.full((len(idx), n), self.pad, dtype=torch.long)

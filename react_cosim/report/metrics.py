@@ -1,4 +1,4 @@
-"""Run-level metrics from episode rows (DESIGN.md section 5). Pure: standard library only."""
+"""Run-level metrics from episode rows (definitions in docs/architecture.md, 'Metrics'). Pure: standard library only."""
 from __future__ import annotations
 
 import math
@@ -79,6 +79,7 @@ def v2x_summary(rows: list[dict]) -> dict:
 
 
 def median(values: list[float]) -> float | None:
+    """Median of ``values`` rounded to 4 decimals (None when empty)."""
     if not values:
         return None
     v = sorted(values)

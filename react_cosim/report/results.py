@@ -94,6 +94,7 @@ class ResultWriter:
         self.deadline_misses = 0  # queries whose wall time exceeded their sim-time latency
 
     def add(self, result) -> list[dict]:
+        """Write one episode's per-ego rows to episodes.csv and timing.csv, add its times to the totals; return the rows."""
         rows = episode_rows(result)
         for r in rows:
             self.ep_writer.writerow(r)
@@ -117,6 +118,7 @@ class ResultWriter:
         return rows
 
     def close(self, summary: dict) -> Path:
+        """Close both CSV files and write ``summary`` to summary.json (through a temporary file); return its path."""
         self._ep.close()
         self._tm.close()
         path = self.out_dir / "summary.json"

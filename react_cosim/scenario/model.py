@@ -8,8 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from react_cosim.scenario.settings import (ChannelSettings, DetectionSettings, PlannerSettings, SimSettings,
-                                           V2xSettings)
+from react_cosim.scenario.settings import ChannelSettings, DetectionSettings, PlannerSettings, SimSettings, V2xSettings
 
 SCHEMA_VERSION = 1
 INCIDENT_TYPES = ("stalled_vehicle", "rear_end", "side_impact", "pileup")
@@ -159,4 +158,5 @@ class Scenario:
 
     @property
     def steps(self) -> int:
+        """Number of simulation steps in the episode (duration over step length, rounded)."""
         return int(round(self.duration_s / self.step_length_s))

@@ -13,8 +13,19 @@ import numpy as np
 
 from react_cosim.scenario import fields
 from react_cosim.scenario.fields import join as _join
-from react_cosim.scenario.model import (ATTACK_KINDS, INCIDENT_TYPES, VTYPES, Actor, Attacker, Ego, Flow, Incident,
-                                        Occluder, Rsu, Trigger)
+from react_cosim.scenario.model import (
+    ATTACK_KINDS,
+    INCIDENT_TYPES,
+    VTYPES,
+    Actor,
+    Attacker,
+    Ego,
+    Flow,
+    Incident,
+    Occluder,
+    Rsu,
+    Trigger,
+)
 from react_cosim.scenario.reader import Reader
 from react_cosim.scenario.settings import DetectionSettings, PlannerSettings
 from react_cosim.world import geometry, network
@@ -29,6 +40,7 @@ class Ctx:
         self.actor_ids: set[str] = set()
 
     def route(self, m: dict, key: str, path: str) -> tuple[str, ...]:
+        """The edge ids of ``m[key]``, each checked to be in the network and connected to the next."""
         route = self.r.str_list(m, key, path)
         if self.net is None or not route:
             return route
@@ -43,6 +55,7 @@ class Ctx:
         return route
 
     def lane(self, m: dict, key: str, path: str, edge: str | None, default: int = 0) -> int:
+        """The lane index ``m[key]``, checked to be below the lane count of ``edge``."""
         lane = self.r.num(m, key, path, default, lo=0, integer=True)
         if self.net is not None and edge in self.net.edges and lane is not None:
             n = self.net.edges[edge].num_lanes
@@ -51,6 +64,7 @@ class Ctx:
         return lane
 
     def pos(self, m: dict, key: str, path: str, edge: str | None, default: float = 0.0) -> float:
+        """The position ``m[key]`` along ``edge`` (m), checked to be within the edge's length."""
         pos = self.r.num(m, key, path, default, lo=0)
         if self.net is not None and edge in self.net.edges and pos is not None:
             length = self.net.edges[edge].length_m
@@ -60,6 +74,7 @@ class Ctx:
 
 
 def read_flow(v: Any, path: str, c: Ctx) -> Flow | None:
+    """One ``flows`` entry: id, route, vehicles per hour, vehicle type, begin and end (s) and depart lane."""
     r = c.r
     m = r.mapping(v, path, {"id", "route", "vehicles_per_hour"}, {"vtype", "begin_s", "end_s", "depart_lane"})
     if not m:
@@ -78,6 +93,7 @@ def read_flow(v: Any, path: str, c: Ctx) -> Flow | None:
 
 
 def read_actor(v: Any, path: str, c: Ctx) -> Actor | None:
+    """One ``actors`` entry: id, vehicle type, route, departure time (s), lane, position (m) and speed (m/s)."""
     r = c.r
     m = r.mapping(v, path, {"id", "route", "depart_s"},
                   {"vtype", "depart_lane", "depart_pos_m", "depart_speed_mps", "lane_changes"})
@@ -94,6 +110,7 @@ def read_actor(v: Any, path: str, c: Ctx) -> Actor | None:
 
 
 def read_ego(v: Any, path: str, c: Ctx) -> Ego | None:
+    """One ``egos`` entry: id, route, departure time (s), lane, position (m), speed (m/s) and planner settings."""
     r = c.r
     m = r.mapping(v, path, {"id", "route", "depart_s"},
                   {"depart_lane", "depart_pos_m", "depart_speed_mps", "planner"})
@@ -109,6 +126,7 @@ def read_ego(v: Any, path: str, c: Ctx) -> Ego | None:
 
 
 def read_incident(v: Any, path: str, c: Ctx) -> Incident | None:
+    """One ``incidents`` entry: type, trigger, place on the network and the type's own fields (victim, striker, occluder, lanes)."""
     r = c.r
     m = r.mapping(v, path, {"id", "type", "trigger", "edge", "pos_m", "duration_s"},
                   {"lane", "lanes", "vehicles_per_lane", "occluder", "victim", "striker_route", "striker_lane",
@@ -225,6 +243,8 @@ def _position(m: dict, path: str, c: Ctx) -> tuple[float, float] | None:
 
 
 def read_rsu(v: Any, path: str, c: Ctx, base: Path, index: int) -> Rsu | None:
+    """One ``rsus`` entry (the ``index``-th): position, sensing and radio ranges (m), detection, alert timing (s) and
+    key file (relative to ``base``)."""
     r = c.r
     m = r.mapping(v, path, {"id"}, {"position", "at", "height_m", "heading_deg", "sensing_radius_m", "comm_range_m",
                                     "detection", "repeat_interval_s", "validity_s", "relevance_distance_m", "key_file",
@@ -254,6 +274,7 @@ def read_rsu(v: Any, path: str, c: Ctx, base: Path, index: int) -> Rsu | None:
 
 
 def read_attacker(v: Any, path: str, c: Ctx) -> Attacker | None:
+    """One ``attackers`` entry: position, radio range (m), send rate (Hz), attack kinds and start time (s)."""
     r = c.r
     m = r.mapping(v, path, {"id"}, {"position", "at", "comm_range_m", "rate_hz", "kinds", "start_s"})
     if not m:

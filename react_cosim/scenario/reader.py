@@ -7,7 +7,9 @@ from typing import Any
 
 import yaml
 
-from react_cosim.scenario.fields import check_number, join as _join, type_name as _tname
+from react_cosim.scenario.fields import check_number
+from react_cosim.scenario.fields import join as _join
+from react_cosim.scenario.fields import type_name as _tname
 
 
 class Reader:
@@ -17,9 +19,11 @@ class Reader:
         self.problems: list[str] = []
 
     def err(self, path: str, msg: str) -> None:
+        """Record the problem ``msg`` at ``path``."""
         self.problems.append(f"{path}: {msg}")
 
     def mapping(self, value: Any, path: str, required: set[str], optional: set[str]) -> dict:
+        """``value`` checked to be a mapping with all ``required`` keys and no unknown ones; {} when not a mapping."""
         if not isinstance(value, dict):
             self.err(path or "(top level)", f"expected a mapping, got {_tname(value)}")
             return {}
@@ -47,6 +51,7 @@ class Reader:
         return default if len(self.problems) > before else out
 
     def string(self, m: dict, key: str, path: str, default: Any = None, choices: tuple | None = None) -> Any:
+        """A non-empty string (one of ``choices`` if given); the default when absent or bad."""
         p = _join(path, key)
         if key not in m:
             return default
@@ -60,6 +65,7 @@ class Reader:
         return v
 
     def boolean(self, m: dict, key: str, path: str, default: bool) -> bool:
+        """A true/false value; the default when absent or bad."""
         if key not in m:
             return default
         v = m[key]
@@ -69,6 +75,7 @@ class Reader:
         return v
 
     def str_list(self, m: dict, key: str, path: str) -> tuple[str, ...]:
+        """A non-empty list of non-empty strings (edge ids); () when absent or bad."""
         p = _join(path, key)
         if key not in m:
             return ()
@@ -79,6 +86,7 @@ class Reader:
         return tuple(v)
 
     def items(self, m: dict, key: str, path: str) -> list:
+        """The list ``m[key]``; [] when absent, null or not a list."""
         if key not in m or m[key] is None:
             return []
         v = m[key]

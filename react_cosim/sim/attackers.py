@@ -11,12 +11,13 @@ from collections import deque
 
 import numpy as np
 
-from react_cosim.wire import denm
-from react_cosim.wire import signing
 from react_cosim.scenario import Attacker
+from react_cosim.wire import denm, signing
 
 
 class RogueStation:
+    """One rogue transmitter of the scenario: sends bad alerts of its kinds in turn at ``rate_hz`` from ``start_s``."""
+
     def __init__(self, spec: Attacker, seed: int, trusted_names: list[str], rng: np.random.Generator):
         self.spec = spec
         self.key = signing.private_key(signing.derive_private_seed(f"attacker:{spec.attacker_id}:{seed}"))
@@ -28,6 +29,7 @@ class RogueStation:
         self._n = 0
 
     def capture(self, t_s: float, payload: bytes) -> None:
+        """Keep a genuine alert heard at ``t_s`` (s) for replay (the last 32)."""
         self.captured.append((t_s, payload))
 
     def step(self, t_s: float, target_xy: tuple[float, float]) -> list[tuple[str, bytes]]:

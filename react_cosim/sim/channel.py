@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from react_cosim.scenario.settings import ChannelSettings
 from react_cosim.world.seeds import rng_for
 
+
 @dataclass
 class LinkStats:
     """Per link: ``sent`` = ``out_of_range`` + ``lost`` + ``delivered`` + still in flight or

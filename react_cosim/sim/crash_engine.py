@@ -14,10 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from react_cosim.world import geometry
-from react_cosim.world import lanepath
 from react_cosim.scenario import Incident, Scenario
 from react_cosim.sim.modes import LC_NONE, LC_TRACI_SAFE, SPEED_ALL_CHECKS, SPEED_NO_CHECKS
+from react_cosim.world import geometry, lanepath
 
 STRIKER_SPEED_MPS = 12.0
 PILEUP_SPEED_MPS = 11.0
@@ -26,6 +25,9 @@ RENDEZVOUS_LOCK_S = 1.5
 
 @dataclass
 class IncidentState:
+    """Progress of one incident: trigger time (s), cleared flag, its wreck and striker vehicle ids, the striker's
+    locked speed (m/s) and the occluder's swerve state (start time in s)."""
+
     spec: Incident
     triggered_s: float | None = None
     cleared: bool = False
@@ -52,6 +54,7 @@ class CrashEngine:
     # ------------------------------------------------------------------ lifecycle
 
     def before_step(self, t_s: float, present: set[str]) -> None:
+        """Trigger, steer or clear each incident at sim time ``t_s`` (s) and hold every wreck still on the road."""
         for st in self.states:
             if st.cleared:
                 continue
@@ -87,6 +90,7 @@ class CrashEngine:
         self._hold(vid)
 
     def active_hazards(self) -> list[str]:
+        """Ids of the incidents that have triggered and not yet cleared."""
         return [st.spec.incident_id for st in self.states if st.triggered_s is not None and not st.cleared]
 
     # ------------------------------------------------------------------ triggers

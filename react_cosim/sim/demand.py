@@ -17,6 +17,8 @@ VTYPE_PARAMS = {
 
 @dataclass(frozen=True)
 class Departure:
+    """One background vehicle: its id, flow, vehicle type, departure time (s) and SUMO depart lane."""
+
     vehicle_id: str
     flow_id: str
     vtype: str

@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import time
 
-from react_cosim.wire import keys
-from react_cosim.wire import messages
 from react_cosim.sim.records import RoleFailure
+from react_cosim.wire import keys, messages
 
 REPLY_TYPE = {"ego": "plan", "rsu": "rsu_out"}
 ID_FIELD = {"ego": "ego_id", "rsu": "rsu_id"}
@@ -59,11 +58,13 @@ class ZenohLink:
                         raise RoleFailure(p, f"{p[0]} process {p[1]} exited before connecting")
 
     def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
+        """Drop the participant's unread replies, then send it the episode message."""
         while self.up[pid].get(0) is not None:  # discard anything left from an earlier episode
             pass
         self.down[pid].put(messages.encode(msg))
 
     def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float) -> dict:
+        """Send each participant its message of this step; return every reply, waiting up to ``timeout_s`` (s) in all."""
         for p, m in outgoing.items():
             self.down[p].put(messages.encode(m))
         replies = {}
@@ -93,11 +94,14 @@ class ZenohLink:
         return replies
 
     def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
+        """Tell an ego that episode ``seed`` has ended and why (RSUs get no message)."""
         if pid[0] == "ego":
             self.down[pid].put(messages.encode(messages.make("end", ego_id=pid[1], seed=seed, reason=reason)))
 
     def shutdown(self) -> None:
+        """Tell every participant process on the control key to exit."""
         self.ctl.put(messages.encode(messages.make("shutdown")))
 
     def parts(self) -> list:
+        """Every outbox and inbox of the link, the control outbox last."""
         return [*self.down.values(), *self.up.values(), self.ctl]

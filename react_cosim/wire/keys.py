@@ -23,16 +23,6 @@ def _check(part: str, what: str) -> str:
     return part
 
 
-def ego_down(run_id: str, ego_id: str) -> str:
-    """sim -> vehicle key of one ego."""
-    return down(run_id, "ego", ego_id)
-
-
-def ego_up(run_id: str, ego_id: str) -> str:
-    """vehicle -> sim key of one ego."""
-    return up(run_id, "ego", ego_id)
-
-
 def down(run_id: str, role: str, pid: str) -> str:
     """sim -> participant key (role ``ego`` or ``rsu``)."""
     if role not in ("ego", "rsu"):

@@ -12,9 +12,7 @@ import sys
 import time
 from typing import Callable
 
-from react_cosim.wire import keys
-from react_cosim.wire import messages
-from react_cosim.wire import zsession
+from react_cosim.wire import keys, messages, zsession
 
 
 def serve(role: str, pid: str, run_id: str, connect: list[str], *, episode_type: str, step_type: str,

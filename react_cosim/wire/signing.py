@@ -20,6 +20,7 @@ def derive_private_seed(label: str) -> bytes:
 
 
 def private_key(seed: bytes) -> Ed25519PrivateKey:
+    """The Ed25519 private key of a 32-byte seed."""
     return Ed25519PrivateKey.from_private_bytes(seed)
 
 
@@ -35,6 +36,7 @@ def load_private_key_file(path: str | Path) -> Ed25519PrivateKey:
 
 
 def private_seed_of(key: Ed25519PrivateKey) -> bytes:
+    """The raw 32-byte seed of a private key (the inverse of ``private_key``)."""
     return key.private_bytes(serialization.Encoding.Raw, serialization.PrivateFormat.Raw,
                              serialization.NoEncryption())
 
@@ -45,14 +47,17 @@ def public_hex(key: Ed25519PrivateKey) -> str:
 
 
 def public_key(hex_key: str) -> Ed25519PublicKey:
+    """An Ed25519 public key from its raw hex form (64 characters)."""
     return Ed25519PublicKey.from_public_bytes(bytes.fromhex(hex_key))
 
 
 def sign(key: Ed25519PrivateKey, data: bytes) -> bytes:
+    """The 64-byte Ed25519 signature of ``data``."""
     return key.sign(data)
 
 
 def verify(pub: Ed25519PublicKey, signature: bytes, data: bytes) -> bool:
+    """Whether ``signature`` is valid for ``data`` under ``pub`` (False, never an exception, when not)."""
     try:
         pub.verify(signature, data)
         return True

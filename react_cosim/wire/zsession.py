@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import queue
 import socket
-from typing import Callable, Iterable
+from typing import Iterable
 
 import zenoh
 
@@ -76,12 +76,14 @@ class Inbox:
             self.dropped += 1
 
     def get(self, timeout_s: float | None) -> bytes | None:
+        """The oldest queued payload, waiting up to ``timeout_s`` (s; None waits forever); None when none came."""
         try:
             return self.queue.get(timeout=timeout_s)
         except queue.Empty:
             return None
 
     def close(self) -> None:
+        """Undeclare the subscriber, ignoring any error."""
         try:
             self._sub.undeclare()
         except Exception:
@@ -96,9 +98,11 @@ class Outbox:
                                               reliability=zenoh.Reliability.RELIABLE)
 
     def put(self, payload: bytes) -> None:
+        """Publish ``payload`` (reliable; blocks under congestion)."""
         self._pub.put(payload)
 
     def close(self) -> None:
+        """Undeclare the publisher, ignoring any error."""
         try:
             self._pub.undeclare()
         except Exception:
@@ -114,5 +118,3 @@ def close_all(session: "zenoh.Session", parts: Iterable) -> None:
     except Exception:
         pass
 
-
-Callback = Callable[[bytes], None]

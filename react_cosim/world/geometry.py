@@ -28,10 +28,10 @@ def box_corners(boxes: np.ndarray) -> np.ndarray:
     boxes = np.asarray(boxes, dtype=float).reshape(-1, 5)
     c, s = np.cos(boxes[:, 2:3]), np.sin(boxes[:, 2:3])           # (N, 1)
     f = _UNIT_CORNERS[None, :, 0] * boxes[:, 3:4]                   # (N, 4) forward offsets
-    l = _UNIT_CORNERS[None, :, 1] * boxes[:, 4:5]                   # (N, 4) left offsets
+    left = _UNIT_CORNERS[None, :, 1] * boxes[:, 4:5]                # (N, 4) left offsets
     out = np.empty((len(boxes), 4, 2))
-    out[:, :, 0] = boxes[:, 0:1] + f * c - l * s
-    out[:, :, 1] = boxes[:, 1:2] + f * s + l * c
+    out[:, :, 0] = boxes[:, 0:1] + f * c - left * s
+    out[:, :, 1] = boxes[:, 1:2] + f * s + left * c
     return out
 
 

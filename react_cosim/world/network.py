@@ -2,8 +2,8 @@
 ``.net.xml`` and the building outlines of a ``.poly.xml``.
 
 Pure: parsed with ElementTree, no libsumo. Used by scenario validation (routes, lanes and
-positions exist), by the sim (buildings block line of sight) and by the ego's BEV raster. Internal (junction) edges, whose ids start with ':',
-are skipped.
+positions exist), by the sim (buildings block line of sight) and by the ego's BEV raster. Internal (junction) edges,
+whose ids start with ':', are skipped.
 """
 from __future__ import annotations
 

@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import ROOT
 
 NAME = "intersection_crash_just_past_t_junction_exit"

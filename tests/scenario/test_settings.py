@@ -5,8 +5,16 @@ import math
 import pytest
 
 from react_cosim.scenario import fields, settings
-from react_cosim.scenario.settings import (ChannelSettings, DetectionSettings, PlannerSettings, RecordSettings,
-                                           SimSettings, V2xSettings, VlmSettings, with_overrides)
+from react_cosim.scenario.settings import (
+    ChannelSettings,
+    DetectionSettings,
+    PlannerSettings,
+    RecordSettings,
+    SimSettings,
+    V2xSettings,
+    VlmSettings,
+    with_overrides,
+)
 from react_cosim.wire import messages
 
 ALL = (SimSettings, DetectionSettings, V2xSettings, ChannelSettings, VlmSettings, PlannerSettings, RecordSettings)

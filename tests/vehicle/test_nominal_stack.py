@@ -112,4 +112,4 @@ def test_plan_stopped_leader_ahead_slows_down():
     assert np.all(np.diff(arr[:, 3]) <= 1e-9)
     assert arr[0, 3] == pytest.approx(10.0 - CFG.brake_limit_mps2 * CFG.step_length_s)  # clipped to the limit
     assert arr[-1, 3] < 1.0 and np.all(arr[:, 3] < free[:, 3])
-    assert arr[-1, 1] < EGO_LEN / 2 + 15.0  # the planned front bumper stays short of the leader
+    assert arr[-1, 1] + EGO_LEN / 2 < EGO_LEN / 2 + 15.0  # the planned front bumper stays short of the leader

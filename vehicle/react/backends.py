@@ -26,7 +26,6 @@ import numpy as np
 
 from react_cosim.wire import rows as wire_rows
 from react_cosim.world import geometry
-
 from vehicle.react import prompt
 
 BRAKE_MPS2 = 3.5
@@ -80,6 +79,7 @@ class History:
         self.rows: deque = deque()
 
     def add(self, t_s: float, x: float, y: float, yaw: float, v: float) -> None:
+        """Append the ego state at ``t_s`` (s): position (m), yaw (rad) and speed (m/s); drop rows older than ``HISTORY_S``."""
         self.rows.append((t_s, x, y, yaw, v))
         while self.rows and self.rows[0][0] < t_s - HISTORY_S - 1e-9:
             self.rows.popleft()
@@ -150,6 +150,7 @@ class AlertBrake:
     reason = "alert brake"
 
     def residuals(self, ctx: prompt.Context, st: QueryState) -> list[tuple[float, float]]:
+        """Residuals (dx, dy) in m, ego frame, that pull each nominal point back onto a stop braking at ``BRAKE_MPS2``."""
         return _profile_residuals(ctx, st, lambda t: braking_distance(st.speed_mps, BRAKE_MPS2, t))
 
 

@@ -22,7 +22,6 @@ import numpy as np
 
 from react_cosim.world import network
 
-
 ROAD, MARKING, BUILDING = 1, 2, 3
 PALETTE = np.array([[0, 0, 0], [70, 70, 70], [200, 200, 200], [130, 95, 60]], dtype=np.uint8)
 _LUTS = [np.pad(PALETTE[:, k], (0, 256 - len(PALETTE))).astype(np.uint8) for k in range(3)]
@@ -33,6 +32,9 @@ AXIS_RGB = (255, 255, 0)
 
 @dataclass(frozen=True)
 class BevConfig:
+    """BEV raster settings: image size (px), view ahead of and behind the ego (m), axis tick spacing (m) and
+    length (px), and the time between the two frames of a pair (s)."""
+
     size_px: int = 64
     lookahead_m: float = 48.0
     behind_m: float = 16.0
@@ -42,6 +44,7 @@ class BevConfig:
 
     @property
     def m_per_px(self) -> float:
+        """Resolution (m/px): the view length ahead plus behind over the image size."""
         return (self.lookahead_m + self.behind_m) / self.size_px
 
     @property
@@ -54,7 +57,7 @@ class RoadRaster:
     """Label map of a network (road, lane borders, buildings) at a fixed resolution (m/px)."""
 
     def __init__(self, lanes: list[tuple[np.ndarray, float, bool]], buildings: list[np.ndarray], m_per_px: float):
-        pts = np.concatenate([l[0] for l in lanes] + buildings) if lanes or buildings else np.zeros((1, 2))
+        pts = np.concatenate([lane[0] for lane in lanes] + buildings) if lanes or buildings else np.zeros((1, 2))
         lo, hi = pts.min(0) - 20.0, pts.max(0) + 20.0
         self.r = m_per_px
         self.x0, self.y1 = float(lo[0]), float(hi[1])
@@ -117,12 +120,13 @@ def _road_layer(m: np.ndarray, cfg: BevConfig, road: RoadRaster | None) -> np.nd
     return cv2.merge([cv2.LUT(lab, _LUTS[k]) for k in range(3)])
 
 
-def _draw(base: np.ndarray, ego_box: np.ndarray, agents: np.ndarray, m: np.ndarray, cfg: BevConfig) -> np.ndarray:
+def _paint(base: np.ndarray, agents_px: np.ndarray, ego_px: np.ndarray, cfg: BevConfig) -> np.ndarray:
+    """One frame (H, W, 3) uint8: the road layer, then the agents' and the ego's pixel boxes
+    ((N, 4, 2) and (1, 4, 2) int32 corners), then the axis overlay. The one drawing path."""
     img = base.copy()
-    agents = np.asarray(agents, dtype=float).reshape(-1, 5)
-    if len(agents):
-        img = _boxes(img, agents, m, AGENT_RGB)
-    img = _boxes(img, np.asarray(ego_box, dtype=float).reshape(1, 5), m, EGO_RGB)
+    if len(agents_px):
+        cv2.fillPoly(img, agents_px, AGENT_RGB)                  # one call for all boxes
+    cv2.fillPoly(img, ego_px, EGO_RGB)
     img[_axis_mask(cfg)] = AXIS_RGB
     return img
 
@@ -134,13 +138,8 @@ def render(ego_box: np.ndarray, agents: np.ndarray, cfg: BevConfig, road: RoadRa
     default the ego box's own pose."""
     ax, ay, ayaw = anchor_pose if anchor_pose is not None else (ego_box[0], ego_box[1], ego_box[2])
     m = map_to_bev((ax, ay), ayaw, cfg)
-    return _draw(_road_layer(m, cfg, road), ego_box, agents, m, cfg)
-
-
-def _boxes(img: np.ndarray, boxes: np.ndarray, m: np.ndarray, rgb) -> np.ndarray:
-    img = np.ascontiguousarray(img)
-    cv2.fillPoly(img, _pixels(boxes, m), rgb)                  # one call for all boxes
-    return img
+    agents = np.asarray(agents, dtype=float).reshape(-1, 5)
+    return _paint(_road_layer(m, cfg, road), _pixels(agents, m), _pixels(np.asarray(ego_box, dtype=float).reshape(1, 5), m), cfg)
 
 
 def _pixels(boxes: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -200,16 +199,7 @@ def render_pair(now: tuple[np.ndarray, np.ndarray], past: tuple[np.ndarray, np.n
                             np.asarray(past[0], dtype=float).reshape(1, 5)])
     px = _pixels(boxes, m)                                       # both frames in one pass
     k = len(a_now)
-    out = np.empty((2,) + base.shape, dtype=np.uint8)
-    mask = _axis_mask(cfg)
-    for f, (agents_px, ego_px) in enumerate(((px[:k], px[-2:-1]), (px[k:-2], px[-1:]))):
-        img = base.copy()
-        if len(agents_px):
-            cv2.fillPoly(img, agents_px, AGENT_RGB)
-        cv2.fillPoly(img, ego_px, EGO_RGB)
-        img[mask] = AXIS_RGB
-        out[f] = img
-    return out
+    return np.stack([_paint(base, px[:k], px[-2:-1], cfg), _paint(base, px[k:-2], px[-1:], cfg)])
 
 
 def save_png(path: str | Path, img: np.ndarray) -> None:

@@ -47,6 +47,7 @@ def to_ego_frame(x: float, y: float, ego_x: float, ego_y: float, ego_yaw: float)
 
 
 def from_ego_frame(x: float, y: float, ego_x: float, ego_y: float, ego_yaw: float) -> tuple[float, float]:
+    """Ego-frame point (x forward, y left) -> map frame, metres (the inverse of ``to_ego_frame``)."""
     c, s = math.cos(ego_yaw), math.sin(ego_yaw)
     return ego_x + x * c - y * s, ego_y + x * s + y * c
 

@@ -26,12 +26,15 @@ OUT_DT_S = 0.25
 
 @dataclass(frozen=True)
 class Limits:
+    """Bounds on a fused plan: max acceleration and braking (m/s^2) and the lateral room (m) right and left of the path."""
+
     max_accel_mps2: float
     brake_limit_mps2: float
     max_lateral_m: tuple[float, float] = (0.0, 0.0)  # (right, left) room, m (>= 0)
 
 
 def residual_times(t0_s: float, m: int = M_RESIDUALS) -> np.ndarray:
+    """Times (m,) in s of the residual points: every ``RESIDUAL_DT_S`` after ``t0_s``."""
     return t0_s + RESIDUAL_DT_S * np.arange(1, m + 1)
 
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from react_cosim.scenario.settings import VlmSettings
 from vehicle.react import prompt
-
 from vehicle.vlm import model as vm
 
 
@@ -30,6 +29,7 @@ class VlmPlanner:
         self.last_tokens = 0
 
     def residuals(self, ctx: prompt.Context, st) -> list[tuple[float, float]] | None:
+        """The model's residuals (dx, dy) in m, ego frame, for one query; None (counted as a format failure) when unusable."""
         pairs, text, n_tokens, _ = self.runner.residuals(prompt.build(ctx, self.opts.prompt), st.bev_pair, self.m)
         self.last_text, self.last_tokens = text, n_tokens
         self.reason = text.split("\n", 1)[0] if "\n" in text else ""

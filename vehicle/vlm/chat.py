@@ -22,10 +22,12 @@ N_IMAGES = 2  # the BEV pair: now, then dt ago
 
 
 def image_seq_len(image_size_px: int, patch_size_px: int, scale_factor: int) -> int:
+    """Image tokens per image: the patch count (image size over patch size, squared) over ``scale_factor``^2."""
     return int((image_size_px // patch_size_px) ** 2 // (scale_factor ** 2))
 
 
 def image_block(seq_len: int) -> str:
+    """One image's text: the wrapper and global-image tokens, ``seq_len`` image tokens, the wrapper token again."""
     return FAKE + GLOBAL_IMG + IMAGE * seq_len + FAKE
 
 

@@ -23,6 +23,9 @@ DIGITS = frozenset("0123456789")
 
 @dataclass(frozen=True)
 class AnswerGrammar:
+    """The answer's shape: ``m`` residual pairs, at most ``int_digits`` integer and ``frac_digits`` fraction digits
+    per number, integer part at most ``max_int`` (m)."""
+
     m: int = 6
     int_digits: int = 2
     frac_digits: int = 1
@@ -70,6 +73,7 @@ class AnswerAutomaton:
         self.start = (0, (0, 0, 0))
 
     def step(self, state, ch: str):
+        """The state after character ``ch``, or None when ``ch`` cannot follow."""
         i, sub = state
         while i < len(self.items):
             item = self.items[i]
@@ -85,6 +89,7 @@ class AnswerAutomaton:
         return None
 
     def run(self, state, text: str):
+        """The state after every character of ``text``, or None as soon as one cannot follow."""
         for ch in text:
             state = self.step(state, ch)
             if state is None:
@@ -92,6 +97,7 @@ class AnswerAutomaton:
         return state
 
     def is_final(self, state) -> bool:
+        """Whether the whole answer has been read in ``state``."""
         return state[0] == len(self.items)  # the answer ends with ')', a literal
 
 
@@ -152,4 +158,5 @@ class TokenTable:
         return tok
 
     def advance(self, state, token_id: int):
+        """The answer state after token ``token_id``'s text, or None when it is not allowed there."""
         return self.automaton.run(state, self.token_strings[token_id])

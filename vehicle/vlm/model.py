@@ -17,8 +17,12 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from transformers import (AutoModelForImageTextToText, PreTrainedTokenizerFast, SmolVLMConfig,  # noqa: E402
-                          SmolVLMForConditionalGeneration)
+from transformers import (  # noqa: E402
+    AutoModelForImageTextToText,
+    PreTrainedTokenizerFast,
+    SmolVLMConfig,
+    SmolVLMForConditionalGeneration,
+)
 
 try:  # transformers >= 5.2x: the PIL backend needs no torchvision (the default backend does)
     from transformers import SmolVLMImageProcessorPil as _ImageProcessor
@@ -27,9 +31,10 @@ except ImportError:  # pragma: no cover - older transformers
 
 from react_cosim.scenario.settings import VlmSettings  # noqa: E402
 from vehicle.react import prompt as prompt_mod  # noqa: E402
-
-from vehicle.vlm import chat  # noqa: E402
-from vehicle.vlm import grammar  # noqa: E402
+from vehicle.vlm import (
+    chat,  # noqa: E402
+    grammar,  # noqa: E402
+)
 
 # (vision: hidden, layers, heads, patch; text: hidden, layers, heads, kv heads, mlp; scale factor)
 PRESETS = {
@@ -84,6 +89,7 @@ def train_tokenizer(texts: list[str], min_frequency: int = 1) -> PreTrainedToken
 # ---------------------------------------------------------------- config and processor
 
 def make_config(preset: str, tokenizer, image_px: int | None = None) -> SmolVLMConfig:
+    """The SmolVLM config of a size preset (``tiny`` or ``micro``) for ``tokenizer``, at the preset's image size (px) unless given."""
     if preset not in PRESETS:
         raise ValueError(f"unknown preset '{preset}'; available: {', '.join(PRESETS)}")
     p = dict(PRESETS[preset])
@@ -150,6 +156,7 @@ class VlmRunner:
 
     @classmethod
     def load(cls, model_dir: Path, opts: VlmSettings, m_residuals: int = 6) -> "VlmRunner":
+        """A runner for the model in ``model_dir`` with the options' dtype, attention and device (ModelError if unusable)."""
         model_dir = Path(model_dir)
         torch.set_num_threads(max(1, opts.threads))
         from transformers.utils import logging as hf_logging  # noqa: PLC0415
@@ -172,6 +179,7 @@ class VlmRunner:
         return pixel_inputs(self.processor, [bev_pair], self.model.dtype, self.opts.device)
 
     def encode_prompt(self, prompt: str) -> torch.Tensor:
+        """Token ids (1, T) of the chat text up to ``Assistant:``, image tokens included."""
         ids = self.tokenizer(chat.user_text(prompt, self.seq_len), add_special_tokens=False)["input_ids"]
         return torch.tensor([ids], device=self.opts.device)
 
@@ -275,5 +283,6 @@ def get_runner(opts: VlmSettings, m_residuals: int = 6) -> VlmRunner:
 
 
 def new_model(config: SmolVLMConfig, seed: int) -> SmolVLMForConditionalGeneration:
+    """A SmolVLM model with random weights drawn from ``seed``."""
     torch.manual_seed(seed)
     return SmolVLMForConditionalGeneration(config)

@@ -8,7 +8,8 @@ from react_cosim.wire import messages as m
 
 
 def _plan():
-    return m.make("plan", ego_id="ego0", seed=3, step=7, waypoints=[[0.1, 1.0, 2.0, 3.0], [0.35, 1.5, 2.0, 3.1]], fused=False, v2x={}, react={})
+    return m.make("plan", ego_id="ego0", seed=3, step=7, waypoints=[[0.1, 1.0, 2.0, 3.0], [0.35, 1.5, 2.0, 3.1]],
+                  fused=False, v2x={}, react={})
 
 
 def test_round_trip_is_exact():
@@ -47,10 +48,10 @@ def test_random_mutations_never_crash():
 
 
 def test_keys():
-    assert keys.ego_down("r1", "ego0") == "react/r1/ego/ego0/down"
-    assert keys.ego_up("r1", "ego0") == "react/r1/ego/ego0/up"
+    assert keys.down("r1", "ego", "ego0") == "react/r1/ego/ego0/down"
+    assert keys.up("r1", "ego", "ego0") == "react/r1/ego/ego0/up"
     assert keys.down("r1", "rsu", "rsu0") == "react/r1/rsu/rsu0/down"
     with pytest.raises(ValueError):
-        keys.ego_up("r/1", "ego0")
+        keys.up("r/1", "ego", "ego0")
     with pytest.raises(ValueError):
         keys.up("r1", "attacker", "x")

@@ -2,8 +2,8 @@
 
 import pytest
 import yaml
-
 from conftest import ROOT, SCENARIOS, run_cli
+
 from react_cosim import scenario
 
 

@@ -1,7 +1,7 @@
 """Closed-loop episodes in libsumo (in-process planners): determinism and incident-free safety."""
 import pytest
-
 from conftest import ROOT
+
 from react_cosim import scenario
 from react_cosim.report.results import episode_rows
 from react_cosim.runner import InProcessLink, resolve_planners

@@ -5,11 +5,10 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from react_cosim.wire import denm
-from react_cosim.wire import signing
-from react_cosim.wire.rows import RSU_VEHICLE_FIELDS, make_row
 from react_cosim.scenario.settings import ChannelSettings, DetectionSettings, V2xSettings
 from react_cosim.sim.channel import Channel
+from react_cosim.wire import denm, signing
+from react_cosim.wire.rows import RSU_VEHICLE_FIELDS, make_row
 from rsu.detector import Detector
 from vehicle.v2x import AlertValidator, RoutePosition
 

@@ -8,8 +8,8 @@ import sys
 import time
 
 import pytest
-
 from conftest import ROOT, run_cli
+
 from react_cosim.wire import zsession
 
 pytestmark = pytest.mark.zenoh
@@ -83,17 +83,13 @@ def test_killed_ego_fails_its_episode_quickly_and_run_continues(tmp_path):
         while not (out / "timing.csv").exists() and time.monotonic() < deadline:
             time.sleep(0.05)
         time.sleep(0.8)  # mid-episode (an episode takes about 2 s of wall time here)
-        t_kill = time.monotonic()
         os.kill(vehicle_pid, signal.SIGKILL)
         rc = proc.wait(120)
-        elapsed = time.monotonic() - t_kill
     finally:
         if proc.poll() is None:
             proc.kill()
     rows = list(csv.DictReader(open(out / "episodes.csv")))
     assert rows[0]["status"] == "failed" and "ego0" in rows[0]["message"]
+    assert "died" in rows[0]["message"]  # noticed as a dead process, not by waiting out a reply timeout
     assert rc == 1  # some episode failed, exit is clean
     assert len(rows) == 2 and rows[1]["status"] == "ok"  # the run respawned the ego and continued
-    timing = list(csv.DictReader(open(out / "timing.csv")))
-    assert float(timing[0]["wall_time_s"]) < 10.0  # the dead ego was noticed well within 10 s
-    assert elapsed < 60

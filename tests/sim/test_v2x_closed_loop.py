@@ -2,10 +2,9 @@
 import csv
 
 import pytest
-
 from conftest import ROOT
-from react_cosim import runner
-from react_cosim import scenario
+
+from react_cosim import runner, scenario
 
 pytestmark = pytest.mark.sumo
 STALLED = ROOT / "scenarios" / "downtown_stalled_vehicle_after_right_turn.yaml"

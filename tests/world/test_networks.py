@@ -3,6 +3,7 @@ import subprocess
 import sys
 
 from conftest import ROOT
+
 from react_cosim.world import network as netinfo
 
 

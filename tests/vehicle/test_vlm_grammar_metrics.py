@@ -6,8 +6,7 @@ import pytest
 
 from react_cosim.report import metrics
 from vehicle.react import prompt
-from vehicle.vlm import chat
-from vehicle.vlm import grammar
+from vehicle.vlm import chat, grammar
 from vehicle.vlm.paths import ModelError, resolve_model_dir
 
 

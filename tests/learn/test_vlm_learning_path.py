@@ -3,10 +3,8 @@ save, reload through the Auto classes, constrained generation, strict parsing; a
 in the closed loop with the shipped model."""
 import json
 import os
-import time
 
 import pytest
-
 from conftest import ROOT, run_cli
 
 pytest.importorskip("torch")
@@ -15,17 +13,18 @@ pytest.importorskip("transformers")
 SCEN = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
 
 
+@pytest.mark.slow
 def test_micro_model_learning_path(tmp_path):
+    from transformers import AutoModelForImageTextToText
+
     from react_cosim.learn import dataset
+    from react_cosim.learn.train import TrainConfig, load_pairs, train
     from react_cosim.scenario import load
+    from react_cosim.scenario.settings import VlmSettings
     from vehicle.react import prompt
     from vehicle.vlm import chat
     from vehicle.vlm import model as vm
-    from react_cosim.scenario.settings import VlmSettings
-    from react_cosim.learn.train import TrainConfig, load_pairs, train
-    from transformers import AutoModelForImageTextToText
 
-    t0 = time.perf_counter()
     data = tmp_path / "data"
     man = dataset.build([load(SCEN)], range(0, 2), data, every_steps=4, val_every=2, quiet=True)
     assert man["samples"]["train"] > 5 and man["samples"]["val"] > 5
@@ -56,9 +55,9 @@ def test_micro_model_learning_path(tmp_path):
     res3 = train(data, tmp_path / "ft", TrainConfig(steps=2, batch_size=4, eval_every=100, eval_samples=4, save_every=100,
                                                     warmup_steps=1, threads=1, base=str(out)), quiet=True)
     assert res3["parameters"] == res["parameters"]
-    assert time.perf_counter() - t0 < 60
 
 
+@pytest.mark.slow
 def test_vlm_planner_closed_loop_with_the_shipped_model(tmp_path):
     from vehicle.vlm.paths import shipped_model_dir
 

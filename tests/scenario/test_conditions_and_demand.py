@@ -1,11 +1,11 @@
 """Condition presets are realistic; demand is seeded."""
+import pytest
 from conftest import SCENARIOS
-from react_cosim.scenario import conditions
+
 from react_cosim import scenario
+from react_cosim.scenario import conditions
 from react_cosim.sim.demand import background_departures
 from react_cosim.world.seeds import parse_seed_range, rng_for
-
-import pytest
 
 
 def test_presets_cover_the_paper_table_with_realistic_values():

@@ -226,8 +226,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` (default: ``sys.argv[1:]``), dispatch to the sub-command and return its exit status."""
+    """Parse ``argv`` (default: ``sys.argv[1:]``), dispatch to the sub-command and return its exit status.
+
+    Output piped into a reader that stops early (``react-cosim list | head``) ends quietly."""
     args = build_parser().parse_args(argv)
+    try:
+        return _dispatch(args)
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at interpreter exit
+        return 0
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     if args.command in ("run", "sim"):
         return cmd_run(args, args.command)
     if args.command in ("vehicle", "rsu"):

@@ -4,5 +4,35 @@ concern with their one set of defaults, weather/light presets, and the strict YA
 Loaded in the CLI and sim processes; its settings dataclasses also travel to the ego and RSU
 processes inside episode messages. May import only ``react_cosim.world``. Pure.
 """
-from react_cosim.scenario.loader import *  # noqa: F401,F403
-from react_cosim.scenario.loader import ScenarioError, apply_overrides, load  # noqa: F401
+from react_cosim.scenario.loader import ScenarioError, apply_overrides, load
+from react_cosim.scenario.model import (
+                                        ATTACK_KINDS,
+                                        INCIDENT_TYPES,
+                                        SCHEMA_VERSION,
+                                        VTYPES,
+                                        Actor,
+                                        Attacker,
+                                        Ego,
+                                        Flow,
+                                        Incident,
+                                        Occluder,
+                                        Rsu,
+                                        Scenario,
+                                        Trigger,
+)
+from react_cosim.scenario.settings import (
+                                        PLANNERS,
+                                        ChannelSettings,
+                                        DetectionSettings,
+                                        PlannerSettings,
+                                        RecordSettings,
+                                        SimSettings,
+                                        V2xSettings,
+                                        VlmSettings,
+                                        with_overrides,
+)
+
+__all__ = ["ATTACK_KINDS", "INCIDENT_TYPES", "PLANNERS", "SCHEMA_VERSION", "VTYPES", "Actor", "Attacker", "ChannelSettings",
+           "DetectionSettings", "Ego", "Flow", "Incident", "Occluder", "PlannerSettings", "RecordSettings", "Rsu", "Scenario",
+           "ScenarioError", "SimSettings", "Trigger", "V2xSettings", "VlmSettings", "apply_overrides", "load",
+           "with_overrides"]

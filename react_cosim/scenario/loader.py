@@ -16,11 +16,9 @@ import yaml
 
 from react_cosim.scenario import conditions as conditions_mod
 from react_cosim.scenario import fields
-from react_cosim.scenario.model import *  # noqa: F401,F403 - the schema, re-exported
 from react_cosim.scenario.model import SCHEMA_VERSION, Scenario
 from react_cosim.scenario.parts import Ctx, read_actor, read_attacker, read_ego, read_flow, read_incident, read_rsu
 from react_cosim.scenario.reader import Reader, apply_overrides
-from react_cosim.scenario.settings import *  # noqa: F401,F403 - the settings, re-exported
 from react_cosim.scenario.settings import ChannelSettings, SimSettings, V2xSettings
 from react_cosim.world import network
 from react_cosim.world.seeds import parse_seed_range

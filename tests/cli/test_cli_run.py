@@ -58,3 +58,10 @@ def test_baseline_without_planner_compares_the_scenarios_planner(tmp_path):
 def test_bad_vlm_option_names_the_field(tmp_path):
     p = _cli(tmp_path, "run", NAME, "--planner", "vlm", "--vlm-max-new-tokens", "2", "--quiet")
     assert p.returncode == 2 and "planner.vlm.max_new_tokens: expected a value >= 8" in p.stderr
+
+
+def test_list_into_a_reader_that_stops_early_is_quiet(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1"}  # every line is written at once
+    p = subprocess.run(f"{sys.executable} -m react_cosim.cli list | head -n 1", shell=True, cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert p.stdout.strip() and "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr

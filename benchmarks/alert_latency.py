@@ -20,11 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from react_cosim.wire import (
-    denm,  # noqa: E402
-    signing,  # noqa: E402
-    zsession,  # noqa: E402
-)
+from react_cosim.wire import denm, signing, zsession
 
 KEY_LABEL = "bench:rsu0"
 

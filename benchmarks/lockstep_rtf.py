@@ -16,11 +16,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from react_cosim import (
-    runner,  # noqa: E402
-    scenario,  # noqa: E402
-)
-from react_cosim.world.seeds import parse_seed_range  # noqa: E402
+from react_cosim import runner, scenario
+from react_cosim.world.seeds import parse_seed_range
 
 
 def main() -> int:

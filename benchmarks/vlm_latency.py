@@ -23,13 +23,13 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
+import numpy as np
+import torch
 
-from react_cosim.report.results import percentile  # noqa: E402
-from react_cosim.scenario.settings import VlmSettings  # noqa: E402
-from vehicle.react import prompt  # noqa: E402
-from vehicle.vlm import model as vm  # noqa: E402
+from react_cosim.report.results import percentile
+from react_cosim.scenario.settings import VlmSettings
+from vehicle.react import prompt
+from vehicle.vlm import model as vm
 
 
 def sample(data: str | None):

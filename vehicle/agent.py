@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.scenario import fields
-from react_cosim.scenario.settings import PlannerSettings, RecordSettings, V2xSettings
+from react_cosim.scenario.settings import LABEL_PLANNERS, PlannerSettings, RecordSettings, V2xSettings
 from react_cosim.wire import messages, rows
 from vehicle import planners
 from vehicle.react import backends as react
@@ -66,8 +66,8 @@ class EgoAgent:
         record = fields.from_wire(RecordSettings, episode_msg["record"], "episode.record")
         labeler = None
         if record.label and record.label != self.settings.name:
-            if record.label not in ("alert_brake", "rule"):
-                raise ValueError(f"record label planner '{record.label}': expected alert_brake or rule")
+            if record.label not in LABEL_PLANNERS:
+                raise ValueError(f"record label planner '{record.label}': expected one of {', '.join(LABEL_PLANNERS)}")
             labeler = planners.make_backend(replace(self.settings, name=record.label))
         return Recorder(episode_msg, record), labeler
 

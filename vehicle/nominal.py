@@ -134,11 +134,11 @@ class NominalStack:
         acc = min(acc, (target - v) / cfg.step_length_s)
         tls = sensor.get("tls")
         if tls:
-            dist, state = float(tls[0]), str(tls[1])
+            dist, state = float(tls["dist_m"]), str(tls["state"])
             stop_gap = dist - STOP_LINE_MARGIN_M
             if state in ("r", "u") or (state == "y" and v * v / (2.0 * max(stop_gap, 0.1)) <= YELLOW_GO_DECEL_MPS2):
                 acc = min(acc, idm_accel(v, v0, max(stop_gap, 0.1), 0.0, cfg))
-        for dist, v_lim in sensor["limits"]:
+        for dist, v_lim in ((lim["dist_m"], lim["speed_mps"]) for lim in sensor["limits"]):
             if v > v_lim:
                 acc = min(acc, (v_lim * v_lim - v * v) / (2.0 * max(float(dist), 1.0)))
         return acc

@@ -11,6 +11,8 @@ Commands:
   train     train a SmolVLM-architecture planner model on such a set
   eval-model  offline metrics of a model (minADE, minFDE, mIOU, VPQ, latency)
 """
+# The top layer: runs in the user's shell (and as the entry point of spawned participant
+# processes); it may import every package below it (see docs/architecture.md).
 from __future__ import annotations
 
 import argparse
@@ -23,6 +25,7 @@ from react_cosim.scenario import packaged
 from react_cosim.scenario.settings import PLANNERS
 
 EXIT_USAGE = 2
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE
 DEFAULT_SCENARIO = packaged.DEFAULT_SCENARIO_NAME
 
 
@@ -133,19 +136,18 @@ def _run_inputs(args: argparse.Namespace, sc) -> tuple[range | None, str | None,
         return None, None, "--gui needs a display (DISPLAY is not set); run without --gui or under xvfb-run"
     try:
         planners = resolve_planners(sc, args.planner, args.planner_latency_s, cli_ml.vlm_overrides(args))
-        if args.baseline:
-            resolve_planners(sc, args.baseline, args.planner_latency_s, cli_ml.vlm_overrides(args))
+        base = resolve_planners(sc, args.baseline, args.planner_latency_s, cli_ml.vlm_overrides(args)) \
+            if args.baseline else {}
     except SettingsError as exc:
         return None, None, f"planner options: {exc}"
-    names = {p.name for p in planners.values()}
-    if args.baseline and args.baseline in names:
+    if args.baseline and args.baseline in {p.name for p in planners.values()}:
         return None, None, (f"--baseline {args.baseline}: the planner to compare is {args.baseline} as well "
                             f"({'--planner' if args.planner else 'the scenario'}); pick another with --planner")
-    if "vlm" in names | {args.baseline}:
-        vlm = next((p.vlm for p in planners.values() if p.name == "vlm"), None)
-        err = cli_ml.check_vlm(vlm.model if vlm is not None else (cli_ml.vlm_overrides(args).get("model") or ""))
-        if err:
-            return None, None, err
+    for p in [*planners.values(), *base.values()]:
+        if p.name == "vlm":
+            err = cli_ml.check_vlm(p.vlm.model)
+            if err:
+                return None, None, err
     return seeds, endpoint, None
 
 
@@ -228,13 +230,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` (default: ``sys.argv[1:]``), dispatch to the sub-command and return its exit status.
 
-    Output piped into a reader that stops early (``react-cosim list | head``) ends quietly."""
+    Output piped into a reader that stops early (``react-cosim list | head``) ends quietly with the
+    status of a broken pipe (141), as other command-line tools do."""
     args = build_parser().parse_args(argv)
     try:
         return _dispatch(args)
     except BrokenPipeError:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at interpreter exit
-        return 0
+        return EXIT_BROKEN_PIPE
 
 
 def _dispatch(args: argparse.Namespace) -> int:

@@ -1,8 +1,9 @@
 """Scenario files: schema (frozen dataclasses with units in every name), the settings of every
 concern with their one set of defaults, weather/light presets, and the strict YAML loader.
 
-Loaded in the CLI and sim processes; its settings dataclasses also travel to the ego and RSU
-processes inside episode messages. May import only ``react_cosim.world``. Pure.
+Imported by every process: the CLI and the sim load scenario files, and the ego and RSU
+processes read the settings dataclasses that their episode messages carry. May import only
+``react_cosim.world``. Pure.
 """
 from react_cosim.scenario.loader import ScenarioError, apply_overrides, load
 from react_cosim.scenario.model import (

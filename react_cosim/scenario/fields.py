@@ -114,8 +114,6 @@ def read(cls: type, mapping: Any, path: str, problems: list[str], extra: tuple[s
     expected (got ...)`` and the field keeps its default. ``extra`` names keys that the caller
     reads itself (accepted here, not set)."""
     fields = {f.name: f for f in dataclasses.fields(cls) if "kind" in f.metadata}
-    if mapping is None:
-        mapping = {}
     if not isinstance(mapping, dict):
         problems.append(f"{path or '(top level)'}: expected a mapping, got {type_name(mapping)}")
         return cls()
@@ -140,7 +138,7 @@ def read(cls: type, mapping: Any, path: str, problems: list[str], extra: tuple[s
 
 
 def to_wire(obj: Any) -> dict:
-    """A settings instance as a plain JSON-ready dict (nested settings as dicts, tuples as lists)."""
+    """A settings instance as a plain JSON-ready dict (nested settings as dicts)."""
     out = {}
     for f in dataclasses.fields(obj):
         if "kind" not in f.metadata:

@@ -89,12 +89,14 @@ def _read_head(top: dict, path: Path, r: Reader) -> dict:
     version = top.get("version")
     if "version" in top and (isinstance(version, bool) or version != SCHEMA_VERSION):
         r.err("version", f"expected {SCHEMA_VERSION} (the only schema version this release reads), got {version!r}")
+    name = r.string(top, "name", "", "")
     desc = top.get("description", "")
     if not isinstance(desc, str):
         r.err("description", f"expected a string, got {fields.type_name(desc)}")
         desc = ""
     base = path.resolve().parent
     net_path = _file(r, top, "network", base, ".net.xml")
+    buildings = _file(r, top, "buildings", base, ".poly.xml") if "buildings" in top else None
     duration = r.num(top, "duration_s", "", 0.0, lo=0, lo_open=True, hi=3600)
     step = r.num(top, "step_length_s", "", 0.1, lo=0, lo_open=True, hi=1.0)
     if duration and step and duration / step > 200000:
@@ -105,16 +107,15 @@ def _read_head(top: dict, path: Path, r: Reader) -> dict:
             seeds = parse_seed_range(str(top["seeds"]) if not isinstance(top["seeds"], bool) else "x")
         except ValueError as exc:
             r.err("seeds", str(exc))
+    conditions = r.string(top, "conditions", "", "clear_noon", tuple(conditions_mod.PRESETS))
     net = None
     if net_path is not None:
         try:
             net = network.load(network.network_path(net_path))
         except ValueError as exc:
             r.err("network", str(exc))
-    return {"name": r.string(top, "name", "", ""), "description": desc.strip(), "network": net_path,
-            "buildings": _file(r, top, "buildings", base, ".poly.xml") if "buildings" in top else None,
-            "duration_s": duration, "step_length_s": step, "seeds": seeds,
-            "conditions": r.string(top, "conditions", "", "clear_noon", tuple(conditions_mod.PRESETS)), "net": net}
+    return {"name": name, "description": desc.strip(), "network": net_path, "buildings": buildings,
+            "duration_s": duration, "step_length_s": step, "seeds": seeds, "conditions": conditions, "net": net}
 
 
 def _read_road_users(top: dict, ctx: Ctx) -> dict:

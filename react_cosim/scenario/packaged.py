@@ -17,11 +17,6 @@ def scenarios_dir() -> Path:
     return Path(str(importlib.resources.files("react_cosim.scenarios")))
 
 
-def networks_dir() -> Path:
-    """The folder holding the packaged SUMO networks (one subfolder per network)."""
-    return Path(str(importlib.resources.files("react_cosim.sumo_networks")))
-
-
 def scenario_paths() -> list[Path]:
     """Every packaged scenario file, sorted by name."""
     return sorted(scenarios_dir().glob("*.yaml"))

@@ -14,7 +14,8 @@ from react_cosim.scenario.fields import choice, flag, from_wire, integer, nested
 PLANNERS = ("nominal", "alert_brake", "rule", "vlm")
 """Every ego planner name: ``nominal`` (no REACT), the REACT backends ``alert_brake``, ``rule`` and
 ``vlm``. The implementations register under these names in ``vehicle.planners``."""
-REACT_PLANNERS = ("alert_brake", "rule", "vlm")
+LABEL_PLANNERS = ("alert_brake", "rule")
+"""Planners that can label recorded samples (``react-cosim dataset --label``): the transparent ones."""
 LOSS_MODELS = ("bernoulli", "gilbert_elliott")
 VLM_DTYPES = ("fp32", "bf16", "int8")
 VLM_ATTN = ("sdpa", "eager")

@@ -20,6 +20,7 @@ import numpy as np
 
 from react_cosim.sim.modes import SpeedCheck
 from react_cosim.world import geometry
+from react_cosim.world.network import Link, TrafficLight
 
 INVALID_DOUBLE = -1073741824.0  # libsumo's INVALID_DOUBLE_VALUE
 
@@ -57,7 +58,9 @@ def sumo_options(net: Path, step_length_s: float, seed: int, additional: list[Pa
 class SumoSim:
     """One running SUMO instance. ``gui=True`` opens sumo-gui through traci instead of libsumo.
 
-    ``dims`` seeds the (length, width) cache of vehicle ids whose size is known in advance."""
+    ``dims`` seeds the per-vehicle-id (length, width) cache of ``snapshot``; any other vehicle's size
+    is asked once. (The host passes the vehicle type names, as the code before it did; the lookup is
+    by vehicle id, so those entries only matter for a vehicle named like a type.)"""
 
     def __init__(self, options: list[str], gui: bool = False, dims: dict[str, tuple[float, float]] | None = None):
         self.gui = gui
@@ -145,21 +148,21 @@ class SumoSim:
         """Vehicle length (m)."""
         return float(self._veh.getLength(vid))
 
-    def next_tls(self, vid: str) -> list[tuple[str, int, float, str]]:
-        """Traffic lights ahead: ``(tls id, link index, distance m, state char)``, nearest first."""
-        return [tuple(t) for t in self._veh.getNextTLS(vid)]
+    def next_tls(self, vid: str) -> list[TrafficLight]:
+        """Traffic lights ahead of the vehicle, nearest first."""
+        return [TrafficLight(*t) for t in self._veh.getNextTLS(vid)]
 
-    def next_links_raw(self, vid: str) -> list[tuple]:
-        """TraCI's getNextLinks rows (lane, via, priority, open, internal lane, state, direction, length)."""
-        return [tuple(link) for link in self._veh.getNextLinks(vid)]
+    def next_links_raw(self, vid: str) -> list[Link]:
+        """The links ahead of the vehicle as TraCI lists them (without the exit of a junction it is in)."""
+        return [Link(*link) for link in self._veh.getNextLinks(vid)]
 
-    def next_links(self, vid: str, lane_id: str, n: int = 3) -> list:
-        """The vehicle's next links, starting with the exit of the junction it is in, if any
+    def next_links(self, vid: str, lane_id: str, n: int = 3) -> list[Link]:
+        """The vehicle's next ``n`` links, starting with the exit of the junction it is in, if any
         (TraCI's getNextLinks skips it)."""
-        links = list(self._veh.getNextLinks(vid))
+        links = self.next_links_raw(vid)
         if lane_id.startswith(":"):
             succ = self.internal_successor(lane_id)
-            if succ and (not links or links[0][0] != succ[0]):
+            if succ and (not links or links[0].lane_id != succ.lane_id):
                 links.insert(0, succ)
         return links[:n]
 
@@ -200,11 +203,11 @@ class SumoSim:
         return int(self._api.edge.getLaneNumber(edge_id))
 
     @functools.lru_cache(maxsize=4096)
-    def internal_successor(self, lane_id: str) -> tuple:
-        """For a junction-internal lane, its link to the next normal lane (as a getNextLinks row)."""
+    def internal_successor(self, lane_id: str) -> Link | None:
+        """For a junction-internal lane, its link to the next normal lane (no via lane, length 0)."""
         for link in self._api.lane.getLinks(lane_id):
-            return (link[0], link[1], link[2], link[3], "", link[5], link[6], 0.0)
-        return ()
+            return Link(link[0], link[1], link[2], link[3], "", link[5], link[6], 0.0)
+        return None
 
     # ------------------------------------------------------------------ commands
 

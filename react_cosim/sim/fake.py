@@ -22,6 +22,7 @@ import numpy as np
 from react_cosim.sim.adapter import INVALID_DOUBLE, Snapshot
 from react_cosim.sim.modes import SPEED_ALL_CHECKS, SpeedCheck
 from react_cosim.world import geometry, network
+from react_cosim.world.network import Link, TrafficLight
 
 DEFAULT_DIMS = (5.0, 1.8)  # SUMO's DEFAULT_VEHTYPE length and width (m)
 
@@ -159,20 +160,20 @@ class FakeSim:
         """Vehicle length (m)."""
         return float(self._dims(self.vehicles[vid])[0])
 
-    def next_tls(self, vid: str) -> list:
+    def next_tls(self, vid: str) -> list[TrafficLight]:
         """No traffic lights in the fake world."""
         return []
 
-    def next_links_raw(self, vid: str) -> list[tuple]:
-        """The next edges of the route as getNextLinks-style rows (lane, via, ..., direction, length)."""
+    def next_links_raw(self, vid: str) -> list[Link]:
+        """The next edges of the route, straight on with priority (no junction-internal lanes)."""
         v = self.vehicles[vid]
         rows = []
         for edge in v.route[v.edge_index + 1:]:
             n = self.edge_lane_count(edge)
-            rows.append((f"{edge}_{min(v.lane, n - 1)}", "", True, True, "", "M", "s", 0.0))
+            rows.append(Link(f"{edge}_{min(v.lane, n - 1)}", True, True, False, "", "M", "s", 0.0))
         return rows
 
-    def next_links(self, vid: str, lane_id: str, n: int = 3) -> list:
+    def next_links(self, vid: str, lane_id: str, n: int = 3) -> list[Link]:
         """The first ``n`` of ``next_links_raw`` (no junction-internal lanes here)."""
         return self.next_links_raw(vid)[:n]
 
@@ -228,9 +229,9 @@ class FakeSim:
         """Number of lanes of an edge."""
         return sum(1 for ln in self.lanes.values() if ln.edge_id == edge_id)
 
-    def internal_successor(self, lane_id: str) -> tuple:
+    def internal_successor(self, lane_id: str) -> Link | None:
         """No junction-internal lanes in the fake world."""
-        return ()
+        return None
 
     # ------------------------------------------------------------------ commands
 

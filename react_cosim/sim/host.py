@@ -227,8 +227,9 @@ class Episode:
         episode_metrics.track_plan(self.records[ego_id], wp, t_s, box)
 
     def _lateral(self, ego_id: str, wp: np.ndarray, t_s: float, path: np.ndarray) -> None:
-        """Follow the plan's lateral offset: request a lane change when the planned position one
-        second ahead lies beyond half a lane width from the ego's path (its lane's centre line)."""
+        """Follow the plan's lateral offset: request a lane change when the planned position
+        LANE_CHANGE_LOOKAHEAD_S ahead lies beyond half a lane width from the ego's path (its lane's
+        centre line)."""
         sim = self.sim
         lane_id = sim.lane_id(ego_id)
         if lane_id.startswith(":") or len(path) < 2:

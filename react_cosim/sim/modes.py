@@ -32,7 +32,7 @@ def lane_change_mode(*, strategic: int = 0, cooperative: int = 0, speed_gain: in
     ``strategic``, ``cooperative``, ``speed_gain``, ``keep_right``: 0 off, 1 only where it does not
     conflict with a TraCI request, 2 even against one. ``traci_safety`` (how a TraCI lane-change
     request treats other vehicles): 0 ignore them, 1 avoid immediate collisions, 2 respect their
-    speed and braking gaps, 3 also adapt the own speed. ``sublane``: lateral adaptations (0-2).
+    speed and braking gaps, 3 respect them without adapting the own speed (0-2 adapt it). ``sublane``: lateral adaptations (0-2).
     """
     parts = (strategic, cooperative, speed_gain, keep_right, traci_safety, sublane)
     if any(not 0 <= p <= 3 for p in parts) or sublane > 2:

@@ -46,8 +46,8 @@ class Observer:
         links = sim.next_links(ego_id, lane_id)  # queried once per step, used for path and limits
         tls = None
         for tl in sim.next_tls(ego_id):
-            if tl[2] <= TLS_LOOKAHEAD_M:
-                tls = [round(float(tl[2]), 3), tl[3]]
+            if tl.dist_m <= TLS_LOOKAHEAD_M:
+                tls = {"dist_m": round(float(tl.dist_m), 3), "state": tl.state}
             break
         route_index, route_pos = self._route_pos(ego_id, lane_id, lane_pos)
         return messages.make("sensor", ego_id=ego_id, seed=self.seed, step=step, t_s=round(t_s, 6),
@@ -91,19 +91,17 @@ class Observer:
         pts = lanepath.sample_ahead(lanepath.lane_chain(self.sim.lane_shape, lane_id, links), lane_pos, ahead_m)
         return [[round(float(x), 3), round(float(y), 3)] for x, y in pts]
 
-    def _limits(self, links, lane_id: str, lane_pos: float) -> list[list[float]]:
-        """Upcoming speed limits ``[dist_m, speed_mps]`` (junction internal lanes, next lanes)."""
+    def _limits(self, links, lane_id: str, lane_pos: float) -> list[dict]:
+        """Upcoming speed limits ``{dist_m, speed_mps}`` (junction internal lanes, next lanes)."""
         sim = self.sim
         out = []
         dist = sim.lane_length(lane_id) - lane_pos
         for link in links:
             if dist > LIMIT_LOOKAHEAD_M:
                 break
-            if link[4]:
-                out.append([round(max(dist, 0.0), 3), sim.lane_max_speed(link[4])])
-                dist += sim.lane_length(link[4])
-            out.append([round(max(dist, 0.0), 3), sim.lane_max_speed(link[0])])
-            dist += sim.lane_length(link[0])
+            for lane in (link.via_lane_id, link.lane_id) if link.via_lane_id else (link.lane_id,):
+                out.append({"dist_m": round(max(dist, 0.0), 3), "speed_mps": sim.lane_max_speed(lane)})
+                dist += sim.lane_length(lane)
         return out
 
     def _route_pos(self, ego_id: str, lane_id: str, lane_pos: float) -> tuple[int, float]:
@@ -140,6 +138,6 @@ class Observer:
         return make_row(RSU_VEHICLE_FIELDS, (
             vid, round(float(b[0]), 3), round(float(b[1]), 3), round(float(b[2]), 5), float(b[3]), float(b[4]),
             round(speed_mps, 3), edge, sim.lane_index(vid), round(float(pos), 3),
-            round(float(tls[0][2]), 3) if tls else None, tls[0][3] if tls else None, lane_id,
-            nxt[0][6] if nxt else None, nxt[0][5] if nxt else None,
+            round(float(tls[0].dist_m), 3) if tls else None, tls[0].state if tls else None, lane_id,
+            nxt[0].direction if nxt else None, nxt[0].state if nxt else None,
             0.0 if lane_id.startswith(":") else round(sim.lane_length(lane_id) - float(pos), 3)))

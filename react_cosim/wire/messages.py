@@ -11,9 +11,9 @@ import json
 import math
 from typing import Any
 
-from react_cosim.wire.rows import RSU_VEHICLE_FIELDS, VISIBLE_FIELDS, RowError, check_rows
+from react_cosim.wire.rows import LIMIT_FIELDS, RSU_VEHICLE_FIELDS, TLS_FIELDS, VISIBLE_FIELDS, RowError, check_rows
 
-SCHEMA = 2  # 2: named rows in sensor.visible and rsu_obs.vehicles, plan.fused, settings as dataclass dicts
+SCHEMA = 2  # 2: named rows (sensor.visible, .tls, .limits, rsu_obs.vehicles), plan.fused, settings as dataclass dicts
 MAX_BYTES = 1 << 20  # 1 MiB: anything larger is rejected before parsing
 
 # type -> {field: python type(s)}
@@ -24,7 +24,7 @@ _FIELDS: dict[str, dict[str, tuple]] = {
                 "v2x": (dict,), "scenario": (str,), "network": (str,), "buildings": (str, type(None)),
                 "dump_dir": (str, type(None)), "record": (dict, type(None))},
     "sensor": {"ego_id": (str,), "seed": (int,), "step": (int,), "t_s": (float, int), "ego": (dict,),
-               "path": (list,), "visible": (list,), "tls": (list, type(None)), "limits": (list,),
+               "path": (list,), "visible": (list,), "tls": (dict, type(None)), "limits": (list,),
                "alerts": (list,), "route_index": (int,), "route_pos_m": (float, int)},
     "plan": {"ego_id": (str,), "seed": (int,), "step": (int,), "waypoints": (list,), "fused": (bool,),
              "v2x": (dict,), "react": (dict,)},
@@ -99,6 +99,9 @@ def _check(msg: dict, mtype: Any) -> None:
     try:
         if mtype == "sensor":
             check_rows(msg["visible"], VISIBLE_FIELDS, "'sensor'.visible")
+            check_rows(msg["limits"], LIMIT_FIELDS, "'sensor'.limits")
+            if msg["tls"] is not None:
+                check_rows([msg["tls"]], TLS_FIELDS, "'sensor'.tls")
         elif mtype == "rsu_obs":
             check_rows(msg["vehicles"], RSU_VEHICLE_FIELDS, "'rsu_obs'.vehicles")
     except RowError as exc:

@@ -1,4 +1,5 @@
-"""Named rows inside observation messages (schema 2): what a sensor or an RSU sees of one road user.
+"""Named rows inside observation messages (schema 2): what a sensor or an RSU sees of one road user,
+the next traffic light and the speed limits ahead.
 
 Rows travel as JSON objects with these keys, in this order, and are checked on decode (every key
 present, no other key, the right type, finite numbers), so a receiver reads ``row["speed_mps"]``
@@ -32,6 +33,13 @@ RSU_VEHICLE_FIELDS: dict[str, tuple] = {
     "to_lane_end_m": NUM,         # distance to the end of the current lane (0 inside a junction)
 }
 """``rsu_obs.vehicles[i]``: a road user inside the RSU's sensing radius."""
+
+
+TLS_FIELDS: dict[str, tuple] = {"dist_m": NUM, "state": (str,)}
+"""``sensor.tls``: the next traffic light within 150 m (or null): distance (m) and signal state."""
+
+LIMIT_FIELDS: dict[str, tuple] = {"dist_m": NUM, "speed_mps": NUM}
+"""``sensor.limits[i]``: a speed limit that starts ``dist_m`` ahead of the front bumper."""
 
 
 class RowError(ValueError):

@@ -10,15 +10,16 @@ from typing import Callable, Sequence
 import numpy as np
 
 from react_cosim.world import geometry
+from react_cosim.world.network import Link
 
 
-def lane_chain(lane_shape: Callable[[str], Sequence], lane_id: str, links: Sequence) -> np.ndarray:
+def lane_chain(lane_shape: Callable[[str], Sequence], lane_id: str, links: Sequence[Link]) -> np.ndarray:
     """(P, 2) polyline: the lane's shape followed by each link's internal lane and next lane."""
     pts = list(lane_shape(lane_id))
     for link in links:
-        if link[4]:
-            pts.extend(lane_shape(link[4])[1:])
-        pts.extend(lane_shape(link[0])[1:])
+        if link.via_lane_id:
+            pts.extend(lane_shape(link.via_lane_id)[1:])
+        pts.extend(lane_shape(link.lane_id)[1:])
     return np.asarray(pts, dtype=float)
 
 

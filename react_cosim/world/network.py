@@ -11,10 +11,37 @@ import functools
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from react_cosim.world import geometry
+
+
+class Link(NamedTuple):
+    """One connection ahead of a vehicle or out of a lane (SUMO's getNextLinks / getLinks row):
+    the next normal lane, right of way, whether it is open, a foe, the junction-internal lane it
+    runs through ('' for none), its state character (``G`` major, ``g``, ``m`` minor, ``s`` stop,
+    ``=`` all-way, ``r``/``y`` signal), its direction (``s``, ``l``, ``r``, ``t``, ...) and length (m)."""
+
+    lane_id: str
+    has_priority: bool
+    is_open: bool
+    has_foe: bool
+    via_lane_id: str
+    state: str
+    direction: str
+    length_m: float
+
+
+class TrafficLight(NamedTuple):
+    """A traffic light ahead of a vehicle: its id, the link index it controls, the distance (m)
+    and the signal state character (``r``, ``y``, ``g``, ``G``, ...)."""
+
+    tls_id: str
+    link_index: int
+    dist_m: float
+    state: str
 
 
 @dataclass(frozen=True)

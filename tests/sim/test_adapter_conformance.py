@@ -31,6 +31,9 @@ def _script(sim) -> list:
                "speeds": {v: round(float(snap.speeds_mps[i]), 4) for i, v in enumerate(snap.ids)},
                "lanes": {v: (sim.lane_id(v), sim.lane_index(v), round(sim.lane_pos_m(v), 4), sim.road_id(v))
                          for v in snap.ids},
+               "routes": {v: (sim.route(v), sim.route_index(v), round(sim.accel_mps2(v), 4), sim.length_m(v))
+                          for v in snap.ids},
+               "ahead": {v: (sim.next_links(v, sim.lane_id(v)), sim.next_links_raw(v), sim.next_tls(v)) for v in snap.ids},
                "collisions": sorted(sim.collisions())}
         if "car" in snap.ids:
             lead = sim.leader("car", 400.0)
@@ -59,3 +62,4 @@ def test_fake_and_sumo_agree_on_a_tiny_road(tiny_net):
         assert a == b, f"after step {k + 1}"
     assert any(r["collisions"] for r in got_real[:-1])  # the car ran into the standing one
     assert ("car", "lead") in got_fake[-2]["collisions"] and got_fake[-1] == ["car"]
+    assert any(r["routes"].get("car", (0, 0, 0))[2] != 0.0 for r in got_real[:-1])  # the car accelerated

@@ -2,9 +2,12 @@
 import subprocess
 import sys
 
+import pytest
 from conftest import ROOT
 
 from react_cosim.world import network as netinfo
+
+pytestmark = pytest.mark.sumo  # runs netconvert
 
 
 def test_generated_networks_do_not_drift():

@@ -1,5 +1,6 @@
 """The VLM runtime of the ego process (``--planner vlm``): a SmolVLM-architecture model through
-transformers.
+transformers. May import the bottom layers of ``react_cosim`` and ``vehicle.react``; the learning
+path (``react_cosim.learn``) imports it, never the other way round.
 
 Pure modules (no torch / transformers): ``grammar`` (the answer grammar and its token masks),
 ``chat`` (chat template, image-token expansion, chain-of-thought and answer text), ``paths``.

@@ -1,7 +1,7 @@
 """``--planner vlm``: the REACT backend that asks a SmolVLM-architecture model for the residuals.
 
 The only vehicle module that imports torch / transformers (through ``model``). Per query: the
-aligned prompt (``vehicle.prompt``, variant from the options) and the BEV pair (2, S, S, 3) go to
+aligned prompt (``vehicle.react.prompt``, variant from the options) and the BEV pair (2, S, S, 3) go to
 the model; its grammar-constrained answer is parsed strictly; an unusable answer falls back to the
 nominal plan (``None``) and is counted in ``format_failures``.
 """

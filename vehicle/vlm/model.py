@@ -31,10 +31,7 @@ except ImportError:  # pragma: no cover - older transformers
 
 from react_cosim.scenario.settings import VlmSettings  # noqa: E402
 from vehicle.react import prompt as prompt_mod  # noqa: E402
-from vehicle.vlm import (
-    chat,  # noqa: E402
-    grammar,  # noqa: E402
-)
+from vehicle.vlm import chat, grammar  # noqa: E402
 
 # (vision: hidden, layers, heads, patch; text: hidden, layers, heads, kv heads, mlp; scale factor)
 PRESETS = {

@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
 
 GOLDEN = Path(__file__).resolve().parent.parent / "data" / "golden_8e009ba"

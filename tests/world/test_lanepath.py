@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from react_cosim.world.lanepath import lane_chain, sample_ahead
+from react_cosim.world.network import Link
 
 SHAPES = {
     "a_0": [(0.0, 0.0), (10.0, 0.0)],
@@ -19,8 +20,8 @@ def shape(lane_id):
 
 
 def link(to_lane, via=""):
-    """A TraCI getNextLinks row: approached lane at 0, internal lane at 4."""
-    return (to_lane, True, True, True, via, "G", "s", 5.0)
+    """A link to ``to_lane`` through the internal lane ``via`` (as the adapter returns it)."""
+    return Link(to_lane, True, True, True, via, "G", "s", 5.0)
 
 
 def test_chain_without_links_is_the_lane():

@@ -11,7 +11,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import reprlib
 from typing import Any
+
+_SHOW = reprlib.Repr()
+_SHOW.maxlevel, _SHOW.maxlist, _SHOW.maxdict, _SHOW.maxstring, _SHOW.maxother = 2, 4, 4, 40, 40
 
 
 def _spec(default: Any, kind: str, **meta: Any) -> Any:
@@ -54,6 +58,11 @@ def nested(cls: type) -> Any:
     return _spec(None, "nested", cls=cls, factory=cls)
 
 
+def show(v: Any) -> str:
+    """A value as an error message shows it: its repr, cut short (never a whole expanded structure)."""
+    return _SHOW.repr(v)
+
+
 def type_name(v: Any) -> str:
     """How a value's type reads in an error message."""
     return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean", int: "an integer",
@@ -69,10 +78,10 @@ def check_number(v: Any, meta: dict, where: str, problems: list[str], integer_on
     """Check one number against ``lo``/``hi``/``lo_open``; append a problem and return None when bad."""
     if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer_only and not isinstance(v, int)):
         if not (integer_only and isinstance(v, float) and v.is_integer()):
-            problems.append(f"{where}: expected {'an integer' if integer_only else 'a number'}, got {type_name(v)} {v!r}")
+            problems.append(f"{where}: expected {'an integer' if integer_only else 'a number'}, got {type_name(v)} {show(v)}")
             return None
     if not math.isfinite(v):
-        problems.append(f"{where}: expected a finite number, got {v!r}")
+        problems.append(f"{where}: expected a finite number, got {show(v)}")
         return None
     lo, hi = meta.get("lo"), meta.get("hi")
     if lo is not None and (v <= lo if meta.get("lo_open") else v < lo):
@@ -97,11 +106,11 @@ def _value(f: dataclasses.Field, v: Any, where: str, problems: list[str]) -> Any
         return check_number(v, meta, where, problems, integer_only=True)
     if kind == "flag":
         if not isinstance(v, bool):
-            problems.append(f"{where}: expected true or false, got {type_name(v)} {v!r}")
+            problems.append(f"{where}: expected true or false, got {type_name(v)} {show(v)}")
             return None
         return v
     if not isinstance(v, str) or (not v.strip() and not (kind == "text" and meta.get("allow_empty"))):
-        problems.append(f"{where}: expected a non-empty string, got {type_name(v)} {v!r}")
+        problems.append(f"{where}: expected a non-empty string, got {type_name(v)} {show(v)}")
         return None
     if kind == "choice" and v not in meta["choices"]:
         problems.append(f"{where}: expected one of {', '.join(meta['choices'])}, got '{v}'")

@@ -9,13 +9,13 @@ See ``docs/scenario.md`` for the field reference.
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from react_cosim.scenario import conditions as conditions_mod
-from react_cosim.scenario import fields
+from react_cosim.scenario import fields, yaml_io
+from react_cosim.scenario.fields import show
 from react_cosim.scenario.model import SCHEMA_VERSION, Scenario
 from react_cosim.scenario.parts import Ctx, read_actor, read_attacker, read_ego, read_flow, read_incident, read_rsu
 from react_cosim.scenario.reader import Reader, apply_overrides
@@ -23,6 +23,7 @@ from react_cosim.scenario.settings import ChannelSettings, SimSettings, V2xSetti
 from react_cosim.world import network
 from react_cosim.world.seeds import parse_seed_range
 
+SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 TOP_REQUIRED = {"version", "name", "network", "duration_s", "egos"}
 TOP_OPTIONAL = {"description", "buildings", "step_length_s", "seeds", "conditions", "demand", "actors", "incidents",
                 "sim", "rsus", "channel", "v2x", "attackers"}
@@ -45,11 +46,15 @@ def load(path: str | Path, overrides: list[str] | None = None) -> Scenario:
     if not path.is_file():
         raise ScenarioError(fname, ["file not found"])
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ScenarioError(fname, [f"not valid YAML: {exc}".replace("\n", " ")]) from None
+        if path.stat().st_size > yaml_io.MAX_BYTES:
+            raise ScenarioError(fname, [f"larger than {yaml_io.MAX_BYTES} bytes; a scenario file is a few KiB"])
+        data = yaml_io.loads(path.read_bytes().decode("utf-8"))
+    except yaml_io.YamlError as exc:
+        raise ScenarioError(fname, [str(exc)]) from None
     except UnicodeDecodeError:
         raise ScenarioError(fname, ["not a UTF-8 text file"]) from None
+    except OSError as exc:
+        raise ScenarioError(fname, [f"cannot read the file: {exc.strerror or exc}"]) from None
     if overrides:
         problems = apply_overrides(data, overrides)
         if problems:
@@ -77,6 +82,10 @@ def _read(data: Any, path: Path, r: Reader) -> Scenario | None:
     channel = fields.read(ChannelSettings, top["channel"], "channel", r.problems) if "channel" in top else ChannelSettings()
     v2x, trusted = _read_v2x(top, rsu_ids, r)
     attackers = [read_attacker(x, f"attackers[{i}]", ctx) for i, x in enumerate(r.items(top, "attackers", ""))]
+    for what, ids in (("incidents", [x.incident_id for x in incidents if x]), ("attackers", [x.attacker_id for x in attackers if x])):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            r.err(what, f"ids must be unique, duplicated: {', '.join(dup)}")
     if r.problems:
         return None
     return Scenario(path=path, **head, **people, incidents=tuple(incidents), sim=sim, rsus=tuple(rsus),
@@ -87,9 +96,13 @@ def _read_head(top: dict, path: Path, r: Reader) -> dict:
     """Version, name, description, files, duration, step, seeds and conditions (plus the parsed
     network under ``net``)."""
     version = top.get("version")
-    if "version" in top and (isinstance(version, bool) or version != SCHEMA_VERSION):
-        r.err("version", f"expected {SCHEMA_VERSION} (the only schema version this release reads), got {version!r}")
+    if "version" in top and (isinstance(version, bool) or not isinstance(version, int) or version != SCHEMA_VERSION):
+        r.err("version", f"expected {SCHEMA_VERSION} (the only schema version this release reads), got {show(version)}")
     name = r.string(top, "name", "", "")
+    if name and not SAFE_NAME.fullmatch(name):
+        r.err("name", f"expected a name usable as a folder name (letters, digits, '_', '.', '-'; at most 100, "
+                      f"not starting with '.' or '-'), got {show(name)}")
+        name = ""
     desc = top.get("description", "")
     if not isinstance(desc, str):
         r.err("description", f"expected a string, got {fields.type_name(desc)}")
@@ -101,6 +114,8 @@ def _read_head(top: dict, path: Path, r: Reader) -> dict:
     step = r.num(top, "step_length_s", "", 0.1, lo=0, lo_open=True, hi=1.0)
     if duration and step and duration / step > 200000:
         r.err("duration_s", "expected at most 200000 steps (duration_s / step_length_s)")
+    if duration and step and int(round(duration / step)) < 1:
+        r.err("duration_s", f"expected at least one step of step_length_s ({step} s), got {duration}")
     seeds = range(0, 20)
     if "seeds" in top:
         try:
@@ -149,7 +164,7 @@ def _read_v2x(top: dict, rsu_ids: list[str], r: Reader) -> tuple[V2xSettings, tu
         return v2x, None
     tv = vm["trusted"]
     if not isinstance(tv, list) or not all(isinstance(x, str) for x in tv):
-        r.err("v2x.trusted", f"expected a list of RSU ids, got {tv!r}")
+        r.err("v2x.trusted", f"expected a list of RSU ids, got {show(tv)}")
         return v2x, None
     for j, x in enumerate(tv):
         if x not in rsu_ids:

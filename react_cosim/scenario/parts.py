@@ -13,6 +13,8 @@ import numpy as np
 
 from react_cosim.scenario import fields
 from react_cosim.scenario.fields import join as _join
+from react_cosim.scenario.fields import show
+from react_cosim.scenario.keyfile import load_private_key_file
 from react_cosim.scenario.model import (
     ATTACK_KINDS,
     INCIDENT_TYPES,
@@ -29,6 +31,10 @@ from react_cosim.scenario.model import (
 from react_cosim.scenario.reader import Reader
 from react_cosim.scenario.settings import DetectionSettings, PlannerSettings
 from react_cosim.world import geometry, network
+
+MAX_TIME_S = 86400.0   # no time in a scenario lies beyond a day
+MAX_POS_M = 100000.0   # nor a position beyond 100 km
+MAX_LANES = 63
 
 
 class Ctx:
@@ -56,7 +62,7 @@ class Ctx:
 
     def lane(self, m: dict, key: str, path: str, edge: str | None, default: int = 0) -> int:
         """The lane index ``m[key]``, checked to be below the lane count of ``edge``."""
-        lane = self.r.num(m, key, path, default, lo=0, integer=True)
+        lane = self.r.num(m, key, path, default, lo=0, hi=MAX_LANES, integer=True)
         if self.net is not None and edge in self.net.edges and lane is not None:
             n = self.net.edges[edge].num_lanes
             if lane >= n:
@@ -65,7 +71,7 @@ class Ctx:
 
     def pos(self, m: dict, key: str, path: str, edge: str | None, default: float = 0.0) -> float:
         """The position ``m[key]`` along ``edge`` (m), checked to be within the edge's length."""
-        pos = self.r.num(m, key, path, default, lo=0)
+        pos = self.r.num(m, key, path, default, lo=0, hi=MAX_POS_M)
         if self.net is not None and edge in self.net.edges and pos is not None:
             length = self.net.edges[edge].length_m
             if pos > length:
@@ -79,13 +85,13 @@ def read_flow(v: Any, path: str, c: Ctx) -> Flow | None:
     m = r.mapping(v, path, {"id", "route", "vehicles_per_hour"}, {"vtype", "begin_s", "end_s", "depart_lane"})
     if not m:
         return None
-    begin = r.num(m, "begin_s", path, 0.0, lo=0)
-    end = r.num(m, "end_s", path, c.duration_s, lo=0)
+    begin = r.num(m, "begin_s", path, 0.0, lo=0, hi=MAX_TIME_S)
+    end = r.num(m, "end_s", path, c.duration_s, lo=0, hi=MAX_TIME_S)
     if begin is not None and end is not None and end <= begin:
         r.err(_join(path, "end_s"), f"expected end_s > begin_s ({begin}), got {end}")
     lane = m.get("depart_lane", "best")
     if not (lane in ("best", "random", "free") or (isinstance(lane, int) and not isinstance(lane, bool) and lane >= 0)):
-        r.err(_join(path, "depart_lane"), f"expected best, random, free or a lane index, got {lane!r}")
+        r.err(_join(path, "depart_lane"), f"expected best, random, free or a lane index, got {show(lane)}")
     return Flow(flow_id=r.string(m, "id", path, ""), route=c.route(m, "route", path),
                 vehicles_per_hour=r.num(m, "vehicles_per_hour", path, 0.0, lo=0, lo_open=True, hi=4000),
                 vtype=r.string(m, "vtype", path, "passenger", VTYPES), begin_s=begin, end_s=end,
@@ -102,7 +108,7 @@ def read_actor(v: Any, path: str, c: Ctx) -> Actor | None:
     route = c.route(m, "route", path)
     first = route[0] if route else None
     return Actor(actor_id=r.string(m, "id", path, ""), vtype=r.string(m, "vtype", path, "passenger", VTYPES),
-                 route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0),
+                 route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0, hi=MAX_TIME_S),
                  depart_lane=c.lane(m, "depart_lane", path, first), depart_pos_m=c.pos(m, "depart_pos_m", path, first),
                  depart_speed_mps=r.num(m, "depart_speed_mps", path, 0.0, lo=0, hi=70),
                  lane_changes=r.boolean(m, "lane_changes", path, True))
@@ -120,7 +126,7 @@ def read_ego(v: Any, path: str, c: Ctx) -> Ego | None:
     first = route[0] if route else None
     planner = fields.read(PlannerSettings, m["planner"], _join(path, "planner"), r.problems) if "planner" in m \
         else PlannerSettings()
-    return Ego(ego_id=r.string(m, "id", path, ""), route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0),
+    return Ego(ego_id=r.string(m, "id", path, ""), route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0, hi=MAX_TIME_S),
                depart_lane=c.lane(m, "depart_lane", path, first), depart_pos_m=c.pos(m, "depart_pos_m", path, first),
                depart_speed_mps=r.num(m, "depart_speed_mps", path, 0.0, lo=0, hi=70), planner=planner)
 
@@ -154,7 +160,7 @@ def read_incident(v: Any, path: str, c: Ctx) -> Incident | None:
             r.err(_join(path, "victim"), "side_impact needs a victim (an actor or ego id) to hit")
     s_first = striker_route[0] if striker_route else None
     return Incident(incident_id=r.string(m, "id", path, ""), type=itype, trigger=trig, edge=edge, lane=lane,
-                    pos_m=c.pos(m, "pos_m", path, edge), duration_s=r.num(m, "duration_s", path, 60.0, lo=0, lo_open=True),
+                    pos_m=c.pos(m, "pos_m", path, edge), duration_s=r.num(m, "duration_s", path, 60.0, lo=0, lo_open=True, hi=MAX_TIME_S),
                     lanes=lanes or (lane,), vehicles_per_lane=r.num(m, "vehicles_per_lane", path, 2, lo=1, hi=8, integer=True),
                     occluder=occ, victim=victim, striker_route=striker_route,
                     striker_lane=c.lane(m, "striker_lane", path, s_first),
@@ -172,7 +178,7 @@ def _trigger(m: dict, path: str, c: Ctx) -> Trigger:
     if "time_s" in tm and ("ego" in tm or "distance_m" in tm):
         r.err(tp, "expected either time_s or ego + distance_m, not both")
     elif "time_s" in tm:
-        return Trigger(time_s=r.num(tm, "time_s", tp, 0.0, lo=0))
+        return Trigger(time_s=r.num(tm, "time_s", tp, 0.0, lo=0, hi=MAX_TIME_S))
     elif "ego" in tm and "distance_m" in tm:
         ego = r.string(tm, "ego", tp, "")
         if ego and ego not in c.ego_ids:
@@ -189,7 +195,7 @@ def _lanes(m: dict, path: str, c: Ctx, edge: str) -> tuple[int, ...]:
         return ()
     lv = m["lanes"]
     if not isinstance(lv, list) or not lv or not all(isinstance(x, int) and not isinstance(x, bool) for x in lv):
-        c.r.err(_join(path, "lanes"), f"expected a non-empty list of lane indices, got {lv!r}")
+        c.r.err(_join(path, "lanes"), f"expected a non-empty list of lane indices, got {show(lv)}")
         return ()
     for j, x in enumerate(lv):
         c.lane({"l": x}, "l", f"{path}.lanes[{j}]", edge)
@@ -217,8 +223,9 @@ def _position(m: dict, path: str, c: Ctx) -> tuple[float, float] | None:
         return None
     if "position" in m:
         v = m["position"]
-        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-            r.err(_join(path, "position"), f"expected [x_m, y_m], got {v!r}")
+        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                              and math.isfinite(x) and abs(x) <= MAX_POS_M for x in v)):
+            r.err(_join(path, "position"), f"expected [x_m, y_m], got {show(v)}")
             return None
         return float(v[0]), float(v[1])
     ap = _join(path, "at")
@@ -260,6 +267,11 @@ def read_rsu(v: Any, path: str, c: Ctx, base: Path, index: int) -> Rsu | None:
         key_file = (base / kf).resolve() if kf else None
         if key_file is not None and not key_file.is_file():
             r.err(_join(path, "key_file"), f"file not found: {kf}")
+        elif key_file is not None:
+            try:
+                load_private_key_file(key_file)
+            except ValueError as exc:
+                r.err(_join(path, "key_file"), str(exc))
     return Rsu(rsu_id=r.string(m, "id", path, ""), station_id=r.num(m, "station_id", path, 1000 + index, lo=0, hi=2**32 - 1, integer=True),
                x_m=pos[0] if pos else 0.0, y_m=pos[1] if pos else 0.0,
                height_m=r.num(m, "height_m", path, 6.0, lo=0, hi=100),
@@ -284,10 +296,10 @@ def read_attacker(v: Any, path: str, c: Ctx) -> Attacker | None:
     if "kinds" in m:
         kv = m["kinds"]
         if not isinstance(kv, list) or not kv or not all(k in ATTACK_KINDS for k in kv):
-            r.err(_join(path, "kinds"), f"expected a non-empty list drawn from {', '.join(ATTACK_KINDS)}, got {kv!r}")
+            r.err(_join(path, "kinds"), f"expected a non-empty list drawn from {', '.join(ATTACK_KINDS)}, got {show(kv)}")
         else:
             kinds = tuple(kv)
     return Attacker(attacker_id=r.string(m, "id", path, ""), x_m=pos[0] if pos else 0.0, y_m=pos[1] if pos else 0.0,
                     comm_range_m=r.num(m, "comm_range_m", path, 500.0, lo=0, lo_open=True, hi=10000),
                     rate_hz=r.num(m, "rate_hz", path, 5.0, lo=0, lo_open=True, hi=100),
-                    kinds=kinds, start_s=r.num(m, "start_s", path, 0.0, lo=0))
+                    kinds=kinds, start_s=r.num(m, "start_s", path, 0.0, lo=0, hi=MAX_TIME_S))

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 from typing import Any
 
-import yaml
-
-from react_cosim.scenario.fields import check_number
+from react_cosim.scenario import yaml_io
+from react_cosim.scenario.fields import check_number, show
 from react_cosim.scenario.fields import join as _join
 from react_cosim.scenario.fields import type_name as _tname
+
+MAX_OVERRIDE_CHARS = 2000
 
 
 class Reader:
@@ -45,7 +46,7 @@ class Reader:
         before = len(self.problems)
         v = m[key]
         if integer and isinstance(v, float):  # an integer field refuses 2.0 as well
-            self.err(_join(path, key), f"expected an integer, got {_tname(v)} {v!r}")
+            self.err(_join(path, key), f"expected an integer, got {_tname(v)} {show(v)}")
             return default
         out = check_number(v, meta, _join(path, key), self.problems, integer_only=integer)
         return default if len(self.problems) > before else out
@@ -57,7 +58,7 @@ class Reader:
             return default
         v = m[key]
         if not isinstance(v, str) or not v.strip():
-            self.err(p, f"expected a non-empty string, got {_tname(v)} {v!r}")
+            self.err(p, f"expected a non-empty string, got {_tname(v)} {show(v)}")
             return default
         if choices is not None and v not in choices:
             self.err(p, f"expected one of {', '.join(choices)}, got '{v}'")
@@ -70,7 +71,7 @@ class Reader:
             return default
         v = m[key]
         if not isinstance(v, bool):
-            self.err(_join(path, key), f"expected true or false, got {_tname(v)} {v!r}")
+            self.err(_join(path, key), f"expected true or false, got {_tname(v)} {show(v)}")
             return default
         return v
 
@@ -81,7 +82,7 @@ class Reader:
             return ()
         v = m[key]
         if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
-            self.err(p, f"expected a non-empty list of edge ids (strings), got {v!r}")
+            self.err(p, f"expected a non-empty list of edge ids (strings), got {show(v)}")
             return ()
         return tuple(v)
 
@@ -107,10 +108,13 @@ def apply_overrides(data: Any, overrides: list[str]) -> list[str]:
             continue
         key, raw = item.split("=", 1)
         parts = [p for p in key.strip().split(".") if p]
+        if len(item) > MAX_OVERRIDE_CHARS or len(parts) > 12:
+            problems.append(f"--set {item[:60]}...: longer than {MAX_OVERRIDE_CHARS} characters or 12 key levels")
+            continue
         try:
-            value = yaml.safe_load(raw)
-        except yaml.YAMLError:
-            problems.append(f"--set {item}: value is not valid YAML")
+            value = yaml_io.loads(raw)
+        except yaml_io.YamlError as exc:
+            problems.append(f"--set {item}: value is {exc}")
             continue
         node = data
         for j, part in enumerate(parts):

@@ -7,11 +7,12 @@ given. Verification never raises: it returns False for any bad key or signature.
 from __future__ import annotations
 
 import hashlib
-from pathlib import Path
 
 from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
+
+from react_cosim.scenario.keyfile import load_private_key_file  # noqa: F401 - re-exported
 
 
 def derive_private_seed(label: str) -> bytes:
@@ -22,17 +23,6 @@ def derive_private_seed(label: str) -> bytes:
 def private_key(seed: bytes) -> Ed25519PrivateKey:
     """The Ed25519 private key of a 32-byte seed."""
     return Ed25519PrivateKey.from_private_bytes(seed)
-
-
-def load_private_key_file(path: str | Path) -> Ed25519PrivateKey:
-    """An Ed25519 private key from a PEM file (raise ValueError naming the file otherwise)."""
-    try:
-        key = serialization.load_pem_private_key(Path(path).read_bytes(), password=None)
-    except (OSError, ValueError, TypeError) as exc:
-        raise ValueError(f"cannot read Ed25519 private key from {path}: {exc}") from None
-    if not isinstance(key, Ed25519PrivateKey):
-        raise ValueError(f"{path} does not hold an Ed25519 private key")
-    return key
 
 
 def private_seed_of(key: Ed25519PrivateKey) -> bytes:

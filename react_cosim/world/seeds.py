@@ -5,6 +5,9 @@ import zlib
 
 import numpy as np
 
+MAX_SEED = 2**31 - 1  # SUMO's --seed is a 32-bit signed integer
+MAX_SEEDS = 1_000_000
+
 
 def parse_seed_range(text: str) -> range:
     """Parse ``A:B`` (half-open: A included, B excluded) or a single ``N`` into a range.
@@ -12,6 +15,8 @@ def parse_seed_range(text: str) -> range:
     Raises ValueError with the expected form when the text is malformed or empty.
     """
     text = str(text).strip()
+    if len(text) > 40:
+        raise ValueError(f"seed range '{text[:40]}...' is not of the form A:B with integers (A included, B excluded)")
     try:
         if ":" in text:
             a, b = text.split(":", 1)
@@ -23,6 +28,9 @@ def parse_seed_range(text: str) -> range:
         raise ValueError(f"seed range '{text}' is not of the form A:B with integers (A included, B excluded)") from None
     if lo < 0 or hi <= lo:
         raise ValueError(f"seed range '{text}' is empty or negative; expected 0 <= A < B")
+    if hi > MAX_SEED + 1 or hi - lo > MAX_SEEDS:
+        raise ValueError(f"seed range '{text}' is too large: seeds go up to {MAX_SEED} (SUMO's) and a range holds "
+                         f"at most {MAX_SEEDS} seeds")
     return range(lo, hi)
 
 

@@ -4,13 +4,16 @@ in-process (``InProcessLink``: same logic, no processes, no messaging). Only thi
 ego and RSU agents in the sim's process."""
 from __future__ import annotations
 
+import csv
+import json
 import os
+import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from react_cosim.report import metrics
+from react_cosim.report import metrics, outdir, provenance
 from react_cosim.report.results import ResultWriter
 from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, with_overrides
 from react_cosim.sim.host import Episode
@@ -82,8 +85,9 @@ class Progress:
 class RoleProcesses:
     """Ego and RSU processes spawned by ``react-cosim run`` (subprocesses: never fork a Zenoh session)."""
 
-    def __init__(self, participants: list[tuple[str, str]], endpoint: str, run_id: str):
+    def __init__(self, participants: list[tuple[str, str]], endpoint: str, run_id: str, allow_remote: bool = False):
         self.participants, self.endpoint, self.run_id = participants, endpoint, run_id
+        self.allow_remote = allow_remote
         self.procs: dict[tuple[str, str], subprocess.Popen] = {}
         for p in participants:
             self.spawn(p)
@@ -93,8 +97,9 @@ class RoleProcesses:
         role, name = pid
         cmd = [sys.executable, "-m", "react_cosim.cli", "vehicle" if role == "ego" else "rsu", "--connect",
                self.endpoint, "--run-id", self.run_id, "--ego" if role == "ego" else "--rsu", name,
-               "--parent-pid", str(os.getpid())]
-        self.procs[pid] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+               "--parent-pid", str(os.getpid())] + (["--allow-remote"] if self.allow_remote else [])
+        # a session of its own: Ctrl-C in the terminal reaches the sim alone, which ends its children
+        self.procs[pid] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, start_new_session=True)
 
     def alive(self, pid: tuple[str, str]) -> bool:
         """Whether the process of participant ``pid`` was started and is still running."""
@@ -124,90 +129,137 @@ class RoleProcesses:
                     p.wait()
 
 
-def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None, baseline: str, **kw) -> dict:
+def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None, baseline: str,
+               mode: str = "new", **kw) -> dict:
     """Run the baseline planner and then the REACT planner on the same seeds; the baseline's files go
     to ``out_dir/baseline_<name>/``, the planner's to ``out_dir``, whose summary.json gains the
     paired comparison (``baseline_planner``, ``baseline_collision_rate``, ``crr``, ``crr_ci95``,
     ``travel_time_cost``). ``planner`` None means the scenario's."""
-    import csv  # noqa: PLC0415
-    import json  # noqa: PLC0415
-
     base_dir = Path(out_dir) / f"baseline_{baseline}"
-    base = run(scenario, seeds, base_dir, planner=baseline, **kw)
-    summary = run(scenario, seeds, out_dir, planner=planner, **kw)
-    rows = list(csv.DictReader(open(Path(out_dir) / "episodes.csv", encoding="utf-8")))
-    base_rows = list(csv.DictReader(open(base_dir / "episodes.csv", encoding="utf-8")))
-    pair = metrics.paired(rows, base_rows)
+    base = run(scenario, seeds, base_dir, planner=baseline, mode=mode, **kw)
+    summary = run(scenario, seeds, out_dir, planner=planner, mode=mode, keep_subdirs=(base_dir.name,), **kw)
+    rows = _csv_rows(Path(out_dir) / "episodes.csv")
+    pair = metrics.paired(rows, _csv_rows(base_dir / "episodes.csv"))
     summary.update({"baseline_planner": baseline, "baseline_collision_rate": pair.get("baseline_collision_rate"),
                     "crr": pair.get("crr"), "crr_ci95": pair.get("crr_ci95"),
                     "travel_time_cost": pair.get("travel_time_cost"), "paired_episodes": pair.get("paired_episodes"),
-                    "baseline_summary": f"baseline_{baseline}/summary.json",
+                    "baseline_summary": f"{base_dir.name}/summary.json",
                     "baseline_median_alert_lead_time_s": base.get("median_alert_lead_time_s")})
     path = Path(out_dir) / "summary.json"
-    path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    tmp.replace(path)
     return summary
+
+
+def _csv_rows(path: Path) -> list[dict]:
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def model_hashes(planners: dict[str, PlannerSettings]) -> dict[str, str]:
+    """SHA-256 of the weights of every VLM model the egos use, by model directory."""
+    from vehicle.vlm.paths import resolve_model_dir  # noqa: PLC0415 - only for VLM planners (no torch here)
+
+    out = {}
+    for p in planners.values():
+        if p.name == "vlm":
+            d = resolve_model_dir(p.vlm.model)
+            weights = sorted(Path(d).glob("*.safetensors"))
+            out[str(d)] = ",".join(provenance.file_sha256(str(w)) for w in weights)
+    return out
 
 
 def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None = None, incidents: bool = True,
         endpoint: str | None = None, spawn_egos: bool = True, run_id: str = "react", gui: bool = False,
         in_process: bool = False, quiet: bool = False, latency_s: float | None = None,
-        dump_bev: str | None = None, vlm: dict | None = None, record: RecordSettings | None = None) -> dict:
-    """Run every seed; write episodes.csv, timing.csv and summary.json under out_dir; return the summary.
+        dump_bev: str | None = None, vlm: dict | None = None, record: RecordSettings | None = None,
+        mode: str = "new", keep_subdirs: tuple[str, ...] = (), allow_remote: bool = False) -> dict:
+    """Run every seed; write episodes.csv, timing.csv, run.json and summary.json under out_dir;
+    return the summary.
 
     ``planner`` overrides the scenario's ego planner (nominal, alert_brake, rule, vlm); ``vlm``
-    overrides its VLM options; ``record`` makes the egos write training samples (see dataset)."""
+    overrides its VLM options; ``record`` makes the egos write training samples (see dataset).
+    ``mode`` (``new``, ``overwrite``, ``resume``: see ``report.outdir``) says what to do with
+    results already in out_dir; nothing there is touched before the participants' link is up."""
     planners = resolve_planners(scenario, planner, latency_s, vlm)
     planner_name = planners[scenario.egos[0].ego_id].name if scenario.egos else (planner or "nominal")
-    writer = ResultWriter(out_dir)
-    progress = Progress(len(seeds), quiet)
-    ego_ids = [e.ego_id for e in scenario.egos]
-    participants = [("rsu", r.rsu_id) for r in scenario.rsus] + [("ego", e) for e in ego_ids]
+    ident = provenance.identity(scenario, planners, incidents, model_hashes(planners))
+    participants = [("rsu", r.rsu_id) for r in scenario.rsus] + [("ego", e.ego_id) for e in scenario.egos]
     session = link = procs = None
     try:
-        if in_process:
-            link = InProcessLink()
-        else:
-            endpoint = endpoint or f"tcp/127.0.0.1:{zsession.free_port()}"
-            session = zsession.open_session(listen=[endpoint])
-            if spawn_egos:
-                procs = RoleProcesses(participants, endpoint, run_id)
-            link = ZenohLink(session, run_id, participants, alive=procs.alive if procs else None)
-            if not quiet and not spawn_egos:
-                names = ", ".join(f"{r} {i}" for r, i in participants)
-                print(f"sim listening on {endpoint} (run id '{run_id}'); waiting for {names}", file=sys.stderr)
-        for seed in seeds:
-            if isinstance(link, ZenohLink):
-                if procs:
-                    for e in procs.respawn_dead():
-                        link.hello_seen.discard(e)
-                try:
-                    link.wait_for_participants(scenario.sim.startup_timeout_s)
-                except RoleFailure as exc:
-                    result = EpisodeResult(scenario.name, seed, planner_name, incidents, "failed", str(exc), 0.0, 0.0,
-                                           egos=[EgoRecord(e) for e in ego_ids])
-                    writer.add(result)
-                    progress.episode(result)
-                    continue
-            ep = Episode(scenario, seed, link, planners=planners, incidents=incidents, gui=gui,
-                         progress=progress.step(seed), dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None,
-                         record=record)
-            result = ep.run()
-            if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
-                link.hello_seen.discard(result.failed_pid)
-            writer.add(result)
-            progress.episode(result)
+        session, link, procs = _connect(participants, in_process, endpoint, spawn_egos, run_id, quiet, allow_remote)
+        kept = outdir.prepare(out_dir, mode, ident, keep_subdirs)
+        writer = ResultWriter(out_dir, kept)
+        ctx = dict(planners=planners, incidents=incidents, gui=gui, record=record,
+                   dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None)
+        _episodes(scenario, [s for s in seeds if s not in kept.seeds], link, procs, writer, planner_name,
+                  Progress(len(seeds) - len(kept.seeds), quiet), Path(out_dir) / ".tmp", ctx)
     finally:
-        if isinstance(link, ZenohLink):
-            try:
-                link.shutdown()
-            except Exception:
-                pass
-        if procs:
-            procs.stop()
-        if session is not None:
-            zsession.close_all(session, link.parts() if isinstance(link, ZenohLink) else [])
+        _disconnect(session, link, procs)
+        shutil.rmtree(Path(out_dir) / ".tmp", ignore_errors=True)
     summary = metrics.summarize(writer.rows, scenario=scenario.name, planner=planner_name, seeds=seeds,
                                 incidents=incidents, sim_time_s=writer.sim_s, wall_time_s=writer.wall_s,
                                 planner_wall_ms=writer.planner_wall_ms, deadline_misses=writer.deadline_misses)
+    summary.update({"resumed_seeds": len(kept.seeds), **{k: v for k, v in ident.items() if k != "resolved"},
+                    "resolved_scenario": ident["resolved"]["scenario"]})
     writer.close(summary)
     return summary
+
+
+def _connect(participants: list, in_process: bool, endpoint: str | None, spawn_egos: bool, run_id: str,
+             quiet: bool, allow_remote: bool = False) -> tuple:
+    """(session, link, processes): the participants' link, in-process or over Zenoh."""
+    if in_process:
+        return None, InProcessLink(), None
+    endpoint = endpoint or f"tcp/127.0.0.1:{zsession.free_port()}"
+    session = zsession.open_session(listen=[endpoint], allow_remote=allow_remote)
+    procs = None
+    try:
+        procs = RoleProcesses(participants, endpoint, run_id, allow_remote) if spawn_egos else None
+        link = ZenohLink(session, run_id, participants, alive=procs.alive if procs else None)
+    except BaseException:
+        _disconnect(session, None, procs)
+        raise
+    if not quiet and not spawn_egos:
+        names = ", ".join(f"{r} {i}" for r, i in participants)
+        print(f"sim listening on {endpoint} (run id '{run_id}'); waiting for {names}", file=sys.stderr)
+    return session, link, procs
+
+
+def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultWriter, planner_name: str,
+              progress: Progress, tmp_root: Path, ctx: dict) -> None:
+    """Run the seeds one after the other, writing each result as it ends."""
+    ego_ids = [e.ego_id for e in scenario.egos]
+    tmp_root.mkdir(parents=True, exist_ok=True)
+    for seed in seeds:
+        if isinstance(link, ZenohLink):
+            if procs:
+                for e in procs.respawn_dead():
+                    link.hello_seen.discard(e)
+            try:
+                link.wait_for_participants(scenario.sim.startup_timeout_s)
+            except RoleFailure as exc:
+                result = EpisodeResult(scenario.name, seed, planner_name, ctx["incidents"], "failed", str(exc), 0.0, 0.0,
+                                       egos=[EgoRecord(e) for e in ego_ids])
+                writer.add(result)
+                progress.episode(result)
+                continue
+        result = Episode(scenario, seed, link, progress=progress.step(seed), tmp_root=tmp_root, **ctx).run()
+        if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
+            link.hello_seen.discard(result.failed_pid)
+        writer.add(result)
+        progress.episode(result)
+
+
+def _disconnect(session, link, procs) -> None:
+    """Stop the participant processes and close the Zenoh session (each step tolerates the others failing)."""
+    if isinstance(link, ZenohLink):
+        try:
+            link.shutdown()
+        except Exception:
+            pass
+    if procs:
+        procs.stop()
+    if session is not None:
+        zsession.close_all(session, link.parts() if isinstance(link, ZenohLink) else [])

@@ -5,7 +5,9 @@ from react_cosim.wire.participant import serve as serve_participant
 from rsu.station import Station
 
 
-def serve(run_id: str, rsu_id: str, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0) -> int:
+def serve(run_id: str, rsu_id: str, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,
+          allow_remote: bool = False) -> int:
     """Run one RSU until shutdown. Returns a process exit code."""
     return serve_participant("rsu", rsu_id, run_id, connect, episode_type="rsu_episode", step_type="rsu_obs",
-                             make_agent=Station, reply=Station.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s)
+                             make_agent=Station, reply=Station.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s,
+                             allow_remote=allow_remote)

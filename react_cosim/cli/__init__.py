@@ -21,8 +21,10 @@ import sys
 from pathlib import Path
 
 from react_cosim.cli import ml as cli_ml
+from react_cosim.report import outdir
 from react_cosim.scenario import packaged
 from react_cosim.scenario.settings import PLANNERS
+from react_cosim.wire.endpoints import SessionError
 
 EXIT_USAGE = 2
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE
@@ -60,12 +62,18 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
     p.add_argument("--dump-bev", default=None, metavar="DIR",
                    help="write each REACT query's BEV pair (PNG) and prompt text under DIR")
     p.add_argument("--no-incidents", action="store_true", help="run the same traffic without scripted incidents")
-    p.add_argument("--out", default=None, help="output folder (default: ./results/<scenario name> under the current folder)")
+    p.add_argument("--out", default=None, help="output folder (default: a new ./results/<scenario name>/<date-time>/, "
+                                               "with ./results/<scenario name>/latest pointing at it)")
+    p.add_argument("--overwrite", action="store_true", help="--out holds results: remove them and start over")
+    p.add_argument("--resume", action="store_true",
+                   help="--out holds an unfinished run: keep its complete seeds and run the others (same configuration)")
     p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
     p.add_argument("--quiet", action="store_true", help="no progress lines or table")
     p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a scenario field before validation, e.g. --set rsus.0.comm_range_m=50 "
                         "or --set channel.loss_p=0.3 (repeatable)")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="accept endpoints beyond loopback (then use tls/ endpoints with certificates; see README)")
     cli_ml.add_vlm_run_args(p)
 
 
@@ -94,32 +102,56 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
     seeds, endpoint, problem = _run_inputs(args, sc)
     if problem:
         return _fail(problem)
-    out = Path(args.out or Path.cwd() / "results" / sc.name)
+    if args.overwrite and args.resume:
+        return _fail("--overwrite and --resume: choose one")
+    mode = "overwrite" if args.overwrite else "resume" if args.resume else "new"
+    out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), sc.name)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        return _fail(f"--out {out}: cannot create folder ({exc.strerror})")
+        outdir.check_mode(out, mode)
+        lock = outdir.Lock(out)
+    except outdir.OutputError as exc:
+        return _fail(f"--out {exc}")
     kw = dict(incidents=not args.no_incidents, endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
               gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False), quiet=args.quiet,
-              latency_s=args.planner_latency_s, dump_bev=args.dump_bev, vlm=cli_ml.vlm_overrides(args))
+              latency_s=args.planner_latency_s, dump_bev=args.dump_bev, vlm=cli_ml.vlm_overrides(args), mode=mode,
+              allow_remote=args.allow_remote)
     try:
         if args.baseline:
             summary = runner.run_paired(sc, seeds, out, planner=args.planner, baseline=args.baseline, **kw)
         else:
             summary = runner.run(sc, seeds, out, planner=args.planner, **kw)
     except KeyboardInterrupt:
-        print("interrupted; episodes finished so far are in " + str(out / "episodes.csv"), file=sys.stderr)
+        print(f"interrupted; the episodes finished so far are in {out}/episodes.csv (finish them with --resume)",
+              file=sys.stderr)
         return 130
+    except outdir.OutputError as exc:
+        return _fail(f"--out {exc}")
+    except SessionError as exc:
+        return _fail(str(exc))
+    finally:
+        lock.release()
+        _tidy_default_folder(args, out)
     if not args.quiet:
         _table(summary, out)
     return 0 if summary["failed_episodes"] == 0 else 1
+
+
+def _tidy_default_folder(args: argparse.Namespace, out: Path) -> None:
+    """A default (dated) folder: point ``latest`` at it once it holds a run, remove it if the run never started."""
+    if args.out:
+        return
+    if (out / "run.json").exists():
+        outdir.point_latest(out)
+    elif all(p.name == ".lock" for p in out.iterdir()):
+        (out / ".lock").unlink(missing_ok=True)
+        out.rmdir()
 
 
 def _run_inputs(args: argparse.Namespace, sc) -> tuple[range | None, str | None, str | None]:
     """(seeds, endpoint, problem): the run's inputs checked before anything starts."""
     from react_cosim.runner import resolve_planners  # noqa: PLC0415
     from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
-    from react_cosim.wire import zsession  # noqa: PLC0415
+    from react_cosim.wire import endpoints  # noqa: PLC0415
     from react_cosim.world.seeds import parse_seed_range  # noqa: PLC0415
 
     try:
@@ -129,7 +161,7 @@ def _run_inputs(args: argparse.Namespace, sc) -> tuple[range | None, str | None,
     endpoint = getattr(args, "zenoh_endpoint", None) or getattr(args, "listen", None)
     if endpoint:
         try:
-            zsession.check_endpoint(endpoint)
+            endpoints.check(endpoint, args.allow_remote)
         except ValueError as exc:
             return None, None, str(exc)
     if getattr(args, "gui", False) and not os.environ.get("DISPLAY"):
@@ -153,10 +185,10 @@ def _run_inputs(args: argparse.Namespace, sc) -> tuple[range | None, str | None,
 
 def cmd_participant(args: argparse.Namespace) -> int:
     """One ego (``vehicle``) or RSU (``rsu``) process connected to a sim."""
-    from react_cosim.wire import zsession  # noqa: PLC0415
+    from react_cosim.wire import endpoints  # noqa: PLC0415
 
     try:
-        zsession.check_endpoint(args.connect)
+        endpoints.check(args.connect, args.allow_remote)
     except ValueError as exc:
         return _fail(str(exc))
     if args.command == "vehicle":
@@ -165,7 +197,13 @@ def cmd_participant(args: argparse.Namespace) -> int:
     else:
         from rsu.process import serve  # noqa: PLC0415
         name = args.rsu
-    return serve(args.run_id, name, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s)
+    try:
+        return serve(args.run_id, name, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s,
+                     allow_remote=args.allow_remote)
+    except SessionError as exc:
+        return _fail(str(exc))
+    except KeyboardInterrupt:
+        return 130
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -213,6 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
+    p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
     p = sub.add_parser("rsu", help="one roadside-unit process",
                        description="Connect to a sim, detect incidents in the RSU's sensing area, send signed alerts.")
     p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
@@ -220,6 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
+    p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
     p = sub.add_parser("validate", help="validate scenario files", description="Strictly validate scenario files.")
     p.add_argument("scenarios", nargs="+", help="scenario YAML files")
     sub.add_parser("list", help="list packaged scenarios")

@@ -76,9 +76,13 @@ def episode_rows(result) -> list[dict]:
 
 
 class ResultWriter:
-    """Appends rows as episodes finish (flushed each time), then writes summary.json."""
+    """Appends rows as episodes finish (flushed each time), then writes summary.json.
 
-    def __init__(self, out_dir: Path):
+    ``kept`` (a resumed folder's complete seeds, ``report.outdir.Kept``) is written first; at
+    ``close`` both CSV files are rewritten in seed order, so a resumed run's files equal those of a
+    run that never stopped."""
+
+    def __init__(self, out_dir: Path, kept=None):
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self._ep = open(self.out_dir / "episodes.csv", "w", newline="", encoding="utf-8")
@@ -88,10 +92,28 @@ class ResultWriter:
         self.ep_writer.writeheader()
         self.tm_writer.writeheader()
         self.rows: list[dict] = []
+        self.timing_rows: list[dict] = []
         self.wall_s = 0.0
         self.sim_s = 0.0
+        if kept is not None:
+            self._keep(kept)
         self.planner_wall_ms: list[float] = []  # every REACT query's wall time (ms), all episodes
         self.deadline_misses = 0  # queries whose wall time exceeded their sim-time latency
+
+    def _keep(self, kept) -> None:
+        """Write a resumed folder's rows of complete seeds and count their times."""
+        for r in kept.episodes:
+            self.ep_writer.writerow({k: r.get(k, "") for k in EPISODE_COLUMNS})
+        for r in kept.timing:
+            self.tm_writer.writerow({k: r.get(k, "") for k in TIMING_COLUMNS})
+        self.rows.extend({k: r.get(k, "") for k in EPISODE_COLUMNS} for r in kept.episodes)
+        self.timing_rows.extend({k: r.get(k, "") for k in TIMING_COLUMNS} for r in kept.timing)
+        for seed in sorted({int(r["seed"]) for r in kept.timing}):
+            first = next(r for r in kept.timing if int(r["seed"]) == seed)
+            self.wall_s += float(first["wall_time_s"] or 0.0)
+            self.sim_s += float(first["sim_time_s"] or 0.0)
+        self._ep.flush()
+        self._tm.flush()
 
     def add(self, result) -> list[dict]:
         """Write one episode's per-ego rows to episodes.csv and timing.csv, add its times to the totals; return the rows."""
@@ -104,25 +126,47 @@ class ResultWriter:
             misses = int(ego.react.get("deadline_misses", 0)) if ego else 0
             self.planner_wall_ms.extend(walls)
             self.deadline_misses += misses
-            self.tm_writer.writerow({"seed": result.seed, "ego_id": r["ego_id"], "wall_time_s": _fmt(result.wall_time_s),
-                                     "sim_time_s": _fmt(result.sim_time_s, 1), "real_time_factor": _fmt(rtf, 1),
-                                     "planner_calls": len(walls),
-                                     "planner_wall_ms_mean": _fmt(sum(walls) / len(walls) if walls else None),
-                                     "planner_wall_ms_p50": _fmt(percentile(walls, 50)),
-                                     "planner_wall_ms_p95": _fmt(percentile(walls, 95)), "deadline_misses": misses})
+            row = {"seed": result.seed, "ego_id": r["ego_id"], "wall_time_s": _fmt(result.wall_time_s),
+                   "sim_time_s": _fmt(result.sim_time_s, 1), "real_time_factor": _fmt(rtf, 1),
+                   "planner_calls": len(walls), "planner_wall_ms_mean": _fmt(sum(walls) / len(walls) if walls else None),
+                   "planner_wall_ms_p50": _fmt(percentile(walls, 50)),
+                   "planner_wall_ms_p95": _fmt(percentile(walls, 95)), "deadline_misses": misses}
+            self.tm_writer.writerow(row)
+            self.timing_rows.append(_as_read(row))
         self._ep.flush()
         self._tm.flush()
-        self.rows.extend(rows)
+        self.rows.extend(_as_read(r) for r in rows)
         self.wall_s += result.wall_time_s
         self.sim_s += result.sim_time_s
         return rows
 
     def close(self, summary: dict) -> Path:
-        """Close both CSV files and write ``summary`` to summary.json (through a temporary file); return its path."""
+        """Close both CSV files (rewritten in seed order) and write ``summary`` to summary.json
+        (through a temporary file); return its path."""
         self._ep.close()
         self._tm.close()
+        for name, cols, rows in (("episodes.csv", EPISODE_COLUMNS, self.rows), ("timing.csv", TIMING_COLUMNS, self.timing_rows)):
+            ordered = sorted(rows, key=lambda r: int(r["seed"]))
+            if ordered != rows:
+                _write_csv(self.out_dir / name, cols, ordered)
         path = self.out_dir / "summary.json"
         tmp = path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         tmp.replace(path)
         return path
+
+
+def _as_read(row: dict) -> dict:
+    """A row as csv.DictReader gives it back: every value a string ('' for None)."""
+    return {k: "" if v is None else str(v) for k, v in row.items()}
+
+
+def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
+    """Replace a CSV file atomically."""
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=columns, lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in columns})
+    tmp.replace(path)

@@ -9,6 +9,7 @@ See ``docs/scenario.md`` for the field reference.
 """
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 from typing import Any
@@ -63,7 +64,7 @@ def load(path: str | Path, overrides: list[str] | None = None) -> Scenario:
     scen = _read(data, path, r)
     if r.problems or scen is None:
         raise ScenarioError(fname, r.problems or ["(top level): expected a mapping"])
-    return scen
+    return dataclasses.replace(scen, overrides=tuple(overrides or ()))
 
 
 def _read(data: Any, path: Path, r: Reader) -> Scenario | None:

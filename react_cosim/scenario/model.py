@@ -150,6 +150,7 @@ class Scenario:
     v2x: V2xSettings = field(default_factory=V2xSettings)
     trusted_rsus: tuple[str, ...] | None = None  # v2x.trusted; None: every RSU of the scenario
     attackers: tuple[Attacker, ...] = ()
+    overrides: tuple[str, ...] = field(default=(), compare=False)  # the --set items applied before validation
 
     @property
     def family(self) -> str:

@@ -42,10 +42,11 @@ class Episode:
 
     def __init__(self, scenario: Scenario, seed: int, link: ParticipantLink, *, planners: dict[str, PlannerSettings],
                  incidents: bool = True, gui: bool = False, progress=None, dump_dir: str | None = None,
-                 record: RecordSettings | None = None, make_sim=SumoSim):
+                 record: RecordSettings | None = None, make_sim=SumoSim, tmp_root: Path | None = None):
         self.sc, self.seed, self.link = scenario, seed, link
         self.incidents, self.gui, self.progress = incidents, gui, progress
         self.planners, self.dump_dir, self.record, self.make_sim = planners, dump_dir, record, make_sim
+        self.tmp_root = tmp_root  # where the episode's route file lives (the system's temp folder by default)
         first = scenario.egos[0].ego_id if scenario.egos else None
         self.planner = planners[first].name if first else "nominal"
         self.cond = conditions_mod.get(scenario.conditions)
@@ -90,7 +91,7 @@ class Episode:
         wall0 = time.perf_counter()
         status, message, failed_pid = "ok", "", None
         t_s = 0.0
-        with tempfile.TemporaryDirectory(prefix="react_cosim_") as tmp:
+        with tempfile.TemporaryDirectory(prefix="react_cosim_", dir=self.tmp_root) as tmp:
             try:
                 self._setup(Path(tmp))
                 t_s = self._loop()

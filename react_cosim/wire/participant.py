@@ -17,9 +17,9 @@ from react_cosim.wire import keys, messages, zsession
 
 def serve(role: str, pid: str, run_id: str, connect: list[str], *, episode_type: str, step_type: str,
           make_agent: Callable[[dict], object], reply: Callable[[object, dict], dict],
-          parent_pid: int | None = None, idle_exit_s: float = 600.0) -> int:
+          parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False) -> int:
     """Run one participant until shutdown; returns the exit code."""
-    session = zsession.open_session(connect=connect)
+    session = zsession.open_session(connect=connect, allow_remote=allow_remote)
     inbox = zsession.Inbox(session, keys.down(run_id, role, pid))
     ctl = zsession.Inbox(session, keys.control(run_id))
     up = zsession.Outbox(session, keys.up(run_id, role, pid))

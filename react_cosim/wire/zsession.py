@@ -14,6 +14,9 @@ from typing import Iterable
 
 import zenoh
 
+from react_cosim.wire import endpoints
+from react_cosim.wire.endpoints import SessionError
+
 DEFAULT_HOST = "127.0.0.1"
 
 
@@ -24,20 +27,15 @@ def free_port(host: str = DEFAULT_HOST) -> int:
         return s.getsockname()[1]
 
 
-def check_endpoint(endpoint: str) -> str:
-    """Accept ``tcp/HOST:PORT``; raise ValueError with the expected form otherwise."""
-    if not endpoint.startswith("tcp/") or ":" not in endpoint[4:]:
-        raise ValueError(f"endpoint '{endpoint}' is not of the form tcp/HOST:PORT (e.g. tcp/127.0.0.1:7447)")
-    port = endpoint.rsplit(":", 1)[1]
-    if not port.isdigit() or not 0 < int(port) < 65536:
-        raise ValueError(f"endpoint '{endpoint}' has no valid port")
-    return endpoint
+def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
+    """Accept a loopback ``tcp/`` or ``tls/`` endpoint (any host with ``allow_remote``); raise ValueError otherwise."""
+    return endpoints.check(endpoint, allow_remote)
 
 
-def make_config(listen: Iterable[str] = (), connect: Iterable[str] = ()) -> "zenoh.Config":
+def make_config(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_remote: bool = False) -> "zenoh.Config":
     """Peer-mode config with multicast scouting off and only the given endpoints."""
-    listen = [check_endpoint(e) for e in listen]
-    connect = [check_endpoint(e) for e in connect]
+    listen = [check_endpoint(e, allow_remote) for e in listen]
+    connect = [check_endpoint(e, allow_remote) for e in connect]
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps("peer"))
     conf.insert_json5("scouting/multicast/enabled", "false")
@@ -53,9 +51,14 @@ def config_summary(conf: "zenoh.Config") -> dict:
             ("mode", "scouting/multicast/enabled", "listen/endpoints", "connect/endpoints")}
 
 
-def open_session(listen: Iterable[str] = (), connect: Iterable[str] = ()) -> "zenoh.Session":
-    """Open a session with ``make_config``."""
-    return zenoh.open(make_config(listen, connect))
+def open_session(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_remote: bool = False) -> "zenoh.Session":
+    """Open a session with ``make_config``; SessionError (one line) when Zenoh refuses."""
+    conf = make_config(listen, connect, allow_remote)
+    try:
+        return zenoh.open(conf)
+    except Exception as exc:  # zenoh.ZError and friends: a port in use, an address that cannot be bound
+        reason = " ".join(str(exc).split())[:300] or type(exc).__name__
+        raise SessionError(f"cannot open a Zenoh session (listen {list(listen)}, connect {list(connect)}): {reason}") from None
 
 
 class Inbox:

@@ -27,7 +27,7 @@ def test_list_names_the_packaged_scenarios_from_any_folder(tmp_path):
 def test_run_by_name_writes_under_the_current_folder(tmp_path):
     p = _cli(tmp_path, "run", NAME, "--seeds", "0:1", "--planner", "rule", "--in-process", "--quiet")
     assert p.returncode == 0, p.stderr
-    rows = list(csv.DictReader(open(tmp_path / "results" / NAME / "episodes.csv", encoding="utf-8")))
+    rows = list(csv.DictReader(open(tmp_path / "results" / NAME / "latest" / "episodes.csv", encoding="utf-8")))
     assert [(r["seed"], r["planner"], r["status"]) for r in rows] == [("0", "rule", "ok")]
 
 

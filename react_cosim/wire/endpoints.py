@@ -1,0 +1,52 @@
+"""Zenoh endpoints the project accepts: ``tcp/HOST:PORT`` or ``tls/HOST:PORT``, on loopback
+(127.0.0.0/8, ::1, or a name such as ``localhost`` that resolves only to those) unless the user
+passes ``--allow-remote``. ``0.0.0.0`` (every interface) is remote. Pure (standard library).
+"""
+from __future__ import annotations
+
+import ipaddress
+import socket
+
+PROTOCOLS = ("tcp", "tls")
+
+
+class SessionError(RuntimeError):
+    """A Zenoh session could not be opened (the message is one line: what and why)."""
+
+
+def parse(endpoint: str) -> tuple[str, str, int]:
+    """``(protocol, host, port)`` of an endpoint; ValueError naming the expected form."""
+    form = "PROTO/HOST:PORT with PROTO tcp or tls (e.g. tcp/127.0.0.1:7447)"
+    proto, sep, rest = str(endpoint).partition("/")
+    if not sep or proto not in PROTOCOLS or ":" not in rest:
+        raise ValueError(f"endpoint '{endpoint}' is not of the form {form}")
+    host, _, port = rest.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not host:
+        raise ValueError(f"endpoint '{endpoint}' names no host; expected {form}")
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"endpoint '{endpoint}' has no valid port (1-65535)")
+    return proto, host, int(port)
+
+
+def addresses(host: str) -> list[ipaddress._BaseAddress]:
+    """The IP addresses a host stands for (an IP literal, or a name resolved now)."""
+    try:
+        return [ipaddress.ip_address(host)]
+    except ValueError:
+        pass
+    try:
+        infos = socket.getaddrinfo(host, None, proto=socket.IPPROTO_TCP)
+    except (socket.gaierror, UnicodeError, OSError):
+        raise ValueError(f"host '{host}' cannot be resolved") from None
+    return sorted({ipaddress.ip_address(i[4][0].split("%")[0]) for i in infos}, key=str)
+
+
+def check(endpoint: str, allow_remote: bool = False) -> str:
+    """Return ``endpoint`` when it is acceptable; ValueError saying why not."""
+    _, host, _ = parse(endpoint)
+    addrs = addresses(host)
+    if not allow_remote and not all(a.is_loopback for a in addrs):
+        raise ValueError(f"endpoint '{endpoint}' reaches beyond this machine ({', '.join(map(str, addrs))}); "
+                         "only loopback is allowed unless you pass --allow-remote (then use tls/ with certificates)")
+    return endpoint

@@ -16,10 +16,12 @@ from pathlib import Path
 from react_cosim.report import metrics, outdir, provenance
 from react_cosim.report.results import ResultWriter
 from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, with_overrides
+from react_cosim.sim import setup
 from react_cosim.sim.host import Episode
 from react_cosim.sim.links import ZenohLink
 from react_cosim.sim.records import EgoRecord, EpisodeResult, RoleFailure
-from react_cosim.wire import zsession
+from react_cosim.wire import auth, zsession
+from react_cosim.wire.auth import Credentials
 from rsu.station import Station
 from vehicle.agent import EgoAgent
 
@@ -29,12 +31,17 @@ class InProcessLink:
 
     FACTORIES = {"ego": EgoAgent, "rsu": Station}
 
-    def __init__(self) -> None:
+    def __init__(self, creds: dict[tuple[str, str], Credentials]) -> None:
         self.agents: dict = {}
+        self.creds = creds
+        self.dropped: dict = {}
 
     def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
         """Build the participant's agent from its episode message."""
-        self.agents[pid] = self.FACTORIES[pid[0]](msg)
+        self.agents[pid] = self.FACTORIES[pid[0]](msg, self.creds[pid])
+
+    def begin(self, seed: int) -> None:
+        """Every agent is built at once: nothing to wait for."""
 
     def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float) -> dict:
         """Every participant's reply to its message of this step."""
@@ -83,32 +90,54 @@ class Progress:
 
 
 class RoleProcesses:
-    """Ego and RSU processes spawned by ``react-cosim run`` (subprocesses: never fork a Zenoh session)."""
+    """Ego and RSU processes spawned by ``react-cosim run`` (subprocesses: never fork a Zenoh session).
 
-    def __init__(self, participants: list[tuple[str, str]], endpoint: str, run_id: str, allow_remote: bool = False):
-        self.participants, self.endpoint, self.run_id = participants, endpoint, run_id
-        self.allow_remote = allow_remote
+    Each child reads its credentials from a pipe it inherits (``--secret-fd``): its secret never
+    touches the disk or the bus."""
+
+    def __init__(self, creds: dict[tuple[str, str], Credentials], endpoint: str, allow_remote: bool = False):
+        self.creds, self.endpoint, self.allow_remote = creds, endpoint, allow_remote
+        self.participants = list(creds)
         self.procs: dict[tuple[str, str], subprocess.Popen] = {}
-        for p in participants:
+        for p in self.participants:
             self.spawn(p)
 
     def spawn(self, pid: tuple[str, str]) -> None:
         """Start the ``react-cosim vehicle`` or ``rsu`` process of participant ``pid`` (role, name)."""
         role, name = pid
+        read_fd, write_fd = os.pipe()
         cmd = [sys.executable, "-m", "react_cosim.cli", "vehicle" if role == "ego" else "rsu", "--connect",
-               self.endpoint, "--run-id", self.run_id, "--ego" if role == "ego" else "--rsu", name,
-               "--parent-pid", str(os.getpid())] + (["--allow-remote"] if self.allow_remote else [])
-        # a session of its own: Ctrl-C in the terminal reaches the sim alone, which ends its children
-        self.procs[pid] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, start_new_session=True)
+               self.endpoint, "--ego" if role == "ego" else "--rsu", name,
+               "--secret-fd", str(read_fd), "--parent-pid", str(os.getpid())] + (["--allow-remote"] if self.allow_remote else [])
+        try:
+            # a session of its own: Ctrl-C in the terminal reaches the sim alone, which ends its children
+            self.procs[pid] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, start_new_session=True, pass_fds=(read_fd,))
+        finally:
+            os.close(read_fd)
+        with os.fdopen(write_fd, "w", encoding="utf-8") as w:
+            w.write(self.creds[pid].to_json())
 
-    def alive(self, pid: tuple[str, str]) -> bool:
-        """Whether the process of participant ``pid`` was started and is still running."""
+    def state(self, pid: tuple[str, str]) -> str:
+        """``running``, ``stopped`` (SIGSTOP, a debugger) or ``exited``, from the process table."""
         p = self.procs.get(pid)
-        return p is not None and p.poll() is None
+        if p is None or p.poll() is not None:
+            return "exited"
+        try:
+            fields = open(f"/proc/{p.pid}/stat", encoding="ascii").read().rsplit(")", 1)[1].split()
+        except OSError:
+            return "running"  # no /proc: a stopped child is then noticed by its missing heartbeats
+        return "stopped" if fields[0] in ("T", "t") else "running"
+
+    def kill(self, pid: tuple[str, str]) -> None:
+        """End a participant's process (frozen ones too: SIGKILL needs no cooperation)."""
+        p = self.procs.get(pid)
+        if p is not None and p.poll() is None:
+            p.kill()
+            p.wait()
 
     def respawn_dead(self) -> list[tuple[str, str]]:
         """Restart every participant whose process has exited; return their ids."""
-        dead = [e for e in self.participants if not self.alive(e)]
+        dead = [e for e in self.participants if self.state(e) == "exited"]
         for e in dead:
             self.spawn(e)
         return dead
@@ -121,12 +150,8 @@ class RoleProcesses:
                 time.sleep(0.05)
         for p in self.procs.values():
             if p.poll() is None:
-                p.terminate()
-                try:
-                    p.wait(2.0)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait()
+                p.kill()
+                p.wait()
 
 
 def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None, baseline: str,
@@ -174,7 +199,8 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
         endpoint: str | None = None, spawn_egos: bool = True, run_id: str = "react", gui: bool = False,
         in_process: bool = False, quiet: bool = False, latency_s: float | None = None,
         dump_bev: str | None = None, vlm: dict | None = None, record: RecordSettings | None = None,
-        mode: str = "new", keep_subdirs: tuple[str, ...] = (), allow_remote: bool = False) -> dict:
+        mode: str = "new", keep_subdirs: tuple[str, ...] = (), allow_remote: bool = False,
+        secrets_dir: str | None = None) -> dict:
     """Run every seed; write episodes.csv, timing.csv, run.json and summary.json under out_dir;
     return the summary.
 
@@ -185,10 +211,10 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
     planners = resolve_planners(scenario, planner, latency_s, vlm)
     planner_name = planners[scenario.egos[0].ego_id].name if scenario.egos else (planner or "nominal")
     ident = provenance.identity(scenario, planners, incidents, model_hashes(planners))
-    participants = [("rsu", r.rsu_id) for r in scenario.rsus] + [("ego", e.ego_id) for e in scenario.egos]
+    creds = setup.credentials(scenario, run_id)
     session = link = procs = None
     try:
-        session, link, procs = _connect(participants, in_process, endpoint, spawn_egos, run_id, quiet, allow_remote)
+        session, link, procs = _connect(scenario, creds, in_process, endpoint, spawn_egos, quiet, allow_remote, secrets_dir)
         kept = outdir.prepare(out_dir, mode, ident, keep_subdirs)
         writer = ResultWriter(out_dir, kept)
         ctx = dict(planners=planners, incidents=incidents, gui=gui, record=record,
@@ -207,24 +233,41 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
     return summary
 
 
-def _connect(participants: list, in_process: bool, endpoint: str | None, spawn_egos: bool, run_id: str,
-             quiet: bool, allow_remote: bool = False) -> tuple:
-    """(session, link, processes): the participants' link, in-process or over Zenoh."""
+def _connect(scenario: Scenario, creds: dict, in_process: bool, endpoint: str | None, spawn_egos: bool,
+             quiet: bool, allow_remote: bool = False, secrets_dir: str | None = None) -> tuple:
+    """(session, link, processes): the participants' link, in-process or over Zenoh. Without
+    spawning, each participant's credentials are written to ``secrets_dir`` (mode 0600)."""
     if in_process:
-        return None, InProcessLink(), None
+        return None, InProcessLink(creds), None
     endpoint = endpoint or f"tcp/127.0.0.1:{zsession.free_port()}"
     session = zsession.open_session(listen=[endpoint], allow_remote=allow_remote)
     procs = None
     try:
-        procs = RoleProcesses(participants, endpoint, run_id, allow_remote) if spawn_egos else None
-        link = ZenohLink(session, run_id, participants, alive=procs.alive if procs else None)
+        link = ZenohLink(session, creds, scenario.sim)
+        if spawn_egos:
+            procs = RoleProcesses(creds, endpoint, allow_remote)
+            link.state = procs.state
+        else:
+            write_credentials(Path(secrets_dir), creds)
     except BaseException:
         _disconnect(session, None, procs)
         raise
     if not quiet and not spawn_egos:
-        names = ", ".join(f"{r} {i}" for r, i in participants)
-        print(f"sim listening on {endpoint} (run id '{run_id}'); waiting for {names}", file=sys.stderr)
+        names = ", ".join(f"{r} {i}" for r, i in creds)
+        print(f"sim listening on {endpoint}; waiting for {names}; their credentials are in {secrets_dir}/",
+              file=sys.stderr)
     return session, link, procs
+
+
+def write_credentials(folder: Path, creds: dict) -> None:
+    """One private credentials file per participant (``<role>_<id>.secret``) and the trusted RSU
+    keys (``trust.json``) for separately started roles (``--secret-file``, ``--trust-file``)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    os.chmod(folder, 0o700)
+    for (role, name), c in creds.items():
+        auth.write_private(folder / f"{role}_{name}.secret", c.to_json())
+    trusted = next((c.trusted_keys for c in creds.values() if c.role == "ego"), {})
+    (folder / "trust.json").write_text(json.dumps(trusted, indent=2, sort_keys=True) + "\n", encoding="utf-8")
 
 
 def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultWriter, planner_name: str,
@@ -238,8 +281,9 @@ def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultW
                 for e in procs.respawn_dead():
                     link.hello_seen.discard(e)
             try:
-                link.wait_for_participants(scenario.sim.startup_timeout_s)
+                link.wait_for_participants()
             except RoleFailure as exc:
+                _after_failure(link, procs, exc.pid, exc.frozen)
                 result = EpisodeResult(scenario.name, seed, planner_name, ctx["incidents"], "failed", str(exc), 0.0, 0.0,
                                        egos=[EgoRecord(e) for e in ego_ids])
                 writer.add(result)
@@ -247,9 +291,17 @@ def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultW
                 continue
         result = Episode(scenario, seed, link, progress=progress.step(seed), tmp_root=tmp_root, **ctx).run()
         if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
-            link.hello_seen.discard(result.failed_pid)
+            _after_failure(link, procs, result.failed_pid, result.failed_frozen)
         writer.add(result)
         progress.episode(result)
+
+
+def _after_failure(link: ZenohLink, procs, pid: tuple[str, str], frozen: bool) -> None:
+    """A participant failed an episode: a frozen child is killed (and respawned before the next
+    seed); every failed participant must say hello again."""
+    if frozen and procs is not None:
+        procs.kill(pid)
+    link.forget(pid)
 
 
 def _disconnect(session, link, procs) -> None:

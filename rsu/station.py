@@ -6,13 +6,14 @@ import numpy as np
 from react_cosim.scenario import fields
 from react_cosim.scenario.settings import DetectionSettings
 from react_cosim.wire import denm, messages, signing
+from react_cosim.wire.auth import Credentials
 from rsu.detector import Detector
 
 
 class Station:
     """Built from an ``rsu_episode`` message; ``step(obs)`` returns the signed alerts to send."""
 
-    def __init__(self, msg: dict):
+    def __init__(self, msg: dict, creds: Credentials):
         self.msg = msg
         self.rsu_id = msg["rsu_id"]
         self.station_id = int(msg["station_id"])
@@ -21,7 +22,7 @@ class Station:
         self.repeat_s = float(msg["repeat_interval_s"])
         self.validity_s = float(msg["validity_s"])
         self.relevance_m = float(msg["relevance_distance_m"])
-        self.key = signing.private_key(bytes.fromhex(msg["key_seed_hex"]))
+        self.key = signing.private_key(bytes.fromhex(creds.key_seed_hex))
         self.detector = Detector(fields.from_wire(DetectionSettings, msg["detection"], "rsu_episode.detection"),
                                  np.random.default_rng([int(msg["seed"]), self.station_id]), float(msg["step_length_s"]))
 

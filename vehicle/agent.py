@@ -19,6 +19,7 @@ import numpy as np
 from react_cosim.scenario import fields
 from react_cosim.scenario.settings import LABEL_PLANNERS, PlannerSettings, RecordSettings, V2xSettings
 from react_cosim.wire import messages, rows
+from react_cosim.wire.auth import Credentials
 from vehicle import planners
 from vehicle.react import backends as react
 from vehicle.react import prompt, rtf
@@ -30,7 +31,7 @@ BEV_HISTORY_S = 1.0
 class EgoAgent:
     """Validates the alerts in each sensor message, then plans (see module docstring)."""
 
-    def __init__(self, episode_msg: dict):
+    def __init__(self, episode_msg: dict, creds: Credentials):
         self.msg = episode_msg
         self.ego_id = episode_msg["ego_id"]
         self.seed = episode_msg["seed"]
@@ -41,7 +42,7 @@ class EgoAgent:
         latency = self.settings.latency_s
         self.latency_s = float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
         self.delay_steps = int(round(self.latency_s / self.dt))
-        self.alerts = AlertValidator(episode_msg["trusted_keys"], RoutePosition(episode_msg["route"]),
+        self.alerts = AlertValidator(creds.trusted_keys, RoutePosition(episode_msg["route"]),
                                      fields.from_wire(V2xSettings, episode_msg["v2x"], "episode.v2x"))
         self.history = react.History()
         self.pending: deque = deque()

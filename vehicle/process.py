@@ -1,13 +1,13 @@
 """The ego role's process (``react-cosim vehicle``): an ``EgoAgent`` behind the shared participant loop."""
 from __future__ import annotations
 
+from react_cosim.wire.auth import Credentials
 from react_cosim.wire.participant import serve as serve_participant
 from vehicle.agent import EgoAgent
 
 
-def serve(run_id: str, ego_id: str, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,
+def serve(creds: Credentials, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,
           allow_remote: bool = False) -> int:
     """Run the ego role until shutdown. Returns a process exit code."""
-    return serve_participant("ego", ego_id, run_id, connect, episode_type="episode", step_type="sensor",
-                             make_agent=EgoAgent, reply=EgoAgent.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s,
-                             allow_remote=allow_remote)
+    return serve_participant(creds, connect, episode_type="episode", step_type="sensor", make_agent=EgoAgent,
+                             reply=EgoAgent.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s, allow_remote=allow_remote)

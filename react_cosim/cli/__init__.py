@@ -16,6 +16,8 @@ Commands:
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import os
 import sys
 from pathlib import Path
@@ -114,7 +116,7 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
     kw = dict(incidents=not args.no_incidents, endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
               gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False), quiet=args.quiet,
               latency_s=args.planner_latency_s, dump_bev=args.dump_bev, vlm=cli_ml.vlm_overrides(args), mode=mode,
-              allow_remote=args.allow_remote)
+              allow_remote=args.allow_remote, secrets_dir=getattr(args, "secrets_dir", None))
     try:
         if args.baseline:
             summary = runner.run_paired(sc, seeds, out, planner=args.planner, baseline=args.baseline, **kw)
@@ -191,19 +193,47 @@ def cmd_participant(args: argparse.Namespace) -> int:
         endpoints.check(args.connect, args.allow_remote)
     except ValueError as exc:
         return _fail(str(exc))
-    if args.command == "vehicle":
+    role, name = ("ego", args.ego) if args.command == "vehicle" else ("rsu", args.rsu)
+    creds, problem = _credentials(args, role, name)
+    if problem:
+        return _fail(problem)
+    if role == "ego":
         from vehicle.process import serve  # noqa: PLC0415
-        name = args.ego
     else:
         from rsu.process import serve  # noqa: PLC0415
-        name = args.rsu
     try:
-        return serve(args.run_id, name, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s,
+        return serve(creds, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s,
                      allow_remote=args.allow_remote)
     except SessionError as exc:
         return _fail(str(exc))
     except KeyboardInterrupt:
         return 130
+
+
+def _credentials(args: argparse.Namespace, role: str, name: str):
+    """(credentials, problem): from the inherited pipe of a spawned process, or from --secret-file
+    (and --trust-file for an ego), checked against the role and id asked for."""
+    from react_cosim.wire import auth  # noqa: PLC0415
+
+    try:
+        if args.secret_fd is not None:
+            with os.fdopen(args.secret_fd, encoding="utf-8") as f:
+                creds = auth.Credentials.from_json(f.read(), "--secret-fd")
+        elif args.secret_file:
+            creds = auth.Credentials.from_json(auth.read_private(Path(args.secret_file)), args.secret_file)
+        else:
+            return None, ("--secret-file: required; the sim writes one per participant into its --secrets-dir "
+                          "(react-cosim sim ... --secrets-dir DIR)")
+        if getattr(args, "trust_file", None):
+            trusted = json.loads(Path(args.trust_file).read_text(encoding="utf-8"))
+            if not isinstance(trusted, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in trusted.items()):
+                raise ValueError(f"{args.trust_file}: expected a JSON object of RSU id -> public key (hex)")
+            creds = dataclasses.replace(creds, trusted_keys=trusted)
+    except (OSError, ValueError) as exc:
+        return None, str(exc)
+    if (creds.role, creds.pid) != (role, name):
+        return None, f"the credentials are for {creds.role} {creds.pid}, not {role} {name}"
+    return creds, None
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -245,10 +275,16 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Listen on --listen and wait for 'react-cosim vehicle' processes (one per ego).")
     _add_run_args(p, "sim")
     p.add_argument("--listen", required=True, help="endpoint to listen on, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--secrets-dir", default="react_cosim_secrets", metavar="DIR",
+                   help="where to write each participant's credentials (<role>_<id>.secret, mode 0600) and the "
+                        "trusted RSU keys (trust.json) for 'react-cosim vehicle|rsu --secret-file' (default: "
+                        "./react_cosim_secrets)")
     p = sub.add_parser("vehicle", help="one ego process", description="Connect to a sim and plan for one ego.")
     p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--ego", required=True, help="ego id as in the scenario (e.g. ego0)")
-    p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
+    p.add_argument("--secret-file", default=None, metavar="FILE", help="this ego's credentials, written by the sim")
+    p.add_argument("--trust-file", default=None, metavar="FILE", help="trusted RSU public keys (trust.json of the sim)")
+    p.add_argument("--secret-fd", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
     p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
@@ -256,7 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Connect to a sim, detect incidents in the RSU's sensing area, send signed alerts.")
     p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--rsu", required=True, help="RSU id as in the scenario (e.g. rsu0)")
-    p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
+    p.add_argument("--secret-file", default=None, metavar="FILE", help="this RSU's credentials, written by the sim")
+    p.add_argument("--secret-fd", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
     p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")

@@ -24,10 +24,12 @@ PROMPT_VARIANTS = ("full", "compact")
 
 @dataclass(frozen=True)
 class SimSettings:
-    """Lockstep of the sim host: wall-clock bounds on waiting for participants."""
+    """Lockstep of the sim host. A live participant is never failed for being slow: the bounds
+    below are generous limits for a hung one (see ``react_cosim.sim.links``)."""
 
-    reply_timeout_s: float = number(5.0, lo=0.1, hi=9.0)
-    startup_timeout_s: float = number(60.0, lo=1, hi=600)
+    startup_timeout_s: float = number(600.0, lo=1, hi=86400)    # to connect, and to get ready (imports, model)
+    step_budget_s: float = number(600.0, lo=1, hi=86400)        # for one step's reply of a live participant
+    liveness_timeout_s: float = number(30.0, lo=1, hi=3600)     # a remote participant's heartbeats may pause this long
     stop_when_egos_done: bool = flag(True)
 
 

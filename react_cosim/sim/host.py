@@ -27,7 +27,7 @@ from react_cosim.sim.demand import VTYPE_PARAMS
 from react_cosim.sim.modes import LC_EGO, LC_NONE, SPEED_NO_CHECKS
 from react_cosim.sim.observe import Observer
 from react_cosim.sim.records import EgoRecord, EpisodeResult, ParticipantLink, RoleFailure
-from react_cosim.sim.setup import episode_message, route_offsets, routes_xml, rsu_episode_message, trusted_keys
+from react_cosim.sim.setup import episode_message, route_offsets, routes_xml, rsu_episode_message, trusted_rsu_names
 from react_cosim.world import geometry, network
 from react_cosim.world.seeds import rng_for
 
@@ -56,7 +56,7 @@ class Episode:
         self.collisions: list[tuple[float, str, str]] = []
         self.new_pairs: list[tuple[str, str]] = []
         self.channel = Channel(scenario.channel, seed)
-        names = list(trusted_keys(scenario)) if scenario.rsus else []
+        names = list(trusted_rsu_names(scenario)) if scenario.rsus else []
         self.attackers = [RogueStation(a, seed, names, rng_for(seed, f"attacker:{a.attacker_id}"))
                           for a in scenario.attackers]
         self.sim = None
@@ -83,20 +83,21 @@ class Episode:
         for e in sc.egos:
             self.link.start_episode(("ego", e.ego_id), episode_message(sc, e, self.seed, self.planners[e.ego_id],
                                                                        self.dump_dir, self.record))
+        self.link.begin(self.seed)
 
     # ------------------------------------------------------------------ loop
 
     def run(self) -> EpisodeResult:
         """Run the episode to its end (or to a participant failure) and return its result."""
         wall0 = time.perf_counter()
-        status, message, failed_pid = "ok", "", None
+        status, message, failed_pid, frozen = "ok", "", None, False
         t_s = 0.0
         with tempfile.TemporaryDirectory(prefix="react_cosim_", dir=self.tmp_root) as tmp:
             try:
                 self._setup(Path(tmp))
                 t_s = self._loop()
             except RoleFailure as exc:
-                status, message, failed_pid = "failed", str(exc), exc.pid
+                status, message, failed_pid, frozen = "failed", str(exc), exc.pid, exc.frozen
                 t_s = self.sim.time_s() if self.sim is not None else 0.0
             finally:
                 if self.sim is not None:
@@ -112,7 +113,7 @@ class Episode:
                              status=status, message=message, sim_time_s=round(t_s, 6),
                              wall_time_s=time.perf_counter() - wall0, egos=[self.records[e] for e in self.ego_ids],
                              collisions=self.collisions, log=self.crash.log if self.crash is not None else [],
-                             failed_pid=failed_pid, v2x_links=self._v2x_totals(),
+                             failed_pid=failed_pid, failed_frozen=frozen, v2x_links=self._v2x_totals(),
                              attacks_sent=sum(sum(a.sent.values()) for a in self.attackers))
 
     def _v2x_totals(self) -> dict:
@@ -134,7 +135,7 @@ class Episode:
                 if not self.actor_lc.pop(a):
                     sim.set_lane_change_mode(a, LC_NONE)
             if outgoing:
-                replies = self.link.exchange(outgoing, self.seed, step, sc.sim.reply_timeout_s)
+                replies = self.link.exchange(outgoing, self.seed, step, sc.sim.step_budget_s)
                 self._v2x_step(t_s, replies, index, snap.boxes)
                 self._apply_plans(t_s, replies, outgoing, index, snap)
             if sc.sim.stop_when_egos_done and all(self.records[e].done for e in self.ego_ids):

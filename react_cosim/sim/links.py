@@ -1,107 +1,184 @@
 """The sim host's link to participant processes over Zenoh (sim process): ego planners and RSUs,
 identified by ``(role, id)`` with role ``ego`` or ``rsu``. The in-process link, which calls the
-participants directly, lives in the composition root (``react_cosim.runner``)."""
+participants directly, lives in the composition root (``react_cosim.runner``).
+
+Every message is authenticated with the participant's own secret (``wire.auth``); the up key of
+each participant is read through a filter that queues only its authentic, new messages, so a
+flood or a forgery from elsewhere is dropped and counted and never pushes out a genuine reply.
+
+While it waits, the link tells three cases apart (no wall-clock limit decides a result):
+
+* *dead*: a spawned child has exited: the episode fails at once;
+* *frozen*: a spawned child is stopped (read from the process table), or a remote participant
+  has sent no heartbeat for ``liveness_timeout_s``: the episode fails (the runner then kills and
+  respawns a child);
+* *slow but alive*: it waits, up to ``step_budget_s`` per step (``startup_timeout_s`` for hello
+  and readiness), bounds no honest participant reaches on a loaded machine.
+"""
 from __future__ import annotations
 
+import sys
+import threading
 import time
+from collections import Counter
 
+from react_cosim.scenario import SimSettings
 from react_cosim.sim.records import RoleFailure
-from react_cosim.wire import keys, messages
+from react_cosim.wire import auth, keys, messages
 
 REPLY_TYPE = {"ego": "plan", "rsu": "rsu_out"}
 ID_FIELD = {"ego": "ego_id", "rsu": "rsu_id"}
+POLL_S = 0.25
+TELL_AFTER_S = 15.0  # say what the sim waits for when a wait gets long
+
+
+class _Peer:
+    """The sim's view of one participant: its credentials, counters and inbox."""
+
+    def __init__(self, session, creds: auth.Credentials, epoch: int, dropped: Counter, lock: threading.Lock):
+        from react_cosim.wire import zsession  # noqa: PLC0415
+
+        self.creds, self.epoch, self.dropped, self._lock = creds, epoch, dropped, lock
+        self.pid = (creds.role, creds.pid)
+        self.out_seq, self.in_seq = auth.Sequence(), auth.Sequence()
+        self.last_alive = time.monotonic()
+        self.heard = False  # anything authentic received yet (a remote participant may not have connected)
+        self.down = zsession.Outbox(session, keys.down(creds.run_id, *self.pid))
+        self.up = zsession.Inbox(session, keys.up(creds.run_id, *self.pid), accept=self._accept)
+
+    def send(self, msg: dict) -> None:
+        c = self.creds
+        signed = auth.sign(c.secret, c.run_id, c.role, c.pid, {**msg, "epoch": self.epoch, "seq": self.out_seq.next()})
+        self.down.put(messages.encode(signed))
+
+    def _count(self, reason: str) -> None:
+        with self._lock:
+            self.dropped[reason] += 1
+
+    def _accept(self, raw: bytes):
+        c = self.creds
+        try:
+            msg = messages.decode(raw)
+            auth.verify(c.secret, c.run_id, c.role, c.pid, msg)
+            self.in_seq.accept(msg.get("epoch"), msg.get("seq"))
+        except messages.MessageError:
+            self._count("malformed")
+            return None
+        except auth.AuthError as exc:
+            self._count("replayed" if "replay" in str(exc) else "unauthenticated")
+            return None
+        if msg.get("role") not in (None, c.role) or msg.get("id") not in (None, c.pid) \
+                or msg.get(ID_FIELD[c.role], c.pid) != c.pid:
+            self._count("misaddressed")
+            return None
+        self.last_alive = time.monotonic()
+        self.heard = True
+        return None if msg["type"] == "alive" else msg
 
 
 class ZenohLink:
-    """Talks to participant processes over an open Zenoh session (lockstep, bounded waits).
+    """Talks to participant processes over an open Zenoh session (authenticated lockstep).
 
-    Replies for another seed or step are stale: dropped and counted in ``dropped``. A participant
-    that does not answer within ``timeout_s`` raises RoleFailure; ``alive(pid)`` may be supplied
-    to fail fast when a process is known to be dead.
+    ``creds`` holds every participant's credentials by ``(role, id)``; ``state(pid)`` (optional,
+    for spawned children) answers ``"running"``, ``"stopped"`` or ``"exited"`` from the process
+    table. ``dropped`` counts the messages dropped by reason (they depend on timing: reported in
+    timing.csv and summary.json, never in episodes.csv).
     """
 
-    def __init__(self, session, run_id: str, participants: list[tuple[str, str]], alive=None):
-        from react_cosim.wire import zsession  # noqa: PLC0415
-
-        self.run_id = run_id
-        self.participants = list(participants)
-        self.down = {p: zsession.Outbox(session, keys.down(run_id, *p)) for p in self.participants}
-        self.up = {p: zsession.Inbox(session, keys.up(run_id, *p)) for p in self.participants}
-        self.ctl = zsession.Outbox(session, keys.control(run_id))
-        self.alive = alive
-        self.dropped = 0
+    def __init__(self, session, creds: dict[tuple[str, str], auth.Credentials], settings: SimSettings, state=None):
+        self.participants = list(creds)
+        self.settings, self.state = settings, state
+        self.dropped: Counter = Counter()
+        self._lock = threading.Lock()
+        epoch = time.time_ns()
+        self.peers = {p: _Peer(session, c, epoch, self.dropped, self._lock) for p, c in creds.items()}
         self.hello_seen: set = set()
 
-    def wait_for_participants(self, timeout_s: float) -> None:
-        """Block until every participant process has said hello (raise RoleFailure naming the missing)."""
-        pending = set(self.participants) - self.hello_seen
-        deadline = time.monotonic() + timeout_s
-        while pending:
-            for p in sorted(pending):
-                raw = self.up[p].get(0.05)
-                if raw is None:
-                    continue
-                try:
-                    msg = messages.decode(raw)
-                except messages.MessageError:
-                    self.dropped += 1
-                    continue
-                if msg["type"] == "hello" and (msg["role"], msg["id"]) == p:
-                    self.hello_seen.add(p)
-                    pending.discard(p)
-            names = ", ".join(f"{r} {i}" for r, i in sorted(pending))
-            if pending and time.monotonic() > deadline:
-                raise RoleFailure(sorted(pending)[0], f"process(es) {names} did not connect within {timeout_s:.0f} s")
-            if pending and self.alive is not None:
-                for p in pending:
-                    if not self.alive(p):
-                        raise RoleFailure(p, f"{p[0]} process {p[1]} exited before connecting")
+    # ------------------------------------------------------------------ waiting
+
+    def _check_alive(self, pid: tuple[str, str], waiting_for: str) -> None:
+        """Raise RoleFailure for a dead or frozen participant (see the module docstring)."""
+        role, name = pid
+        st = self.state(pid) if self.state is not None else None
+        if st == "exited":
+            raise RoleFailure(pid, f"{role} process {name} died ({waiting_for})")
+        if st == "stopped":
+            raise RoleFailure(pid, f"{role} process {name} is stopped (frozen) ({waiting_for})", frozen=True)
+        peer = self.peers[pid]
+        if st is None and peer.heard and time.monotonic() - peer.last_alive > self.settings.liveness_timeout_s:
+            raise RoleFailure(pid, f"{role} {name} sent no heartbeat for {self.settings.liveness_timeout_s:.0f} s "
+                                   f"({waiting_for})", frozen=True)
+
+    def _wait_for(self, pid: tuple[str, str], match, budget_s: float, waiting_for: str) -> dict:
+        """The first queued message of ``pid`` for which ``match(msg)`` holds (others are stale)."""
+        start = time.monotonic()
+        deadline, told = start + budget_s, False
+        peer = self.peers[pid]
+        while True:
+            if not told and time.monotonic() - start > TELL_AFTER_S:
+                how = "it is alive (heartbeats)" if peer.heard else "it has not connected yet"
+                print(f"still waiting for {pid[0]} {pid[1]} ({waiting_for}); {how}", file=sys.stderr, flush=True)
+                told = True
+            msg = peer.up.get(POLL_S)
+            if msg is not None:
+                if match(msg):
+                    return msg
+                if msg["type"] != "hello":
+                    with self._lock:
+                        self.dropped["stale"] += 1
+                continue
+            self._check_alive(pid, waiting_for)
+            if time.monotonic() > deadline:
+                raise RoleFailure(pid, f"{pid[0]} {pid[1]} did not answer within {budget_s:.0f} s ({waiting_for})")
+
+    def wait_for_participants(self, timeout_s: float | None = None) -> None:
+        """Block until every participant not yet seen has said hello (RoleFailure naming a missing one)."""
+        budget = self.settings.startup_timeout_s if timeout_s is None else timeout_s
+        for pid in sorted(set(self.participants) - self.hello_seen):
+            self._wait_for(pid, lambda m: m["type"] == "hello", budget, "waiting for it to connect")
+            self.hello_seen.add(pid)
+
+    # ------------------------------------------------------------------ the participant link
 
     def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
-        """Drop the participant's unread replies, then send it the episode message."""
-        while self.up[pid].get(0) is not None:  # discard anything left from an earlier episode
-            pass
-        self.down[pid].put(messages.encode(msg))
+        """Hand a participant its episode message."""
+        self.peers[pid].send(msg)
 
-    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float) -> dict:
-        """Send each participant its message of this step; return every reply, waiting up to ``timeout_s`` (s) in all."""
+    def begin(self, seed: int) -> None:
+        """Wait until every participant has built its agent for ``seed`` (the clock starts after)."""
+        for pid in self.participants:
+            self._wait_for(pid, lambda m: m["type"] == "ready" and m["seed"] == seed, self.settings.startup_timeout_s,
+                           f"getting ready for seed {seed}")
+
+    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float | None = None) -> dict:
+        """Send every participant its message of this step and return the replies by pid."""
         for p, m in outgoing.items():
-            self.down[p].put(messages.encode(m))
+            self.peers[p].send(m)
+        budget = self.settings.step_budget_s if timeout_s is None else timeout_s
         replies = {}
-        deadline = time.monotonic() + timeout_s
         for p in outgoing:
-            role, pid = p
-            while True:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise RoleFailure(p, f"{role} {pid} did not answer step {step} (seed {seed}) within {timeout_s:.1f} s")
-                raw = self.up[p].get(min(left, 0.25))
-                if raw is None:
-                    if self.alive is not None and not self.alive(p):
-                        raise RoleFailure(p, f"{role} process {pid} died at step {step} (seed {seed})")
-                    continue
-                try:
-                    msg = messages.decode(raw)
-                except messages.MessageError:
-                    self.dropped += 1
-                    continue
-                if msg["type"] != REPLY_TYPE[role] or msg["seed"] != seed or msg["step"] != step \
-                        or msg[ID_FIELD[role]] != pid:
-                    self.dropped += 1
-                    continue
-                replies[p] = msg
-                break
+            role = p[0]
+            replies[p] = self._wait_for(p, lambda m: m["type"] == REPLY_TYPE[role] and m["seed"] == seed
+                                        and m["step"] == step, budget, f"step {step} of seed {seed}")
         return replies
 
     def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
-        """Tell an ego that episode ``seed`` has ended and why (RSUs get no message)."""
-        if pid[0] == "ego":
-            self.down[pid].put(messages.encode(messages.make("end", ego_id=pid[1], seed=seed, reason=reason)))
+        """Tell a participant that its episode is over (it says hello again)."""
+        self.peers[pid].send(messages.make("end", id=pid[1], seed=seed, reason=reason))
+
+    def forget(self, pid: tuple[str, str]) -> None:
+        """After a failure: the participant must say hello again before the next episode."""
+        self.hello_seen.discard(pid)
+        try:
+            self.end_episode(pid, -1, "failed")
+        except Exception:
+            pass
 
     def shutdown(self) -> None:
-        """Tell every participant process on the control key to exit."""
-        self.ctl.put(messages.encode(messages.make("shutdown")))
+        """Ask every participant process to exit."""
+        for peer in self.peers.values():
+            peer.send(messages.make("shutdown"))
 
     def parts(self) -> list:
-        """Every outbox and inbox of the link, the control outbox last."""
-        return [*self.down.values(), *self.up.values(), self.ctl]
+        """The publishers and subscribers to undeclare before the session closes."""
+        return [x for peer in self.peers.values() for x in (peer.down, peer.up)]

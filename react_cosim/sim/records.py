@@ -11,11 +11,13 @@ import numpy as np
 
 
 class RoleFailure(Exception):
-    """A participant process (ego or RSU) died or did not answer in time; the episode is failed."""
+    """A participant process (ego or RSU) died, is frozen, or did not answer within its budget;
+    the episode is failed. ``frozen``: the process is alive but stopped (the runner restarts it)."""
 
-    def __init__(self, pid, message: str):
+    def __init__(self, pid, message: str, frozen: bool = False):
         super().__init__(message)
         self.pid = pid
+        self.frozen = frozen
 
 
 class ParticipantLink(Protocol):
@@ -25,7 +27,10 @@ class ParticipantLink(Protocol):
     def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
         """Hand a participant its episode message (``episode`` or ``rsu_episode``)."""
 
-    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float) -> dict:
+    def begin(self, seed: int) -> None:
+        """Wait until every participant has built its agent for the episode (the clock starts after)."""
+
+    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float | None = None) -> dict:
         """Send every participant its message of this step and return their replies by pid."""
 
     def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
@@ -86,3 +91,4 @@ class EpisodeResult:
     v2x_links: dict = field(default_factory=dict)  # receiver -> {"rsu": totals, "attack": totals}
     attacks_sent: int = 0
     failed_pid: tuple | None = None
+    failed_frozen: bool = False

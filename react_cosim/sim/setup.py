@@ -4,11 +4,12 @@ hand each ego and RSU process its settings, route and keys. Pure (no libsumo).
 from __future__ import annotations
 
 import math
+import secrets
 
 from react_cosim.scenario import Ego, PlannerSettings, RecordSettings, Scenario, fields
 from react_cosim.scenario import conditions as conditions_mod
 from react_cosim.sim.demand import VTYPE_PARAMS, background_departures
-from react_cosim.wire import messages, signing
+from react_cosim.wire import auth, messages, signing
 from react_cosim.world import network
 from react_cosim.world.seeds import rng_for
 
@@ -50,18 +51,29 @@ def routes_xml(scenario: Scenario, seed: int, cond) -> str:
     return "\n".join(rows) + "\n"
 
 
-def rsu_key_seed(scenario: Scenario, rsu) -> bytes:
-    """The RSU's private key seed: from its key file, or derived from scenario name and id."""
+def rsu_key_seed(rsu) -> bytes:
+    """A signing key seed for one run of this RSU: from its key file, else 32 random bytes
+    (results do not depend on the keys, only on which alerts verify)."""
     if rsu.key_file is not None:
         return signing.private_seed_of(signing.load_private_key_file(rsu.key_file))
-    return signing.derive_private_seed(f"{scenario.name}:{rsu.rsu_id}")
+    return secrets.token_bytes(32)
 
 
-def trusted_keys(scenario: Scenario) -> dict[str, str]:
-    """RSU name -> public key (hex) that the egos trust."""
-    names = scenario.trusted_rsus if scenario.trusted_rsus is not None else [r.rsu_id for r in scenario.rsus]
-    by_id = {r.rsu_id: r for r in scenario.rsus}
-    return {n: signing.public_hex(signing.private_key(rsu_key_seed(scenario, by_id[n]))) for n in names}
+def trusted_rsu_names(scenario: Scenario) -> list[str]:
+    """The RSUs whose keys the egos trust (``v2x.trusted``, by default all)."""
+    return list(scenario.trusted_rsus) if scenario.trusted_rsus is not None else [r.rsu_id for r in scenario.rsus]
+
+
+def credentials(scenario: Scenario, run_id: str) -> dict[tuple[str, str], auth.Credentials]:
+    """Every participant's credentials for one run: a fresh secret each, the RSUs' signing key
+    seeds, and for the egos the public keys of the trusted RSUs. They never travel on the bus."""
+    seeds = {r.rsu_id: rsu_key_seed(r) for r in scenario.rsus}
+    trusted = {n: signing.public_hex(signing.private_key(seeds[n])) for n in trusted_rsu_names(scenario)}
+    out = {("rsu", r.rsu_id): auth.Credentials(run_id, "rsu", r.rsu_id, auth.new_secret_hex(), seeds[r.rsu_id].hex())
+           for r in scenario.rsus}
+    out.update({("ego", e.ego_id): auth.Credentials(run_id, "ego", e.ego_id, auth.new_secret_hex(), trusted_keys=trusted)
+                for e in scenario.egos})
+    return out
 
 
 def route_offsets(scenario: Scenario, route: tuple[str, ...]) -> list[list]:
@@ -80,20 +92,20 @@ def route_offsets(scenario: Scenario, route: tuple[str, ...]) -> list[list]:
 
 
 def rsu_episode_message(scenario: Scenario, rsu, seed: int) -> dict:
-    """The ``rsu_episode`` message: the RSU's placement, alert settings, detection settings and
-    private key seed (spawned RSUs only; see docs/protocol.md)."""
+    """The ``rsu_episode`` message: the RSU's placement, alert settings and detection settings
+    (its signing key comes with its credentials, never in a message; see docs/protocol.md)."""
     return messages.make("rsu_episode", rsu_id=rsu.rsu_id, seed=seed, station_id=rsu.station_id, x_m=rsu.x_m,
                          y_m=rsu.y_m, z_m=rsu.height_m, heading_rad=rsu.heading_rad,
                          repeat_interval_s=rsu.repeat_interval_s, validity_s=rsu.validity_s,
                          relevance_distance_m=rsu.relevance_distance_m, step_length_s=scenario.step_length_s,
-                         detection=fields.to_wire(rsu.detection), key_seed_hex=rsu_key_seed(scenario, rsu).hex())
+                         detection=fields.to_wire(rsu.detection))
 
 
 def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: PlannerSettings,
                     dump_dir: str | None = None, record: RecordSettings | None = None) -> dict:
     """The ``episode`` message for one ego: its planner settings (the scenario's with the run's
-    overrides applied), this seed's driver noise, its route (for alert validation), the trusted
-    RSU keys and the validation settings; ``record`` makes the ego write its REACT queries as
+    overrides applied), this seed's driver noise, its route (for alert validation) and the
+    validation settings (the trusted RSU keys come with its credentials); ``record`` makes the ego write its REACT queries as
     training samples (``react-cosim dataset``)."""
     cond = conditions_mod.get(scenario.conditions)
     driver = cond.sample_driver(rng_for(seed, f"driver:{ego.ego_id}"))
@@ -103,6 +115,6 @@ def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: PlannerSet
                          driver={"reaction_time_s": driver.reaction_time_s,
                                  "brake_limit_mps2": driver.brake_limit_mps2,
                                  "accel_noise_std_mps2": driver.accel_noise_std_mps2},
-                         route=route_offsets(scenario, ego.route), trusted_keys=trusted_keys(scenario),
+                         route=route_offsets(scenario, ego.route),
                          v2x=fields.to_wire(scenario.v2x), scenario=scenario.name, network=str(scenario.network),
                          buildings=str(scenario.buildings) if scenario.buildings else None, dump_dir=dump_dir)

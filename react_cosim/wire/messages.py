@@ -11,7 +11,16 @@ import json
 import math
 from typing import Any
 
-from react_cosim.wire.rows import LIMIT_FIELDS, RSU_VEHICLE_FIELDS, TLS_FIELDS, VISIBLE_FIELDS, RowError, check_rows
+from react_cosim.wire.rows import (
+    LIMIT_FIELDS,
+    RSU_VEHICLE_FIELDS,
+    TLS_FIELDS,
+    VISIBLE_FIELDS,
+    RowError,
+    check_react_stats,
+    check_rows,
+    check_v2x_stats,
+)
 
 SCHEMA = 2  # 2: named rows (sensor.visible, .tls, .limits, rsu_obs.vehicles), plan.fused, settings as dataclass dicts
 MAX_BYTES = 1 << 20  # 1 MiB: anything larger is rejected before parsing
@@ -19,8 +28,10 @@ MAX_BYTES = 1 << 20  # 1 MiB: anything larger is rejected before parsing
 # type -> {field: python type(s)}
 _FIELDS: dict[str, dict[str, tuple]] = {
     "hello": {"role": (str,), "id": (str,), "pid": (int,)},
+    "ready": {"role": (str,), "id": (str,), "seed": (int,)},
+    "alive": {"role": (str,), "id": (str,)},
     "episode": {"ego_id": (str,), "seed": (int,), "step_length_s": (float, int), "planner": (dict,),
-                "driver": (dict,), "sensing_range_m": (float, int), "route": (list,), "trusted_keys": (dict,),
+                "driver": (dict,), "sensing_range_m": (float, int), "route": (list,),
                 "v2x": (dict,), "scenario": (str,), "network": (str,), "buildings": (str, type(None)),
                 "dump_dir": (str, type(None)), "record": (dict, type(None))},
     "sensor": {"ego_id": (str,), "seed": (int,), "step": (int,), "t_s": (float, int), "ego": (dict,),
@@ -31,11 +42,11 @@ _FIELDS: dict[str, dict[str, tuple]] = {
     "rsu_episode": {"rsu_id": (str,), "seed": (int,), "station_id": (int,), "x_m": (float, int), "y_m": (float, int),
                     "z_m": (float, int), "heading_rad": (float, int), "repeat_interval_s": (float, int),
                     "validity_s": (float, int), "relevance_distance_m": (float, int), "detection": (dict,),
-                    "key_seed_hex": (str,), "step_length_s": (float, int)},
+                    "step_length_s": (float, int)},
     "rsu_obs": {"rsu_id": (str,), "seed": (int,), "step": (int,), "t_s": (float, int), "vehicles": (list,),
                 "collisions": (list,)},
     "rsu_out": {"rsu_id": (str,), "seed": (int,), "step": (int,), "alerts": (list,)},
-    "end": {"ego_id": (str,), "seed": (int,), "reason": (str,)},
+    "end": {"id": (str,), "seed": (int,), "reason": (str,)},
     "shutdown": {},
 }
 EGO_FIELDS = ("x_m", "y_m", "yaw_rad", "speed_mps", "accel_mps2", "length_m", "width_m", "lane_id",
@@ -94,6 +105,11 @@ def _check(msg: dict, mtype: Any) -> None:
             raise MessageError(f"'{mtype}'.{name} has type {type(v).__name__}")
     if mtype == "plan":
         check_waypoints(msg["waypoints"])
+        try:
+            check_v2x_stats(msg["v2x"])
+            check_react_stats(msg["react"])
+        except RowError as exc:
+            raise MessageError(str(exc)) from None
     if mtype in ("sensor", "rsu_out") and not all(isinstance(a, str) for a in msg["alerts"]):
         raise MessageError(f"'{mtype}'.alerts must be a list of strings")
     try:

@@ -1,69 +1,132 @@
-"""The process loop shared by the ego and RSU roles: one Zenoh session, lockstep replies.
+"""The process loop shared by the ego and RSU roles: one Zenoh session, authenticated lockstep replies.
 
-Loop: say ``hello`` every 0.2 s while idle; on the role's episode message build a fresh agent;
-answer every per-step message with the agent's reply for the same seed and step; exit on
-``shutdown``, when the parent process is gone (if ``parent_pid`` is given) or after
-``idle_exit_s`` without messages. Malformed or stale messages are dropped and counted.
+Loop: while idle, say ``hello`` every 0.2 s. On the role's episode message, build a fresh agent
+(the heavy set-up: imports, model, road raster) and then say ``ready`` for that seed; answer every
+per-step message with the agent's reply for the same seed and step; ``end`` drops the agent (and
+hello starts again, so a participant that was frozen and resumes rejoins); exit on ``shutdown``,
+when the parent process is gone (if ``parent_pid`` is given) or after ``idle_exit_s`` without
+messages. A heartbeat thread sends ``alive`` every ``HEARTBEAT_S`` seconds, also while the agent is
+being built or is answering, so the sim can tell a slow participant from a dead or frozen one.
+
+Every message both ways is authenticated (``wire.auth``); anything unauthenticated, replayed,
+malformed or stale is dropped and counted before it is queued, so a flood cannot push out the
+sim's messages.
 """
 from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
+from collections import Counter
 from typing import Callable
 
-from react_cosim.wire import keys, messages, zsession
+from react_cosim.wire import auth, keys, messages, zsession
+
+HEARTBEAT_S = 1.0
+HELLO_S = 0.2
 
 
-def serve(role: str, pid: str, run_id: str, connect: list[str], *, episode_type: str, step_type: str,
-          make_agent: Callable[[dict], object], reply: Callable[[object, dict], dict],
+class Channel:
+    """One participant's side of its link: signs what it sends, checks what it receives."""
+
+    def __init__(self, session, creds: auth.Credentials):
+        self.creds = creds
+        self.epoch = time.time_ns()  # a later process of the same participant has a larger epoch
+        self.out_seq, self.in_seq = auth.Sequence(), auth.Sequence()
+        self.dropped: Counter = Counter()
+        self.up = zsession.Outbox(session, keys.up(creds.run_id, creds.role, creds.pid))
+        self.inbox = zsession.Inbox(session, keys.down(creds.run_id, creds.role, creds.pid), accept=self._accept)
+        self._send_lock = threading.Lock()
+
+    def send(self, msg: dict) -> None:
+        """Sign and publish one message."""
+        c = self.creds
+        with self._send_lock:
+            signed = auth.sign(c.secret, c.run_id, c.role, c.pid, {**msg, "epoch": self.epoch, "seq": self.out_seq.next()})
+            self.up.put(messages.encode(signed))
+
+    def _accept(self, raw: bytes):
+        """The decoded message when it is authentic and new; None (counted) otherwise."""
+        c = self.creds
+        try:
+            msg = messages.decode(raw)
+            auth.verify(c.secret, c.run_id, c.role, c.pid, msg)
+            self.in_seq.accept(msg.get("epoch"), msg.get("seq"))
+        except messages.MessageError:
+            self.dropped["malformed"] += 1
+            return None
+        except auth.AuthError as exc:
+            self.dropped["replayed" if "replay" in str(exc) else "unauthenticated"] += 1
+            return None
+        return msg
+
+    def close(self, session) -> None:
+        """Undeclare the subscriber and publisher, then close the session."""
+        zsession.close_all(session, [self.inbox, self.up])
+
+
+def serve(creds: auth.Credentials, connect: list[str], *, episode_type: str, step_type: str,
+          make_agent: Callable[[dict, auth.Credentials], object], reply: Callable[[object, dict], dict],
           parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False) -> int:
     """Run one participant until shutdown; returns the exit code."""
     session = zsession.open_session(connect=connect, allow_remote=allow_remote)
-    inbox = zsession.Inbox(session, keys.down(run_id, role, pid))
-    ctl = zsession.Inbox(session, keys.control(run_id))
-    up = zsession.Outbox(session, keys.up(run_id, role, pid))
-    hello = messages.encode(messages.make("hello", role=role, id=pid, pid=os.getpid()))
-    id_field = "ego_id" if role == "ego" else "rsu_id"
-    agent, seed = None, None
-    dropped = 0
-    last_msg = time.monotonic()
-    last_hello = 0.0
+    ch = Channel(session, creds)
+    stop = threading.Event()
+    beat = threading.Thread(target=_heartbeat, args=(ch, stop), daemon=True)
+    beat.start()
     try:
-        while True:
-            if ctl.get(0) is not None:
-                break
-            if parent_pid is not None and os.getppid() != parent_pid:
-                break
-            now = time.monotonic()
-            if agent is None and now - last_hello > 0.2:
-                up.put(hello)
-                last_hello = now
-            raw = inbox.get(0.2)
-            if raw is None:
-                if now - last_msg > idle_exit_s:
-                    break
-                continue
-            last_msg = time.monotonic()
-            try:
-                msg = messages.decode(raw)
-            except messages.MessageError:
-                dropped += 1
-                continue
-            if msg.get(id_field) != pid:
-                dropped += 1
-                continue
-            if msg["type"] == episode_type:
-                agent, seed = make_agent(msg), msg["seed"]
-            elif msg["type"] == step_type:
-                if agent is None or msg["seed"] != seed:
-                    dropped += 1
-                    continue
-                up.put(messages.encode(reply(agent, msg)))
-            elif msg["type"] == "end":
-                agent = None
+        _loop(ch, episode_type, step_type, make_agent, reply, parent_pid, idle_exit_s)
+    except KeyboardInterrupt:
+        pass
     finally:
-        zsession.close_all(session, [inbox, ctl, up])
-    if dropped:
-        print(f"{role} {pid}: dropped {dropped} malformed or stale message(s)", file=sys.stderr)
+        stop.set()
+        beat.join(2.0)
+        ch.close(session)
+    if ch.dropped:
+        print(f"{creds.role} {creds.pid}: dropped {sum(ch.dropped.values())} message(s): "
+              + ", ".join(f"{k} {v}" for k, v in sorted(ch.dropped.items())), file=sys.stderr)
     return 0
+
+
+def _heartbeat(ch: Channel, stop: threading.Event) -> None:
+    msg = messages.make("alive", role=ch.creds.role, id=ch.creds.pid)
+    while not stop.is_set():
+        try:
+            ch.send(msg)
+        except Exception:  # the session is closing
+            return
+        stop.wait(HEARTBEAT_S)
+
+
+def _loop(ch: Channel, episode_type: str, step_type: str, make_agent, reply, parent_pid, idle_exit_s) -> None:
+    role, pid = ch.creds.role, ch.creds.pid
+    hello = messages.make("hello", role=role, id=pid, pid=os.getpid())
+    agent, seed = None, None
+    last_msg, last_hello = time.monotonic(), 0.0
+    while True:
+        if parent_pid is not None and os.getppid() != parent_pid:
+            return
+        now = time.monotonic()
+        if agent is None and now - last_hello > HELLO_S:
+            ch.send(hello)
+            last_hello = now
+        msg = ch.inbox.get(HELLO_S)
+        if msg is None:
+            if now - last_msg > idle_exit_s:
+                return
+            continue
+        last_msg = time.monotonic()
+        mtype = msg["type"]
+        if mtype == "shutdown":
+            return
+        if mtype == episode_type:
+            agent, seed = None, msg["seed"]
+            agent = make_agent(msg, ch.creds)
+            ch.send(messages.make("ready", role=role, id=pid, seed=seed))
+        elif mtype == step_type and agent is not None and msg["seed"] == seed:
+            ch.send(reply(agent, msg))
+        elif mtype == "end":
+            agent = None
+        else:
+            ch.dropped["stale"] += 1

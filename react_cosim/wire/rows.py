@@ -79,3 +79,51 @@ BOX_SPEED_KEYS = ("x_m", "y_m", "yaw_rad", "length_m", "width_m", "speed_mps")
 def columns(rows: list[dict], keys: tuple[str, ...] = BOX_SPEED_KEYS) -> list[list]:
     """The values of ``keys`` of each row, as a table (N rows, len(keys) columns)."""
     return [[row[k] for k in keys] for row in rows]
+
+
+ALERT_REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated")
+"""Why an ego drops an alert (``vehicle.v2x``); the only keys of ``plan.v2x.rejected``."""
+MAX_COUNT = 10**9
+
+
+def _count(v: Any, where: str) -> None:
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_COUNT:
+        raise RowError(f"{where} must be a count (an integer 0..{MAX_COUNT})")
+
+
+def _time(v: Any, where: str, optional: bool = True) -> None:
+    if v is None and optional:
+        return
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 <= v <= 1e7:
+        raise RowError(f"{where} must be a finite non-negative number")
+
+
+def check_v2x_stats(v: Any) -> None:
+    """``plan.v2x``: ``{accepted, terminations, rejected{reason: count}, first_valid_t_s | null, active}``."""
+    if not isinstance(v, dict) or set(v) != {"accepted", "terminations", "rejected", "first_valid_t_s", "active"}:
+        raise RowError("'plan'.v2x must hold exactly accepted, terminations, rejected, first_valid_t_s, active")
+    for k in ("accepted", "terminations", "active"):
+        _count(v[k], f"'plan'.v2x.{k}")
+    _time(v["first_valid_t_s"], "'plan'.v2x.first_valid_t_s")
+    if not isinstance(v["rejected"], dict) or not set(v["rejected"]) <= set(ALERT_REASONS):
+        raise RowError(f"'plan'.v2x.rejected must map reasons among {', '.join(ALERT_REASONS)} to counts")
+    for k, n in v["rejected"].items():
+        _count(n, f"'plan'.v2x.rejected.{k}")
+
+
+REACT_COUNTS = ("calls", "active_steps", "deadline_misses", "clipped", "format_failures")
+
+
+def check_react_stats(v: Any) -> None:
+    """``plan.react``: REACT counters, wall-time sums (ms) and this step's query wall times (0 or 1)."""
+    keys = {*REACT_COUNTS, "wall_ms_sum", "wall_ms_max", "wall_ms_new"}
+    if not isinstance(v, dict) or set(v) != keys:
+        raise RowError(f"'plan'.react must hold exactly {', '.join(sorted(keys))}")
+    for k in REACT_COUNTS:
+        _count(v[k], f"'plan'.react.{k}")
+    for k in ("wall_ms_sum", "wall_ms_max"):
+        _time(v[k], f"'plan'.react.{k}", optional=False)
+    if not isinstance(v["wall_ms_new"], list) or len(v["wall_ms_new"]) > 1:
+        raise RowError("'plan'.react.wall_ms_new must be a list of at most one wall time")
+    for w in v["wall_ms_new"]:
+        _time(w, "'plan'.react.wall_ms_new[0]", optional=False)

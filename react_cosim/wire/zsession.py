@@ -62,19 +62,27 @@ def open_session(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_
 
 
 class Inbox:
-    """Subscribe to one key; samples' payload bytes land in a bounded queue (oldest kept).
+    """Subscribe to one key; what ``accept(payload bytes)`` returns (None: drop) lands in a bounded
+    queue (oldest kept). By default the raw bytes are queued.
 
-    ``get(timeout_s)`` returns bytes or None. Overflow drops new samples and counts them.
+    ``accept`` runs on Zenoh's thread as each sample arrives, so a receiver that authenticates
+    there queues only authentic messages and a flood of others cannot fill the queue.
+    ``get(timeout_s)`` returns the next item or None. Overflow drops new items and counts them.
     """
 
-    def __init__(self, session: "zenoh.Session", key: str, maxsize: int = 10000):
+    def __init__(self, session: "zenoh.Session", key: str, maxsize: int = 10000, accept=None):
         self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
         self.dropped = 0
+        self._accept = accept
         self._sub = session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: "zenoh.Sample") -> None:
+        raw = sample.payload.to_bytes()
+        item = raw if self._accept is None else self._accept(raw)
+        if item is None:
+            return
         try:
-            self.queue.put_nowait(sample.payload.to_bytes())
+            self.queue.put_nowait(item)
         except queue.Full:
             self.dropped += 1
 

@@ -35,7 +35,7 @@ def test_every_field_has_a_spec_and_round_trips_through_json(cls):
     (ChannelSettings, "loss_p", math.nan, "channel.loss_p: expected a finite number"),
     (ChannelSettings, "loss_p", 1.5, "channel.loss_p: expected a value <= 1"),
     (ChannelSettings, "loss_model", "fade", "channel.loss_model: expected one of bernoulli, gilbert_elliott"),
-    (SimSettings, "reply_timeout_s", "5", "channel.reply_timeout_s: expected a number, got a string"),
+    (SimSettings, "step_budget_s", "5", "channel.step_budget_s: expected a number, got a string"),
     (V2xSettings, "max_age_s", 0, "channel.max_age_s: expected a value > 0"),
     (VlmSettings, "max_new_tokens", 4, "channel.max_new_tokens: expected a value >= 8"),
     (PlannerSettings, "name", "magic", "channel.name: expected one of nominal, alert_brake, rule, vlm"),

@@ -6,6 +6,7 @@ from react_cosim import scenario
 from react_cosim.report.results import episode_rows
 from react_cosim.runner import InProcessLink, resolve_planners
 from react_cosim.sim.host import Episode
+from react_cosim.sim.setup import credentials
 
 pytestmark = pytest.mark.sumo
 HIGHWAY = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
@@ -14,7 +15,8 @@ DOWNTOWN = ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml"
 
 def _run(path, seed, incidents=True):
     sc = scenario.load(path)
-    return Episode(sc, seed, InProcessLink(), planners=resolve_planners(sc, None, None, None), incidents=incidents).run()
+    planners = resolve_planners(sc, None, None, None)
+    return Episode(sc, seed, InProcessLink(credentials(sc, "t")), planners=planners, incidents=incidents).run()
 
 
 def test_same_seed_same_rows():

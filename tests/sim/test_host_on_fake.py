@@ -4,6 +4,7 @@ from react_cosim.report.results import episode_rows
 from react_cosim.runner import InProcessLink, resolve_planners
 from react_cosim.sim.fake import FakeSim
 from react_cosim.sim.host import Episode
+from react_cosim.sim.setup import credentials
 
 TINY_SCENARIO = """
 version: 1
@@ -23,7 +24,7 @@ def _episode(tmp_path, tiny_net, planner="rule", seed=0):
     path = tmp_path / f"tiny_{planner}.yaml"
     path.write_text(TINY_SCENARIO.format(net=tiny_net, planner=planner))
     sc = scenario.load(path)
-    ep = Episode(sc, seed, InProcessLink(), planners=resolve_planners(sc, None, None, None), make_sim=FakeSim)
+    ep = Episode(sc, seed, InProcessLink(credentials(sc, "t")), planners=resolve_planners(sc, None, None, None), make_sim=FakeSim)
     return ep, ep.run()
 
 

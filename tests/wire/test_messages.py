@@ -6,10 +6,25 @@ import pytest
 from react_cosim.wire import keys
 from react_cosim.wire import messages as m
 
+V2X = {"accepted": 2, "terminations": 0, "rejected": {"stale": 1}, "first_valid_t_s": 12.5, "active": 1}
+REACT = {"calls": 3, "active_steps": 4, "deadline_misses": 0, "wall_ms_sum": 9.5, "wall_ms_max": 4.0, "clipped": 0,
+         "format_failures": 0, "wall_ms_new": [3.1]}
 
-def _plan():
+
+def _plan(**over):
     return m.make("plan", ego_id="ego0", seed=3, step=7, waypoints=[[0.1, 1.0, 2.0, 3.0], [0.35, 1.5, 2.0, 3.1]],
-                  fused=False, v2x={}, react={})
+                  fused=False, v2x=dict(V2X), react=dict(REACT), **over)
+
+
+@pytest.mark.parametrize("field, value", [
+    ("react", {**REACT, "wall_ms_new": 5}), ("react", {**REACT, "calls": -1}), ("react", {**REACT, "extra": 1}),
+    ("v2x", {**V2X, "accepted": 777.5}), ("v2x", {**V2X, "rejected": {"forged_by_adversary": 5}}),
+    ("v2x", {**V2X, "first_valid_t_s": -3.0}), ("fused", 1),
+])
+def test_self_reported_plan_fields_are_schema_checked(field, value):
+    """A poisoned plan (the sim used to crash on ``wall_ms_new: 5`` or write invented reasons) is refused."""
+    with pytest.raises(m.MessageError):
+        m.decode(m.encode({**_plan(), field: value}))
 
 
 def test_round_trip_is_exact():

@@ -1,11 +1,12 @@
-"""The sim's Zenoh link against the shared participant loop, both in this process, on loopback."""
+"""The sim's authenticated Zenoh link against the shared participant loop, in this process, on loopback."""
 import threading
 
 import pytest
 
+from react_cosim.scenario import SimSettings
 from react_cosim.sim.links import ZenohLink
 from react_cosim.sim.records import RoleFailure
-from react_cosim.wire import keys, messages, zsession
+from react_cosim.wire import auth, keys, messages, zsession
 from react_cosim.wire.participant import serve
 
 pytestmark = pytest.mark.zenoh
@@ -15,7 +16,7 @@ PID = ("rsu", "r0")
 class _Echo:
     """A participant agent that answers each observation with one alert naming its step."""
 
-    def __init__(self, msg: dict):
+    def __init__(self, msg: dict, creds):
         self.msg = msg
 
     def reply(self, obs: dict) -> dict:
@@ -25,7 +26,7 @@ class _Echo:
 def _rsu_episode(seed: int) -> dict:
     return messages.make("rsu_episode", rsu_id="r0", seed=seed, station_id=1, x_m=0.0, y_m=0.0, z_m=6.0,
                          heading_rad=0.0, repeat_interval_s=0.5, validity_s=10.0, relevance_distance_m=800.0,
-                         detection={}, key_seed_hex="00" * 32, step_length_s=0.1)
+                         detection={}, step_length_s=0.1)
 
 
 def _obs(seed: int, step: int) -> dict:
@@ -36,13 +37,14 @@ def _obs(seed: int, step: int) -> dict:
 def link():
     endpoint = f"tcp/127.0.0.1:{zsession.free_port()}"
     session = zsession.open_session(listen=[endpoint])
-    lk = ZenohLink(session, "t", [PID])
-    worker = threading.Thread(target=serve, args=("rsu", "r0", "t", [endpoint]),
+    creds = auth.Credentials("t", "rsu", "r0", auth.new_secret_hex())
+    lk = ZenohLink(session, {PID: creds}, SimSettings(startup_timeout_s=60, step_budget_s=60, liveness_timeout_s=5))
+    worker = threading.Thread(target=serve, args=(creds, [endpoint]),
                               kwargs=dict(episode_type="rsu_episode", step_type="rsu_obs", make_agent=_Echo,
                                           reply=_Echo.reply, idle_exit_s=30.0), daemon=True)
     worker.start()
     try:
-        yield lk, session
+        yield lk, session, creds
     finally:
         lk.shutdown()
         worker.join(10.0)
@@ -50,34 +52,63 @@ def link():
     assert not worker.is_alive()
 
 
-def test_hello_episode_and_lockstep_replies(link):
-    lk, _ = link
-    lk.wait_for_participants(30.0)
+def test_hello_ready_and_lockstep_replies(link):
+    lk, _, _ = link
+    lk.wait_for_participants()
     assert lk.hello_seen == {PID}
     lk.start_episode(PID, _rsu_episode(4))
+    lk.begin(4)
     for step in range(3):
-        replies = lk.exchange({PID: _obs(4, step)}, 4, step, 30.0)
+        replies = lk.exchange({PID: _obs(4, step)}, 4, step)
         assert replies[PID]["alerts"] == [f"step {step}"] and replies[PID]["step"] == step
+    assert sum(lk.dropped.values()) == 0
 
 
-def test_stale_and_malformed_replies_are_dropped_and_counted(link):
-    lk, session = link
-    lk.wait_for_participants(30.0)
+def test_forged_replayed_and_flooded_replies_are_dropped_and_counted(link):
+    lk, session, creds = link
+    lk.wait_for_participants()
     lk.start_episode(PID, _rsu_episode(1))
-    lk.exchange({PID: _obs(1, 0)}, 1, 0, 30.0)
-    forger = zsession.Outbox(session, keys.up("t", *PID))
-    forger.put(b"not json")
-    forger.put(messages.encode(messages.make("rsu_out", rsu_id="r0", seed=1, step=0, alerts=["old"])))
-    before = lk.dropped
-    replies = lk.exchange({PID: _obs(1, 1)}, 1, 1, 30.0)
+    lk.begin(1)
+    lk.exchange({PID: _obs(1, 0)}, 1, 0)
+    up = keys.up("t", *PID)
+    captured = []
+    spy = zsession.Inbox(session, up, accept=lambda raw: captured.append(raw) or None)
+    lk.exchange({PID: _obs(1, 1)}, 1, 1)
+    forger = zsession.Outbox(session, up)
+    fake = messages.make("rsu_out", rsu_id="r0", seed=1, step=2, alerts=["forged"])
+    forger.put(messages.encode({**fake, "epoch": 1, "seq": 10**9, "mac": "0" * 64}))            # no secret
+    wrong = auth.sign(bytes(32), "t", "rsu", "r0", {**fake, "epoch": 1, "seq": 10**9})
+    forger.put(messages.encode(wrong))                                                        # another secret
+    for raw in captured:
+        forger.put(raw)                                                                       # replays
+    for _ in range(2000):
+        forger.put(b"x")                                                                      # a flood
+    replies = lk.exchange({PID: _obs(1, 2)}, 1, 2)
     forger.close()
-    assert replies[PID]["alerts"] == ["step 1"]
-    assert lk.dropped - before == 2
+    spy.close()
+    assert replies[PID]["alerts"] == ["step 2"]
+    assert lk.dropped["unauthenticated"] == 2 and lk.dropped["malformed"] == 2000
+    assert lk.dropped["replayed"] >= 1
 
 
-def test_no_reply_for_another_seed_fails_the_participant(link):
-    lk, _ = link
-    lk.wait_for_participants(30.0)
+def test_a_forged_message_to_the_participant_is_not_obeyed(link):
+    """A forged episode (or observation) on the participant's down key changes nothing."""
+    lk, session, _ = link
+    lk.wait_for_participants()
     lk.start_episode(PID, _rsu_episode(2))
-    with pytest.raises(RoleFailure, match="did not answer step 0"):
-        lk.exchange({PID: _obs(3, 0)}, 3, 0, 1.0)  # the participant drops an observation of another seed
+    lk.begin(2)
+    forger = zsession.Outbox(session, keys.down("t", *PID))
+    forger.put(messages.encode({**_obs(2, 0), "epoch": 1, "seq": 1, "mac": "f" * 64}))
+    forger.put(messages.encode({**_rsu_episode(9), "epoch": 10**20, "seq": 1, "mac": "f" * 64}))
+    forger.close()
+    replies = lk.exchange({PID: _obs(2, 0)}, 2, 0)
+    assert replies[PID]["seed"] == 2 and replies[PID]["alerts"] == ["step 0"]
+
+
+def test_a_silent_participant_fails_by_liveness_not_by_its_slowness(link):
+    lk, _, _ = link
+    lk.wait_for_participants()
+    lk.start_episode(PID, _rsu_episode(2))
+    lk.begin(2)
+    with pytest.raises(RoleFailure, match="did not answer within 1 s"):
+        lk.exchange({PID: _obs(3, 0)}, 3, 0, timeout_s=1.0)  # the participant drops an observation of another seed

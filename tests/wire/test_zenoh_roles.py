@@ -46,13 +46,19 @@ def test_separate_sim_rsu_and_vehicle_commands_give_the_same_results(tmp_path):
     assert run_cli("run", SCEN, "--seeds", "1:2", "--out", ref, "--quiet").returncode == 0
     port = zsession.free_port()
     ep = f"tcp/127.0.0.1:{port}"
+    keys = tmp_path / "keys"
     sim = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "sim", str(SCEN), "--seeds", "1:2", "--listen", ep,
-                            "--run-id", "t3", "--out", str(tmp_path / "sep"), "--quiet"], cwd=ROOT)
-    time.sleep(1.0)
+                            "--run-id", "t3", "--out", str(tmp_path / "sep"), "--quiet", "--secrets-dir", str(keys)],
+                           cwd=ROOT)
+    deadline = time.monotonic() + 60
+    while not (keys / "trust.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert oct((keys / "ego_ego0.secret").stat().st_mode & 0o777) == "0o600"
     veh = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "vehicle", "--connect", ep, "--ego", "ego0",
-                            "--run-id", "t3", "--idle-exit-s", "30"], cwd=ROOT)
+                            "--secret-file", str(keys / "ego_ego0.secret"), "--trust-file", str(keys / "trust.json"),
+                            "--idle-exit-s", "30"], cwd=ROOT)
     rsu = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "rsu", "--connect", ep, "--rsu", "rsu0",
-                            "--run-id", "t3", "--idle-exit-s", "30"], cwd=ROOT)
+                            "--secret-file", str(keys / "rsu_rsu0.secret"), "--idle-exit-s", "30"], cwd=ROOT)
     try:
         assert sim.wait(120) == 0
         assert veh.wait(30) == 0 and rsu.wait(30) == 0

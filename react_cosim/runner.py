@@ -228,7 +228,8 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
                                 incidents=incidents, sim_time_s=writer.sim_s, wall_time_s=writer.wall_s,
                                 planner_wall_ms=writer.planner_wall_ms, deadline_misses=writer.deadline_misses)
     summary.update({"resumed_seeds": len(kept.seeds), **{k: v for k, v in ident.items() if k != "resolved"},
-                    "resolved_scenario": ident["resolved"]["scenario"]})
+                    "resolved_scenario": ident["resolved"]["scenario"],
+                    "messages_dropped": dict(sorted(getattr(link, "dropped", {}).items()))})
     writer.close(summary)
     return summary
 

@@ -90,9 +90,12 @@ def read_flow(v: Any, path: str, c: Ctx) -> Flow | None:
     if begin is not None and end is not None and end <= begin:
         r.err(_join(path, "end_s"), f"expected end_s > begin_s ({begin}), got {end}")
     lane = m.get("depart_lane", "best")
-    if not (lane in ("best", "random", "free") or (isinstance(lane, int) and not isinstance(lane, bool) and lane >= 0)):
+    route = c.route(m, "route", path)
+    if isinstance(lane, int) and not isinstance(lane, bool):
+        c.lane(m, "depart_lane", path, route[0] if route else None)  # an index the first edge has
+    elif lane not in ("best", "random", "free"):
         r.err(_join(path, "depart_lane"), f"expected best, random, free or a lane index, got {show(lane)}")
-    return Flow(flow_id=r.string(m, "id", path, ""), route=c.route(m, "route", path),
+    return Flow(flow_id=r.string(m, "id", path, ""), route=route,
                 vehicles_per_hour=r.num(m, "vehicles_per_hour", path, 0.0, lo=0, lo_open=True, hi=4000),
                 vtype=r.string(m, "vtype", path, "passenger", VTYPES), begin_s=begin, end_s=end,
                 depart_lane=str(lane))

@@ -95,8 +95,8 @@ class RoleProcesses:
     Each child reads its credentials from a pipe it inherits (``--secret-fd``): its secret never
     touches the disk or the bus."""
 
-    def __init__(self, creds: dict[tuple[str, str], Credentials], endpoint: str, allow_remote: bool = False):
-        self.creds, self.endpoint, self.allow_remote = creds, endpoint, allow_remote
+    def __init__(self, creds: dict[tuple[str, str], Credentials], endpoint: str, allow_remote: bool = False, tls=None):
+        self.creds, self.endpoint, self.allow_remote, self.tls = creds, endpoint, allow_remote, tls
         self.participants = list(creds)
         self.procs: dict[tuple[str, str], subprocess.Popen] = {}
         for p in self.participants:
@@ -109,6 +109,8 @@ class RoleProcesses:
         cmd = [sys.executable, "-m", "react_cosim.cli", "vehicle" if role == "ego" else "rsu", "--connect",
                self.endpoint, "--ego" if role == "ego" else "--rsu", name,
                "--secret-fd", str(read_fd), "--parent-pid", str(os.getpid())] + (["--allow-remote"] if self.allow_remote else [])
+        if self.tls is not None:
+            cmd += ["--tls-ca", self.tls.ca, "--tls-cert", self.tls.cert, "--tls-key", self.tls.key]
         try:
             # a session of its own: Ctrl-C in the terminal reaches the sim alone, which ends its children
             self.procs[pid] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, start_new_session=True, pass_fds=(read_fd,))
@@ -200,7 +202,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
         in_process: bool = False, quiet: bool = False, latency_s: float | None = None,
         dump_bev: str | None = None, vlm: dict | None = None, record: RecordSettings | None = None,
         mode: str = "new", keep_subdirs: tuple[str, ...] = (), allow_remote: bool = False,
-        secrets_dir: str | None = None) -> dict:
+        secrets_dir: str | None = None, tls=None) -> dict:
     """Run every seed; write episodes.csv, timing.csv, run.json and summary.json under out_dir;
     return the summary.
 
@@ -214,7 +216,8 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
     creds = setup.credentials(scenario, run_id)
     session = link = procs = None
     try:
-        session, link, procs = _connect(scenario, creds, in_process, endpoint, spawn_egos, quiet, allow_remote, secrets_dir)
+        session, link, procs = _connect(scenario, creds, in_process, endpoint, spawn_egos, quiet, allow_remote, secrets_dir,
+                                        tls)
         kept = outdir.prepare(out_dir, mode, ident, keep_subdirs)
         writer = ResultWriter(out_dir, kept)
         ctx = dict(planners=planners, incidents=incidents, gui=gui, record=record,
@@ -235,18 +238,18 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
 
 
 def _connect(scenario: Scenario, creds: dict, in_process: bool, endpoint: str | None, spawn_egos: bool,
-             quiet: bool, allow_remote: bool = False, secrets_dir: str | None = None) -> tuple:
+             quiet: bool, allow_remote: bool = False, secrets_dir: str | None = None, tls=None) -> tuple:
     """(session, link, processes): the participants' link, in-process or over Zenoh. Without
     spawning, each participant's credentials are written to ``secrets_dir`` (mode 0600)."""
     if in_process:
         return None, InProcessLink(creds), None
     endpoint = endpoint or f"tcp/127.0.0.1:{zsession.free_port()}"
-    session = zsession.open_session(listen=[endpoint], allow_remote=allow_remote)
+    session = zsession.open_session(listen=[endpoint], allow_remote=allow_remote, tls=tls)
     procs = None
     try:
         link = ZenohLink(session, creds, scenario.sim)
         if spawn_egos:
-            procs = RoleProcesses(creds, endpoint, allow_remote)
+            procs = RoleProcesses(creds, endpoint, allow_remote, tls)
             link.state = procs.state
         else:
             write_credentials(Path(secrets_dir), creds)

@@ -7,7 +7,8 @@ from rsu.station import Station
 
 
 def serve(creds: Credentials, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,
-          allow_remote: bool = False) -> int:
+          allow_remote: bool = False, tls=None) -> int:
     """Run one RSU until shutdown. Returns a process exit code."""
     return serve_participant(creds, connect, episode_type="rsu_episode", step_type="rsu_obs", make_agent=Station,
-                             reply=Station.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s, allow_remote=allow_remote)
+                             reply=Station.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s, allow_remote=allow_remote,
+                             tls=tls)

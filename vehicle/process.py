@@ -7,7 +7,8 @@ from vehicle.agent import EgoAgent
 
 
 def serve(creds: Credentials, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,
-          allow_remote: bool = False) -> int:
+          allow_remote: bool = False, tls=None) -> int:
     """Run the ego role until shutdown. Returns a process exit code."""
     return serve_participant(creds, connect, episode_type="episode", step_type="sensor", make_agent=EgoAgent,
-                             reply=EgoAgent.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s, allow_remote=allow_remote)
+                             reply=EgoAgent.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s, allow_remote=allow_remote,
+                             tls=tls)

@@ -76,6 +76,7 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
                         "or --set channel.loss_p=0.3 (repeatable)")
     p.add_argument("--allow-remote", action="store_true",
                    help="accept endpoints beyond loopback (then use tls/ endpoints with certificates; see README)")
+    _add_tls_args(p)
     cli_ml.add_vlm_run_args(p)
 
 
@@ -93,6 +94,28 @@ def _table(summary: dict, out: Path) -> None:
     print(f"{'results':<{width}}  {out}/episodes.csv, {out}/summary.json")
 
 
+def _add_tls_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("TLS (tls/ endpoints; mutual authentication)")
+    g.add_argument("--tls-ca", default=None, metavar="PEM", help="the CA certificate that signed every participant's")
+    g.add_argument("--tls-cert", default=None, metavar="PEM", help="this process's certificate")
+    g.add_argument("--tls-key", default=None, metavar="PEM", help="this process's private key")
+
+
+def _tls(args: argparse.Namespace):
+    """(TlsFiles or None, problem)."""
+    from react_cosim.wire.endpoints import TlsFiles  # noqa: PLC0415
+
+    given = [args.tls_ca, args.tls_cert, args.tls_key]
+    if not any(given):
+        return None, None
+    if not all(given):
+        return None, "--tls-ca, --tls-cert and --tls-key go together"
+    try:
+        return TlsFiles(*given).check(), None
+    except ValueError as exc:
+        return None, str(exc)
+
+
 def cmd_run(args: argparse.Namespace, role: str) -> int:
     """``run`` and ``sim``: validate everything first, then run the seeds (and the baseline)."""
     from react_cosim import runner  # noqa: PLC0415
@@ -106,6 +129,9 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
         return _fail(problem)
     if args.overwrite and args.resume:
         return _fail("--overwrite and --resume: choose one")
+    tls, problem = _tls(args)
+    if problem:
+        return _fail(problem)
     mode = "overwrite" if args.overwrite else "resume" if args.resume else "new"
     out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), sc.name)
     try:
@@ -116,7 +142,7 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
     kw = dict(incidents=not args.no_incidents, endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
               gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False), quiet=args.quiet,
               latency_s=args.planner_latency_s, dump_bev=args.dump_bev, vlm=cli_ml.vlm_overrides(args), mode=mode,
-              allow_remote=args.allow_remote, secrets_dir=getattr(args, "secrets_dir", None))
+              allow_remote=args.allow_remote, secrets_dir=getattr(args, "secrets_dir", None), tls=tls)
     try:
         if args.baseline:
             summary = runner.run_paired(sc, seeds, out, planner=args.planner, baseline=args.baseline, **kw)
@@ -195,15 +221,16 @@ def cmd_participant(args: argparse.Namespace) -> int:
         return _fail(str(exc))
     role, name = ("ego", args.ego) if args.command == "vehicle" else ("rsu", args.rsu)
     creds, problem = _credentials(args, role, name)
-    if problem:
-        return _fail(problem)
+    tls, tls_problem = _tls(args)
+    if problem or tls_problem:
+        return _fail(problem or tls_problem)
     if role == "ego":
         from vehicle.process import serve  # noqa: PLC0415
     else:
         from rsu.process import serve  # noqa: PLC0415
     try:
         return serve(creds, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s,
-                     allow_remote=args.allow_remote)
+                     allow_remote=args.allow_remote, tls=tls)
     except SessionError as exc:
         return _fail(str(exc))
     except KeyboardInterrupt:
@@ -288,6 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
     p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
+    _add_tls_args(p)
     p = sub.add_parser("rsu", help="one roadside-unit process",
                        description="Connect to a sim, detect incidents in the RSU's sensing area, send signed alerts.")
     p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
@@ -297,6 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
     p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
+    _add_tls_args(p)
     p = sub.add_parser("validate", help="validate scenario files", description="Strictly validate scenario files.")
     p.add_argument("scenarios", nargs="+", help="scenario YAML files")
     sub.add_parser("list", help="list packaged scenarios")

@@ -6,12 +6,31 @@ from __future__ import annotations
 
 import ipaddress
 import socket
+from dataclasses import dataclass
+from pathlib import Path
 
 PROTOCOLS = ("tcp", "tls")
 
 
 class SessionError(RuntimeError):
     """A Zenoh session could not be opened (the message is one line: what and why)."""
+
+
+@dataclass(frozen=True)
+class TlsFiles:
+    """Certificates for ``tls/`` endpoints with mutual authentication: the CA that signed every
+    participant's certificate, and this process's certificate and private key (PEM files)."""
+
+    ca: str
+    cert: str
+    key: str
+
+    def check(self) -> "TlsFiles":
+        """The same files, after checking that each one exists (ValueError naming a missing one)."""
+        for what, path in (("--tls-ca", self.ca), ("--tls-cert", self.cert), ("--tls-key", self.key)):
+            if not Path(path).is_file():
+                raise ValueError(f"{what} {path}: file not found")
+        return self
 
 
 def parse(endpoint: str) -> tuple[str, str, int]:

@@ -68,9 +68,9 @@ class Channel:
 
 def serve(creds: auth.Credentials, connect: list[str], *, episode_type: str, step_type: str,
           make_agent: Callable[[dict, auth.Credentials], object], reply: Callable[[object, dict], dict],
-          parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False) -> int:
+          parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False, tls=None) -> int:
     """Run one participant until shutdown; returns the exit code."""
-    session = zsession.open_session(connect=connect, allow_remote=allow_remote)
+    session = zsession.open_session(connect=connect, allow_remote=allow_remote, tls=tls)
     ch = Channel(session, creds)
     stop = threading.Event()
     beat = threading.Thread(target=_heartbeat, args=(ch, stop), daemon=True)

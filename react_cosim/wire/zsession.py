@@ -15,7 +15,7 @@ from typing import Iterable
 import zenoh
 
 from react_cosim.wire import endpoints
-from react_cosim.wire.endpoints import SessionError
+from react_cosim.wire.endpoints import SessionError, TlsFiles
 
 DEFAULT_HOST = "127.0.0.1"
 
@@ -32,16 +32,25 @@ def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
     return endpoints.check(endpoint, allow_remote)
 
 
-def make_config(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_remote: bool = False) -> "zenoh.Config":
-    """Peer-mode config with multicast scouting off and only the given endpoints."""
+def make_config(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_remote: bool = False,
+                tls: TlsFiles | None = None) -> "zenoh.Config":
+    """Peer-mode config with multicast scouting off and only the given endpoints; with ``tls``,
+    ``tls/`` links authenticate both ends with certificates signed by ``tls.ca`` (mutual TLS)."""
     listen = [check_endpoint(e, allow_remote) for e in listen]
     connect = [check_endpoint(e, allow_remote) for e in connect]
+    if any(e.startswith("tls/") for e in [*listen, *connect]) and tls is None:
+        raise ValueError("a tls/ endpoint needs --tls-ca, --tls-cert and --tls-key")
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps("peer"))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     conf.insert_json5("listen/endpoints", json.dumps(listen))
     conf.insert_json5("connect/endpoints", json.dumps(connect))
+    if tls is not None:
+        t = tls.check()
+        for key, value in (("root_ca_certificate", t.ca), ("listen_certificate", t.cert), ("listen_private_key", t.key),
+                           ("connect_certificate", t.cert), ("connect_private_key", t.key), ("enable_mtls", True)):
+            conf.insert_json5(f"transport/link/tls/{key}", json.dumps(value))
     return conf
 
 
@@ -51,9 +60,13 @@ def config_summary(conf: "zenoh.Config") -> dict:
             ("mode", "scouting/multicast/enabled", "listen/endpoints", "connect/endpoints")}
 
 
-def open_session(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_remote: bool = False) -> "zenoh.Session":
+def open_session(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_remote: bool = False,
+                 tls: TlsFiles | None = None) -> "zenoh.Session":
     """Open a session with ``make_config``; SessionError (one line) when Zenoh refuses."""
-    conf = make_config(listen, connect, allow_remote)
+    try:
+        conf = make_config(listen, connect, allow_remote, tls)
+    except ValueError as exc:
+        raise SessionError(str(exc)) from None
     try:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh.ZError and friends: a port in use, an address that cannot be bound

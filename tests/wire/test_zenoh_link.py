@@ -74,19 +74,20 @@ def test_forged_replayed_and_flooded_replies_are_dropped_and_counted(link):
     captured = []
     spy = zsession.Inbox(session, up, accept=lambda raw: captured.append(raw) or None)
     lk.exchange({PID: _obs(1, 1)}, 1, 1)
+    spy.close()
+    replays = list(captured)  # genuine messages seen on the wire so far
     forger = zsession.Outbox(session, up)
     fake = messages.make("rsu_out", rsu_id="r0", seed=1, step=2, alerts=["forged"])
     forger.put(messages.encode({**fake, "epoch": 1, "seq": 10**9, "mac": "0" * 64}))            # no secret
     wrong = auth.sign(bytes(32), "t", "rsu", "r0", {**fake, "epoch": 1, "seq": 10**9})
     forger.put(messages.encode(wrong))                                                        # another secret
-    for raw in captured:
+    for raw in replays:
         forger.put(raw)                                                                       # replays
     for _ in range(2000):
         forger.put(b"x")                                                                      # a flood
     replies = lk.exchange({PID: _obs(1, 2)}, 1, 2)
     forger.close()
-    spy.close()
-    assert replies[PID]["alerts"] == ["step 2"]
+    assert replies[PID]["alerts"] == ["step 2"] and replays
     assert lk.dropped["unauthenticated"] == 2 and lk.dropped["malformed"] == 2000
     assert lk.dropped["replayed"] >= 1
 

@@ -228,6 +228,9 @@ def cmd_participant(args: argparse.Namespace) -> int:
         from vehicle.process import serve  # noqa: PLC0415
     else:
         from rsu.process import serve  # noqa: PLC0415
+    if args.secret_fd is None:  # started by hand: say what it does while it waits
+        print(f"{role} {name}: connecting to the sim at {args.connect} (run '{creds.run_id}'); waiting for episodes "
+              f"(exits after {args.idle_exit_s:.0f} s without any)", file=sys.stderr, flush=True)
     try:
         return serve(creds, connect=[args.connect], parent_pid=args.parent_pid, idle_exit_s=args.idle_exit_s,
                      allow_remote=args.allow_remote, tls=tls)

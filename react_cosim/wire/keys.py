@@ -4,11 +4,10 @@ One key per direction keeps the messages of one ego in order:
 
 | key | direction | message types |
 |---|---|---|
-| ``react/<run>/ego/<ego>/down`` | sim -> vehicle | ``episode`` (reset), ``sensor`` (one per step), ``end`` |
-| ``react/<run>/ego/<ego>/up`` | vehicle -> sim | ``hello`` (process is up), ``plan`` (the reply for a step) |
-| ``react/<run>/rsu/<rsu>/down`` | sim -> RSU | ``rsu_episode`` (reset), ``rsu_obs`` (one per step) |
-| ``react/<run>/rsu/<rsu>/up`` | RSU -> sim | ``hello``, ``rsu_out`` (the signed alerts of that step) |
-| ``react/<run>/ctl`` | sim -> every role | ``shutdown`` |
+| ``react/<run>/ego/<ego>/down`` | sim -> vehicle | ``episode`` (reset), ``sensor`` (one per step), ``end``, ``shutdown`` |
+| ``react/<run>/ego/<ego>/up`` | vehicle -> sim | ``hello`` (process is up), ``ready``, ``alive``, ``plan`` (the reply for a step) |
+| ``react/<run>/rsu/<rsu>/down`` | sim -> RSU | ``rsu_episode`` (reset), ``rsu_obs`` (one per step), ``end``, ``shutdown`` |
+| ``react/<run>/rsu/<rsu>/up`` | RSU -> sim | ``hello``, ``ready``, ``alive``, ``rsu_out`` (the signed alerts of that step) |
 """
 from __future__ import annotations
 
@@ -35,8 +34,3 @@ def up(run_id: str, role: str, pid: str) -> str:
     if role not in ("ego", "rsu"):
         raise ValueError(f"unknown role {role}")
     return f"react/{_check(run_id, 'run id')}/{role}/{_check(pid, role + ' id')}/up"
-
-
-def control(run_id: str) -> str:
-    """sim -> every role (shutdown)."""
-    return f"react/{_check(run_id, 'run id')}/ctl"

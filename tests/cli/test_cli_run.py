@@ -65,3 +65,18 @@ def test_list_into_a_reader_that_stops_early_is_quiet(tmp_path):
     p = subprocess.run(f"{sys.executable} -m react_cosim.cli list | head -n 1", shell=True, cwd=tmp_path,
                        capture_output=True, text=True, timeout=120, env=env)
     assert p.stdout.strip() and "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr
+
+
+@pytest.mark.parametrize("endpoint, words", [
+    ("tcp/0.0.0.0:47123", "reaches beyond this machine"), ("tcp/:7447", "names no host"),
+    ("tcp/no-such-host.invalid:7447", "cannot be resolved"), ("udp/127.0.0.1:7447", "is not of the form"),
+])
+def test_endpoints_beyond_loopback_or_malformed_are_refused(tmp_path, endpoint, words):
+    p = _cli(tmp_path, "run", NAME, "--seeds", "0:1", "--quiet", "--zenoh-endpoint", endpoint)
+    assert p.returncode == 2 and words in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "results").exists()
+
+
+def test_a_participant_without_credentials_says_what_it_needs(tmp_path):
+    p = _cli(tmp_path, "vehicle", "--connect", "tcp/127.0.0.1:7447", "--ego", "ego0")
+    assert p.returncode == 2 and "--secret-file: required" in p.stderr

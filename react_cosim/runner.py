@@ -293,7 +293,9 @@ def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultW
                 writer.add(result)
                 progress.episode(result)
                 continue
+        before = sum(getattr(link, "dropped", {}).values())
         result = Episode(scenario, seed, link, progress=progress.step(seed), tmp_root=tmp_root, **ctx).run()
+        result.messages_dropped = sum(getattr(link, "dropped", {}).values()) - before
         if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
             _after_failure(link, procs, result.failed_pid, result.failed_frozen)
         writer.add(result)

@@ -20,7 +20,8 @@ EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status
                    "planner_active_steps", "format_failures", "clipped_plans",
                    "accident_frames", "framewise_collision_frames", "mean_mcd_m", "message"]
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor", "planner_calls",
-                  "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses"]
+                  "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses",
+                  "messages_dropped"]
 
 
 def _fmt(v: float | None, nd: int = 3) -> str:
@@ -130,7 +131,8 @@ class ResultWriter:
                    "sim_time_s": _fmt(result.sim_time_s, 1), "real_time_factor": _fmt(rtf, 1),
                    "planner_calls": len(walls), "planner_wall_ms_mean": _fmt(sum(walls) / len(walls) if walls else None),
                    "planner_wall_ms_p50": _fmt(percentile(walls, 50)),
-                   "planner_wall_ms_p95": _fmt(percentile(walls, 95)), "deadline_misses": misses}
+                   "planner_wall_ms_p95": _fmt(percentile(walls, 95)), "deadline_misses": misses,
+                   "messages_dropped": getattr(result, "messages_dropped", 0)}
             self.tm_writer.writerow(row)
             self.timing_rows.append(_as_read(row))
         self._ep.flush()

@@ -92,3 +92,4 @@ class EpisodeResult:
     attacks_sent: int = 0
     failed_pid: tuple | None = None
     failed_frozen: bool = False
+    messages_dropped: int = 0  # unauthenticated, replayed, malformed or stale messages during the episode (timing)

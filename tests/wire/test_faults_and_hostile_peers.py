@@ -47,7 +47,16 @@ def _hostile(endpoint: str, stop: threading.Event, sent: list) -> None:
                 outs[keys.down("react", "ego", "ego0")].put(messages.encode(
                     {"schema": messages.SCHEMA, "type": "shutdown", "epoch": 10**19, "seq": n, "mac": "2" * 64}))
                 outs[keys.down("react", "rsu", "rsu0")].put(b"\x00" * 16)
-                n += 4
+                fake = {"epoch": 10**19, "seq": n, "mac": "3" * 64}  # the sim impersonated
+                outs[keys.down("react", "ego", "ego0")].put(messages.encode(
+                    {"schema": messages.SCHEMA, "type": "sensor", "ego_id": "ego0", "seed": 0, "step": step, **fake}))
+                outs[keys.down("react", "rsu", "rsu0")].put(messages.encode(
+                    {"schema": messages.SCHEMA, "type": "rsu_obs", "rsu_id": "rsu0", "seed": 0, "step": step, "t_s": 0.0,
+                     "vehicles": [], "collisions": [["ego0", "car0"]], **fake}))
+                n += 6
+            outs[keys.down("react", "ego", "ego0")].put(messages.encode(
+                {"schema": messages.SCHEMA, "type": "episode", "ego_id": "ego0", "seed": 0, "epoch": 10**19, "seq": n,
+                 "mac": "4" * 64}))
             time.sleep(0.01)
     finally:
         sent.append(n)

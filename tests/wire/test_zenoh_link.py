@@ -1,5 +1,6 @@
 """The sim's authenticated Zenoh link against the shared participant loop, in this process, on loopback."""
 import threading
+import time
 
 import pytest
 
@@ -74,6 +75,9 @@ def test_forged_replayed_and_flooded_replies_are_dropped_and_counted(link):
     captured = []
     spy = zsession.Inbox(session, up, accept=lambda raw: captured.append(raw) or None)
     lk.exchange({PID: _obs(1, 1)}, 1, 1)
+    deadline = time.monotonic() + 10.0
+    while len(captured) < 2 and time.monotonic() < deadline:  # heartbeats come every second
+        time.sleep(0.05)
     spy.close()
     replays = list(captured)  # genuine messages seen on the wire so far
     forger = zsession.Outbox(session, up)

@@ -1,44 +1,125 @@
-"""Benchmark: sim seconds per wall second through the Zenoh lockstep vs in-process stepping.
+"""Benchmark: the sim step against SUMO's own speed, in-process and through the Zenoh lockstep.
 
-Runs the default highway scenario (one ego, ~100 background vehicles) once with the ego in its own
-process over Zenoh (loopback, lockstep) and once with the planner called in-process, same seeds,
-and prints both real-time factors and their ratio (the messaging overhead).
+For each scenario (default: the highway scene and the downtown scene with its buildings) and the
+same seeds, it runs, back to back on this machine:
 
-    python benchmarks/lockstep_rtf.py [--seeds 0:3] [--no-incidents]
+* **plain libsumo**: the same network, the episode's route file and step length, stepped for the
+  same simulated time with no TraCI call at all and no incidents (the reference);
+* **in-process**: the co-simulation with the planners called in this process;
+* **Zenoh**: the lockstep with one process per ego and RSU (spawned, loopback).
+
+It prints every rate as sim seconds per wall second and as a ratio of plain libsumo's, the wall
+time of each stage of one in-process step (ms), and the cost of encoding, signing, decoding and
+verifying one sensor message.
+
+    python benchmarks/lockstep_rtf.py [--scenarios A.yaml B.yaml] [--seeds 0:2] [--incidents]
 """
 from __future__ import annotations
 
 import argparse
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from react_cosim import runner, scenario
+from react_cosim.scenario import conditions
+from react_cosim.sim import observe, setup
+from react_cosim.sim.adapter import sumo_options
+from react_cosim.sim.host import Episode
+from react_cosim.wire import auth, messages
 from react_cosim.world.seeds import parse_seed_range
+
+DEFAULTS = [ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml",
+            ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml"]
+
+
+def plain_libsumo(sc, seed: int, steps: int, tmp: Path) -> float:
+    """Wall seconds of ``steps`` plain SUMO steps on the episode's network and route file."""
+    import libsumo
+
+    routes = tmp / f"plain_{seed}.rou.xml"
+    routes.write_text(setup.routes_xml(sc, seed, conditions.get(sc.conditions)), encoding="utf-8")
+    libsumo.start(["sumo", *sumo_options(sc.network, sc.step_length_s, seed, None, routes)])
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        libsumo.simulationStep()
+    wall = time.perf_counter() - t0
+    libsumo.close()
+    return wall
+
+
+def in_process(sc, seeds, incidents: bool, stages: dict, captured: list) -> tuple[float, float, int]:
+    """(sim s, wall s, steps) of in-process episodes; ``stages`` accumulates the step breakdown."""
+    original = observe.Observer.sensor
+
+    def sensor(self, *a, **kw):
+        msg = original(self, *a, **kw)
+        if len(captured) < 50:
+            captured.append(msg)
+        return msg
+
+    observe.Observer.sensor = sensor
+    sim_s = wall_s = 0.0
+    steps = 0
+    try:
+        for seed in seeds:
+            planners = runner.resolve_planners(sc, None, None, None)
+            ep = Episode(sc, seed, runner.InProcessLink(setup.credentials(sc, "bench")), planners=planners,
+                         incidents=incidents, stages=stages)
+            r = ep.run()
+            sim_s, wall_s = sim_s + r.sim_time_s, wall_s + r.wall_time_s
+            steps += int(round(r.sim_time_s / sc.step_length_s))
+    finally:
+        observe.Observer.sensor = original
+    return sim_s, wall_s, steps
+
+
+def wire_cost_ms(msgs: list) -> float:
+    """Mean ms to encode, sign, decode and verify one sensor message."""
+    c = auth.Credentials("bench", "ego", "ego0", auth.new_secret_hex())
+    t0 = time.perf_counter()
+    n = 0
+    for _ in range(20):
+        for k, m in enumerate(msgs):
+            raw = messages.encode(auth.sign(c.secret, "bench", "ego", "ego0", {**m, "epoch": 1, "seq": n}))
+            back = messages.decode(raw)
+            auth.verify(c.secret, "bench", "ego", "ego0", back)
+            n += 1
+    return (time.perf_counter() - t0) / max(n, 1) * 1e3
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"))
-    ap.add_argument("--seeds", default="0:3")
-    ap.add_argument("--no-incidents", action="store_true", help="full-length episodes (no early stop on collision)")
+    ap.add_argument("--scenarios", nargs="+", default=[str(p) for p in DEFAULTS])
+    ap.add_argument("--seeds", default="0:2")
+    ap.add_argument("--incidents", action="store_true", help="keep the scripted incidents (default: none, full-length episodes)")
     args = ap.parse_args()
-    sc = scenario.load(args.scenario)
     seeds = parse_seed_range(args.seeds)
-    res = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for mode in ("zenoh", "in_process"):
-            s = runner.run(sc, seeds, Path(tmp) / mode, incidents=not args.no_incidents, in_process=(mode == "in_process"),
-                           run_id="bench", quiet=True)
-            res[mode] = s
-    print(f"scenario {sc.name}, seeds {args.seeds}, incidents {not args.no_incidents}")
-    for mode, s in res.items():
-        print(f"{mode:>10}: {s['sim_time_s']:.1f} sim s in {s['wall_time_s']:.2f} wall s = {s['real_time_factor']:.1f}x real time")
-    ratio = res["in_process"]["real_time_factor"] / res["zenoh"]["real_time_factor"]
-    print(f"messaging overhead: in-process is {ratio:.2f}x faster than Zenoh lockstep")
+        for path in args.scenarios:
+            sc = scenario.load(path)
+            stages: dict = {}
+            captured: list = []
+            sim_s, wall_ip, steps = in_process(sc, seeds, args.incidents, stages, captured)
+            per_seed_steps = steps // len(seeds)
+            wall_plain = sum(plain_libsumo(sc, s, per_seed_steps, Path(tmp)) for s in seeds)
+            z = runner.run(sc, seeds, Path(tmp) / f"z_{sc.name}", incidents=args.incidents, quiet=True, run_id="bench")
+            rates = {"plain libsumo": sim_s / wall_plain, "in-process": sim_s / wall_ip,
+                     "Zenoh lockstep": z["sim_time_s"] / z["wall_time_s"]}
+            print(f"\n{sc.name}: seeds {args.seeds}, incidents {args.incidents}, {sim_s:.0f} sim s, {steps} steps")
+            for name, rate in rates.items():
+                print(f"  {name:>15}: {rate:7.1f}x real time = {rate / rates['plain libsumo']:.3f} of plain libsumo")
+            print("  in-process step breakdown (ms per step):")
+            for name, s in sorted(stages.items(), key=lambda kv: -kv[1]):
+                print(f"    {name:<45} {s / steps * 1e3:7.3f}")
+            print(f"    {'(sum)':<45} {sum(stages.values()) / steps * 1e3:7.3f}")
+            if captured:
+                size = sum(len(messages.encode(m)) for m in captured) / len(captured)
+                print(f"  one sensor message: {size:.0f} bytes; encode + MAC + decode + verify {wire_cost_ms(captured):.3f} ms")
     return 0
 
 

@@ -42,11 +42,13 @@ class Episode:
 
     def __init__(self, scenario: Scenario, seed: int, link: ParticipantLink, *, planners: dict[str, PlannerSettings],
                  incidents: bool = True, gui: bool = False, progress=None, dump_dir: str | None = None,
-                 record: RecordSettings | None = None, make_sim=SumoSim, tmp_root: Path | None = None):
+                 record: RecordSettings | None = None, make_sim=SumoSim, tmp_root: Path | None = None,
+                 stages: dict | None = None):
         self.sc, self.seed, self.link = scenario, seed, link
         self.incidents, self.gui, self.progress = incidents, gui, progress
         self.planners, self.dump_dir, self.record, self.make_sim = planners, dump_dir, record, make_sim
         self.tmp_root = tmp_root  # where the episode's route file lives (the system's temp folder by default)
+        self.stages = stages  # wall seconds per stage of the step, accumulated (benchmarks only; never in results)
         first = scenario.egos[0].ego_id if scenario.egos else None
         self.planner = planners[first].name if first else "nominal"
         self.cond = conditions_mod.get(scenario.conditions)
@@ -122,26 +124,42 @@ class Episode:
         return {e: {"rsu": self.channel.totals(rsu_ids, e), "attack": self.channel.totals(att_ids, e)}
                 for e in self.ego_ids}
 
+    def _lap(self, name: str, t0: float) -> float:
+        """Add the wall time since ``t0`` to stage ``name`` (when timing is on); return now."""
+        if self.stages is None:
+            return t0
+        now = time.perf_counter()
+        self.stages[name] = self.stages.get(name, 0.0) + now - t0
+        return now
+
     def _loop(self) -> float:
         sim, sc = self.sim, self.sc
         dt = sc.step_length_s
         for step in range(sc.steps):
             t_s = round(step * dt, 6)
+            t0 = time.perf_counter() if self.stages is not None else 0.0
             self.crash.before_step(t_s, set(sim.vehicle_ids()))
+            t0 = self._lap("crash engine", t0)
             snap = sim.snapshot()
+            t0 = self._lap("snapshot", t0)
             index = {vid: i for i, vid in enumerate(snap.ids)}
             outgoing = self._observations(step, t_s, snap, index)
+            t0 = self._lap("observations (sensing, line of sight, RSU)", t0)
             for a in [a for a in self.actor_lc if a in index]:
                 if not self.actor_lc.pop(a):
                     sim.set_lane_change_mode(a, LC_NONE)
             if outgoing:
                 replies = self.link.exchange(outgoing, self.seed, step, sc.sim.step_budget_s)
+                t0 = self._lap("exchange (encode, MAC, send, answers)", t0)
                 self._v2x_step(t_s, replies, index, snap.boxes)
                 self._apply_plans(t_s, replies, outgoing, index, snap)
+                t0 = self._lap("channel, metrics, drive", t0)
             if sc.sim.stop_when_egos_done and all(self.records[e].done for e in self.ego_ids):
                 break
             sim.step()
+            t0 = self._lap("SUMO step", t0)
             self._collisions(round((step + 1) * dt, 6))
+            self._lap("collisions", t0)
             if self.progress:
                 self.progress(step + 1, sc.steps)
         return round(sim.time_s(), 6)

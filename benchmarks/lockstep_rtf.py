@@ -85,9 +85,9 @@ def wire_cost_ms(msgs: list) -> float:
     n = 0
     for _ in range(20):
         for k, m in enumerate(msgs):
-            raw = messages.encode(auth.sign(c.secret, "bench", "ego", "ego0", {**m, "epoch": 1, "seq": n}))
+            raw = messages.encode(auth.sign(c.secret, "bench", "ego", "ego0", {**m, "epoch": 1, "seq": n}, "down"))
             back = messages.decode(raw)
-            auth.verify(c.secret, "bench", "ego", "ego0", back)
+            auth.verify(c.secret, "bench", "ego", "ego0", back, "down")
             n += 1
     return (time.perf_counter() - t0) / max(n, 1) * 1e3
 

@@ -89,6 +89,9 @@ class Progress:
               f"({result.sim_time_s:.0f} s sim in {result.wall_time_s:.1f} s; ETA {eta:.0f} s)", file=sys.stderr, flush=True)
 
 
+CHILD_IDLE_EXIT_S = 2 * 86400  # a spawned role ends with its parent; never for waiting on a slow peer
+
+
 class RoleProcesses:
     """Ego and RSU processes spawned by ``react-cosim run`` (subprocesses: never fork a Zenoh session).
 
@@ -108,7 +111,9 @@ class RoleProcesses:
         read_fd, write_fd = os.pipe()
         cmd = [sys.executable, "-m", "react_cosim.cli", "vehicle" if role == "ego" else "rsu", "--connect",
                self.endpoint, "--ego" if role == "ego" else "--rsu", name,
-               "--secret-fd", str(read_fd), "--parent-pid", str(os.getpid())] + (["--allow-remote"] if self.allow_remote else [])
+               "--secret-fd", str(read_fd), "--parent-pid", str(os.getpid()), "--idle-exit-s", str(CHILD_IDLE_EXIT_S)]
+        if self.allow_remote:
+            cmd.append("--allow-remote")
         if self.tls is not None:
             cmd += ["--tls-ca", self.tls.ca, "--tls-cert", self.tls.cert, "--tls-key", self.tls.key]
         try:
@@ -127,7 +132,7 @@ class RoleProcesses:
         try:
             fields = open(f"/proc/{p.pid}/stat", encoding="ascii").read().rsplit(")", 1)[1].split()
         except OSError:
-            return "running"  # no /proc: a stopped child is then noticed by its missing heartbeats
+            return "running"  # no /proc: a stopped child then fails the step only at its budget
         return "stopped" if fields[0] in ("T", "t") else "running"
 
     def kill(self, pid: tuple[str, str]) -> None:
@@ -218,7 +223,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
     try:
         session, link, procs = _connect(scenario, creds, in_process, endpoint, spawn_egos, quiet, allow_remote, secrets_dir,
                                         tls)
-        kept = outdir.prepare(out_dir, mode, ident, keep_subdirs)
+        kept = outdir.prepare(out_dir, mode, ident, keep_subdirs, seeds=seeds, egos=len(scenario.egos))
         writer = ResultWriter(out_dir, kept)
         ctx = dict(planners=planners, incidents=incidents, gui=gui, record=record,
                    dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None)
@@ -303,9 +308,9 @@ def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultW
 
 
 def _after_failure(link: ZenohLink, procs, pid: tuple[str, str], frozen: bool) -> None:
-    """A participant failed an episode: a frozen child is killed (and respawned before the next
-    seed); every failed participant must say hello again."""
-    if frozen and procs is not None:
+    """A participant failed an episode: a spawned child is killed (frozen, or hung past its budget)
+    and respawned before the next seed; every failed participant must say hello again."""
+    if procs is not None:
         procs.kill(pid)
     link.forget(pid)
 

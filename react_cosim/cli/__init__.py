@@ -156,6 +156,8 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
         return _fail(f"--out {exc}")
     except SessionError as exc:
         return _fail(str(exc))
+    except OSError as exc:  # e.g. a --secrets-dir that cannot be written
+        return _fail(f"{exc.filename or ''}: {exc.strerror or exc}")
     finally:
         lock.release()
         _tidy_default_folder(args, out)
@@ -255,9 +257,15 @@ def _credentials(args: argparse.Namespace, role: str, name: str):
             return None, ("--secret-file: required; the sim writes one per participant into its --secrets-dir "
                           "(react-cosim sim ... --secrets-dir DIR)")
         if getattr(args, "trust_file", None):
-            trusted = json.loads(Path(args.trust_file).read_text(encoding="utf-8"))
+            try:
+                trusted = json.loads(Path(args.trust_file).read_text(encoding="utf-8")[:1 << 20])
+            except RecursionError:
+                trusted = None
             if not isinstance(trusted, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in trusted.items()):
                 raise ValueError(f"{args.trust_file}: expected a JSON object of RSU id -> public key (hex)")
+            if creds.trusted_keys and trusted != creds.trusted_keys:
+                raise ValueError(f"{args.trust_file}: its keys differ from those of this run in {args.secret_file} "
+                                 "(a trust file of another run?)")
             creds = dataclasses.replace(creds, trusted_keys=trusted)
     except (OSError, ValueError) as exc:
         return None, str(exc)
@@ -316,7 +324,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trust-file", default=None, metavar="FILE", help="trusted RSU public keys (trust.json of the sim)")
     p.add_argument("--secret-fd", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
+    p.add_argument("--idle-exit-s", type=float, default=1800.0,
+                   help="exit after this long without messages (default 1800; above the sim's step budget)")
     p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
     _add_tls_args(p)
     p = sub.add_parser("rsu", help="one roadside-unit process",
@@ -326,7 +335,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--secret-file", default=None, metavar="FILE", help="this RSU's credentials, written by the sim")
     p.add_argument("--secret-fd", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--idle-exit-s", type=float, default=600.0, help="exit after this long without messages (default 600)")
+    p.add_argument("--idle-exit-s", type=float, default=1800.0,
+                   help="exit after this long without messages (default 1800; above the sim's step budget)")
     p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
     _add_tls_args(p)
     p = sub.add_parser("validate", help="validate scenario files", description="Strictly validate scenario files.")

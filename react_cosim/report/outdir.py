@@ -59,7 +59,7 @@ class Lock:
         self.folder = Path(folder)
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            self._fd = os.open(self.folder / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+            self._fd = os.open(self.folder / ".lock", os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
         except OSError as exc:
             raise OutputError(f"{self.folder}: cannot use it as the output folder ({exc.strerror})") from None
         try:
@@ -103,7 +103,8 @@ class Kept:
     timing: list[dict] = field(default_factory=list)
 
 
-def prepare(folder: Path, mode: str, identity: dict, keep_subdirs: tuple[str, ...] = ()) -> Kept:
+def prepare(folder: Path, mode: str, identity: dict, keep_subdirs: tuple[str, ...] = (), seeds: range | None = None,
+            egos: int = 1) -> Kept:
     """Make ``folder`` ready for a run of configuration ``identity`` (``identity["config_hash"]``
     is compared on resume) and write its ``run.json``; return what is kept. Call it with the
     folder locked, once everything is validated and the session is up. ``overwrite`` removes the
@@ -116,7 +117,7 @@ def prepare(folder: Path, mode: str, identity: dict, keep_subdirs: tuple[str, ..
         check_mode(folder, mode)
     kept = Kept()
     if mode == "resume" and (folder / "run.json").exists():
-        kept = _resumable(folder, identity)
+        kept = _resumable(folder, identity, seeds, egos)
     elif mode == "resume" and holds_results(folder):
         raise OutputError(f"{folder}: holds results without a run.json (an older version's); cannot resume, "
                           "use --overwrite or another --out")
@@ -124,7 +125,7 @@ def prepare(folder: Path, mode: str, identity: dict, keep_subdirs: tuple[str, ..
         for f in RESULT_FILES:
             (folder / f).unlink(missing_ok=True)
         for sub in folder.glob("baseline_*"):
-            if sub.name not in keep_subdirs:
+            if sub.name not in keep_subdirs and (sub / "run.json").exists():  # only a baseline a run wrote
                 shutil.rmtree(sub, ignore_errors=True)
     shutil.rmtree(folder / ".tmp", ignore_errors=True)
     folder.mkdir(parents=True, exist_ok=True)
@@ -134,7 +135,7 @@ def prepare(folder: Path, mode: str, identity: dict, keep_subdirs: tuple[str, ..
     return kept
 
 
-def _resumable(folder: Path, identity: dict) -> Kept:
+def _resumable(folder: Path, identity: dict, seeds: range | None, egos: int) -> Kept:
     try:
         before = json.loads((folder / "run.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -143,13 +144,17 @@ def _resumable(folder: Path, identity: dict) -> Kept:
         raise OutputError(f"{folder}: --resume needs the same configuration (scenario after --set, planner options, "
                           f"model); this one differs (hash {str(identity.get('config_hash'))[:12]} != "
                           f"{str(before.get('config_hash'))[:12]}); use --overwrite or another --out")
-    episodes = _rows(folder / "episodes.csv")
-    by_seed: dict[int, list[dict]] = {}
-    for r in episodes:
-        by_seed.setdefault(int(r["seed"]), []).append(r)
-    seeds = {s for s, rows in by_seed.items() if rows and all(r["status"] == "ok" for r in rows)}
-    timing = [r for r in _rows(folder / "timing.csv") if int(r["seed"]) in seeds]
-    return Kept(seeds, [r for r in episodes if int(r["seed"]) in seeds], timing)
+    try:
+        episodes = _rows(folder / "episodes.csv")
+        by_seed: dict[int, list[dict]] = {}
+        for r in episodes:
+            by_seed.setdefault(int(r["seed"]), []).append(r)
+        done = {s for s, rows in by_seed.items()
+                if len(rows) == egos and all(r["status"] == "ok" for r in rows) and (seeds is None or s in seeds)}
+        timing = [r for r in _rows(folder / "timing.csv") if int(r["seed"]) in done]
+    except (TypeError, ValueError, KeyError, csv.Error):
+        raise OutputError(f"{folder}/episodes.csv: damaged; cannot resume this folder (use --overwrite)") from None
+    return Kept(done, [r for r in episodes if int(r["seed"]) in done], timing)
 
 
 def _rows(path: Path) -> list[dict]:

@@ -86,35 +86,30 @@ class ResultWriter:
     def __init__(self, out_dir: Path, kept=None):
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        self._ep = open(self.out_dir / "episodes.csv", "w", newline="", encoding="utf-8")
-        self._tm = open(self.out_dir / "timing.csv", "w", newline="", encoding="utf-8")
-        self.ep_writer = csv.DictWriter(self._ep, fieldnames=EPISODE_COLUMNS, lineterminator="\n")
-        self.tm_writer = csv.DictWriter(self._tm, fieldnames=TIMING_COLUMNS, lineterminator="\n")
-        self.ep_writer.writeheader()
-        self.tm_writer.writeheader()
         self.rows: list[dict] = []
         self.timing_rows: list[dict] = []
         self.wall_s = 0.0
         self.sim_s = 0.0
         if kept is not None:
             self._keep(kept)
+        # the kept rows are in place (written through a temporary file) before the files are opened to append
+        _write_csv(self.out_dir / "episodes.csv", EPISODE_COLUMNS, self.rows)
+        _write_csv(self.out_dir / "timing.csv", TIMING_COLUMNS, self.timing_rows)
+        self._ep = open(self.out_dir / "episodes.csv", "a", newline="", encoding="utf-8")
+        self._tm = open(self.out_dir / "timing.csv", "a", newline="", encoding="utf-8")
+        self.ep_writer = csv.DictWriter(self._ep, fieldnames=EPISODE_COLUMNS, lineterminator="\n")
+        self.tm_writer = csv.DictWriter(self._tm, fieldnames=TIMING_COLUMNS, lineterminator="\n")
         self.planner_wall_ms: list[float] = []  # every REACT query's wall time (ms), all episodes
         self.deadline_misses = 0  # queries whose wall time exceeded their sim-time latency
 
     def _keep(self, kept) -> None:
-        """Write a resumed folder's rows of complete seeds and count their times."""
-        for r in kept.episodes:
-            self.ep_writer.writerow({k: r.get(k, "") for k in EPISODE_COLUMNS})
-        for r in kept.timing:
-            self.tm_writer.writerow({k: r.get(k, "") for k in TIMING_COLUMNS})
+        """Take a resumed folder's rows of complete seeds and count their times."""
         self.rows.extend({k: r.get(k, "") for k in EPISODE_COLUMNS} for r in kept.episodes)
         self.timing_rows.extend({k: r.get(k, "") for k in TIMING_COLUMNS} for r in kept.timing)
         for seed in sorted({int(r["seed"]) for r in kept.timing}):
             first = next(r for r in kept.timing if int(r["seed"]) == seed)
             self.wall_s += float(first["wall_time_s"] or 0.0)
             self.sim_s += float(first["sim_time_s"] or 0.0)
-        self._ep.flush()
-        self._tm.flush()
 
     def add(self, result) -> list[dict]:
         """Write one episode's per-ego rows to episodes.csv and timing.csv, add its times to the totals; return the rows."""

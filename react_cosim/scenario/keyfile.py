@@ -16,11 +16,12 @@ MAX_KEY_FILE_BYTES = 16384
 def load_private_key_file(path: str | Path) -> Ed25519PrivateKey:
     """An Ed25519 private key from an unencrypted PEM file (raise ValueError saying what is wrong)."""
     try:
-        data = Path(path).read_bytes()[:MAX_KEY_FILE_BYTES + 1]
+        with open(path, "rb") as f:
+            data = f.read(MAX_KEY_FILE_BYTES + 1)
         if len(data) > MAX_KEY_FILE_BYTES:
             raise ValueError(f"larger than {MAX_KEY_FILE_BYTES} bytes")
         key = serialization.load_pem_private_key(data, password=None)
-    except (OSError, ValueError, TypeError) as exc:
+    except Exception as exc:  # noqa: BLE001 - OSError, ValueError, TypeError, UnsupportedAlgorithm: all one answer
         raise ValueError(f"cannot read an Ed25519 private key (unencrypted PEM) from {path}: "
                          f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
     if not isinstance(key, Ed25519PrivateKey):

@@ -120,7 +120,7 @@ def apply_overrides(data: Any, overrides: list[str]) -> list[str]:
         for j, part in enumerate(parts):
             last = j == len(parts) - 1
             if isinstance(node, list):
-                if not part.isdigit() or int(part) >= len(node):
+                if not (part.isascii() and part.isdigit()) or int(part) >= len(node):
                     problems.append(f"--set {item}: '{part}' is not an index of {'.'.join(parts[:j]) or 'the list'}")
                     break
                 if last:

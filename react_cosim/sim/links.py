@@ -48,7 +48,8 @@ class _Peer:
 
     def send(self, msg: dict) -> None:
         c = self.creds
-        signed = auth.sign(c.secret, c.run_id, c.role, c.pid, {**msg, "epoch": self.epoch, "seq": self.out_seq.next()})
+        signed = auth.sign(c.secret, c.run_id, c.role, c.pid, {**msg, "epoch": self.epoch, "seq": self.out_seq.next()},
+                           "down")
         self.down.put(messages.encode(signed))
 
     def _count(self, reason: str) -> None:
@@ -59,13 +60,13 @@ class _Peer:
         c = self.creds
         try:
             msg = messages.decode(raw)
-            auth.verify(c.secret, c.run_id, c.role, c.pid, msg)
+            auth.verify(c.secret, c.run_id, c.role, c.pid, msg, "up")
             self.in_seq.accept(msg.get("epoch"), msg.get("seq"))
-        except messages.MessageError:
-            self._count("malformed")
-            return None
         except auth.AuthError as exc:
             self._count("replayed" if "replay" in str(exc) else "unauthenticated")
+            return None
+        except Exception:  # malformed: never let an exception out of Zenoh's callback
+            self._count("malformed")
             return None
         if msg.get("role") not in (None, c.role) or msg.get("id") not in (None, c.pid) \
                 or msg.get(ID_FIELD[c.role], c.pid) != c.pid:
@@ -114,22 +115,26 @@ class ZenohLink:
         start = time.monotonic()
         deadline, told = start + budget_s, False
         peer = self.peers[pid]
+        last_check = start
         while True:
-            if not told and time.monotonic() - start > TELL_AFTER_S:
+            now = time.monotonic()
+            if not told and now - start > TELL_AFTER_S:
                 how = "it is alive (heartbeats)" if peer.heard else "it has not connected yet"
                 print(f"still waiting for {pid[0]} {pid[1]} ({waiting_for}); {how}", file=sys.stderr, flush=True)
                 told = True
+            if now - last_check >= POLL_S:  # also while other messages keep arriving
+                self._check_alive(pid, waiting_for)
+                if now > deadline:
+                    raise RoleFailure(pid, f"{pid[0]} {pid[1]} did not answer within {budget_s:.0f} s ({waiting_for})")
+                last_check = now
             msg = peer.up.get(POLL_S)
-            if msg is not None:
-                if match(msg):
-                    return msg
-                if msg["type"] != "hello":
-                    with self._lock:
-                        self.dropped["stale"] += 1
+            if msg is None:
                 continue
-            self._check_alive(pid, waiting_for)
-            if time.monotonic() > deadline:
-                raise RoleFailure(pid, f"{pid[0]} {pid[1]} did not answer within {budget_s:.0f} s ({waiting_for})")
+            if match(msg):
+                return msg
+            if msg["type"] != "hello":
+                with self._lock:
+                    self.dropped["stale"] += 1
 
     def wait_for_participants(self, timeout_s: float | None = None) -> None:
         """Block until every participant not yet seen has said hello (RoleFailure naming a missing one)."""

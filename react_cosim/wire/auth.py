@@ -16,6 +16,7 @@ import hashlib
 import hmac
 import json
 import os
+import re
 import secrets
 import stat
 import threading
@@ -91,22 +92,29 @@ def read_private(path: Path) -> str:
     return text
 
 
-def _canonical(run_id: str, role: str, pid: str, msg: dict) -> bytes:
+DIRECTIONS = ("down", "up")  # sim -> participant, participant -> sim
+_HEX64 = re.compile(r"[0-9a-f]{64}")
+
+
+def _canonical(run_id: str, role: str, pid: str, direction: str, msg: dict) -> bytes:
+    if direction not in DIRECTIONS:
+        raise ValueError(f"direction {direction}: expected down or up")
     body = {k: v for k, v in msg.items() if k != "mac"}
-    return "\n".join((run_id, role, pid, json.dumps(body, sort_keys=True, separators=(",", ":")))).encode("utf-8")
+    return "\n".join((run_id, role, pid, direction, json.dumps(body, sort_keys=True, separators=(",", ":")))).encode("utf-8")
 
 
-def sign(secret: bytes, run_id: str, role: str, pid: str, msg: dict) -> dict:
-    """``msg`` with its ``mac`` set (``seq`` must already be in it)."""
-    return {**msg, "mac": hmac.new(secret, _canonical(run_id, role, pid, msg), hashlib.sha256).hexdigest()}
+def sign(secret: bytes, run_id: str, role: str, pid: str, msg: dict, direction: str) -> dict:
+    """``msg`` with its ``mac`` set (``epoch`` and ``seq`` must already be in it); ``direction`` is
+    ``down`` (sim to participant) or ``up``, so a message cannot be reflected the other way."""
+    return {**msg, "mac": hmac.new(secret, _canonical(run_id, role, pid, direction, msg), hashlib.sha256).hexdigest()}
 
 
-def verify(secret: bytes, run_id: str, role: str, pid: str, msg: dict) -> None:
-    """Raise AuthError unless ``msg`` carries a valid MAC for this participant."""
+def verify(secret: bytes, run_id: str, role: str, pid: str, msg: dict, direction: str) -> None:
+    """Raise AuthError unless ``msg`` carries a valid MAC for this participant and direction."""
     mac = msg.get("mac")
-    if not isinstance(mac, str) or len(mac) != 64:
+    if not isinstance(mac, str) or not _HEX64.fullmatch(mac):
         raise AuthError("no MAC")
-    want = hmac.new(secret, _canonical(run_id, role, pid, msg), hashlib.sha256).hexdigest()
+    want = hmac.new(secret, _canonical(run_id, role, pid, direction, msg), hashlib.sha256).hexdigest()
     if not hmac.compare_digest(mac, want):
         raise AuthError("bad MAC")
 

@@ -1,6 +1,7 @@
-"""Zenoh endpoints the project accepts: ``tcp/HOST:PORT`` or ``tls/HOST:PORT``, on loopback
-(127.0.0.0/8, ::1, or a name such as ``localhost`` that resolves only to those) unless the user
-passes ``--allow-remote``. ``0.0.0.0`` (every interface) is remote. Pure (standard library).
+"""Zenoh endpoints the project accepts: ``tcp/HOST:PORT`` or ``tls/HOST:PORT`` on loopback
+(127.0.0.0/8, ::1, or a name such as ``localhost`` that resolves only to those); beyond loopback
+(``0.0.0.0``, every interface, included) only ``tls/`` endpoints, and only with ``--allow-remote``.
+Pure (standard library).
 """
 from __future__ import annotations
 
@@ -63,9 +64,13 @@ def addresses(host: str) -> list[ipaddress._BaseAddress]:
 
 def check(endpoint: str, allow_remote: bool = False) -> str:
     """Return ``endpoint`` when it is acceptable; ValueError saying why not."""
-    _, host, _ = parse(endpoint)
+    proto, host, _ = parse(endpoint)
     addrs = addresses(host)
-    if not allow_remote and not all(a.is_loopback for a in addrs):
-        raise ValueError(f"endpoint '{endpoint}' reaches beyond this machine ({', '.join(map(str, addrs))}); "
-                         "only loopback is allowed unless you pass --allow-remote (then use tls/ with certificates)")
+    if not all(a.is_loopback for a in addrs):
+        if not allow_remote:
+            raise ValueError(f"endpoint '{endpoint}' reaches beyond this machine ({', '.join(map(str, addrs))}); "
+                             "only loopback is allowed unless you pass --allow-remote (then use tls/ with certificates)")
+        if proto != "tls":
+            raise ValueError(f"endpoint '{endpoint}': beyond loopback only tls/ endpoints are allowed (mutual TLS "
+                             "with --tls-ca, --tls-cert and --tls-key)")
     return endpoint

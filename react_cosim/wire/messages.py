@@ -95,8 +95,8 @@ def _reject_constant(name: str) -> Any:
 def _check(msg: dict, mtype: Any) -> None:
     if msg.get("schema") != SCHEMA:
         raise MessageError(f"schema {msg.get('schema')!r} is not supported (expected {SCHEMA})")
-    if mtype not in _FIELDS:
-        raise MessageError(f"unknown message type {mtype!r}")
+    if not isinstance(mtype, str) or mtype not in _FIELDS:
+        raise MessageError(f"unknown message type {str(mtype)[:40]!r}")
     for name, types in _FIELDS[mtype].items():
         if name not in msg:
             raise MessageError(f"'{mtype}' message lacks field '{name}'")

@@ -43,7 +43,8 @@ class Channel:
         """Sign and publish one message."""
         c = self.creds
         with self._send_lock:
-            signed = auth.sign(c.secret, c.run_id, c.role, c.pid, {**msg, "epoch": self.epoch, "seq": self.out_seq.next()})
+            signed = auth.sign(c.secret, c.run_id, c.role, c.pid, {**msg, "epoch": self.epoch, "seq": self.out_seq.next()},
+                               "up")
             self.up.put(messages.encode(signed))
 
     def _accept(self, raw: bytes):
@@ -51,15 +52,19 @@ class Channel:
         c = self.creds
         try:
             msg = messages.decode(raw)
-            auth.verify(c.secret, c.run_id, c.role, c.pid, msg)
+            auth.verify(c.secret, c.run_id, c.role, c.pid, msg, "down")
             self.in_seq.accept(msg.get("epoch"), msg.get("seq"))
-        except messages.MessageError:
-            self.dropped["malformed"] += 1
-            return None
         except auth.AuthError as exc:
-            self.dropped["replayed" if "replay" in str(exc) else "unauthenticated"] += 1
+            self._count("replayed" if "replay" in str(exc) else "unauthenticated")
+            return None
+        except Exception:  # malformed: never let an exception out of Zenoh's callback
+            self._count("malformed")
             return None
         return msg
+
+    def _count(self, reason: str) -> None:
+        with self._send_lock:
+            self.dropped[reason] += 1
 
     def close(self, session) -> None:
         """Undeclare the subscriber and publisher, then close the session."""

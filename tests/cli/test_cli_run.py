@@ -80,3 +80,8 @@ def test_endpoints_beyond_loopback_or_malformed_are_refused(tmp_path, endpoint, 
 def test_a_participant_without_credentials_says_what_it_needs(tmp_path):
     p = _cli(tmp_path, "vehicle", "--connect", "tcp/127.0.0.1:7447", "--ego", "ego0")
     assert p.returncode == 2 and "--secret-file: required" in p.stderr
+
+
+def test_beyond_loopback_only_tls_even_with_allow_remote(tmp_path):
+    p = _cli(tmp_path, "run", NAME, "--seeds", "0:1", "--quiet", "--allow-remote", "--zenoh-endpoint", "tcp/0.0.0.0:47123")
+    assert p.returncode == 2 and "beyond loopback only tls/ endpoints are allowed" in p.stderr

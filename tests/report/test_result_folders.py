@@ -147,3 +147,37 @@ def test_ctrl_c_ends_with_one_line_and_kill_leaves_no_temporary_files(tmp_path):
         while time.monotonic() < deadline and subprocess.run(["pgrep", "-f", f"parent-pid {pid}"]).returncode == 0:
             time.sleep(0.2)
         assert subprocess.run(["pgrep", "-f", f"parent-pid {pid}"], capture_output=True).returncode == 1
+
+
+def _fake_run(folder, seeds_status, egos=1):
+    folder.mkdir(parents=True)
+    (folder / "run.json").write_text(json.dumps({"config_hash": "h"}))
+    with open(folder / "episodes.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["seed", "ego_id", "status"])
+        for seed, statuses in seeds_status.items():
+            for k, st in enumerate(statuses):
+                w.writerow([seed, f"ego{k}", st])
+    (folder / "timing.csv").write_text("seed,ego_id\n" + "".join(f"{s},ego0\n" for s in seeds_status))
+
+
+def test_resume_keeps_only_complete_seeds_of_the_range_asked_for(tmp_path):
+    _fake_run(tmp_path / "r", {0: ["ok", "ok"], 1: ["ok"], 2: ["ok", "failed"], 3: ["ok", "ok"]})
+    kept = outdir.prepare(tmp_path / "r", "resume", {"config_hash": "h"}, seeds=range(0, 3), egos=2)
+    assert kept.seeds == {0}  # 1 lacks an ego's row, 2 failed, 3 is outside the range
+
+
+def test_resume_of_a_damaged_file_is_a_clean_error(tmp_path):
+    _fake_run(tmp_path / "d", {0: ["ok"]})
+    (tmp_path / "d" / "episodes.csv").write_text("seed,ego_id,status\nnot-a-seed,ego0,ok\n")
+    with pytest.raises(outdir.OutputError, match="damaged"):
+        outdir.prepare(tmp_path / "d", "resume", {"config_hash": "h"})
+
+
+def test_overwrite_keeps_a_baseline_folder_that_no_run_wrote(tmp_path):
+    _fake_run(tmp_path / "o", {0: ["ok"]})
+    mine = tmp_path / "o" / "baseline_my_notes"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    outdir.prepare(tmp_path / "o", "overwrite", {"config_hash": "x"})
+    assert (mine / "notes.txt").read_text() == "mine" and not (tmp_path / "o" / "episodes.csv").exists()

@@ -127,3 +127,16 @@ def test_every_packaged_scenario_still_validates():
     p = _cli("validate", *sorted((ROOT / "scenarios").glob("*.yaml")))
     assert p.returncode == 0, p.stderr
     assert os.linesep.join(p.stdout.splitlines()).count("ok ") == 10
+
+
+def test_a_key_file_of_another_algorithm_and_odd_digits_in_set_are_clean_errors(tmp_path):
+    from cryptography.hazmat.primitives import serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+
+    pem = ec.generate_private_key(ec.SECP256R1()).private_bytes(serialization.Encoding.PEM,
+                                                              serialization.PrivateFormat.PKCS8,
+                                                              serialization.NoEncryption())
+    (tmp_path / "ec.pem").write_bytes(pem)
+    path = _mutated(tmp_path, lambda d: d["rsus"][0].update(key_file=str(tmp_path / "ec.pem")))
+    _refused(_cli("validate", path), "not an Ed25519 one")
+    _refused(_cli("run", BASE, "--set", "egos.²=3", "--quiet"), "is not an index of")

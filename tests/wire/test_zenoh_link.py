@@ -83,7 +83,7 @@ def test_forged_replayed_and_flooded_replies_are_dropped_and_counted(link):
     forger = zsession.Outbox(session, up)
     fake = messages.make("rsu_out", rsu_id="r0", seed=1, step=2, alerts=["forged"])
     forger.put(messages.encode({**fake, "epoch": 1, "seq": 10**9, "mac": "0" * 64}))            # no secret
-    wrong = auth.sign(bytes(32), "t", "rsu", "r0", {**fake, "epoch": 1, "seq": 10**9})
+    wrong = auth.sign(bytes(32), "t", "rsu", "r0", {**fake, "epoch": 1, "seq": 10**9}, "up")
     forger.put(messages.encode(wrong))                                                        # another secret
     for raw in replays:
         forger.put(raw)                                                                       # replays
@@ -117,3 +117,26 @@ def test_a_silent_participant_fails_by_liveness_not_by_its_slowness(link):
     lk.begin(2)
     with pytest.raises(RoleFailure, match="did not answer within 1 s"):
         lk.exchange({PID: _obs(3, 0)}, 3, 0, timeout_s=1.0)  # the participant drops an observation of another seed
+
+
+def test_reflected_and_garbled_messages_neither_cut_off_nor_crash_the_participant(link):
+    """A participant's own messages copied onto its down key (the MAC covers the direction), a MAC
+    that is not hex and a type that is not a string are dropped; the lockstep goes on."""
+    lk, session, _ = link
+    lk.wait_for_participants()
+    lk.start_episode(PID, _rsu_episode(5))
+    lk.begin(5)
+    captured = []
+    spy = zsession.Inbox(session, keys.up("t", *PID), accept=lambda raw: captured.append(raw) or None)
+    deadline = time.monotonic() + 10.0
+    while len(captured) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    spy.close()
+    down = zsession.Outbox(session, keys.down("t", *PID))
+    for raw in list(captured):
+        down.put(raw)                                                    # reflected back to the participant
+    down.put(messages.encode({**_obs(5, 0), "epoch": 1, "seq": 1, "mac": "é" * 64}))
+    down.put(b'{"schema": 2, "type": [1], "mac": "' + b"0" * 64 + b'"}')
+    down.close()
+    for step in range(3):
+        assert lk.exchange({PID: _obs(5, step)}, 5, step)[PID]["alerts"] == [f"step {step}"]

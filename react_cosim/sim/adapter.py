@@ -77,6 +77,10 @@ class SumoSim:
             libsumo.start(["sumo", *options])
         self._veh = self._api.vehicle
         self._dims: dict[str, tuple[float, float]] = dict(dims or {})
+        c = self._api.constants
+        self._pos, self._angle, self._speed = c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED
+        self._snapshot_vars = (self._pos, self._angle, self._speed)
+        self._subscribed: set[str] = set()
         self._closed = False
 
     # ------------------------------------------------------------------ world queries
@@ -90,20 +94,30 @@ class SumoSim:
         return list(self._veh.getIDList())
 
     def snapshot(self) -> Snapshot:
-        """Every vehicle's box and speed now (SUMO's front-bumper position turned into the centre)."""
+        """Every vehicle's box and speed now (SUMO's front-bumper position turned into the centre).
+
+        Read from TraCI variable subscriptions (position, angle, speed; one result set per step)
+        in ``getIDList`` order; a vehicle seen for the first time is subscribed then."""
         veh = self._veh
         ids = list(veh.getIDList())
+        results = veh.getAllSubscriptionResults()
         boxes = np.empty((len(ids), 5))
         speeds = np.empty(len(ids))
         for i, vid in enumerate(ids):
+            r = results.get(vid)
+            if not r:  # first seen, or removed during this step: the getters (and a subscription, once)
+                r = {self._pos: veh.getPosition(vid), self._angle: veh.getAngle(vid), self._speed: veh.getSpeed(vid)}
+                if vid not in self._subscribed:
+                    self._subscribed.add(vid)
+                    veh.subscribe(vid, self._snapshot_vars)
             if vid not in self._dims:
                 self._dims[vid] = (veh.getLength(vid), veh.getWidth(vid))
             length, width = self._dims[vid]
-            x, y = veh.getPosition(vid)
-            yaw = geometry.sumo_angle_to_yaw(veh.getAngle(vid))
+            x, y = r[self._pos]
+            yaw = geometry.sumo_angle_to_yaw(r[self._angle])
             cx, cy = geometry.front_to_center(x, y, yaw, length)
             boxes[i] = (cx, cy, yaw, length, width)
-            speeds[i] = veh.getSpeed(vid)
+            speeds[i] = r[self._speed]
         return Snapshot(ids, boxes, speeds)
 
     def collisions(self) -> list[tuple[str, str]]:
@@ -223,7 +237,9 @@ class SumoSim:
                       departPos=f"{max(0.0, pos_m):.2f}", departSpeed=f"{speed_mps:.2f}")
 
     def remove(self, vid: str) -> None:
-        """Take a vehicle off the road."""
+        """Take a vehicle off the road (its snapshot subscription first: SUMO would look it up after the removal)."""
+        if vid in self._subscribed:
+            self._veh.unsubscribe(vid)
         self._veh.remove(vid)
 
     def set_speed(self, vid: str, speed_mps: float) -> None:

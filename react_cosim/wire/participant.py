@@ -35,9 +35,10 @@ class Channel:
         self.epoch = time.time_ns()  # a later process of the same participant has a larger epoch
         self.out_seq, self.in_seq = auth.Sequence(), auth.Sequence()
         self.dropped: Counter = Counter()
+        self._send_lock = threading.Lock()
+        self._count_lock = threading.Lock()
         self.up = zsession.Outbox(session, keys.up(creds.run_id, creds.role, creds.pid))
         self.inbox = zsession.Inbox(session, keys.down(creds.run_id, creds.role, creds.pid), accept=self._accept)
-        self._send_lock = threading.Lock()
 
     def send(self, msg: dict) -> None:
         """Sign and publish one message."""
@@ -63,7 +64,7 @@ class Channel:
         return msg
 
     def _count(self, reason: str) -> None:
-        with self._send_lock:
+        with self._count_lock:  # not the send lock: a blocked send must never hold up Zenoh's receiving thread
             self.dropped[reason] += 1
 
     def close(self, session) -> None:

@@ -94,6 +94,19 @@ def _table(summary: dict, out: Path) -> None:
     print(f"{'results':<{width}}  {out}/episodes.csv, {out}/summary.json")
 
 
+def _add_participant_args(p: argparse.ArgumentParser, id_flag: str, id_help: str, whose: str) -> None:
+    """The options shared by ``vehicle`` and ``rsu``."""
+    p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument(id_flag, required=True, help=id_help)
+    p.add_argument("--secret-file", default=None, metavar="FILE", help=f"{whose} credentials, written by the sim")
+    p.add_argument("--secret-fd", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--idle-exit-s", type=float, default=1800.0,
+                   help="exit after this long without messages (default 1800; above the sim's step budget)")
+    p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
+    _add_tls_args(p)
+
+
 def _add_tls_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("TLS (tls/ endpoints; mutual authentication)")
     g.add_argument("--tls-ca", default=None, metavar="PEM", help="the CA certificate that signed every participant's")
@@ -318,27 +331,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "trusted RSU keys (trust.json) for 'react-cosim vehicle|rsu --secret-file' (default: "
                         "./react_cosim_secrets)")
     p = sub.add_parser("vehicle", help="one ego process", description="Connect to a sim and plan for one ego.")
-    p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
-    p.add_argument("--ego", required=True, help="ego id as in the scenario (e.g. ego0)")
-    p.add_argument("--secret-file", default=None, metavar="FILE", help="this ego's credentials, written by the sim")
+    _add_participant_args(p, "--ego", "ego id as in the scenario (e.g. ego0)", "this ego's")
     p.add_argument("--trust-file", default=None, metavar="FILE", help="trusted RSU public keys (trust.json of the sim)")
-    p.add_argument("--secret-fd", type=int, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--idle-exit-s", type=float, default=1800.0,
-                   help="exit after this long without messages (default 1800; above the sim's step budget)")
-    p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
-    _add_tls_args(p)
     p = sub.add_parser("rsu", help="one roadside-unit process",
                        description="Connect to a sim, detect incidents in the RSU's sensing area, send signed alerts.")
-    p.add_argument("--connect", required=True, help="sim endpoint, e.g. tcp/127.0.0.1:7447")
-    p.add_argument("--rsu", required=True, help="RSU id as in the scenario (e.g. rsu0)")
-    p.add_argument("--secret-file", default=None, metavar="FILE", help="this RSU's credentials, written by the sim")
-    p.add_argument("--secret-fd", type=int, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
-    p.add_argument("--idle-exit-s", type=float, default=1800.0,
-                   help="exit after this long without messages (default 1800; above the sim's step budget)")
-    p.add_argument("--allow-remote", action="store_true", help="accept a --connect endpoint beyond loopback")
-    _add_tls_args(p)
+    _add_participant_args(p, "--rsu", "RSU id as in the scenario (e.g. rsu0)", "this RSU's")
     p = sub.add_parser("validate", help="validate scenario files", description="Strictly validate scenario files.")
     p.add_argument("scenarios", nargs="+", help="scenario YAML files")
     sub.add_parser("list", help="list packaged scenarios")

@@ -47,10 +47,7 @@ class _Peer:
         self.up = zsession.Inbox(session, keys.up(creds.run_id, *self.pid), accept=self._accept)
 
     def send(self, msg: dict) -> None:
-        c = self.creds
-        signed = auth.sign(c.secret, c.run_id, c.role, c.pid, {**msg, "epoch": self.epoch, "seq": self.out_seq.next()},
-                           "down")
-        self.down.put(messages.encode(signed))
+        self.down.put(messages.encode(auth.seal(self.creds, msg, self.epoch, self.out_seq.next(), "down")))
 
     def _count(self, reason: str) -> None:
         with self._lock:
@@ -60,13 +57,9 @@ class _Peer:
         c = self.creds
         try:
             msg = messages.decode(raw)
-            auth.verify(c.secret, c.run_id, c.role, c.pid, msg, "up")
-            self.in_seq.accept(msg.get("epoch"), msg.get("seq"))
-        except auth.AuthError as exc:
-            self._count("replayed" if "replay" in str(exc) else "unauthenticated")
-            return None
-        except Exception:  # malformed: never let an exception out of Zenoh's callback
-            self._count("malformed")
+            auth.open_envelope(c, msg, "up", self.in_seq)
+        except Exception as exc:  # never let an exception out of Zenoh's callback
+            self._count(auth.drop_reason(exc))
             return None
         if msg.get("role") not in (None, c.role) or msg.get("id") not in (None, c.pid) \
                 or msg.get(ID_FIELD[c.role], c.pid) != c.pid:

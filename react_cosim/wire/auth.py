@@ -119,6 +119,24 @@ def verify(secret: bytes, run_id: str, role: str, pid: str, msg: dict, direction
         raise AuthError("bad MAC")
 
 
+def seal(creds: "Credentials", msg: dict, epoch: int, seq: int, direction: str) -> dict:
+    """``msg`` stamped with the sender's ``epoch`` and ``seq`` and signed for ``direction``."""
+    return sign(creds.secret, creds.run_id, creds.role, creds.pid, {**msg, "epoch": epoch, "seq": seq}, direction)
+
+
+def open_envelope(creds: "Credentials", msg: dict, direction: str, guard: "Sequence") -> None:
+    """Check a decoded message's MAC for ``direction`` and that it is new (``guard``); AuthError otherwise."""
+    verify(creds.secret, creds.run_id, creds.role, creds.pid, msg, direction)
+    guard.accept(msg.get("epoch"), msg.get("seq"))
+
+
+def drop_reason(exc: Exception) -> str:
+    """How a dropped message is counted: ``replayed``, ``unauthenticated`` or ``malformed``."""
+    if isinstance(exc, AuthError):
+        return "replayed" if "replay" in str(exc) else "unauthenticated"
+    return "malformed"
+
+
 class Sequence:
     """Outgoing counter and incoming replay guard of one direction of one link (thread-safe).
 

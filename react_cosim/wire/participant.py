@@ -44,22 +44,15 @@ class Channel:
         """Sign and publish one message."""
         c = self.creds
         with self._send_lock:
-            signed = auth.sign(c.secret, c.run_id, c.role, c.pid, {**msg, "epoch": self.epoch, "seq": self.out_seq.next()},
-                               "up")
-            self.up.put(messages.encode(signed))
+            self.up.put(messages.encode(auth.seal(c, msg, self.epoch, self.out_seq.next(), "up")))
 
     def _accept(self, raw: bytes):
         """The decoded message when it is authentic and new; None (counted) otherwise."""
-        c = self.creds
         try:
             msg = messages.decode(raw)
-            auth.verify(c.secret, c.run_id, c.role, c.pid, msg, "down")
-            self.in_seq.accept(msg.get("epoch"), msg.get("seq"))
-        except auth.AuthError as exc:
-            self._count("replayed" if "replay" in str(exc) else "unauthenticated")
-            return None
-        except Exception:  # malformed: never let an exception out of Zenoh's callback
-            self._count("malformed")
+            auth.open_envelope(self.creds, msg, "down", self.in_seq)
+        except Exception as exc:  # never let an exception out of Zenoh's callback
+            self._count(auth.drop_reason(exc))
             return None
         return msg
 

@@ -81,8 +81,9 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
     p.add_argument("--run-id", default="react", help="Zenoh key prefix react/<run-id>/ (default: react)")
     p.add_argument("--quiet", action="store_true", help="no progress lines or table")
     p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-                   help="override a scenario field before validation, e.g. --set rsus.0.comm_range_m=50 "
-                        "or --set channel.loss_p=0.3 (repeatable)")
+                   help="override a scenario field before validation (repeatable, in order): "
+                        "--set rsus.0.comm_range_m=50 replaces a value; --set 'rsus+={id: rsu1, at: {edge: E, "
+                        "pos_m: 100}}' appends a list item; --set rsus-=0 removes item 0")
     p.add_argument("--allow-remote", action="store_true",
                    help="accept endpoints beyond loopback (then use tls/ endpoints with certificates; see README)")
     _add_tls_args(p)

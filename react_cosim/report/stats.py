@@ -12,6 +12,10 @@ collision-rate reduction ``CRR = 1 - RR`` (paper ``eq:crr``).
   likelihood estimate of the discordant cell in closed form. Unlike a bootstrap it stays honest at
   the edges: a planner that never collides gets a finite upper end of RR (a CRR below 1), and a
   table with too few baseline collisions gets an unbounded end instead of a point.
+* ``rr_score_stratified``: the same score test for a ratio common to independent strata (the
+  scenarios pooled into a family): numerators and variances summed over strata, each stratum
+  with its own constrained estimate, so that scenarios with different baseline rates are not
+  treated as one sample. Its root is the ratio of sums; one stratum gives Tang-Tang-Chan.
 * ``mcnemar_exact``: the exact (binomial) McNemar test on the discordant pairs.
 * ``wilson``: the Wilson score interval of one proportion.
 """
@@ -64,43 +68,67 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float] | None:
     return (0.0 if k == 0 else max(0.0, centre - half)), (1.0 if k == n else min(1.0, centre + half))
 
 
-def rr_score(t: PairedCounts, theta: float) -> float:
-    """Tang-Tang-Chan score statistic of ``H0: p_planner = theta * p_baseline`` (theta > 0).
-    Positive when the planner's observed rate exceeds theta times the baseline's."""
+def _score_parts(t: PairedCounts, theta: float) -> tuple[float, float]:
+    """The Tang-Tang-Chan score of ``H0: p_planner = theta * p_baseline`` for one table, in counts:
+    its numerator ``(a + b) - theta (a + c)`` and that numerator's variance under H0, with the
+    constrained maximum likelihood estimate of P(baseline only) in closed form."""
     a, b, c, n = t.both, t.planner_only, t.baseline_only, t.n
     s = (a + b) - (a + c) * theta
-    if s == 0:
-        return 0.0
+    if n == 0 or a + b + c == 0:
+        return 0.0, 0.0
     big_a = n * (1.0 + theta)
     big_b = (a + c) * theta * theta - (a + b + 2 * c)
     big_c = c * (1.0 - theta) * (a + b + c) / n
     disc = max(0.0, big_b * big_b - 4.0 * big_a * big_c)
     q21 = max(0.0, (-big_b + math.sqrt(disc)) / (2.0 * big_a))  # constrained MLE of P(baseline only)
-    var = n * (1.0 + theta) * q21 + (a + b + c) * (theta - 1.0)
+    return s, max(0.0, n * (1.0 + theta) * q21 + (a + b + c) * (theta - 1.0))
+
+
+def rr_score_stratified(tables: list[PairedCounts], theta: float) -> float:
+    """The score statistic of a common ratio ``theta`` over independent strata (scenarios): the
+    sum of the strata's numerators over the square root of the sum of their variances, each
+    stratum with its own nuisance estimate. One stratum gives Tang-Tang-Chan's statistic.
+    Positive when the planner's observed collisions exceed theta times the baseline's."""
+    s = var = 0.0
+    for t in tables:
+        si, vi = _score_parts(t, theta)
+        s += si
+        var += vi
+    if s == 0:
+        return 0.0
     if var <= 0:
         return math.copysign(math.inf, s)
     return s / math.sqrt(var)
 
 
-def _root(t: PairedCounts, target: float, lo: float, hi: float) -> float:
-    """theta in [lo, hi] with rr_score = target, by bisection on log(theta) (the score falls with theta)."""
+def rr_score(t: PairedCounts, theta: float) -> float:
+    """Tang-Tang-Chan score statistic of ``H0: p_planner = theta * p_baseline`` (theta > 0).
+    Positive when the planner's observed rate exceeds theta times the baseline's."""
+    return rr_score_stratified([t], theta)
+
+
+def _root(tables: list[PairedCounts], target: float, lo: float, hi: float) -> float:
+    """theta in [lo, hi] with the score = target, by bisection on log(theta) (the score falls with theta)."""
     llo, lhi = math.log(lo), math.log(hi)
     for _ in range(200):
         mid = 0.5 * (llo + lhi)
-        if rr_score(t, math.exp(mid)) > target:
+        if rr_score_stratified(tables, math.exp(mid)) > target:
             llo = mid
         else:
             lhi = mid
     return math.exp(0.5 * (llo + lhi))
 
 
-def rr_score_interval(t: PairedCounts, z: float = Z95) -> tuple[float, float] | None:
-    """The score interval of RR = p_planner / p_baseline; an end that the data do not bound is
-    0 or ``inf``. None without pairs or when no episode collided at all."""
-    if t.n == 0 or t.both + t.planner_only + t.baseline_only == 0:
+def rr_score_interval(t: PairedCounts | list[PairedCounts], z: float = Z95) -> tuple[float, float] | None:
+    """The score interval of RR = p_planner / p_baseline, for one table or for a common ratio over
+    strata (a list of tables); an end that the data do not bound is 0 or ``inf``. None without
+    pairs or when no episode collided at all."""
+    tables = [t] if isinstance(t, PairedCounts) else list(t)
+    total = sum(tables, PairedCounts(0, 0, 0, 0))
+    if total.n == 0 or total.both + total.planner_only + total.baseline_only == 0:
         return None
-    lo = 0.0 if rr_score(t, THETA_LO) <= z else _root(t, z, THETA_LO, THETA_HI)
-    hi = math.inf if rr_score(t, THETA_HI) >= -z else _root(t, -z, THETA_LO, THETA_HI)
+    lo = 0.0 if rr_score_stratified(tables, THETA_LO) <= z else _root(tables, z, THETA_LO, THETA_HI)
+    hi = math.inf if rr_score_stratified(tables, THETA_HI) >= -z else _root(tables, -z, THETA_LO, THETA_HI)
     return lo, hi
 
 
@@ -121,10 +149,16 @@ def mcnemar_exact(t: PairedCounts) -> float:
     return min(1.0, 2.0 * tail)
 
 
-def crr_summary(t: PairedCounts, z: float = Z95) -> dict:
+def crr_summary(t: PairedCounts | list[PairedCounts], z: float = Z95) -> dict:
     """CRR with its 95% score interval (from RR's), the McNemar p-value (6 significant digits)
     and a note when the baseline collided too rarely for the interval to say much. An end the
-    data do not bound would be None (with a baseline collision, RR's upper end is always finite)."""
+    data do not bound would be None (with a baseline collision, RR's upper end is always finite).
+
+    Given a list of tables (strata, e.g. the scenarios of a family), CRR is the ratio of sums
+    ``1 - sum(planner collisions) / sum(baseline collisions)`` and the interval is the stratified
+    score interval of a common ratio; the McNemar test is on the summed discordant pairs."""
+    strata = [t] if isinstance(t, PairedCounts) else list(t)
+    t = sum(strata, PairedCounts(0, 0, 0, 0))
     base, plan = t.both + t.baseline_only, t.both + t.planner_only
     out: dict = {"pairs": t.n, "baseline_collisions": base, "planner_collisions": plan,
                  "discordant": [t.planner_only, t.baseline_only], "mcnemar_p": float(f"{mcnemar_exact(t):.6g}")}
@@ -132,7 +166,7 @@ def crr_summary(t: PairedCounts, z: float = Z95) -> dict:
         out.update(crr=None, crr_ci95=None, crr_note="no baseline collision: CRR is undefined")
         return out
     out["crr"] = round(1.0 - plan / base, 6)
-    rr = rr_score_interval(t, z)
+    rr = rr_score_interval(strata, z)
     lo = None if rr is None or math.isinf(rr[1]) else round(1.0 - rr[1], 6)
     hi = None if rr is None else round(1.0 - rr[0], 6)
     out["crr_ci95"] = [lo, hi]

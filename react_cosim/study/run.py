@@ -190,7 +190,7 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
     for r in rows:
         if r["role"] == "planner":
             groups.setdefault((r["scenario_file"], r["variant"], r["planner"]), []).append(r)
-    pooled: dict[tuple, stats.PairedCounts] = {}
+    pooled: dict[tuple, list[stats.PairedCounts]] = {}
     families = _families(study)
     for (sc, var, planner), rs in sorted(groups.items()):
         ok = [r for r in rs if r["status"] == "ok"]
@@ -206,14 +206,16 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
             item.update({f"paired_{k}" if k == "pairs" else k: v for k, v in stats.crr_summary(counts).items()})
             for group in (families.get(sc, "other"), "all"):
                 key = (group, var, planner)
-                pooled[key] = pooled[key] + counts if key in pooled else counts
+                pooled.setdefault(key, []).append(counts)  # one stratum per scenario
         out.append(item)
     pooled_out = [{"family": g, "variant": v, "planner": p, "baseline": study.baseline, **stats.crr_summary(c)}
                   for (g, v, p), c in sorted(pooled.items())]
     return {"study": study.name, "seeds": f"{study.seeds.start}:{study.seeds.stop}", "baseline": study.baseline,
             "results": out, "pooled": pooled_out,
-            "pooled_method": "CRR over the pooled pairs of the family's (or all) scenarios: a ratio of sums; its "
-                             "score interval treats the pooled pairs as one sample (equal seeds per scenario)"}
+            "pooled_method": "CRR over the paired seeds of the family's (or all) scenarios: 1 - a ratio of sums of "
+                             "collisions; its interval is the score interval of a ratio common to the scenarios, "
+                             "stratified by scenario (Tang-Tang-Chan numerators and variances summed over "
+                             "scenarios); McNemar's exact test on the summed discordant pairs"}
 
 
 def _families(study: spec.Study) -> dict[str, str]:

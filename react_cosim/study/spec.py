@@ -164,7 +164,7 @@ def _variants(path: Path, grid, explicit) -> list[Variant]:
         if not isinstance(explicit, list) or not all(isinstance(v, dict) and v for v in explicit):
             raise _fail(path, "variants", "expected a list of non-empty mappings of override paths to values")
         for v in explicit:
-            combo = tuple(sorted(v.items()))
+            combo = tuple(v.items())  # in the file's order: list appends and removals depend on it
             out.append(Variant(",".join(f"{k}={json.dumps(x)}" for k, x in combo), combo))
     if len(out) > MAX_VARIANTS:
         raise _fail(path, "grid", f"{len(out)} variants; at most {MAX_VARIANTS}")

@@ -16,12 +16,53 @@ def test_score_statistic_at_ratio_one_is_mcnemars():
 
 
 def test_interval_ends_are_where_the_score_test_stops_rejecting():
-    t = PairedCounts(1, 1, 7, 12)  # the airway-reactivity pairs of Fagerland, Lydersen and Laake (2014)
+    # The airway hyper-responsiveness pairs of Fagerland, Lydersen and Laake (2014, Statistics in
+    # Medicine 33:2850, Table II); their Table VI gives Tang's asymptotic score interval for the ratio
+    # of the paired proportions as (0.065, 0.907) (as cited in the validation of the ratesci SAS macros).
+    t = PairedCounts(1, 1, 7, 12)
     lo, hi = stats.rr_score_interval(t)
     assert lo < 2 / 8 < hi                      # contains RR = (1 + 1) / (1 + 7)
     assert stats.rr_score(t, lo) == pytest.approx(stats.Z95, abs=1e-6)
     assert stats.rr_score(t, hi) == pytest.approx(-stats.Z95, abs=1e-6)
-    assert (round(lo, 4), round(hi, 4)) == (0.0653, 0.9069)
+    assert (round(lo, 3), round(hi, 3)) == (0.065, 0.907)   # the published figure
+    assert (round(lo, 4), round(hi, 4)) == (0.0653, 0.9069)  # and ours to four places
+
+
+def test_stratified_score_with_one_stratum_is_tang_tang_chan():
+    t = PairedCounts(1, 1, 7, 12)
+    for theta in (0.1, 0.25, 0.9, 1.0, 3.0):
+        assert stats.rr_score_stratified([t], theta) == stats.rr_score(t, theta)
+    assert stats.rr_score_interval([t]) == stats.rr_score_interval(t)
+
+
+def test_identical_strata_give_the_interval_of_the_summed_table():
+    """k copies of one table: numerators and variances scale by k, as for the table of k-fold counts."""
+    t = PairedCounts(2, 1, 9, 8)
+    strat = stats.rr_score_interval([t, t, t])
+    summed = stats.rr_score_interval(PairedCounts(6, 3, 27, 24))
+    assert strat == pytest.approx(summed, rel=1e-9)
+
+
+def test_stratified_interval_centres_on_the_ratio_of_sums_and_differs_from_pooling():
+    """Two scenarios with very different baseline rates: the score is zero at the ratio of sums,
+    the stratified statistic at theta = 1 is McNemar's on the summed discordant pairs, and the
+    interval differs from the one that treats the pooled pairs as one sample."""
+    hard, easy = PairedCounts(1, 0, 18, 1), PairedCounts(0, 1, 1, 18)
+    ratio = (1 + 0 + 0 + 1) / (1 + 18 + 0 + 1)
+    assert stats.rr_score_stratified([hard, easy], ratio) == pytest.approx(0.0, abs=1e-12)
+    assert stats.rr_score_stratified([hard, easy], 1.0) == pytest.approx((1 - 19) / math.sqrt(20), rel=1e-12)
+    lo, hi = stats.rr_score_interval([hard, easy])
+    assert lo < ratio < hi
+    assert stats.rr_score_stratified([hard, easy], lo) == pytest.approx(stats.Z95, abs=1e-6)
+    assert (lo, hi) != pytest.approx(stats.rr_score_interval(hard + easy), rel=1e-3)
+
+
+def test_crr_summary_of_strata_reports_sums():
+    hard, easy = PairedCounts(1, 0, 18, 1), PairedCounts(0, 1, 1, 18)
+    s = stats.crr_summary([hard, easy])
+    assert s["pairs"] == 40 and s["baseline_collisions"] == 20 and s["planner_collisions"] == 2
+    assert s["crr"] == pytest.approx(0.9) and s["discordant"] == [1, 19]
+    assert s["crr_ci95"][0] < 0.9 < s["crr_ci95"][1] <= 1.0
 
 
 def test_never_colliding_planner_is_not_a_point_interval():

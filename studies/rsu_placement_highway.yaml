@@ -10,4 +10,4 @@ planners: [rule]
 baseline: nominal
 grid:
   rsus.0.at.pos_m: [150, 300, 450, 600, 900]
-  rsus.0.comm_range_m: [150, 600]
+  rsus.0.comm_range_m: [50, 150, 600]

@@ -119,6 +119,14 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 1 if summary["not_run"] or any(r["failed"] for r in summary["results"]) else 0
 
 
+def _variant_cell(name: str, width: int = 30) -> str:
+    """The variant's short label in a fixed-width cell (cut with an ellipsis when longer)."""
+    from react_cosim.study.spec import short_label  # noqa: PLC0415
+
+    label = short_label(name)
+    return f"{label if len(label) <= width else label[:width - 1] + '~':<{width}}"
+
+
 def _pooled(summary: dict) -> None:
     from react_cosim.report.stats import format_ci  # noqa: PLC0415
 
@@ -128,18 +136,18 @@ def _pooled(summary: dict) -> None:
     for r in summary["pooled"]:
         ci_txt = format_ci(r.get("crr_ci95"))
         crr = "" if r.get("crr") is None else f"{r['crr']:.2f}"
-        print(f"  {r['family']:<13} {r['variant'][:28]:<28} {r['planner']:<11} pairs {r['pairs']:>4}  CRR {crr:>6} "
+        print(f"  {r['family']:<13} {_variant_cell(r['variant'])} {r['planner']:<11} pairs {r['pairs']:>4}  CRR {crr:>6} "
               f"{ci_txt:<16} McNemar p {r['mcnemar_p']}" + (f"  ({r['crr_note']})" if r.get("crr_note") else ""))
 
 
 def _table(summary: dict) -> None:
     from react_cosim.report.stats import format_ci  # noqa: PLC0415
 
-    print(f"{'scenario':<48} {'variant':<28} {'planner':<11} {'n':>4} {'coll.':>6} {'CRR':>7}  95% interval     McNemar p")
+    print(f"{'scenario':<48} {'variant':<30} {'planner':<11} {'n':>4} {'coll.':>6} {'CRR':>7}  95% interval     McNemar p")
     for r in summary["results"]:
         ci_txt = format_ci(r.get("crr_ci95"))
         crr = r.get("crr")
-        print(f"{r['scenario'][:48]:<48} {r['variant'][:28]:<28} {r['planner']:<11} {r['episodes']:>4} "
+        print(f"{r['scenario'][:48]:<48} {_variant_cell(r['variant'])} {r['planner']:<11} {r['episodes']:>4} "
               f"{'' if r['collision_rate'] is None else format(r['collision_rate'], '.3f'):>6} "
               f"{'' if crr is None else f'{crr:.2f}':>7}  {ci_txt:<16} {r.get('mcnemar_p', '')}"
               + (f"  ({r['crr_note']})" if r.get("crr_note") else ""))

@@ -14,8 +14,10 @@ import io
 import json
 from pathlib import Path
 
+from react_cosim.report import placement
 from react_cosim.report.stats import format_ci
 from react_cosim.study.db import DB_FILE, ResultsDB
+from react_cosim.study.spec import short_label
 
 
 def _png(fig) -> bytes:
@@ -57,12 +59,12 @@ def _collision_plot(results: list[dict]) -> bytes:
     points = []
     for r in results:
         ci = r.get("collision_rate_ci95") or [r["collision_rate"], r["collision_rate"]]
-        points.append((f"{r['scenario'][:28]}\n{r['variant'][:28]} {r['planner']}", r["collision_rate"], ci[0], ci[1]))
+        points.append((f"{r['scenario'][:28]}\n{short_label(r['variant'])[:36]} {r['planner']}", r["collision_rate"], ci[0], ci[1]))
     return _interval_chart(points, (-0.02, 1.02), "collision rate (95% Wilson interval)", "o", "C0")
 
 
 def _crr_plot(pooled: list[dict]) -> bytes:
-    points = [(f"{r['family']} {r['variant'][:28]} {r['planner']}", r["crr"],
+    points = [(f"{r['family']} {short_label(r['variant'])[:36]} {r['planner']}", r["crr"],
                -1.0 if r["crr_ci95"][0] is None or r["crr_ci95"][0] < -1.0 else r["crr_ci95"][0], r["crr_ci95"][1])
               for r in pooled if r.get("crr") is not None]
     return _interval_chart(points, (-1.05, 1.05), "CRR against the baseline (95% score interval; clipped at -1)", "s", "C1",
@@ -125,6 +127,23 @@ def _axis_plots(results: list[dict], variants: dict[str, dict]) -> list[tuple[st
     return out
 
 
+def _placement_maps(cands: list, resolved: dict) -> tuple[list[tuple[str, bytes]], list[str]]:
+    """One placement map per scenario and planner (the scenario's network and buildings), and a
+    note for each map left out because its network file is not where the study ran it."""
+    out, notes = [], []
+    for key in sorted({(c.scenario, c.planner) for c in cands}):
+        group = [c for c in cands if (c.scenario, c.planner) == key]
+        sc = resolved[(group[0].scenario, group[0].variant)]
+        net, bld = Path(sc["network"]), sc.get("buildings")
+        if net.is_file():
+            out.append((f"RSU placement map, {key[0]} {key[1]}",
+                        placement.map_png(net, Path(bld) if bld else None, group, f"{key[0]}, {key[1]}",
+                                          placement.incident_points(net, sc.get("incidents", [])))))
+        else:
+            notes.append(f"No map for {key[0]} {key[1]}: its network {net} is not on this machine.")
+    return out, notes
+
+
 def _table_md(header: list[str], rows: list[list]) -> str:
     return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
                      + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows])
@@ -145,11 +164,14 @@ def write(folder: Path) -> tuple[Path, Path]:
     db = ResultsDB(folder, [])
     try:
         prov = db.provenance()
-        study = spec.load(prov["study_file"])
+        # the study as it ran (its file may have changed since, and --seeds etc. are not in it)
+        study = spec.from_record(prov["study_as_run"]) if "study_as_run" in prov else spec.load(prov["study_file"])
         summary = study_run.summarize(db, study)
         rows = db.rows()
         variants = {name: json.loads(o) for name, o in
                     db.con.execute("SELECT DISTINCT variant, overrides FROM variants").fetchall()}
+        resolved = {(sc, name): json.loads(r) for sc, name, r in
+                    db.con.execute("SELECT scenario_file, variant, resolved FROM variants").fetchall()}
     finally:
         db.close()
     res, pooled = summary["results"], summary["pooled"]
@@ -168,17 +190,28 @@ def write(folder: Path) -> tuple[Path, Path]:
     if lead:
         plots.append(("Alert lead times", lead))
     plots += _axis_plots(res, variants)
+    tables = [("Per scenario", t1_head, t1), ("Pooled", t2_head, t2)]
+    if placement.is_placement_study({k for o in variants.values() for k in o}):
+        cands = placement.candidates(res, resolved)
+        head, rows_ = placement.table(cands)
+        maps, notes = _placement_maps(cands, resolved)
+        tables.append(("RSU placement", head, rows_ + [[n] + [""] * (len(head) - 1) for n in notes]))
+        plots += maps
     files = folder / "report_files"
     files.mkdir(exist_ok=True)
     md = [f"# Study {study.name}", "", study.description.strip(), "",
           f"Seeds {summary['seeds']}, baseline {summary['baseline']}. Intervals: Wilson for rates; the Tang-Tang-Chan "
-          "score interval for CRR; exact McNemar test on the discordant pairs.", "",
-          "## Per scenario", "", _table_md(t1_head, t1), "", "## Pooled", "", summary["pooled_method"], "",
-          _table_md(t2_head, t2), ""]
+          "score interval for CRR; exact McNemar test on the discordant pairs.", ""]
     body = [f"<h1>Study {html.escape(study.name)}</h1><p>{html.escape(study.description.strip())}</p>",
-            f"<p>Seeds {summary['seeds']}, baseline {html.escape(str(summary['baseline']))}.</p>",
-            "<h2>Per scenario</h2>", _table_html(t1_head, t1), "<h2>Pooled</h2>",
-            f"<p>{html.escape(summary['pooled_method'])}</p>", _table_html(t2_head, t2)]
+            f"<p>Seeds {summary['seeds']}, baseline {html.escape(str(summary['baseline']))}.</p>"]
+    for title, head, trows in tables:
+        md += [f"## {title}", ""]
+        body.append(f"<h2>{html.escape(title)}</h2>")
+        if title == "Pooled":
+            md += [summary["pooled_method"], ""]
+            body.append(f"<p>{html.escape(summary['pooled_method'])}</p>")
+        md += [_table_md(head, trows), ""]
+        body.append(_table_html(head, trows))
     for k, (title, png) in enumerate(plots):
         name = f"plot{k}.png"
         (files / name).write_bytes(png)

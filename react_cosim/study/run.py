@@ -46,7 +46,8 @@ def open_folder(study: spec.Study, out: Path, resume: bool) -> ResultsDB:
         db.close()
         raise StudyRunError(f"{out}: --resume needs the same scenarios, planners, baseline and variants as the study "
                             "that made it (seeds may grow)")
-    db.set_provenance({"study": _fingerprint(study), "study_file": str(study.path), "version": react_cosim.__version__,
+    db.set_provenance({"study": _fingerprint(study), "study_file": str(study.path),
+                       "study_as_run": spec.to_record(study), "version": react_cosim.__version__,
                        "commit": provenance.git_commit() or "", "packages": json.dumps(_versions(), sort_keys=True)})
     return db
 
@@ -168,7 +169,7 @@ def _execute(db: ResultsDB, todo: list[spec.Task], jobs: int, quiet: bool, execu
                 for row in res["rows"]:
                     if row["status"] != "ok":
                         bar.write(f"failed: {t.scenario.stem} [{t.variant.name}] {t.planner} seed {t.seed}: {row['message']}")
-                bar.set_description(f"{t.variant.name[:40]} {t.planner}")
+                bar.set_description(f"{spec.short_label(t.variant.name)[:40]} {t.planner}")
                 bar.update(1)
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)

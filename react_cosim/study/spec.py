@@ -21,6 +21,7 @@ from __future__ import annotations
 import glob
 import itertools
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,6 +64,25 @@ class Study:
     variants: tuple[Variant, ...]
 
 
+def to_record(study: Study) -> str:
+    """The study as run (after command-line overrides), as JSON for the database's provenance."""
+    return json.dumps({"path": str(study.path), "name": study.name, "description": study.description,
+                       "scenarios": [str(p) for p in study.scenarios],
+                       "seeds": f"{study.seeds.start}:{study.seeds.stop}", "planners": list(study.planners),
+                       "baseline": study.baseline, "variants": [[v.name, [list(o) for o in v.overrides]]
+                                                                for v in study.variants]})
+
+
+def from_record(text: str) -> Study:
+    """The study recorded by ``to_record`` (a report reads the study as it ran, not its file today)."""
+    d = json.loads(text)
+    a, b = (int(x) for x in d["seeds"].split(":"))
+    return Study(path=Path(d["path"]), name=d["name"], description=d["description"],
+                 scenarios=tuple(Path(p) for p in d["scenarios"]), seeds=range(a, b), planners=tuple(d["planners"]),
+                 baseline=d["baseline"], variants=tuple(Variant(n, tuple((k, v) for k, v in o))
+                                                        for n, o in d["variants"]))
+
+
 @dataclass(frozen=True)
 class Task:
     """One episode to run: scenario file, variant, planner, seed; ``baseline`` for the baseline's."""
@@ -77,6 +97,15 @@ class Task:
     def key(self) -> tuple[str, str, str, int]:
         """What identifies the episode in the results (scenario file stem, variant, planner, seed)."""
         return (self.scenario.stem, self.variant.name, self.planner, self.seed)
+
+
+_PATH_IN_NAME = re.compile(r"(^|,)[A-Za-z0-9_.]*\.([A-Za-z0-9_]+[+-]?)=")
+
+
+def short_label(variant_name: str) -> str:
+    """A variant's name with each override path cut to its last part, for tables and plot labels:
+    ``rsus.0.at.pos_m=300,rsus.0.comm_range_m=150`` -> ``pos_m=300,comm_range_m=150``."""
+    return _PATH_IN_NAME.sub(r"\1\2=", variant_name)
 
 
 def _fail(path: Path, field: str, what: str) -> StudyError:

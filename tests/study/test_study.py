@@ -159,21 +159,30 @@ def test_every_packaged_study_validates_and_its_variants_apply_to_its_scenarios(
     assert len(spec.load("crr_all_scenarios").scenarios) == 10
 
 
-@pytest.mark.sumo
-def test_report_renders_tables_and_every_plot(tmp_path):
-    import base64
-    import re
-
-    st = spec.load(_study(tmp_path, STUDY.replace('"0:2"', '"0:1"') + "grid:\n  rsus.0.comm_range_m: [50, 600]\n"))
-    out = tmp_path / "out"
-    study_run.run(st, out, jobs=2, quiet=True)
+@pytest.fixture(scope="module")
+def reported(tmp_path_factory):
+    """A small placement study (two RSU positions x two ranges, one seed) run and reported."""
+    tmp = tmp_path_factory.mktemp("report")
+    text = STUDY.replace('"0:2"', '"0:1"') + "grid:\n  rsus.0.at.pos_m: [20, 60]\n  rsus.0.comm_range_m: [50, 600]\n"
+    out = tmp / "out"
+    study_run.run(spec.load(_study(tmp, text)), out, jobs=2, quiet=True)
     p = subprocess.run([sys.executable, "-m", "react_cosim.cli", "report", str(out)], capture_output=True, text=True,
                        timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert p.returncode == 0, p.stderr
+    return out
+
+
+@pytest.mark.sumo
+def test_report_renders_tables_and_every_plot(reported, tmp_path):
+    import base64
+    import re
+
+    out = reported
     page = (out / "report.html").read_text()
-    assert page.count("<table>") == 2 and "rsus.0.comm_range_m=600" in page
+    assert page.count("<table>") == 3 and "rsus.0.comm_range_m=600" in page  # per scenario, pooled, placement
+    assert "RSU placement map, " + SCENARIO + " rule" in page
     images = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
-    assert len(images) >= 3  # collision rates, pooled CRR, CRR against the range
+    assert len(images) >= 5  # collision rates, pooled CRR, CRR against each axis, heat map, placement map
     assert all(base64.b64decode(b)[:8] == b"\x89PNG\r\n\x1a\n" for b in images)
     assert "http" not in page.replace("http-equiv", "")  # self-contained: nothing to fetch
     md = (out / "report.md").read_text()
@@ -182,3 +191,32 @@ def test_report_renders_tables_and_every_plot(tmp_path):
     p = subprocess.run([sys.executable, "-m", "react_cosim.cli", "report", str(tmp_path)], capture_output=True,
                        text=True, timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert p.returncode == 2 and "no results.duckdb" in p.stderr
+
+
+@pytest.mark.sumo
+def test_placement_table_lists_each_position_and_range(reported):
+    md = (reported / "report.md").read_text()
+    section = md.split("## RSU placement\n", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith(f"| {SCENARIO} | rule |")]
+    assert len(rows) == 4  # 2 positions x 2 ranges
+    positions = {r.split(" | ")[2] for r in rows}
+    ranges = {r.split(" | ")[3] for r in rows}
+    assert len(positions) == 2 and ranges == {"50", "600"}
+
+
+@pytest.mark.sumo
+def test_report_renders_in_headless_chromium(reported):
+    """The report opened from a file:// URL in headless Chromium, with background networking off and
+    every host name resolving to nothing: every table has rows, every image decoded, no console error."""
+    from browser import open_page  # noqa: PLC0415  (tests/study/browser.py: skips without Chromium)
+
+    with open_page((reported / "report.html").resolve().as_uri()) as driver:
+        tables = driver.execute_script(
+            "return Array.from(document.querySelectorAll('table')).map(t => "
+            "[t.rows.length, t.getBoundingClientRect().height])")
+        images = driver.execute_script(
+            "return Array.from(document.images).map(i => [i.alt, i.complete, i.naturalWidth, i.naturalHeight])")
+        errors = [e for e in driver.get_log("browser") if e.get("level") == "SEVERE"]
+    assert len(tables) == 3 and all(n > 1 and h > 0 for n, h in tables), tables
+    assert len(images) >= 5 and all(ok and w > 0 and h > 0 for _, ok, w, h in images), images
+    assert errors == []

@@ -26,8 +26,19 @@ def add_parser(sub) -> None:
     p.add_argument("--planners", default=None, help="override the study's planners, comma-separated")
     p.add_argument("--seeds", default=None, help="override the study's seeds (A:B)")
     p.add_argument("--executor", default="local", choices=("local", "dask"),
-                   help="local: a process pool (default); dask: a Dask distributed local cluster on 127.0.0.1 "
-                        "(needs the 'cluster' extra; remote schedulers are not supported yet)")
+                   help="local: a process pool (default); dask: a Dask distributed local cluster of --jobs "
+                        "single-threaded workers on 127.0.0.1, or the workers of --scheduler (the 'cluster' extra)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT|tls://HOST:PORT",
+                   help="a running Dask scheduler ('dask scheduler', with 'dask worker ADDRESS --nthreads 1' on the "
+                        "hosts); implies --executor dask. Loopback by default; beyond loopback only tls:// with "
+                        "--allow-remote and certificates. Workers need the same react-cosim installed (packaged "
+                        "scenarios are found by name) or the scenario files at the same paths")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="accept a --scheduler beyond loopback (Dask carries pickles: tls:// with certificates only)")
+    g = p.add_argument_group("TLS for a tls:// scheduler (Dask Security; encryption required)")
+    g.add_argument("--tls-ca", default=None, metavar="PEM", help="the CA certificate that signed the cluster's")
+    g.add_argument("--tls-cert", default=None, metavar="PEM", help="this client's certificate")
+    g.add_argument("--tls-key", default=None, metavar="PEM", help="this client's private key")
     p.add_argument("--quiet", action="store_true", help="no progress bar or table")
 
 
@@ -87,6 +98,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def cluster_error() -> type:
+    """``ClusterError`` (imported when a study runs)."""
+    from react_cosim.study.cluster import ClusterError  # noqa: PLC0415
+
+    return ClusterError
+
+
 def cmd_study(args: argparse.Namespace) -> int:
     """Validate the study, run it, print its summary; exit 2 on bad input, 1 when episodes failed."""
     from react_cosim.report import outdir  # noqa: PLC0415
@@ -102,10 +120,29 @@ def cmd_study(args: argparse.Namespace) -> int:
     except spec.StudyError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    given = [args.tls_ca, args.tls_cert, args.tls_key]
+    if any(given) and not all(given):
+        print("error: --tls-ca, --tls-cert and --tls-key go together", file=sys.stderr)
+        return 2
+    scheduler = None
+    if args.scheduler:
+        from react_cosim.study import cluster  # noqa: PLC0415
+        from react_cosim.wire.endpoints import TlsFiles  # noqa: PLC0415
+
+        try:
+            scheduler = cluster.check_scheduler(args.scheduler, args.allow_remote,
+                                                TlsFiles(*given) if all(given) else None)
+        except cluster.ClusterError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    elif any(given) or args.allow_remote:
+        print("error: --allow-remote and --tls-* apply only with --scheduler", file=sys.stderr)
+        return 2
     out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), st.name)
     try:
-        summary = study_run.run(st, out, jobs=args.jobs, resume=args.resume, quiet=args.quiet, executor=args.executor)
-    except (study_run.StudyRunError, spec.StudyError) as exc:
+        summary = study_run.run(st, out, jobs=args.jobs, resume=args.resume, quiet=args.quiet,
+                                executor="dask" if scheduler else args.executor, scheduler=scheduler)
+    except (study_run.StudyRunError, spec.StudyError, cluster_error()) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,20 +1,18 @@
-"""Run a study (coordinating process): every task not yet committed, in a local process pool
-(``spawn``, one episode per task), each result committed to the DuckDB file as it arrives; then the
-paired summary per scenario, variant and planner."""
+"""Run a study (coordinating process): every task not yet committed, one episode per task on the
+executor of ``study.cluster`` (a spawned local process pool by default), each result committed to
+the DuckDB file as it arrives; then the paired summary per scenario, variant and planner."""
 from __future__ import annotations
 
 import functools
 import json
 import sys
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from multiprocessing import get_context
 from pathlib import Path
 
 import react_cosim
 from react_cosim.report import provenance, stats
-from react_cosim.study import spec
+from react_cosim.study import cluster, spec
 from react_cosim.study.db import DB_FILE, ResultsDB
-from react_cosim.study.worker import init_worker, run_task
+from react_cosim.study.worker import file_digest, run_task
 
 
 class StudyRunError(RuntimeError):
@@ -65,9 +63,10 @@ def _versions() -> dict[str, str]:
 
 
 def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, quiet: bool = False,
-        executor: str = "local") -> dict:
+        executor: str = "local", scheduler: cluster.Scheduler | None = None) -> dict:
     """Run the study's uncommitted tasks with ``jobs`` worker processes (``executor`` ``local``: a
-    process pool; ``dask``: a Dask distributed local cluster on 127.0.0.1); return the summary."""
+    process pool; ``dask``: a Dask distributed local cluster on 127.0.0.1), or on the workers of a
+    running Dask ``scheduler``; return the summary."""
     spec.check_variants(study)
     db = open_folder(study, out, resume)
     try:
@@ -77,9 +76,10 @@ def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, qu
         todo = _longest_first([t for t in every if t.key not in done])
         if not quiet:
             print(f"study {study.name}: {len(every)} episodes, {len(done)} committed before"
-                  f"{f', {dropped} unfinished rows removed' if dropped else ''}; running {len(todo)} with {jobs} job(s)",
+                  f"{f', {dropped} unfinished rows removed' if dropped else ''}; running {len(todo)} "
+                  f"{f'on the workers of {scheduler.address}' if scheduler else f'with {jobs} job(s)'}",
                   file=sys.stderr)
-        lost = _execute(db, todo, jobs, quiet, executor)
+        lost = _execute(db, todo, jobs, quiet, executor, scheduler)
         summary = summarize(db, study)
         summary["not_run"] = len(lost)
     finally:
@@ -106,53 +106,20 @@ def _scenario_facts(path: Path) -> tuple[float, str]:
     return sc.duration_s, sc.family
 
 
-def _pool(jobs: int, executor: str):
-    """A ``concurrent.futures``-style executor: a spawned process pool, or a Dask client of a local
-    cluster kept on loopback (its dashboard off), ``jobs`` single-threaded worker processes."""
-    if executor == "local":
-        return ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=get_context("spawn"), initializer=init_worker)
-    if executor != "dask":
-        raise StudyRunError(f"executor {executor!r}: expected local or dask")
-    try:
-        from distributed import Client, LocalCluster  # noqa: PLC0415
-    except ImportError:
-        raise StudyRunError("--executor dask needs the 'distributed' package (pip install 'react-cosim[cluster]')") from None
-    init_worker()  # the workers inherit the one-thread environment
-    cluster = LocalCluster(host="127.0.0.1", n_workers=max(1, jobs), threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
-    return _DaskPool(Client(cluster), cluster)
-
-
-class _DaskPool:
-    """The two calls ``_execute`` needs, over a Dask client (futures compatible with ``wait``)."""
-
-    def __init__(self, client, cluster):
-        self.client, self.cluster = client, cluster
-
-    def submit(self, fn, *args):
-        return self.client.submit(fn, *args, pure=False)
-
-    def wait(self, pending):
-        from distributed import wait as dask_wait  # noqa: PLC0415
-
-        return dask_wait(list(pending), return_when="FIRST_COMPLETED")
-
-    def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
-        self.client.close()
-        self.cluster.close()
-
-
-def _execute(db: ResultsDB, todo: list[spec.Task], jobs: int, quiet: bool, executor: str = "local") -> list[spec.Task]:
+def _execute(db: ResultsDB, todo: list[spec.Task], jobs: int, quiet: bool, executor: str = "local",
+             scheduler: cluster.Scheduler | None = None) -> list[spec.Task]:
     """Run the tasks; return those that did not come back (a worker died or raised)."""
     from tqdm import tqdm  # noqa: PLC0415
 
     lost: list[spec.Task] = []
-    pool = _pool(jobs, executor)
+    pool = cluster.open_pool(jobs, executor, scheduler)
     bar = tqdm(total=len(todo), unit="episode", disable=quiet, file=sys.stderr, dynamic_ncols=True)
     try:
-        pending = {pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed): t for t in todo}
+        digests = {t.scenario: file_digest(t.scenario) for t in todo}
+        pending = {pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed, digests[t.scenario]): t
+                   for t in todo}
         while pending:
-            finished, _ = pool.wait(pending) if isinstance(pool, _DaskPool) else wait(pending, return_when=FIRST_COMPLETED)
+            finished, _ = pool.wait(pending)
             for fut in finished:
                 t = pending.pop(fut)
                 try:

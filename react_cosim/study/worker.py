@@ -2,8 +2,10 @@
 one libsumo simulation at a time, closed when the episode ends; torch limited to one thread."""
 from __future__ import annotations
 
+import hashlib
 import os
 import time
+from pathlib import Path
 
 
 def init_worker() -> None:
@@ -12,9 +14,30 @@ def init_worker() -> None:
         os.environ[var] = "1"
 
 
-def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int) -> dict:
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _scenario_here(scenario_file: str, digest: str | None) -> str | None:
+    """The scenario file to run on this host: the coordinator's path, or else the packaged scenario
+    of that name (a worker on another host with the project installed); None when neither holds a
+    file with the coordinator's digest."""
+    from react_cosim.scenario import packaged  # noqa: PLC0415
+
+    for candidate in (Path(scenario_file), packaged.resolve(Path(scenario_file).stem)):
+        if candidate.is_file() and (digest is None or file_digest(candidate) == digest):
+            return str(candidate)
+    return None
+
+
+def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, digest: str | None = None) -> dict:
     """Run one episode and return ``{"rows": episodes.csv rows (dicts of strings), "wall_s": s,
-    "resolved": the resolved scenario}``; a scenario or settings problem comes back as ``error``."""
+    "resolved": the resolved scenario}``; a scenario or settings problem comes back as ``error``.
+
+    ``digest``: the SHA-256 of the coordinator's scenario file; a worker whose copy differs (another
+    host, another version of the project) refuses the task rather than run another scenario."""
+    init_worker()  # a worker of someone else's cluster has not run our initializer
     from react_cosim import runner  # noqa: PLC0415 - the worker's heavy imports, after spawn
     from react_cosim.report import provenance  # noqa: PLC0415
     from react_cosim.report.results import episode_rows  # noqa: PLC0415
@@ -24,8 +47,12 @@ def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int) 
     from react_cosim.sim.host import Episode  # noqa: PLC0415
 
     t0 = time.perf_counter()
+    here = _scenario_here(scenario_file, digest)
+    if here is None:
+        return {"error": f"{scenario_file}: not on this worker ({os.uname().nodename}) with the coordinator's "
+                         "content; install the same react-cosim version there, or share the folder"}
     try:
-        sc = load(scenario_file, overrides)
+        sc = load(here, overrides)
         planners = runner.resolve_planners(sc, planner, None, None)
     except (ScenarioError, SettingsError) as exc:
         return {"error": str(exc)}

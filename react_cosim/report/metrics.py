@@ -111,6 +111,20 @@ def crr(c_base: float, c_react: float) -> float | None:
     return None if c_base == 0 else (c_base - c_react) / c_base
 
 
+def travel_time_costs(pairs: list[tuple[dict, dict]]) -> list[float]:
+    """Per ``(planner row, baseline row)`` pair where neither collided: the travel-time ratio - 1
+    when both arrived, else baseline progress / planner progress - 1 (same episode length)."""
+    costs = []
+    for a, b in pairs:
+        if int(a["collided"]) or int(b["collided"]):
+            continue
+        if a["travel_time_s"] and b["travel_time_s"]:
+            costs.append(float(a["travel_time_s"]) / float(b["travel_time_s"]) - 1.0)
+        elif a["progress_m"] and float(a["progress_m"]) > 0:
+            costs.append(float(b["progress_m"]) / float(a["progress_m"]) - 1.0)
+    return costs
+
+
 def paired(react_rows: list[dict], base_rows: list[dict]) -> dict:
     """Paired comparison on the same seeds and egos: collision rates, CRR with its 95% score
     interval, the exact McNemar p-value and a note when baseline collisions are too few
@@ -123,14 +137,7 @@ def paired(react_rows: list[dict], base_rows: list[dict]) -> dict:
     if not pairs:
         return {"paired_episodes": 0}
     counts = stats.PairedCounts.from_outcomes([(bool(int(a["collided"])), bool(int(b["collided"]))) for a, b in pairs])
-    costs = []
-    for a, b in pairs:
-        if int(a["collided"]) or int(b["collided"]):
-            continue
-        if a["travel_time_s"] and b["travel_time_s"]:
-            costs.append(float(a["travel_time_s"]) / float(b["travel_time_s"]) - 1.0)
-        elif float(a["progress_m"]) > 0:
-            costs.append(float(b["progress_m"]) / float(a["progress_m"]) - 1.0)
+    costs = travel_time_costs(pairs)
     summary = stats.crr_summary(counts)
     out = {
         "paired_episodes": len(pairs),

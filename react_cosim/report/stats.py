@@ -18,6 +18,7 @@ collision-rate reduction ``CRR = 1 - RR`` (paper ``eq:crr``).
   treated as one sample. Its root is the ratio of sums; one stratum gives Tang-Tang-Chan.
 * ``mcnemar_exact``: the exact (binomial) McNemar test on the discordant pairs.
 * ``wilson``: the Wilson score interval of one proportion.
+* ``mean_ci``: a mean with its Student-t interval (minimum clearance, lead time, travel-time cost).
 """
 from __future__ import annotations
 
@@ -130,6 +131,35 @@ def rr_score_interval(t: PairedCounts | list[PairedCounts], z: float = Z95) -> t
     lo = 0.0 if rr_score_stratified(tables, THETA_LO) <= z else _root(tables, z, THETA_LO, THETA_HI)
     hi = math.inf if rr_score_stratified(tables, THETA_HI) >= -z else _root(tables, -z, THETA_LO, THETA_HI)
     return lo, hi
+
+
+def t_quantile(p: float, dof: int) -> float:
+    """The ``p`` quantile (0.5 < p < 1) of Student's t with ``dof`` degrees of freedom: exact for
+    1 and 2, else the Cornish-Fisher series of Abramowitz and Stegun 26.7.5 (within 0.004 of the
+    tables at dof 3 and 0.001 from dof 4)."""
+    if dof == 1:
+        return math.tan(math.pi * (p - 0.5))
+    if dof == 2:
+        return (2.0 * p - 1.0) * math.sqrt(2.0 / (4.0 * p * (1.0 - p)))
+    z = NormalDist().inv_cdf(p)
+    v = float(dof)
+    return (z + (z ** 3 + z) / (4 * v) + (5 * z ** 5 + 16 * z ** 3 + 3 * z) / (96 * v ** 2)
+            + (3 * z ** 7 + 19 * z ** 5 + 17 * z ** 3 - 15 * z) / (384 * v ** 3)
+            + (79 * z ** 9 + 776 * z ** 7 + 1482 * z ** 5 - 1920 * z ** 3 - 945 * z) / (92160 * v ** 4))
+
+
+def mean_ci(values: list[float], level: float = 0.95) -> tuple[float, list[float] | None] | None:
+    """``(mean, [lo, hi])``: the mean and its Student-t interval (None for fewer than 2 values);
+    None without values."""
+    n = len(values)
+    if n == 0:
+        return None
+    mean = math.fsum(values) / n
+    if n < 2:
+        return mean, None
+    sd = math.sqrt(math.fsum((x - mean) ** 2 for x in values) / (n - 1))
+    half = t_quantile(0.5 + level / 2.0, n - 1) * sd / math.sqrt(n)
+    return mean, [mean - half, mean + half]
 
 
 def format_ci(ci) -> str:

@@ -144,6 +144,13 @@ def _placement_maps(cands: list, resolved: dict) -> tuple[list[tuple[str, bytes]
     return out, notes
 
 
+def _mean_cell(r: dict, name: str) -> str:
+    """``mean [lo, hi] (n)`` of a summary's mean item; '' without values."""
+    if r.get(name) is None:
+        return ""
+    return f"{r[name]:.2f} {format_ci(r.get(name + '_ci95'))} (n={r[name + '_n']})".replace("  ", " ")
+
+
 def _table_md(header: list[str], rows: list[list]) -> str:
     return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
                      + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows])
@@ -176,10 +183,11 @@ def write(folder: Path) -> tuple[Path, Path]:
         db.close()
     res, pooled = summary["results"], summary["pooled"]
     t1_head = ["scenario", "variant", "planner", "episodes", "collision rate", "95% CI", "CRR", "CRR 95% CI",
-               "McNemar p", "note"]
+               "McNemar p", "mean min clearance (m)", "mean lead time (s)", "travel-time cost", "note"]
     t1 = [[r["scenario"], r["variant"], r["planner"], r["episodes"], f"{r['collision_rate']:.3f}",
            format_ci(r.get("collision_rate_ci95")), "" if r.get("crr") is None else f"{r['crr']:.2f}", format_ci(r.get("crr_ci95")),
-           r.get("mcnemar_p", ""), r.get("crr_note", "")] for r in res]
+           r.get("mcnemar_p", ""), _mean_cell(r, "mean_min_clearance_m"), _mean_cell(r, "mean_alert_lead_time_s"),
+           _mean_cell(r, "travel_time_cost"), r.get("crr_note", "")] for r in res]
     t2_head = ["family", "variant", "planner", "pairs", "CRR", "95% CI", "McNemar p", "note"]
     t2 = [[r["family"], r["variant"], r["planner"], r["pairs"], "" if r.get("crr") is None else f"{r['crr']:.2f}",
            format_ci(r.get("crr_ci95")), r["mcnemar_p"], r.get("crr_note", "")] for r in pooled]

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import react_cosim
-from react_cosim.report import provenance, stats
+from react_cosim.report import metrics, provenance, stats
 from react_cosim.study import cluster, spec
 from react_cosim.study.db import DB_FILE, ResultsDB
 from react_cosim.study.worker import file_digest, run_task
@@ -166,12 +166,16 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
         item = {"scenario": sc, "variant": var, "planner": planner, "episodes": len(ok), "failed": len(rs) - len(ok),
                 "collision_rate": round(k / len(ok), 6) if ok else None,
                 "collision_rate_ci95": [round(x, 4) for x in stats.wilson(k, len(ok))] if ok else None}
-        pairs = [(r["collided"] == "1", base[key]["collided"] == "1") for r in ok
-                 if (key := (sc, var, r["seed"], r["ego_id"])) in base]
+        item.update(_mean_item("mean_min_clearance_m", [float(r["min_clearance_m"]) for r in ok if r["min_clearance_m"]]))
+        item.update(_mean_item("mean_alert_lead_time_s",
+                               [float(r["alert_lead_time_s"]) for r in ok if r["alert_lead_time_s"]]))
+        matched = [(r, base[key]) for r in ok if (key := (sc, var, r["seed"], r["ego_id"])) in base]
+        pairs = [(r["collided"] == "1", b["collided"] == "1") for r, b in matched]
         if pairs:
             counts = stats.PairedCounts.from_outcomes(pairs)
             item["baseline"] = study.baseline
             item.update({f"paired_{k}" if k == "pairs" else k: v for k, v in stats.crr_summary(counts).items()})
+            item.update(_mean_item("travel_time_cost", metrics.travel_time_costs(matched)))
             for group in (families.get(sc, "other"), "all"):
                 key = (group, var, planner)
                 pooled.setdefault(key, []).append(counts)  # one stratum per scenario
@@ -184,6 +188,15 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
                              "collisions; its interval is the score interval of a ratio common to the scenarios, "
                              "stratified by scenario (Tang-Tang-Chan numerators and variances summed over "
                              "scenarios); McNemar's exact test on the summed discordant pairs"}
+
+
+def _mean_item(name: str, values: list[float]) -> dict:
+    """``{name: mean, name_ci95: [lo, hi], name_n: count}`` (rounded), or ``{name_n: 0}``."""
+    m = stats.mean_ci(values)
+    if m is None:
+        return {f"{name}_n": 0}
+    return {name: round(m[0], 4), f"{name}_ci95": None if m[1] is None else [round(x, 4) for x in m[1]],
+            f"{name}_n": len(values)}
 
 
 def _families(study: spec.Study) -> dict[str, str]:

@@ -105,3 +105,29 @@ def test_wilson_matches_the_run_summary_interval():
         assert stats.wilson(k, n) == pytest.approx(metrics.wilson_interval(k, n), abs=1e-3)
     lo, hi = stats.wilson(0, 20)
     assert lo == 0.0 and hi == pytest.approx(0.1611, abs=1e-4)  # the classic 0/20 Wilson upper end
+
+
+@pytest.mark.parametrize(("dof", "table"), [(1, 12.706), (2, 4.303), (3, 3.182), (4, 2.776), (5, 2.571), (10, 2.228),
+                                            (19, 2.093), (30, 2.042), (120, 1.980)])
+def test_t_quantile_matches_the_tables(dof, table):
+    assert stats.t_quantile(0.975, dof) == pytest.approx(table, abs=0.004 if dof == 3 else 0.001)
+
+
+def test_mean_interval_by_hand():
+    """[1, 2, 3, 4]: mean 2.5, sd sqrt(5/3), t(0.975, 3) = 3.182: 2.5 -+ 3.182 * 1.291 / 2."""
+    mean, (lo, hi) = stats.mean_ci([1.0, 2.0, 3.0, 4.0])
+    assert mean == 2.5
+    assert lo == pytest.approx(2.5 - 3.182 * math.sqrt(5 / 3) / 2, abs=0.005)
+    assert hi == pytest.approx(2.5 + 3.182 * math.sqrt(5 / 3) / 2, abs=0.005)
+    assert stats.mean_ci([7.0]) == (7.0, None) and stats.mean_ci([]) is None
+
+
+def test_travel_time_cost_only_on_pairs_where_neither_collided():
+    def row(collided, travel="", progress="100"):
+        return {"collided": str(collided), "travel_time_s": travel, "progress_m": progress}
+
+    pairs = [(row(0, "110"), row(0, "100")),        # both arrived: 110 / 100 - 1
+             (row(0, "", "80"), row(0, "", "100")),  # neither arrived: 100 / 80 - 1
+             (row(1, "90"), row(0, "100")),          # planner collided: left out
+             (row(0, "90"), row(1, "100"))]          # baseline collided: left out
+    assert metrics.travel_time_costs(pairs) == pytest.approx([0.1, 0.25])

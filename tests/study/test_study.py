@@ -77,6 +77,12 @@ def test_rows_equal_react_cosim_run_whatever_the_job_count(tmp_path):
         rows[name] = [{k: v for k, v in r.items()} for r in db.rows()]
         db.close()
     assert rows["j1"] == rows["j2"] and len(rows["j1"]) == 4
+    rule = [r for r in rows["j1"] if r["planner"] == "rule"]
+    clear = [float(r["min_clearance_m"]) for r in rule]
+    assert one["mean_min_clearance_m"] == pytest.approx(sum(clear) / 2, abs=1e-4) and one["mean_min_clearance_m_n"] == 2
+    lo, hi = one["mean_min_clearance_m_ci95"]
+    assert lo <= one["mean_min_clearance_m"] <= hi
+    assert one["travel_time_cost_n"] == 0  # the baseline collided on both seeds: no pair for the cost
     sc = scenario.load(ROOT / "scenarios" / f"{SCENARIO}.yaml")
     for planner in ("nominal", "rule"):
         runner.run(sc, range(0, 2), tmp_path / f"run_{planner}", planner=planner, in_process=True, quiet=True)
@@ -84,6 +90,12 @@ def test_rows_equal_react_cosim_run_whatever_the_job_count(tmp_path):
             want = list(csv.DictReader(f))
         got = [r for r in rows["j1"] if r["planner"] == planner]
         assert [{k: str(r[k]) for k in want[0]} for r in got] == want
+    # one study row against the Zenoh topology (sim, ego and RSU processes over loopback)
+    runner.run(sc, range(1, 2), tmp_path / "zenoh_rule", planner="rule", quiet=True)
+    with open(tmp_path / "zenoh_rule" / "episodes.csv", newline="") as f:
+        (want,) = list(csv.DictReader(f))
+    (got,) = [r for r in rows["j1"] if r["planner"] == "rule" and r["seed"] == 1]
+    assert {k: str(got[k]) for k in want} == want and want["status"] == "ok"
 
 
 @pytest.mark.sumo

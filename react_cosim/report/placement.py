@@ -97,7 +97,8 @@ def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate],
             incidents: list[tuple[str, float, float]] = ()) -> bytes:
     """The network (lanes, buildings) with each candidate's RSUs as markers coloured by CRR
     (viridis, -1 to 1; hollow grey without a baseline collision) and their communication-range
-    circles, the incidents as red crosses; one panel per range setting. PNG bytes."""
+    circles (solid; sensing radius dotted), the incidents as red crosses; one panel per range
+    setting. PNG bytes."""
     import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
@@ -132,15 +133,17 @@ def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate],
             ax.fill(poly[:, 0], poly[:, 1], color="0.85", edgecolor="0.7", linewidth=0.3, zorder=0)
         for c in cs:
             colour = "0.5" if c.crr is None else cmap((max(-1.0, c.crr) + 1.0) / 2.0)
-            for _, x, y, reach, _ in c.rsus:
+            for _, x, y, reach, sensing in c.rsus:
                 ax.add_patch(Circle((x, y), reach, fill=False, edgecolor=colour, linewidth=1.0, alpha=0.8, zorder=2))
+                ax.add_patch(Circle((x, y), sensing, fill=False, edgecolor=colour, linewidth=0.6, alpha=0.6,
+                                    linestyle=":", zorder=2))
                 ax.scatter([x], [y], s=70, marker="^", zorder=3, edgecolors="black", linewidths=0.6,
                            facecolors="none" if c.crr is None else [colour])
                 ax.annotate("n/a" if c.crr is None else f"{c.crr:.2f}", (x, y), textcoords="offset points",
                             xytext=(5, 6), fontsize=7, zorder=4)
         for name, x, y in incidents:
-            ax.scatter([x], [y], s=60, marker="X", color="red", zorder=5)
-            ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, -10), fontsize=7, color="red", zorder=5)
+            ax.scatter([x], [y], s=40, marker="X", color="red", zorder=2.5)
+            ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, -10), fontsize=7, color="red", zorder=2.5)
         ax.set_xlim(x0 - pad, x1 + pad)
         ax.set_ylim(y0 - pad, y1 + pad)
         ax.set_aspect("equal", adjustable="box")

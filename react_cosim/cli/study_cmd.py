@@ -98,13 +98,6 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def cluster_error() -> type:
-    """``ClusterError`` (imported when a study runs)."""
-    from react_cosim.study.cluster import ClusterError  # noqa: PLC0415
-
-    return ClusterError
-
-
 def cmd_study(args: argparse.Namespace) -> int:
     """Validate the study, run it, print its summary; exit 2 on bad input, 1 when episodes failed."""
     from react_cosim.report import outdir  # noqa: PLC0415
@@ -142,7 +135,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     try:
         summary = study_run.run(st, out, jobs=args.jobs, resume=args.resume, quiet=args.quiet,
                                 executor="dask" if scheduler else args.executor, scheduler=scheduler)
-    except (study_run.StudyRunError, spec.StudyError, cluster_error()) as exc:
+    except (study_run.StudyRunError, spec.StudyError, study_run.cluster.ClusterError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -156,12 +149,15 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 1 if summary["not_run"] or any(r["failed"] for r in summary["results"]) else 0
 
 
-def _variant_cell(name: str, width: int = 30) -> str:
-    """The variant's short label in a fixed-width cell (cut with an ellipsis when longer)."""
-    from react_cosim.study.spec import short_label  # noqa: PLC0415
-
-    label = short_label(name)
+def _variant_cell(label: str, width: int = 30) -> str:
+    """A variant's short label in a fixed-width cell (cut with '~' when longer)."""
     return f"{label if len(label) <= width else label[:width - 1] + '~':<{width}}"
+
+
+def _labels(summary: dict):
+    from react_cosim.study.spec import label_maker  # noqa: PLC0415
+
+    return label_maker({r["variant"] for r in summary["results"]})
 
 
 def _pooled(summary: dict) -> None:
@@ -169,11 +165,12 @@ def _pooled(summary: dict) -> None:
 
     if not summary.get("pooled"):
         return
+    label = _labels(summary)
     print(f"\npooled CRR against {summary['baseline']} ({summary['pooled_method']}):")
     for r in summary["pooled"]:
         ci_txt = format_ci(r.get("crr_ci95"))
         crr = "" if r.get("crr") is None else f"{r['crr']:.2f}"
-        print(f"  {r['family']:<13} {_variant_cell(r['variant'])} {r['planner']:<11} pairs {r['pairs']:>4}  CRR {crr:>6} "
+        print(f"  {r['family']:<13} {_variant_cell(label(r['variant']))} {r['planner']:<11} pairs {r['pairs']:>4}  CRR {crr:>6} "
               f"{ci_txt:<16} McNemar p {r['mcnemar_p']}" + (f"  ({r['crr_note']})" if r.get("crr_note") else ""))
 
 
@@ -181,10 +178,11 @@ def _table(summary: dict) -> None:
     from react_cosim.report.stats import format_ci  # noqa: PLC0415
 
     print(f"{'scenario':<48} {'variant':<30} {'planner':<11} {'n':>4} {'coll.':>6} {'CRR':>7}  95% interval     McNemar p")
+    label = _labels(summary)
     for r in summary["results"]:
         ci_txt = format_ci(r.get("crr_ci95"))
         crr = r.get("crr")
-        print(f"{r['scenario'][:48]:<48} {_variant_cell(r['variant'])} {r['planner']:<11} {r['episodes']:>4} "
+        print(f"{r['scenario'][:48]:<48} {_variant_cell(label(r['variant']))} {r['planner']:<11} {r['episodes']:>4} "
               f"{'' if r['collision_rate'] is None else format(r['collision_rate'], '.3f'):>6} "
               f"{'' if crr is None else f'{crr:.2f}':>7}  {ci_txt:<16} {r.get('mcnemar_p', '')}"
               + (f"  ({r['crr_note']})" if r.get("crr_note") else ""))

@@ -113,7 +113,9 @@ def crr(c_base: float, c_react: float) -> float | None:
 
 def travel_time_costs(pairs: list[tuple[dict, dict]]) -> list[float]:
     """Per ``(planner row, baseline row)`` pair where neither collided: the travel-time ratio - 1
-    when both arrived, else baseline progress / planner progress - 1 (same episode length)."""
+    when both arrived, else baseline progress / planner progress - 1 (same episode length). A
+    pair whose planner made no progress at all has no finite cost and is left out (the count of
+    costs says how many pairs remain)."""
     costs = []
     for a, b in pairs:
         if int(a["collided"]) or int(b["collided"]):

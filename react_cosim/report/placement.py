@@ -40,9 +40,12 @@ def is_placement_study(override_paths) -> bool:
 
 
 def candidates(results: list[dict], resolved: dict[tuple[str, str], dict]) -> list[Candidate]:
-    """Per summary row (scenario, variant, planner) with a resolved scenario: its RSUs and outcome."""
+    """Per planner's summary row (scenario, variant, planner; not the baseline's) with a resolved
+    scenario: its RSUs and outcome."""
     out = []
     for r in results:
+        if r.get("role") == "baseline":
+            continue
         sc = resolved.get((r["scenario"], r["variant"]))
         if sc is None:
             continue
@@ -53,23 +56,26 @@ def candidates(results: list[dict], resolved: dict[tuple[str, str], dict]) -> li
     return out
 
 
-def table(cands: list[Candidate]) -> tuple[list[str], list[list]]:
-    """Header and rows: scenario, planner, RSU positions (m), ranges (m), collision rate, CRR, its interval."""
+def table(cands: list[Candidate], label=str) -> tuple[list[str], list[list]]:
+    """Header and rows: scenario, variant (``label`` shortens its name), planner, RSU positions (m),
+    ranges (m), sensing radii (m), collision rate, CRR, its interval."""
     from react_cosim.report.stats import format_ci  # noqa: PLC0415
 
-    head = ["scenario", "planner", "RSU x, y (m)", "comm range (m)", "sensing radius (m)", "collision rate", "CRR",
-            "CRR 95% CI"]
+    head = ["scenario", "variant", "planner", "RSU x, y (m)", "comm range (m)", "sensing radius (m)", "collision rate",
+            "CRR", "CRR 95% CI"]
     rows = []
-    for c in sorted(cands, key=lambda c: (c.scenario, c.planner, [u[1:] for u in c.rsus])):
-        rows.append([c.scenario, c.planner, "; ".join(f"{u[1]:.0f}, {u[2]:.0f}" for u in c.rsus) or "none",
+    for c in sorted(cands, key=lambda c: (c.scenario, c.planner, [u[1:] for u in c.rsus], c.variant)):
+        rows.append([c.scenario, label(c.variant), c.planner,
+                     "; ".join(f"{u[1]:.0f}, {u[2]:.0f}" for u in c.rsus) or "none",
                      "; ".join(f"{u[3]:.0f}" for u in c.rsus), "; ".join(f"{u[4]:.0f}" for u in c.rsus),
                      "" if c.collision_rate is None else f"{c.collision_rate:.3f}",
                      "" if c.crr is None else f"{c.crr:.2f}", format_ci(c.crr_ci95)])
     return head, rows
 
 
-def _panels(cands: list[Candidate]) -> list[tuple[str, list[Candidate]]]:
-    """Candidates grouped by their RSUs' ranges (one panel per range setting), at most MAX_PANELS."""
+def panels(cands: list[Candidate]) -> list[tuple[str, list[Candidate]]]:
+    """Candidates grouped by their RSUs' ranges (one panel per range setting); the map draws the
+    first MAX_PANELS."""
     groups: dict[tuple, list[Candidate]] = {}
     for c in cands:
         groups.setdefault(tuple(u[3] for u in c.rsus), []).append(c)
@@ -77,7 +83,7 @@ def _panels(cands: list[Candidate]) -> list[tuple[str, list[Candidate]]]:
     for ranges, cs in sorted(groups.items()):
         label = "comm range " + (", ".join(f"{r:.0f}" for r in ranges) + " m" if ranges else "none (no RSU)")
         out.append((label, cs))
-    return out[:MAX_PANELS]
+    return out
 
 
 def incident_points(net_file: Path, incidents: list[dict]) -> list[tuple[str, float, float]]:
@@ -98,14 +104,14 @@ def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate],
     """The network (lanes, buildings) with each candidate's RSUs as markers coloured by CRR
     (viridis, -1 to 1; hollow grey without a baseline collision) and their communication-range
     circles (solid; sensing radius dotted), the incidents as red crosses; one panel per range
-    setting. PNG bytes."""
+    setting, the first MAX_PANELS of them. PNG bytes."""
     import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
     from matplotlib.patches import Circle  # noqa: PLC0415
 
-    panels = _panels(cands)
+    shown = panels(cands)[:MAX_PANELS]
     lanes = network.lane_shapes(str(net_file))
     outlines = network.building_outlines(buildings_file) if buildings_file else []
     units = [u for c in cands for u in c.rsus]
@@ -114,18 +120,20 @@ def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate],
         x1 = max(u[1] + u[3] for u in units)
         y0 = min(u[2] - u[3] for u in units)
         y1 = max(u[2] + u[3] for u in units)
-    else:
+    elif lanes:
         pts = [p for shape, _, _ in lanes for p in shape]
         x0, x1 = min(p[0] for p in pts), max(p[0] for p in pts)
         y0, y1 = min(p[1] for p in pts), max(p[1] for p in pts)
+    else:
+        x0, x1, y0, y1 = 0.0, 1.0, 0.0, 1.0
     pad = 0.05 * max(x1 - x0, y1 - y0, 1.0)
     cmap = plt.get_cmap("viridis")
-    cols = min(len(panels), 3) or 1
-    rows = math.ceil(len(panels) / cols) or 1
+    cols = min(len(shown), 3) or 1
+    rows = math.ceil(len(shown) / cols) or 1
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.6 * rows), squeeze=False, constrained_layout=True)
-    for ax in axes.flat[len(panels):]:
+    for ax in axes.flat[len(shown):]:
         ax.axis("off")
-    for ax, (label, cs) in zip(axes.flat, panels):
+    for ax, (label, cs) in zip(axes.flat, shown):
         for shape, _, normal in lanes:
             if normal:
                 ax.plot(shape[:, 0], shape[:, 1], color="0.6", linewidth=0.8, zorder=1)

@@ -12,10 +12,14 @@ collision-rate reduction ``CRR = 1 - RR`` (paper ``eq:crr``).
   likelihood estimate of the discordant cell in closed form. Unlike a bootstrap it stays honest at
   the edges: a planner that never collides gets a finite upper end of RR (a CRR below 1), and a
   table with too few baseline collisions gets an unbounded end instead of a point.
-* ``rr_score_stratified``: the same score test for a ratio common to independent strata (the
-  scenarios pooled into a family): numerators and variances summed over strata, each stratum
-  with its own constrained estimate, so that scenarios with different baseline rates are not
-  treated as one sample. Its root is the ratio of sums; one stratum gives Tang-Tang-Chan.
+* ``rr_score_stratified``: a test of a ratio common to independent strata (the scenarios pooled
+  into a family): the strata's Tang-Tang-Chan numerators and null variances summed, each
+  stratum with its own constrained estimate, so that scenarios with different baseline rates
+  are not treated as one sample. It is an unweighted (Mantel-Haenszel-like) sum, not the
+  efficient weighted score test; its root is the ratio of sums, one stratum gives Tang-Tang-
+  Chan, and at ratio 1 it is McNemar's test on the summed pairs. When the ratio differs between
+  scenarios, the interval is for the collision-weighted average ratio; with few seeds per
+  scenario each stratum's nuisance estimate is rough.
 * ``mcnemar_exact``: the exact (binomial) McNemar test on the discordant pairs.
 * ``wilson``: the Wilson score interval of one proportion.
 * ``mean_ci``: a mean with its Student-t interval (minimum clearance, lead time, travel-time cost).
@@ -135,8 +139,9 @@ def rr_score_interval(t: PairedCounts | list[PairedCounts], z: float = Z95) -> t
 
 def t_quantile(p: float, dof: int) -> float:
     """The ``p`` quantile (0.5 < p < 1) of Student's t with ``dof`` degrees of freedom: exact for
-    1 and 2, else the Cornish-Fisher series of Abramowitz and Stegun 26.7.5 (within 0.004 of the
-    tables at dof 3 and 0.001 from dof 4)."""
+    1 and 2, else the Cornish-Fisher series of Abramowitz and Stegun 26.7.5. At p = 0.975 (the
+    only level used here) it is within 0.004 of the tables at dof 3 and 0.001 from dof 4; far
+    in the tail at small dof it is much worse (0.05 at p = 0.995, dof 3)."""
     if dof == 1:
         return math.tan(math.pi * (p - 0.5))
     if dof == 2:
@@ -148,9 +153,9 @@ def t_quantile(p: float, dof: int) -> float:
             + (79 * z ** 9 + 776 * z ** 7 + 1482 * z ** 5 - 1920 * z ** 3 - 945 * z) / (92160 * v ** 4))
 
 
-def mean_ci(values: list[float], level: float = 0.95) -> tuple[float, list[float] | None] | None:
-    """``(mean, [lo, hi])``: the mean and its Student-t interval (None for fewer than 2 values);
-    None without values."""
+def mean_ci(values: list[float]) -> tuple[float, list[float] | None] | None:
+    """``(mean, [lo, hi])``: the mean and its 95% Student-t interval (None for fewer than 2
+    values); None without values."""
     n = len(values)
     if n == 0:
         return None
@@ -158,7 +163,7 @@ def mean_ci(values: list[float], level: float = 0.95) -> tuple[float, list[float
     if n < 2:
         return mean, None
     sd = math.sqrt(math.fsum((x - mean) ** 2 for x in values) / (n - 1))
-    half = t_quantile(0.5 + level / 2.0, n - 1) * sd / math.sqrt(n)
+    half = t_quantile(0.975, n - 1) * sd / math.sqrt(n)
     return mean, [mean - half, mean + half]
 
 

@@ -155,8 +155,8 @@ def _apply_one(data: Any, parts: list[str], op: str, value: Any) -> str | None:
             if last and op == "=":
                 node[part] = value
                 return None
-            if last and op == "+" and part not in node:
-                node[part] = []
+            if last and op == "+" and node.get(part) is None:
+                node[part] = []  # absent or null: a new list
             if part not in node and not last:
                 node[part] = {}
             if part not in node:
@@ -170,6 +170,8 @@ def _apply_one(data: Any, parts: list[str], op: str, value: Any) -> str | None:
     if op == "+":
         node.append(value)
         return None
+    if not node:
+        return f"-= {value!r}: '{path}' is an empty list"
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < len(node):
         return f"-= expects the index of an item of '{path}' (0 to {len(node) - 1}), got {value!r}"
     del node[value]

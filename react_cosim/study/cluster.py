@@ -9,6 +9,7 @@ encryption required).
 """
 from __future__ import annotations
 
+import ipaddress
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -43,6 +44,14 @@ def check_scheduler(address: str, allow_remote: bool = False, tls: TlsFiles | No
     host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
     if not sep or scheme not in SCHEMES or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ClusterError(f"--scheduler {address}: expected {form}")
+    if scheme == "tcp":  # plain pickles: the host must be the address checked, not a name resolved again later
+        if host == "localhost":
+            host, address = "127.0.0.1", f"tcp://127.0.0.1:{port}"
+        try:
+            ipaddress.ip_address(host)
+        except ValueError:
+            raise ClusterError(f"--scheduler {address}: a tcp:// scheduler must be given by IP address (or "
+                               "localhost); a name could resolve elsewhere when Dask connects") from None
     try:
         addrs = endpoints.addresses(host)
     except ValueError as exc:
@@ -119,21 +128,27 @@ class _DaskPool:
 
     def __init__(self, client, cluster):
         self.client, self.cluster = client, cluster
-        self.submitted: list = []
+        self.unfinished: dict[str, object] = {}  # by key: what to cancel; finished ones are let go
 
     def submit(self, fn, *args):
         fut = self.client.submit(fn, *args, pure=False)
-        self.submitted.append(fut)
+        self.unfinished[fut.key] = fut
         return fut
 
     def wait(self, pending):
         from distributed import wait as dask_wait  # noqa: PLC0415
 
-        return dask_wait(list(pending), return_when="FIRST_COMPLETED")
+        finished, rest = dask_wait(list(pending), return_when="FIRST_COMPLETED")
+        for fut in finished:
+            self.unfinished.pop(fut.key, None)
+        return finished, rest
 
     def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:  # noqa: A002
-        if cancel_futures and self.submitted:
-            self.client.cancel(self.submitted)
+        if self.client is None:
+            return
+        if cancel_futures and self.unfinished:
+            self.client.cancel(list(self.unfinished.values()))
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+        self.client = self.cluster = None

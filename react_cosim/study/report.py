@@ -17,7 +17,7 @@ from pathlib import Path
 from react_cosim.report import placement
 from react_cosim.report.stats import format_ci
 from react_cosim.study.db import DB_FILE, ResultsDB
-from react_cosim.study.spec import short_label
+from react_cosim.study.spec import label_maker
 
 
 def _png(fig) -> bytes:
@@ -55,16 +55,16 @@ def _interval_chart(points: list[tuple[str, float, float, float]], xlim: tuple[f
     return _png(fig)
 
 
-def _collision_plot(results: list[dict]) -> bytes:
+def _collision_plot(results: list[dict], label) -> bytes:
     points = []
     for r in results:
         ci = r.get("collision_rate_ci95") or [r["collision_rate"], r["collision_rate"]]
-        points.append((f"{r['scenario'][:28]}\n{short_label(r['variant'])[:36]} {r['planner']}", r["collision_rate"], ci[0], ci[1]))
+        points.append((f"{r['scenario'][:28]}\n{label(r['variant'])[:36]} {r['planner']}", r["collision_rate"], ci[0], ci[1]))
     return _interval_chart(points, (-0.02, 1.02), "collision rate (95% Wilson interval)", "o", "C0")
 
 
-def _crr_plot(pooled: list[dict]) -> bytes:
-    points = [(f"{r['family']} {short_label(r['variant'])[:36]} {r['planner']}", r["crr"],
+def _crr_plot(pooled: list[dict], label) -> bytes:
+    points = [(f"{r['family']} {label(r['variant'])[:36]} {r['planner']}", r["crr"],
                -1.0 if r["crr_ci95"][0] is None or r["crr_ci95"][0] < -1.0 else r["crr_ci95"][0], r["crr_ci95"][1])
               for r in pooled if r.get("crr") is not None]
     return _interval_chart(points, (-1.05, 1.05), "CRR against the baseline (95% score interval; clipped at -1)", "s", "C1",
@@ -135,6 +135,10 @@ def _placement_maps(cands: list, resolved: dict) -> tuple[list[tuple[str, bytes]
         group = [c for c in cands if (c.scenario, c.planner) == key]
         sc = resolved[(group[0].scenario, group[0].variant)]
         net, bld = Path(sc["network"]), sc.get("buildings")
+        n_panels = len(placement.panels(group))
+        if n_panels > placement.MAX_PANELS:
+            notes.append(f"The map of {key[0]} {key[1]} shows the first {placement.MAX_PANELS} of {n_panels} range "
+                         "settings; the table lists them all.")
         if net.is_file():
             out.append((f"RSU placement map, {key[0]} {key[1]}",
                         placement.map_png(net, Path(bld) if bld else None, group, f"{key[0]}, {key[1]}",
@@ -182,6 +186,7 @@ def write(folder: Path) -> tuple[Path, Path]:
     finally:
         db.close()
     res, pooled = summary["results"], summary["pooled"]
+    label = label_maker(v.name for v in study.variants)
     t1_head = ["scenario", "variant", "planner", "episodes", "collision rate", "95% CI", "CRR", "CRR 95% CI",
                "McNemar p", "mean min clearance (m)", "mean lead time (s)", "travel-time cost", "note"]
     t1 = [[r["scenario"], r["variant"], r["planner"], r["episodes"], f"{r['collision_rate']:.3f}",
@@ -191,9 +196,9 @@ def write(folder: Path) -> tuple[Path, Path]:
     t2_head = ["family", "variant", "planner", "pairs", "CRR", "95% CI", "McNemar p", "note"]
     t2 = [[r["family"], r["variant"], r["planner"], r["pairs"], "" if r.get("crr") is None else f"{r['crr']:.2f}",
            format_ci(r.get("crr_ci95")), r["mcnemar_p"], r.get("crr_note", "")] for r in pooled]
-    plots = [("Collision rate per scenario and planner", _collision_plot(res))] if res else []
+    plots = [("Collision rate per scenario and planner", _collision_plot(res, label))] if res else []
     if pooled:
-        plots.append(("CRR per family (pooled pairs)", _crr_plot(pooled)))
+        plots.append(("CRR per family (pooled pairs)", _crr_plot(pooled, label)))
     lead = _lead_plot(rows)
     if lead:
         plots.append(("Alert lead times", lead))
@@ -201,7 +206,7 @@ def write(folder: Path) -> tuple[Path, Path]:
     tables = [("Per scenario", t1_head, t1), ("Pooled", t2_head, t2)]
     if placement.is_placement_study({k for o in variants.values() for k in o}):
         cands = placement.candidates(res, resolved)
-        head, rows_ = placement.table(cands)
+        head, rows_ = placement.table(cands, label)
         maps, notes = _placement_maps(cands, resolved)
         tables.append(("RSU placement", head, rows_ + [[n] + [""] * (len(head) - 1) for n in notes]))
         plots += maps

@@ -12,7 +12,7 @@ import react_cosim
 from react_cosim.report import metrics, provenance, stats
 from react_cosim.study import cluster, spec
 from react_cosim.study.db import DB_FILE, ResultsDB
-from react_cosim.study.worker import file_digest, run_task
+from react_cosim.study.worker import inputs_digest, run_task
 
 
 class StudyRunError(RuntimeError):
@@ -68,22 +68,29 @@ def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, qu
     process pool; ``dask``: a Dask distributed local cluster on 127.0.0.1), or on the workers of a
     running Dask ``scheduler``; return the summary."""
     spec.check_variants(study)
-    db = open_folder(study, out, resume)
+    # the executor before the folder: a scheduler that cannot be reached leaves nothing behind
+    pool = cluster.open_pool(jobs, executor, scheduler) if executor != "local" or scheduler else None
     try:
-        dropped = db.drop_unfinished() if resume else 0
-        done = db.committed()
-        every = spec.tasks(study)
-        todo = _longest_first([t for t in every if t.key not in done])
-        if not quiet:
-            print(f"study {study.name}: {len(every)} episodes, {len(done)} committed before"
-                  f"{f', {dropped} unfinished rows removed' if dropped else ''}; running {len(todo)} "
-                  f"{f'on the workers of {scheduler.address}' if scheduler else f'with {jobs} job(s)'}",
-                  file=sys.stderr)
-        lost = _execute(db, todo, jobs, quiet, executor, scheduler)
-        summary = summarize(db, study)
-        summary["not_run"] = len(lost)
+        db = open_folder(study, out, resume)
+        try:
+            dropped = db.drop_unfinished() if resume else 0
+            done = db.committed()
+            every = spec.tasks(study)
+            todo = _longest_first([t for t in every if t.key not in done])
+            if not quiet:
+                print(f"study {study.name}: {len(every)} episodes, {len(done)} committed before"
+                      f"{f', {dropped} unfinished rows removed' if dropped else ''}; running {len(todo)} "
+                      f"{f'on the workers of {scheduler.address}' if scheduler else f'with {jobs} job(s)'}",
+                      file=sys.stderr)
+            pool = pool or cluster.open_pool(jobs, executor)  # a local pool starts its processes when used
+            lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants))
+            summary = summarize(db, study)
+            summary["not_run"] = len(lost)
+        finally:
+            db.close()
     finally:
-        db.close()
+        if pool is not None:
+            pool.shutdown(wait=True)
     (Path(out) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary
 
@@ -106,16 +113,15 @@ def _scenario_facts(path: Path) -> tuple[float, str]:
     return sc.duration_s, sc.family
 
 
-def _execute(db: ResultsDB, todo: list[spec.Task], jobs: int, quiet: bool, executor: str = "local",
-             scheduler: cluster.Scheduler | None = None) -> list[spec.Task]:
-    """Run the tasks; return those that did not come back (a worker died or raised)."""
+def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str) -> list[spec.Task]:
+    """Run the tasks on ``pool``; return those that did not come back (a worker died or raised).
+    ``label``: the variant name as shown in the progress bar."""
     from tqdm import tqdm  # noqa: PLC0415
 
     lost: list[spec.Task] = []
-    pool = cluster.open_pool(jobs, executor, scheduler)
     bar = tqdm(total=len(todo), unit="episode", disable=quiet, file=sys.stderr, dynamic_ncols=True)
     try:
-        digests = {t.scenario: file_digest(t.scenario) for t in todo}
+        digests = {t.scenario: inputs_digest(t.scenario) for t in todo}
         pending = {pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed, digests[t.scenario]): t
                    for t in todo}
         while pending:
@@ -136,40 +142,43 @@ def _execute(db: ResultsDB, todo: list[spec.Task], jobs: int, quiet: bool, execu
                 for row in res["rows"]:
                     if row["status"] != "ok":
                         bar.write(f"failed: {t.scenario.stem} [{t.variant.name}] {t.planner} seed {t.seed}: {row['message']}")
-                bar.set_description(f"{spec.short_label(t.variant.name)[:40]} {t.planner}")
+                bar.set_description(f"{label(t.variant.name)[:40]} {t.planner}")
                 bar.update(1)
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     finally:
         bar.close()
-    pool.shutdown(wait=True)
     return lost
 
 
 def summarize(db: ResultsDB, study: spec.Study) -> dict:
-    """Per scenario file, variant and planner: collision rate (Wilson) and, against the baseline on
-    the same seeds and egos, CRR with its score interval and the McNemar test."""
+    """Per scenario file, variant and planner (the baseline's row first, ``role`` baseline): collision
+    rate (Wilson), mean minimum clearance and alert lead time (t intervals; over the episodes that
+    have one: no vehicle within range, or no valid alert, leaves the value empty, and ``_n`` counts
+    those included) and, for the planners
+    against the baseline on the same seeds and egos, CRR with its score interval, the McNemar test
+    and the travel-time cost."""
     out = []
     rows = db.rows()
     base = {(r["scenario_file"], r["variant"], r["seed"], r["ego_id"]): r for r in rows
             if r["role"] == "baseline" and r["status"] == "ok"}
     groups: dict[tuple, list[dict]] = {}
-    for r in rows:
-        if r["role"] == "planner":
-            groups.setdefault((r["scenario_file"], r["variant"], r["planner"]), []).append(r)
+    for r in rows:  # the baseline's rows first in each scenario and variant, then the planners'
+        groups.setdefault((r["scenario_file"], r["variant"], r["role"] != "baseline", r["planner"]), []).append(r)
     pooled: dict[tuple, list[stats.PairedCounts]] = {}
     families = _families(study)
-    for (sc, var, planner), rs in sorted(groups.items()):
+    for (sc, var, compared, planner), rs in sorted(groups.items()):
         ok = [r for r in rs if r["status"] == "ok"]
         k = sum(1 for r in ok if r["collided"] == "1")
-        item = {"scenario": sc, "variant": var, "planner": planner, "episodes": len(ok), "failed": len(rs) - len(ok),
+        item = {"scenario": sc, "variant": var, "planner": planner, "role": "planner" if compared else "baseline",
+                "episodes": len(ok), "failed": len(rs) - len(ok),
                 "collision_rate": round(k / len(ok), 6) if ok else None,
                 "collision_rate_ci95": [round(x, 4) for x in stats.wilson(k, len(ok))] if ok else None}
         item.update(_mean_item("mean_min_clearance_m", [float(r["min_clearance_m"]) for r in ok if r["min_clearance_m"]]))
         item.update(_mean_item("mean_alert_lead_time_s",
                                [float(r["alert_lead_time_s"]) for r in ok if r["alert_lead_time_s"]]))
-        matched = [(r, base[key]) for r in ok if (key := (sc, var, r["seed"], r["ego_id"])) in base]
+        matched = [(r, base[key]) for r in ok if compared and (key := (sc, var, r["seed"], r["ego_id"])) in base]
         pairs = [(r["collided"] == "1", b["collided"] == "1") for r, b in matched]
         if pairs:
             counts = stats.PairedCounts.from_outcomes(pairs)

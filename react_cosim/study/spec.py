@@ -22,6 +22,7 @@ import glob
 import itertools
 import json
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -99,13 +100,28 @@ class Task:
         return (self.scenario.stem, self.variant.name, self.planner, self.seed)
 
 
-_PATH_IN_NAME = re.compile(r"(^|,)[A-Za-z0-9_.]*\.([A-Za-z0-9_]+[+-]?)=")
+_PATH_IN_NAME = re.compile(r"(^|,)([A-Za-z0-9_.]+[+-]?)=")
 
 
-def short_label(variant_name: str) -> str:
-    """A variant's name with each override path cut to its last part, for tables and plot labels:
-    ``rsus.0.at.pos_m=300,rsus.0.comm_range_m=150`` -> ``pos_m=300,comm_range_m=150``."""
-    return _PATH_IN_NAME.sub(r"\1\2=", variant_name)
+def label_maker(names) -> Callable[[str], str]:
+    """A function that shortens variant names for tables and plot labels: each override path cut to
+    its shortest dotted suffix that no other path of these variants ends with, so that labels stay
+    distinct (``rsus.0.at.pos_m=300,rsus.0.comm_range_m=150`` -> ``pos_m=300,comm_range_m=150``;
+    ``rsus.0.comm_range_m`` and ``rsus.1.comm_range_m`` keep ``0.`` and ``1.``)."""
+    paths = {m.group(2) for n in names for m in _PATH_IN_NAME.finditer(n)}
+    short = {}
+    for p in paths:
+        parts = p.split(".")
+        for k in range(1, len(parts) + 1):
+            suffix = ".".join(parts[-k:])
+            if not any(q != p and (q == suffix or q.endswith("." + suffix)) for q in paths):
+                break
+        short[p] = suffix
+
+    def label(name: str) -> str:
+        return _PATH_IN_NAME.sub(lambda m: m.group(1) + short.get(m.group(2), m.group(2)) + "=", name)
+
+    return label
 
 
 def _fail(path: Path, field: str, what: str) -> StudyError:

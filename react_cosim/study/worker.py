@@ -14,20 +14,31 @@ def init_worker() -> None:
         os.environ[var] = "1"
 
 
-def file_digest(path: str | Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+def inputs_digest(scenario_file: str | Path) -> str:
+    """SHA-256 over what an episode's result depends on besides its overrides, seed and planner:
+    the react-cosim version, and the bytes of the scenario file, its network and its buildings."""
+    import react_cosim  # noqa: PLC0415
+    from react_cosim.scenario import load  # noqa: PLC0415
+
+    h = hashlib.sha256(react_cosim.__version__.encode())
+    sc = load(scenario_file)
+    for path in (Path(scenario_file), sc.network, sc.buildings):
+        h.update(b"\0" if path is None else Path(path).read_bytes())
+    return h.hexdigest()
 
 
 def _scenario_here(scenario_file: str, digest: str | None) -> str | None:
     """The scenario file to run on this host: the coordinator's path, or else the packaged scenario
     of that name (a worker on another host with the project installed); None when neither holds a
-    file with the coordinator's digest."""
-    from react_cosim.scenario import packaged  # noqa: PLC0415
+    scenario whose inputs have the coordinator's digest."""
+    from react_cosim.scenario import ScenarioError, packaged  # noqa: PLC0415
 
     for candidate in (Path(scenario_file), packaged.resolve(Path(scenario_file).stem)):
-        if candidate.is_file() and (digest is None or file_digest(candidate) == digest):
-            return str(candidate)
+        try:
+            if candidate.is_file() and (digest is None or inputs_digest(candidate) == digest):
+                return str(candidate)
+        except (ScenarioError, OSError):
+            continue
     return None
 
 
@@ -35,8 +46,9 @@ def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, 
     """Run one episode and return ``{"rows": episodes.csv rows (dicts of strings), "wall_s": s,
     "resolved": the resolved scenario}``; a scenario or settings problem comes back as ``error``.
 
-    ``digest``: the SHA-256 of the coordinator's scenario file; a worker whose copy differs (another
-    host, another version of the project) refuses the task rather than run another scenario."""
+    ``digest``: the coordinator's ``inputs_digest``; a worker whose version of the project or copy of
+    the scenario, network or buildings differs (another host) refuses the task rather than run
+    another scenario."""
     init_worker()  # a worker of someone else's cluster has not run our initializer
     from react_cosim import runner  # noqa: PLC0415 - the worker's heavy imports, after spawn
     from react_cosim.report import provenance  # noqa: PLC0415
@@ -50,7 +62,8 @@ def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, 
     here = _scenario_here(scenario_file, digest)
     if here is None:
         return {"error": f"{scenario_file}: not on this worker ({os.uname().nodename}) with the coordinator's "
-                         "content; install the same react-cosim version there, or share the folder"}
+                         "react-cosim version and scenario, network and buildings files; install the same version "
+                         "there, or share the folder"}
     try:
         sc = load(here, overrides)
         planners = runner.resolve_planners(sc, planner, None, None)

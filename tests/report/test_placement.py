@@ -24,7 +24,7 @@ def test_candidates_and_table_come_from_the_resolved_scenarios():
     (c,) = placement.candidates(results, {("s", "v1"): {"rsus": [rsu]}})
     assert c.rsus == (("rsu0", 10.0, 20.0, 150.0, 80.0),) and c.crr == 0.5
     head, rows = placement.table([c])
-    assert rows == [["s", "rule", "10, 20", "150", "80", "0.250", "0.50", "[0.10, 0.80]"]]
+    assert rows == [["s", "v1", "rule", "10, 20", "150", "80", "0.250", "0.50", "[0.10, 0.80]"]]
     assert len(head) == len(rows[0])
 
 

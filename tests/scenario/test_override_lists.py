@@ -64,3 +64,9 @@ def test_a_second_rsu_appended_to_a_packaged_scenario_validates():
     assert [r.rsu_id for r in sc.rsus] == ["rsu0", "rsu1"] and sc.rsus[1].comm_range_m == 300.0
     none = scenario.load(path, ["rsus-=0"])
     assert none.rsus == ()
+
+
+def test_remove_from_an_empty_list_and_append_to_null():
+    data = {"rsus": [], "attackers": None}
+    assert apply_overrides(data, ["rsus-=0"]) == ["--set rsus-=0: -= 0: 'rsus' is an empty list"]
+    assert apply_overrides(data, ["attackers+={id: x}"]) == [] and data["attackers"] == [{"id": "x"}]

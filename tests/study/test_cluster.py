@@ -40,6 +40,7 @@ TLS = TlsFiles(__file__, __file__, __file__)  # files that exist; contents unuse
     ("tcp://127.0.0.1:8786", False, TLS, "certificates were given for a plain tcp://"),
     ("127.0.0.1:8786", False, None, "expected tcp://HOST:PORT or tls://HOST:PORT"),
     ("tcp://127.0.0.1:0", False, None, "expected tcp://"),
+    ("tcp://scheduler.example.org:8786", True, None, "must be given by IP address"),
     ("udp://127.0.0.1:8786", False, None, "expected tcp://"),
     ("tls://127.0.0.1:8786", False, TlsFiles("/no/ca.pem", __file__, __file__), "--tls-ca /no/ca.pem: file not found"),
 ])
@@ -51,7 +52,7 @@ def test_scheduler_addresses_are_checked(address, allow, tls, words):
 
 def test_loopback_and_remote_tls_addresses_are_accepted():
     assert not cluster.check_scheduler("tcp://127.0.0.1:8786").remote
-    assert not cluster.check_scheduler("tcp://localhost:8786").remote
+    assert cluster.check_scheduler("tcp://localhost:8786").address == "tcp://127.0.0.1:8786"
     assert cluster.check_scheduler("tls://10.1.2.3:8786", True, TLS).remote
 
 
@@ -112,12 +113,12 @@ def test_a_loopback_tls_scheduler_runs_the_study_with_the_same_rows(tmp_path):
         deadline = time.monotonic() + 60
         while True:  # the scheduler takes a few seconds to listen
             try:
-                study_run.run(st, tmp_path / "remote", quiet=True, executor="dask", scheduler=scheduler)
+                socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
                 break
-            except cluster.ClusterError:
-                if time.monotonic() > deadline or sched.poll() is not None:
-                    raise
-                time.sleep(1.0)
+            except OSError:
+                assert time.monotonic() < deadline and sched.poll() is None, (tmp_path / "scheduler.log").read_text()
+                time.sleep(0.5)
+        study_run.run(st, tmp_path / "remote", quiet=True, executor="dask", scheduler=scheduler)
         study_run.run(st, tmp_path / "local", jobs=1, quiet=True)
         a, b = ResultsDB(tmp_path / "local", []), ResultsDB(tmp_path / "remote", [])
         try:
@@ -125,10 +126,14 @@ def test_a_loopback_tls_scheduler_runs_the_study_with_the_same_rows(tmp_path):
         finally:
             a.close()
             b.close()
-        # a client whose certificate another CA signed is refused, in one line
+        # a client that trusts the scheduler but whose own certificate another CA signed is refused by
+        # the scheduler, in one line, and leaves no study folder behind
         other = make_pki(tmp_path, "rogue")
+        rogue = TlsFiles(pki.ca, other.cert, other.key)
         with pytest.raises(cluster.ClusterError, match="cannot connect"):
-            cluster.open_pool(1, "dask", cluster.check_scheduler(address, False, other))
+            study_run.run(st, tmp_path / "rogue_out", quiet=True, executor="dask",
+                          scheduler=cluster.check_scheduler(address, False, rogue))
+        assert not (tmp_path / "rogue_out").exists()
     finally:
         if worker is not None:
             _stop(worker)

@@ -65,7 +65,9 @@ def test_grid_and_explicit_variants_expand():
 def test_rows_equal_react_cosim_run_whatever_the_job_count(tmp_path):
     st = spec.load(_study(tmp_path))
     summary = study_run.run(st, tmp_path / "j1", jobs=1, quiet=True)
-    (one,) = summary["results"]
+    base_row, one = summary["results"]
+    assert base_row["role"] == "baseline" and base_row["planner"] == "nominal" and base_row["collision_rate"] == 1.0
+    assert "crr" not in base_row
     assert one["planner"] == "rule" and one["paired_pairs"] == 2 and one["baseline_collisions"] == 2
     pooled = {r["family"]: r for r in summary["pooled"]}
     assert set(pooled) == {"intersection", "all"}
@@ -209,11 +211,10 @@ def test_report_renders_tables_and_every_plot(reported, tmp_path):
 def test_placement_table_lists_each_position_and_range(reported):
     md = (reported / "report.md").read_text()
     section = md.split("## RSU placement\n", 1)[1].split("\n## ", 1)[0]
-    rows = [line for line in section.splitlines() if line.startswith(f"| {SCENARIO} | rule |")]
-    assert len(rows) == 4  # 2 positions x 2 ranges
-    positions = {r.split(" | ")[2] for r in rows}
-    ranges = {r.split(" | ")[3] for r in rows}
-    assert len(positions) == 2 and ranges == {"50", "600"}
+    rows = [line.split(" | ") for line in section.splitlines() if line.startswith(f"| {SCENARIO} | ")]
+    assert len(rows) == 4 and {r[2] for r in rows} == {"rule"}  # 2 positions x 2 ranges
+    assert {r[1] for r in rows} == {f"pos_m={p},comm_range_m={r}" for p in (20, 60) for r in (50, 600)}
+    assert len({r[3] for r in rows}) == 2 and {r[4] for r in rows} == {"50", "600"}
 
 
 @pytest.mark.sumo

@@ -17,7 +17,7 @@ from typing import Any
 from react_cosim.scenario import conditions as conditions_mod
 from react_cosim.scenario import fields, yaml_io
 from react_cosim.scenario.fields import show
-from react_cosim.scenario.model import SCHEMA_VERSION, Scenario
+from react_cosim.scenario.model import FAMILIES, SCHEMA_VERSION, Scenario
 from react_cosim.scenario.parts import Ctx, read_actor, read_attacker, read_ego, read_flow, read_incident, read_rsu
 from react_cosim.scenario.reader import Reader, apply_overrides
 from react_cosim.scenario.settings import ChannelSettings, SimSettings, V2xSettings
@@ -27,7 +27,7 @@ from react_cosim.world.seeds import parse_seed_range
 SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 TOP_REQUIRED = {"version", "name", "network", "duration_s", "egos"}
 TOP_OPTIONAL = {"description", "buildings", "step_length_s", "seeds", "conditions", "demand", "actors", "incidents",
-                "sim", "rsus", "channel", "v2x", "attackers"}
+                "sim", "rsus", "channel", "v2x", "attackers", "family"}
 
 
 class ScenarioError(Exception):
@@ -124,13 +124,14 @@ def _read_head(top: dict, path: Path, r: Reader) -> dict:
         except ValueError as exc:
             r.err("seeds", str(exc))
     conditions = r.string(top, "conditions", "", "clear_noon", tuple(conditions_mod.PRESETS))
+    family = r.string(top, "family", "", None, FAMILIES)
     net = None
     if net_path is not None:
         try:
             net = network.load(network.network_path(net_path))
         except ValueError as exc:
             r.err("network", str(exc))
-    return {"name": name, "description": desc.strip(), "network": net_path, "buildings": buildings,
+    return {"name": name, "description": desc.strip(), "network": net_path, "buildings": buildings, "family_declared": family,
             "duration_s": duration, "step_length_s": step, "seeds": seeds, "conditions": conditions, "net": net}
 
 
@@ -174,15 +175,17 @@ def _read_v2x(top: dict, rsu_ids: list[str], r: Reader) -> tuple[V2xSettings, tu
 
 
 def _file(r: Reader, m: dict, key: str, base: Path, suffix: str) -> Path | None:
+    """A file path relative to the scenario file, ending in ``suffix`` or ``suffix + '.gz'``."""
     v = r.string(m, key, "")
     if v is None:
         return None
+    what = f"a path to a {suffix} (or {suffix}.gz) file"
     if "\x00" in v:
-        r.err(key, f"expected a path to a {suffix} file, got a string with a NUL character")
+        r.err(key, f"expected {what}, got a string with a NUL character")
         return None
     p = (base / v).resolve()
-    if not v.endswith(suffix):
-        r.err(key, f"expected a path to a {suffix} file, got '{v}'")
+    if not (v.endswith(suffix) or v.endswith(suffix + ".gz")):
+        r.err(key, f"expected {what}, got '{v}'")
         return None
     if not p.is_file():
         r.err(key, f"file not found: {v} (resolved to {p})")

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from react_cosim.scenario.settings import ChannelSettings, DetectionSettings, PlannerSettings, SimSettings, V2xSettings
 
+FAMILIES = ("intersection", "highway", "downtown", "other")
 SCHEMA_VERSION = 1
 INCIDENT_TYPES = ("stalled_vehicle", "rear_end", "side_impact", "pileup")
 VTYPES = ("passenger", "van", "truck")
@@ -136,6 +137,7 @@ class Scenario:
     description: str
     network: Path
     buildings: Path | None
+    family_declared: str | None  # the scenario's ``family:``; None: from the network's folder
     duration_s: float
     step_length_s: float
     seeds: range
@@ -154,8 +156,12 @@ class Scenario:
 
     @property
     def family(self) -> str:
-        """Network family folder name (intersection / highway / downtown / other)."""
-        return self.network.parent.name
+        """The scenario's family (intersection / highway / downtown / other): its ``family:``, else
+        the network's folder when that is a family's name (the packaged networks), else ``other``."""
+        if self.family_declared:
+            return self.family_declared
+        folder = self.network.parent.name
+        return folder if folder in FAMILIES else "other"
 
     @property
     def steps(self) -> int:

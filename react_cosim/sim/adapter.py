@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.sim.modes import SpeedCheck
-from react_cosim.world import geometry
+from react_cosim.world import geometry, network
 from react_cosim.world.network import Link, TrafficLight
 
 INVALID_DOUBLE = -1073741824.0  # libsumo's INVALID_DOUBLE_VALUE
@@ -247,6 +247,15 @@ class SumoSim:
         return int(self._api.edge.getLaneNumber(edge_id))
 
     @functools.lru_cache(maxsize=4096)
+    def edge_car_lanes(self, edge_id: str) -> tuple[int, int]:
+        """``(lowest, highest)`` index of the edge's lanes that admit passenger cars (sidewalks and
+        bike lanes excluded); ``(0, n - 1)`` when none is marked so."""
+        n = self.edge_lane_count(edge_id)
+        ok = [i for i in range(n) if network.vehicle_lane(" ".join(self._api.lane.getAllowed(f"{edge_id}_{i}")),
+                                                          " ".join(self._api.lane.getDisallowed(f"{edge_id}_{i}")))]
+        return (min(ok), max(ok)) if ok else (0, n - 1)
+
+    @functools.lru_cache(maxsize=4096)
     def internal_successor(self, lane_id: str) -> Link | None:
         """For a junction-internal lane, its link to the next normal lane (no via lane, length 0)."""
         for link in self._api.lane.getLinks(lane_id):
@@ -305,5 +314,5 @@ class SumoSim:
             except Exception:
                 pass
             for cached in (self.lane_shape, self.lane_max_speed, self.lane_length, self.lane_width_m,
-                           self.edge_lane_count, self.internal_successor):
+                           self.edge_lane_count, self.edge_car_lanes, self.internal_successor):
                 cached.cache_clear()

@@ -229,6 +229,12 @@ class FakeSim:
         """Number of lanes of an edge."""
         return sum(1 for ln in self.lanes.values() if ln.edge_id == edge_id)
 
+    def edge_car_lanes(self, edge_id: str) -> tuple[int, int]:
+        """``(lowest, highest)`` index of the edge's lanes that admit passenger cars."""
+        idx = [ln.index for ln in self.lanes.values() if ln.edge_id == edge_id]
+        ok = [ln.index for ln in self.lanes.values() if ln.edge_id == edge_id and ln.for_cars]
+        return (min(ok), max(ok)) if ok else (min(idx, default=0), max(idx, default=0))
+
     def internal_successor(self, lane_id: str) -> Link | None:
         """No junction-internal lanes in the fake world."""
         return None

@@ -310,7 +310,8 @@ class Episode:
         _, lat = geometry.polyline_project(path, target)
         if abs(lat[0]) > 0.5 * sim.lane_width_m(lane_id):
             idx = sim.lane_index(ego_id) + (1 if lat[0] > 0 else -1)
-            if 0 <= idx < sim.edge_lane_count(sim.road_id(ego_id)):
+            lo, hi = sim.edge_car_lanes(sim.road_id(ego_id))  # never onto a sidewalk or bike lane
+            if lo <= idx <= hi:
                 sim.change_lane(ego_id, idx, LANE_CHANGE_DURATION_S)
                 if self.commands is not None:
                     self.commands.add(self._step, ego_id, "change_lane", idx, LANE_CHANGE_DURATION_S)

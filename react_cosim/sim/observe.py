@@ -82,13 +82,13 @@ class Observer:
                 "speed_limit_mps": sim.lane_max_speed(lane_id), **self._lanes_beside(ego_id, lane_id, lane_index)}
 
     def _lanes_beside(self, ego_id: str, lane_id: str, idx: int) -> dict:
-        """Width of the ego's lane and how many lanes of its edge lie left / right of it (0 inside
-        a junction)."""
+        """Width of the ego's lane and how many lanes of its edge that admit cars lie left / right
+        of it (sidewalks and bike lanes not counted; 0 inside a junction)."""
         width = self.sim.lane_width_m(lane_id)
         if lane_id.startswith(":"):
             return {"lane_width_m": width, "lanes_left": 0, "lanes_right": 0}
-        n = self.sim.edge_lane_count(self.sim.road_id(ego_id))
-        return {"lane_width_m": width, "lanes_left": n - 1 - idx, "lanes_right": idx}
+        lo, hi = self.sim.edge_car_lanes(self.sim.road_id(ego_id))
+        return {"lane_width_m": width, "lanes_left": max(0, hi - idx), "lanes_right": max(0, idx - lo)}
 
     def _path_ahead(self, links, lane_id: str, lane_pos: float, ahead_m: float) -> list[list[float]]:
         """Centre line from the front bumper along the next links, sampled every ~2 m (P, 2)."""

@@ -1,5 +1,6 @@
 """The one parser of SUMO network and polygon files: edges, lanes, lengths and connections of a
-``.net.xml`` and the building outlines of a ``.poly.xml``.
+``.net.xml`` and the building outlines of a ``.poly.xml`` (either gzip-compressed, ``.gz``, as
+SUMO itself reads and ships them).
 
 Pure: parsed with ElementTree, no libsumo. Used by scenario validation (routes, lanes and
 positions exist), by the sim (buildings block line of sight) and by the ego's BEV raster. Internal (junction) edges,
@@ -8,6 +9,7 @@ whose ids start with ':', are skipped.
 from __future__ import annotations
 
 import functools
+import gzip
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,6 +59,32 @@ class EdgeInfo:
     lane0_shape: tuple = ()  # ((x, y), ...) centre line of the rightmost lane
 
 
+def parse_xml(path: str | Path) -> ET.ElementTree:
+    """An XML file, gunzipped when its name ends in ``.gz``."""
+    if str(path).endswith(".gz"):
+        with gzip.open(path) as f:
+            return ET.parse(f)
+    return ET.parse(path)
+
+
+def is_building(poly_type: str | None) -> bool:
+    """Whether a polygon type is a building: ``building`` (the project's files) or the
+    ``building.*`` types that polyconvert gives OpenStreetMap outlines (``building.yes``,
+    ``building.residential``, ...). Untyped polygons count as buildings."""
+    t = poly_type or "building"
+    return t == "building" or t.startswith("building.")
+
+
+def vehicle_lane(allow: str | None, disallow: str | None, vclass: str = "passenger") -> bool:
+    """Whether a lane with these ``allow`` / ``disallow`` attributes admits ``vclass`` (SUMO's
+    rules: neither given admits every class; ``all`` in ``allow`` admits all). Sidewalks
+    (``allow="pedestrian"``) and bike lanes (``allow="bicycle"``) do not admit cars."""
+    if allow:
+        classes = allow.split()
+        return vclass in classes or "all" in classes
+    return not disallow or vclass not in disallow.split() and "all" not in disallow.split()
+
+
 @dataclass(frozen=True)
 class NetInfo:
     """Edges by id and the set of (from_edge, to_edge) connections."""
@@ -73,8 +101,8 @@ class NetInfo:
 def load(path: str) -> NetInfo:
     """Parse ``path`` (a .net.xml file). Raises ValueError if it is not a SUMO network."""
     try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as exc:
+        root = parse_xml(path).getroot()
+    except (ET.ParseError, OSError, EOFError) as exc:
         raise ValueError(f"cannot read SUMO network {path}: {exc}") from None
     if root.tag != "net":
         raise ValueError(f"{path} is not a SUMO network (root element <{root.tag}>, expected <net>)")
@@ -105,8 +133,8 @@ def building_outlines(path: str | Path | None) -> list[np.ndarray]:
     if path is None:
         return []
     out = []
-    for poly in ET.parse(path).getroot().iter("poly"):
-        if poly.get("type", "building") != "building":
+    for poly in parse_xml(path).getroot().iter("poly"):
+        if not is_building(poly.get("type")):
             continue
         pts = np.asarray([[float(v) for v in p.split(",")[:2]] for p in poly.get("shape", "").split()])
         if len(pts) >= 3:
@@ -140,20 +168,22 @@ class LaneInfo:
     length_m: float
     max_speed_mps: float
     internal: bool
+    for_cars: bool = True  # admits passenger cars (not a sidewalk or bike lane)
 
 
 @functools.lru_cache(maxsize=8)
 def lanes(path: str) -> tuple[LaneInfo, ...]:
     """Every lane of a ``.net.xml``, junction-internal ones included, in file order (cached)."""
     out = []
-    for edge in ET.parse(path).getroot().iter("edge"):
+    for edge in parse_xml(path).getroot().iter("edge"):
         internal = edge.get("function") == "internal"
         for lane in edge.iter("lane"):
             shape = np.array([[float(v) for v in p.split(",")[:2]] for p in lane.get("shape", "").split()])
             if len(shape) >= 2:
                 out.append(LaneInfo(lane.get("id", ""), edge.get("id", ""), int(lane.get("index", "0")), shape,
                                     float(lane.get("width", "3.2")), float(lane.get("length", "0")),
-                                    float(lane.get("speed", "13.89")), internal))
+                                    float(lane.get("speed", "13.89")), internal,
+                                    vehicle_lane(lane.get("allow"), lane.get("disallow"))))
     return tuple(out)
 
 

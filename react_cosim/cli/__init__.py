@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 from react_cosim.cli import ml as cli_ml
-from react_cosim.cli import study_cmd
+from react_cosim.cli import netimport_cmd, study_cmd
 from react_cosim.cli import watch as cli_watch
 from react_cosim.report import outdir
 from react_cosim.scenario import packaged
@@ -362,6 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     study_cmd.add_parser(sub)
     study_cmd.add_export_parser(sub)
     study_cmd.add_report_parser(sub)
+    netimport_cmd.add_parser(sub)
     cli_ml.add_parsers(sub)
     return ap
 
@@ -394,6 +395,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return study_cmd.cmd_export(args)
     if args.command == "report":
         return study_cmd.cmd_report(args)
+    if args.command == "import-net":
+        return netimport_cmd.cmd_import_net(args)
     if args.command == "dataset":
         return cli_ml.cmd_dataset(args, _load)
     if args.command == "train":

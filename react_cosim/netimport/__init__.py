@@ -1,0 +1,1 @@
+"""Bring your own roads: networks imported from OpenStreetMap or SUMO for scenarios."""

@@ -1,0 +1,156 @@
+"""Prepare a network for scenarios (``react-cosim import-net``): an OpenStreetMap extract through
+SUMO's own ``netconvert`` and ``polyconvert``, or an existing SUMO network, into a folder with the
+network, its building outlines (which block line of sight) and a ``.sumocfg`` for sumo-gui.
+
+OpenStreetMap input may be ``.osm``, ``.osm.gz`` (both read by the SUMO tools directly) or
+``.osm.pbf``, which netconvert does not read: the ``osmium`` package converts it to OSM XML first.
+The SUMO tools come from the eclipse-sumo wheel (``sumo.SUMO_HOME``), run with ``SUMO_HOME`` and
+the PROJ database of that wheel set, so that the projection to UTM works without a system PROJ.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+# the options a SUMO user would pick for vehicle traffic on an OSM import (SUMO documentation,
+# "Networks/Import/OpenStreetMap" and "Further Options"): geometry nodes removed with the edges'
+# shape kept, ramps and clustered junctions guessed and joined, traffic lights from OSM (signals
+# guessed and joined, simple ones dropped), only roads that passenger cars may use, no isolated pieces
+NETCONVERT_OSM_OPTIONS = (
+    "--geometry.remove", "--ramps.guess", "--junctions.join", "--tls.guess-signals", "--tls.discard-simple",
+    "--tls.join", "--tls.default-type", "actuated", "--keep-edges.by-vclass", "passenger",
+    "--remove-edges.isolated", "--output.street-names", "--output.original-names",
+)
+OSM_SUFFIXES = (".osm", ".osm.gz", ".osm.xml", ".osm.pbf")
+NET_SUFFIXES = (".net.xml", ".net.xml.gz")
+TOOL_TIMEOUT_S = 600
+
+
+class NetImportError(RuntimeError):
+    """The network could not be imported (one line: what and why)."""
+
+
+@dataclass(frozen=True)
+class Imported:
+    """What an import wrote: the network, the building outlines (None without any), the sumo-gui
+    configuration."""
+
+    net: Path
+    buildings: Path | None
+    sumocfg: Path
+
+
+def sumo_home() -> Path:
+    """The SUMO installation of the eclipse-sumo wheel."""
+    import sumo  # noqa: PLC0415 - the eclipse-sumo wheel's package (binaries and data)
+
+    return Path(sumo.SUMO_HOME)
+
+
+def _tool_env() -> dict[str, str]:
+    home = sumo_home()
+    env = {**os.environ, "SUMO_HOME": str(home)}
+    proj = home / "data" / "proj"
+    if proj.is_dir():
+        env.setdefault("PROJ_DATA", str(proj))
+        env.setdefault("PROJ_LIB", str(proj))
+    return env
+
+
+def run_tool(name: str, args: list[str]) -> str:
+    """Run a SUMO tool (``netconvert``, ``polyconvert``, ...) of the wheel; its output, or
+    NetImportError with the tool's last error lines."""
+    exe = sumo_home() / "bin" / name
+    if not exe.is_file():
+        raise NetImportError(f"{exe}: not found (is the eclipse-sumo package installed?)")
+    try:
+        done = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=TOOL_TIMEOUT_S,
+                              env=_tool_env())
+    except subprocess.TimeoutExpired:
+        raise NetImportError(f"{name} took longer than {TOOL_TIMEOUT_S} s") from None
+    if done.returncode != 0:
+        lines = [ln for ln in (done.stderr + done.stdout).splitlines() if "rror" in ln] or done.stderr.splitlines()
+        raise NetImportError(f"{name} failed (exit {done.returncode}): {' | '.join(lines[-3:])[:400]}")
+    return done.stdout + done.stderr
+
+
+def kind_of(path: Path) -> str:
+    """``osm`` or ``net`` from the file name; NetImportError naming the expected suffixes otherwise."""
+    name = path.name.lower()
+    if name.endswith(OSM_SUFFIXES):
+        return "osm"
+    if name.endswith(NET_SUFFIXES):
+        return "net"
+    raise NetImportError(f"{path}: expected an OpenStreetMap file ({', '.join(OSM_SUFFIXES)}) or a SUMO network "
+                       f"({', '.join(NET_SUFFIXES)})")
+
+
+def pbf_to_osm(src: Path, dst: Path) -> Path:
+    """Convert an ``.osm.pbf`` to OSM XML with osmium (nodes, ways and relations, in file order)."""
+    try:
+        import osmium  # noqa: PLC0415
+    except ImportError:
+        raise NetImportError("reading .osm.pbf needs the 'osmium' package (pip install osmium)") from None
+    writer = osmium.SimpleWriter(str(dst), overwrite=True)
+    try:
+        for obj in osmium.FileProcessor(str(src)):
+            if obj.is_node():
+                writer.add_node(obj)
+            elif obj.is_way():
+                writer.add_way(obj)
+            elif obj.is_relation():
+                writer.add_relation(obj)
+    except RuntimeError as exc:  # osmium's error for a damaged or foreign file
+        raise NetImportError(f"{src}: cannot be read as OpenStreetMap PBF ({exc})") from None
+    finally:
+        writer.close()
+    return dst
+
+
+def import_osm(src: Path, out: Path, name: str) -> Imported:
+    """netconvert + polyconvert of an OSM extract into ``out/<name>.net.xml.gz`` and
+    ``out/<name>.poly.xml.gz``; with ``out/<name>.sumocfg``."""
+    net = out / f"{name}.net.xml.gz"
+    poly = out / f"{name}.poly.xml.gz"
+    with tempfile.TemporaryDirectory(prefix="react_osm_") as tmp:
+        osm = pbf_to_osm(src, Path(tmp) / "input.osm") if src.name.lower().endswith(".osm.pbf") else src
+        run_tool("netconvert", ["--osm-files", str(osm), "-o", str(net), *NETCONVERT_OSM_OPTIONS, "--no-warnings"])
+        typemap = sumo_home() / "data" / "typemap" / "osmPolyconvert.typ.xml"
+        run_tool("polyconvert", ["--osm-files", str(osm), "-n", str(net), "--type-file", str(typemap), "-o", str(poly),
+                                 "--no-warnings"])
+    from react_cosim.world import network  # noqa: PLC0415
+
+    buildings = poly if network.building_outlines(poly) else None
+    return Imported(net, buildings, write_sumocfg(out / f"{name}.sumocfg", net, poly))
+
+
+def import_net(src: Path, out: Path, name: str, buildings: Path | None = None) -> Imported:
+    """Copy a SUMO network (and optionally its polygons) into ``out``, with a ``.sumocfg``."""
+    suffix = ".net.xml.gz" if src.name.endswith(".gz") else ".net.xml"
+    net = out / f"{name}{suffix}"
+    if src.resolve() != net.resolve():
+        shutil.copyfile(src, net)
+    poly = None
+    if buildings is not None:
+        poly = out / f"{name}.poly.xml{'.gz' if buildings.name.endswith('.gz') else ''}"
+        if buildings.resolve() != poly.resolve():
+            shutil.copyfile(buildings, poly)
+    return Imported(net, poly, write_sumocfg(out / f"{name}.sumocfg", net, poly))
+
+
+def write_sumocfg(path: Path, net: Path, poly: Path | None) -> Path:
+    """A sumo-gui configuration of the network (and its polygons), paths relative to it."""
+    extra = f'\n        <additional-files value="{poly.name}"/>' if poly is not None else ""
+    path.write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
+<!-- written by react-cosim import-net: open with sumo-gui -c {path.name} -->
+<configuration>
+    <input>
+        <net-file value="{net.name}"/>{extra}
+    </input>
+</configuration>
+""", encoding="utf-8")
+    return path

@@ -363,6 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     study_cmd.add_export_parser(sub)
     study_cmd.add_report_parser(sub)
     netimport_cmd.add_parser(sub)
+    netimport_cmd.add_new_scenario_parser(sub)
     cli_ml.add_parsers(sub)
     return ap
 
@@ -397,6 +398,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return study_cmd.cmd_report(args)
     if args.command == "import-net":
         return netimport_cmd.cmd_import_net(args)
+    if args.command == "new-scenario":
+        return netimport_cmd.cmd_new_scenario(args)
     if args.command == "dataset":
         return cli_ml.cmd_dataset(args, _load)
     if args.command == "train":

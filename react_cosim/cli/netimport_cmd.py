@@ -94,3 +94,109 @@ def cmd_import_net(args: argparse.Namespace) -> int:
                                                         if done.buildings else "")
           + f"; view it with sumo-gui -c {out / done.sumocfg.name}")
     return 0
+
+
+def add_new_scenario_parser(sub) -> None:
+    """The ``new-scenario`` sub-command."""
+    p = sub.add_parser(
+        "new-scenario", help="write a valid, commented scenario for any SUMO network",
+        description="Write a scenario for NET: the ego's route (a shortest path FROM TO, or drawn with --seed), "
+                    "background traffic along it, an incident at --incident-at-m along the route (rear_end: hidden "
+                    "behind the van the ego follows, as in the packaged downtown scene; stalled_vehicle: in plain "
+                    "view), and with --rsu auto a roadside unit covering it. The file says what was chosen and why, "
+                    "and is validated before it is written.")
+    p.add_argument("net", help="a SUMO network (.net.xml or .net.xml.gz), e.g. from 'react-cosim import-net'")
+    p.add_argument("--buildings", default=None, metavar="FILE",
+                   help="building outlines (.poly.xml[.gz]); default: NET's NAME.poly.xml[.gz] beside it, if any")
+    p.add_argument("--family", default=None, choices=("intersection", "highway", "downtown", "other"),
+                   help="the scenario's family (default: the network folder's, else downtown with buildings, else other)")
+    p.add_argument("--incident", default="rear_end", choices=("rear_end", "stalled_vehicle"),
+                   help="rear_end (default): a car pulls out in front of the van the ego follows, which rams it; "
+                        "stalled_vehicle: a vehicle stalls in the ego's lane in plain view")
+    p.add_argument("--occluded", action="store_true", help="hide the incident behind a leading van (rear_end)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--route", nargs=2, metavar=("FROM", "TO"),
+                   help="the ego's first and last edge (an id that starts with '-', as OpenStreetMap ids often do: "
+                        "use --route-from=ID --route-to=ID)")
+    g.add_argument("--route-from", default=None, metavar="EDGE", help="the first edge, with --route-to")
+    g.add_argument("--random-route", action="store_true", help="draw the route with --seed (the default)")
+    p.add_argument("--route-to", default=None, metavar="EDGE", help="the last edge, with --route-from")
+    p.add_argument("--seed", type=int, default=0, help="generation seed for the random route (default 0)")
+    p.add_argument("--incident-at-m", type=float, default=110.0,
+                   help="distance of the incident from the ego's departure, on the route's first edge (default 110)")
+    p.add_argument("--rsu", default="auto", choices=("auto", "none"), help="auto: one RSU covering the incident")
+    p.add_argument("--vehicles-per-hour", type=int, default=300, help="background flow along the route (default 300)")
+    p.add_argument("--conditions", default="clear_noon", help="weather and light preset (default clear_noon)")
+    p.add_argument("--name", default=None, help="scenario name (default: the --out file's stem)")
+    p.add_argument("--out", required=True, help="the scenario file to write (.yaml)")
+    p.add_argument("--overwrite", action="store_true", help="replace --out when it exists")
+
+
+def _beside(net: Path) -> Path | None:
+    base = net.name.removesuffix(".gz").removesuffix(".net.xml")
+    for cand in (net.parent / f"{base}.poly.xml.gz", net.parent / f"{base}.poly.xml"):
+        if cand.is_file():
+            return cand
+    return None
+
+
+def cmd_new_scenario(args: argparse.Namespace) -> int:
+    """Choose, write, validate; exit 2 naming the problem (nothing written)."""
+    from react_cosim.netimport import generate  # noqa: PLC0415
+    from react_cosim.scenario import ScenarioError  # noqa: PLC0415
+    from react_cosim.scenario import load as load_scenario  # noqa: PLC0415
+    from react_cosim.scenario.conditions import PRESETS  # noqa: PLC0415
+
+    net = Path(args.net)
+    out = Path(args.out)
+    try:
+        if not net.is_file():
+            raise generate.GenerateError(f"{net}: file not found")
+        if not net.name.endswith((".net.xml", ".net.xml.gz")):
+            raise generate.GenerateError(f"{net}: expected a SUMO network (.net.xml or .net.xml.gz)")
+        if not out.name.endswith(".yaml"):
+            raise generate.GenerateError(f"--out {out}: expected a .yaml file name")
+        if out.exists() and not args.overwrite:
+            raise generate.GenerateError(f"--out {out}: exists (use --overwrite)")
+        if args.conditions not in PRESETS:
+            raise generate.GenerateError(f"--conditions {args.conditions}: expected one of {', '.join(PRESETS)}")
+        if args.occluded and args.incident != "rear_end":
+            raise generate.GenerateError("--occluded stages a rear_end behind the van the ego follows; "
+                                         "drop --incident stalled_vehicle")
+        if not 20.0 <= args.incident_at_m <= 2000.0:
+            raise generate.GenerateError(f"--incident-at-m {args.incident_at_m}: expected 20 to 2000 m")
+        if not 0 <= args.vehicles_per_hour <= 3600:
+            raise generate.GenerateError(f"--vehicles-per-hour {args.vehicles_per_hour}: expected 0 to 3600")
+        if (args.route_from is None) != (args.route_to is None):
+            raise generate.GenerateError("--route-from and --route-to go together")
+        route = tuple(args.route) if args.route else (args.route_from, args.route_to) if args.route_from else None
+        buildings = Path(args.buildings) if args.buildings else _beside(net)
+        if buildings is not None and not buildings.is_file():
+            raise generate.GenerateError(f"--buildings {buildings}: file not found")
+        family = args.family or (net.parent.name if net.parent.name in generate.FAMILIES
+                                 else "downtown" if buildings is not None else "other")
+        choice = generate.choose(str(net), route=route, seed=args.seed,
+                                 incident_at_m=args.incident_at_m)
+        name = args.name or out.stem
+        text = generate.scenario_text(net, buildings, out, choice, name=name, family=family,
+                                      occluded=args.incident == "rear_end", rsu=args.rsu == "auto",
+                                      conditions=args.conditions, seed=args.seed,
+                                      vehicles_per_hour=args.vehicles_per_hour)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_name(f".{out.name}.tmp")
+        tmp.write_text(text, encoding="utf-8")
+        try:
+            load_scenario(tmp)
+        except ScenarioError as exc:
+            tmp.unlink()
+            raise generate.GenerateError(f"the generated scenario does not validate (a bug; please report): "
+                                         f"{' | '.join(exc.problems[:3])}") from None
+        tmp.replace(out)
+    except (generate.GenerateError, ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {out}: route of {len(choice.route)} edges ({choice.route_length_m:.0f} m) from {choice.route[0]} to "
+          f"{choice.route[-1]}, {args.incident} on {choice.incident_edge} at {choice.incident_pos_m:.0f} m, family "
+          f"{family}, RSU {args.rsu}")
+    print(f"next: react-cosim validate {out}; react-cosim run {out} --planner rule --baseline nominal")
+    return 0

@@ -1,0 +1,207 @@
+"""``react-cosim new-scenario``: a valid, commented scenario for any SUMO network (pure; the result
+is checked with the scenario loader before it is written).
+
+What it builds, and why (the comments of the written file say the same for the choices made):
+
+* the ego's route: a shortest path between two edges given, or drawn with a seed (first edge long
+  enough for the scene, route long enough to reach the incident and drive on);
+* background traffic that fits the roads: a seeded Poisson flow along the ego's route;
+* the incident at a stated distance along the route. ``--occluded`` (the default) stages the
+  packaged downtown scene: the ego follows a van, a parked car pulls out in front of the van and
+  stalls, the van rams it and stops dead ahead of the ego, which could not see the stalled car.
+  Without it a vehicle stalls in the ego's lane, in plain view;
+* with ``--rsu auto`` one roadside unit beside the incident, whose sensing circle covers it.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+from dataclasses import dataclass
+from pathlib import Path
+
+from react_cosim.netimport import routes
+from react_cosim.world import network
+
+FAMILIES = ("intersection", "highway", "downtown", "other")
+DEPART_S = 3.0
+VAN_AHEAD_M = 20.0          # the van departs this far ahead of the ego, as in the packaged scene
+PULL_OUT_AHEAD_M = 15.0     # the car pulls out this far in front of the van (25 m in the packaged scene)
+TRIGGER_DISTANCE_M = 60.0   # ... when the ego is this far from the incident position
+RSU_OFFSET_M = 8.0
+RSU_SENSING_M = 150.0
+RSU_COMM_M = 600.0
+TIME_HEADWAY_S = 0.8        # the ego follows the van closely (1.0 s in the packaged scene), so that the
+                            # nominal stack cannot always stop behind it: the scene is worth studying
+MARGIN_M = 15.0             # keep the incident this far from either end of its edge
+
+
+class GenerateError(ValueError):
+    """No scenario can be built as asked (one line: what and why)."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """What the generator chose: the route, the incident's edge and position, the RSU's."""
+
+    route: list[str]
+    route_length_m: float
+    incident_edge: str
+    incident_lane: int
+    incident_pos_m: float
+    incident_at_m: float
+    ego_lane: int
+    speed_mps: float
+
+
+def car_lane(net_file: str, edge: str) -> int:
+    """The rightmost lane of ``edge`` that admits passenger cars."""
+    idx = [ln.index for ln in network.lanes(net_file) if ln.edge_id == edge and ln.for_cars]
+    return min(idx) if idx else 0
+
+
+def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_at_m: float) -> Choice:
+    """The route and the incident's place. The incident must lie on the route's first edge (the
+    van keeps its lane there, so it is in the lane where the car pulls out)."""
+    net = network.load(str(net_file))
+    car_edges = [e for e in net.edges if any(ln.for_cars for ln in network.lanes(str(net_file)) if ln.edge_id == e)]
+    need_first = incident_at_m + MARGIN_M
+    if route is not None:
+        a, b = route
+        for e in (a, b):
+            if e not in net.edges:
+                raise GenerateError(f"--route: edge '{e}' is not in the network")
+        path = routes.shortest_route(net, a, b)
+        if path is None:
+            raise GenerateError(f"--route {a} {b}: {b} cannot be reached from {a} by the network's connections")
+        if net.edges[a].length_m < need_first:
+            raise GenerateError(f"--route: the first edge {a} is {net.edges[a].length_m:.0f} m long; the incident "
+                                f"at {incident_at_m:.0f} m needs at least {need_first:.0f} m (lower --incident-at-m)")
+    else:
+        path = routes.random_route(net, random.Random(seed), first_edge_min_m=need_first,
+                                   min_length_m=incident_at_m + 150.0, max_length_m=incident_at_m + 1500.0,
+                                   candidates=car_edges)
+        if path is None:
+            longest = max((net.edges[e].length_m for e in car_edges), default=0.0)
+            raise GenerateError(f"no route found: the incident at {incident_at_m:.0f} m needs a first edge of at least "
+                                f"{need_first:.0f} m (the longest edge open to cars is {longest:.0f} m; lower "
+                                "--incident-at-m) followed by 150 m more of road")
+    first = path[0]
+    lane = car_lane(str(net_file), first)
+    speed = next((ln.max_speed_mps for ln in network.lanes(str(net_file)) if ln.lane_id == f"{first}_{lane}"), 13.89)
+    return Choice(route=path, route_length_m=routes.route_length_m(net, path), incident_edge=first, incident_lane=lane,
+                  incident_pos_m=incident_at_m, incident_at_m=incident_at_m, ego_lane=lane, speed_mps=speed)
+
+
+def _q(edge_id: str) -> str:
+    """An edge id as a YAML string (OSM ids such as -84651919 or 172093341#3 need quotes)."""
+    return json.dumps(edge_id)
+
+
+def _rel(path: Path, base: Path) -> str:
+    return os.path.relpath(Path(path).resolve(), base.resolve()).replace(os.sep, "/")
+
+
+def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, *, name: str, family: str,
+                  occluded: bool, rsu: bool, conditions: str, seed: int, vehicles_per_hour: int) -> str:
+    """The scenario YAML, commented."""
+    depart_speed = round(min(13.0, 0.9 * c.speed_mps), 1)
+    duration = max(60, int(math.ceil(DEPART_S + c.route_length_m / max(depart_speed, 5.0) * 1.5 + 20)))
+    route = "[" + ", ".join(_q(e) for e in c.route) + "]"
+    base = out.parent
+    lines = [
+        f"# Generated by react-cosim new-scenario on {net_file.name} (generation seed {seed}).",
+        f"# Ego route: {len(c.route)} edges, {c.route_length_m:.0f} m, a shortest path by length over the network's",
+        f"# connections, starting on {c.route[0]}; the ego departs on that edge's rightmost lane open to cars"
+        f" (lane {c.ego_lane}).",
+    ]
+    if occluded:
+        lines += [
+            f"# Incident {c.incident_at_m:.0f} m along the route, hidden: the ego follows van0 ({VAN_AHEAD_M:.0f} m ahead);"
+            f" when the ego is",
+            f"# {TRIGGER_DISTANCE_M:.0f} m from the incident point a parked car pulls out {PULL_OUT_AHEAD_M:.0f} m in front of"
+            " the van and stalls, the van",
+            "# rams it and stops dead ahead of the ego, which could not see the stalled car behind the van.",
+        ]
+    else:
+        lines += [f"# Incident {c.incident_at_m:.0f} m along the route: a vehicle stalls in the ego's lane, in plain view,"
+                  f" when the ego is {TRIGGER_DISTANCE_M * 2:.0f} m away."]
+    lines += [
+        f"# Background: a Poisson flow of {vehicles_per_hour} vehicles/h along the ego's route (seeded by each episode's"
+        " seed),",
+        "# so every road it uses carries traffic and no flow crosses a junction the ego's stack would have to yield at.",
+    ]
+    if rsu:
+        lines += [f"# RSU rsu0 stands {RSU_OFFSET_M:.0f} m beside the incident point: its {RSU_SENSING_M:.0f} m sensing "
+                  f"circle covers it, its {RSU_COMM_M:.0f} m radio reaches the ego well before."]
+    else:
+        lines += ["# No roadside unit (--rsu none): add one under rsus: to compare placements."]
+    lines += [
+        "version: 1",
+        f"name: {name}",
+        "description: >",
+        f"  Generated on {net_file.name}: {'a crash hidden by the van the ego follows' if occluded else 'a stalled vehicle'}"
+        f" {c.incident_at_m:.0f} m along a {c.route_length_m:.0f} m route.",
+        f"network: {_rel(net_file, base)}",
+    ]
+    if buildings is not None:
+        lines.append(f"buildings: {_rel(buildings, base)}")
+    lines += [
+        f"family: {family}",
+        f"duration_s: {duration}",
+        "step_length_s: 0.1",
+        'seeds: "0:20"',
+        f"conditions: {conditions}",
+        "demand:",
+        "  flows:",
+        f"    - {{id: bg_route, route: {route}, vehicles_per_hour: {vehicles_per_hour}, depart_lane: random}}",
+    ]
+    if occluded:
+        lines += [
+            "actors:",
+            f"  - {{id: van0, vtype: van, route: {route}, depart_s: {DEPART_S}, depart_lane: {c.ego_lane}, "
+            f"depart_pos_m: {VAN_AHEAD_M}, depart_speed_mps: {depart_speed}, lane_changes: false}}",
+        ]
+    lines += [
+        "egos:",
+        "  - id: ego0",
+        f"    route: {route}",
+        f"    depart_s: {DEPART_S}",
+        f"    depart_lane: {c.ego_lane}",
+        "    depart_pos_m: 0",
+        f"    depart_speed_mps: {depart_speed}",
+        f"    planner: {{time_headway_s: {TIME_HEADWAY_S}}}   # following closely: the hidden crash is hard to survive",
+        "incidents:",
+    ]
+    if occluded:
+        lines += [
+            "  - id: pull_out",
+            "    type: rear_end",
+            "    victim: van0",
+            f"    pull_out_ahead_m: {PULL_OUT_AHEAD_M:.0f}",
+            f"    trigger: {{ego: ego0, distance_m: {TRIGGER_DISTANCE_M:.0f}}}",
+        ]
+    else:
+        lines += [
+            "  - id: stalled",
+            "    type: stalled_vehicle",
+            f"    trigger: {{ego: ego0, distance_m: {TRIGGER_DISTANCE_M * 2:.0f}}}",
+        ]
+    lines += [
+        f"    edge: {_q(c.incident_edge)}",
+        f"    lane: {c.incident_lane}",
+        f"    pos_m: {c.incident_pos_m:.0f}",
+        "    duration_s: 45",
+    ]
+    if rsu:
+        lines += [
+            "rsus:",
+            "  - id: rsu0",
+            f"    at: {{edge: {_q(c.incident_edge)}, pos_m: {max(0.0, c.incident_pos_m - 10):.0f}, offset_m: {RSU_OFFSET_M:.0f}}}",
+            "    height_m: 6",
+            f"    sensing_radius_m: {RSU_SENSING_M:.0f}",
+            f"    comm_range_m: {RSU_COMM_M:.0f}",
+            "    detection: {stationary_delay_s: 0.3}",
+        ]
+    return "\n".join(lines) + "\n"

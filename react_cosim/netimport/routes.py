@@ -1,0 +1,71 @@
+"""Routes on a network's edge graph (pure): shortest paths by length over the network's
+connections, and a seeded random route long enough for a scenario."""
+from __future__ import annotations
+
+import heapq
+import random
+
+from react_cosim.world.network import NetInfo
+
+
+def _successors(net: NetInfo) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {e: [] for e in net.edges}
+    for a, b in sorted(net.connections):
+        if a in out and b in net.edges:
+            out[a].append(b)
+    return out
+
+
+def distances_from(net: NetInfo, start: str) -> tuple[dict[str, float], dict[str, str]]:
+    """Dijkstra from the start of edge ``start``: for every reachable edge, the distance (m) to
+    its start, and its predecessor on a shortest route."""
+    succ = _successors(net)
+    dist = {start: 0.0}
+    prev: dict[str, str] = {}
+    heap = [(0.0, start)]
+    while heap:
+        d, e = heapq.heappop(heap)
+        if d > dist.get(e, float("inf")):
+            continue
+        nd = d + net.edges[e].length_m
+        for f in succ.get(e, ()):
+            if nd < dist.get(f, float("inf")) - 1e-9:
+                dist[f] = nd
+                prev[f] = e
+                heapq.heappush(heap, (nd, f))
+    return dist, prev
+
+
+def _path(prev: dict[str, str], start: str, end: str) -> list[str]:
+    out = [end]
+    while out[-1] != start:
+        out.append(prev[out[-1]])
+    return out[::-1]
+
+
+def shortest_route(net: NetInfo, start: str, end: str) -> list[str] | None:
+    """The shortest edge sequence from ``start`` to ``end`` (both included), or None when ``end``
+    cannot be reached."""
+    dist, prev = distances_from(net, start)
+    return _path(prev, start, end) if end in dist else None
+
+
+def route_length_m(net: NetInfo, route: list[str]) -> float:
+    """Summed length of the route's edges (m)."""
+    return sum(net.edges[e].length_m for e in route)
+
+
+def random_route(net: NetInfo, rng: random.Random, *, first_edge_min_m: float, min_length_m: float,
+                 max_length_m: float, candidates: list[str] | None = None) -> list[str] | None:
+    """A shortest route whose first edge is at least ``first_edge_min_m`` long and whose length
+    lies between the two bounds, drawn with ``rng`` (deterministic for a seed); None when the
+    network has none. ``candidates``: the edges allowed as a start (default: every edge)."""
+    starts = sorted(e for e in (candidates or net.edges) if net.edges[e].length_m >= first_edge_min_m)
+    rng.shuffle(starts)
+    for start in starts:
+        dist, prev = distances_from(net, start)
+        ends = sorted(e for e, d in dist.items()
+                      if min_length_m <= d + net.edges[e].length_m <= max_length_m and e != start)
+        if ends:
+            return _path(prev, start, rng.choice(ends))
+    return None

@@ -20,7 +20,8 @@ def add_parser(sub) -> None:
     p.add_argument("study", help="a study YAML file")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: the number of cores, here %(default)s)")
-    p.add_argument("--out", default=None, help="study folder (default: ./results/<study name>/<date-time>/)")
+    p.add_argument("--out", default=None, help="study folder (default: ./results/<study name>/<date-time>/, with "
+                                               "./results/<study name>/latest pointing at it)")
     p.add_argument("--resume", action="store_true", help="finish the study in --out (same study; seeds may grow)")
     p.add_argument("--scenarios", nargs="+", default=None, help="override the study's scenarios")
     p.add_argument("--planners", default=None, help="override the study's planners, comma-separated")
@@ -142,6 +143,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         print(f"interrupted; the finished episodes are committed in {out}/results.duckdb (finish with --resume)",
               file=sys.stderr)
         return 130
+    if not args.out:
+        outdir.point_latest(out)  # results/<study name>/latest, as for runs
     if not args.quiet:
         _table(summary)
         _pooled(summary)

@@ -362,6 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     study_cmd.add_parser(sub)
     study_cmd.add_export_parser(sub)
     study_cmd.add_report_parser(sub)
+    study_cmd.add_place_parser(sub)
     netimport_cmd.add_parser(sub)
     netimport_cmd.add_new_scenario_parser(sub)
     cli_ml.add_parsers(sub)
@@ -396,6 +397,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return study_cmd.cmd_export(args)
     if args.command == "report":
         return study_cmd.cmd_report(args)
+    if args.command == "place":
+        return study_cmd.cmd_place(args)
     if args.command == "import-net":
         return netimport_cmd.cmd_import_net(args)
     if args.command == "new-scenario":

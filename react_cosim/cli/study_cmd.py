@@ -189,3 +189,63 @@ def _table(summary: dict) -> None:
               f"{'' if r['collision_rate'] is None else format(r['collision_rate'], '.3f'):>6} "
               f"{'' if crr is None else f'{crr:.2f}':>7}  {ci_txt:<16} {r.get('mcnemar_p', '')}"
               + (f"  ({r['crr_note']})" if r.get("crr_note") else ""))
+
+
+def add_place_parser(sub) -> None:
+    """The ``place`` sub-command."""
+    p = sub.add_parser(
+        "place", help="choose K RSU placements greedily by safety outcome, against a coverage-only rule",
+        description="Read a placement study (a study file with rsu_candidates: every_m along edges, junctions, or a "
+                    "list; and rsu: the candidates' settings). Step k runs every remaining candidate added to the k - 1 "
+                    "chosen, in closed loop over the seeds against the baseline, and keeps the one with the highest "
+                    "CRR; the coverage-only rule (most road within communication range) is run on the same seeds. "
+                    "Writes OUT/place.json, place.md and place.html (tables, CRR against K with intervals, a map); each "
+                    "step is a study folder (OUT/step1, ..., OUT/coverage) that 'react-cosim report' reads. "
+                    "Rerunning with the same --out resumes.")
+    p.add_argument("study", help="a placement study YAML file")
+    p.add_argument("--budget", type=int, required=True, help="how many RSUs to place (K)")
+    p.add_argument("--planner", default=None, help="the planner judged (default: the study's first; rule or vlm)")
+    p.add_argument("--seeds", default=None, help="override the study's seeds (A:B)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes (default: the cores)")
+    p.add_argument("--out", default=None, help="folder (default: ./results/<study name>_place/<date-time>/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def cmd_place(args: argparse.Namespace) -> int:
+    """Validate, place, report; exit 2 on bad input."""
+    from react_cosim.report import outdir  # noqa: PLC0415
+    from react_cosim.study import place, place_report, spec  # noqa: PLC0415
+    from react_cosim.study import run as study_run  # noqa: PLC0415
+    from react_cosim.study.db import DB_FILE  # noqa: PLC0415
+
+    if args.jobs < 1:
+        print(f"error: --jobs {args.jobs}: expected at least 1", file=sys.stderr)
+        return 2
+    try:
+        st = spec.load(args.study, seeds=args.seeds,
+                       planners=[args.planner] if args.planner else None)
+        planner = st.planners[0]
+        out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), f"{st.name}_place")
+
+        def run_study(step: spec.Study, folder: Path) -> dict:
+            if not args.quiet:
+                print(f"{folder.name}: {len(step.variants)} candidate set(s) x {len(step.seeds)} seeds", file=sys.stderr)
+            return study_run.run(step, folder, jobs=args.jobs, quiet=args.quiet, resume=(folder / DB_FILE).exists())
+
+        result = place.run(st, out, budget=args.budget, planner=planner, jobs=args.jobs, quiet=args.quiet,
+                           run_study=run_study)
+        md, page = place_report.write(out, result)
+    except (spec.StudyError, study_run.StudyRunError, study_run.cluster.ClusterError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"interrupted; rerun with --out {out} to resume", file=sys.stderr)
+        return 130
+    for r in result["greedy"]:
+        print(f"greedy   K={r['k']}: +{r['added']} ({r['edge']} @ {r['pos_m']} m)  CRR {r['crr']} {r['crr_ci95']}  "
+              f"marginal {r['marginal_crr']}")
+    for r in result["coverage"]:
+        print(f"coverage K={r['k']}: +{r['added']} ({r['edge']} @ {r['pos_m']} m, {r['covered_road_km']} km covered)  "
+              f"CRR {r['crr']} {r['crr_ci95']}")
+    print(f"results: {out}/place.json, {md}, {page}")
+    return 0

@@ -31,7 +31,8 @@ from react_cosim.scenario.settings import PLANNERS
 from react_cosim.world.seeds import parse_seed_range
 
 STUDY_VERSION = 1
-KEYS = {"version", "name", "description", "scenarios", "seeds", "planners", "baseline", "grid", "variants"}
+KEYS = {"version", "name", "description", "scenarios", "seeds", "planners", "baseline", "grid", "variants",
+        "rsu_candidates", "rsu"}  # the last two: placement studies ('react-cosim place'; a plain study ignores them)
 MAX_VARIANTS = 1000
 
 
@@ -63,6 +64,7 @@ class Study:
     planners: tuple[str, ...]
     baseline: str | None
     variants: tuple[Variant, ...]
+    placement: dict | None = None  # {"rsu_candidates": ..., "rsu": ...} of a placement study
 
 
 def to_record(study: Study) -> str:
@@ -169,8 +171,11 @@ def load(path: str | Path, *, scenarios: list[str] | None = None, planners: list
     plan = [p for p in dict.fromkeys(plan) if p != base]
     if not plan:
         raise _fail(path, "planners", "every planner is the baseline; nothing to compare")
+    placement = ({"rsu_candidates": data["rsu_candidates"], "rsu": data.get("rsu")}
+                 if "rsu_candidates" in data else None)
     return Study(path=path, name=name, description=desc, scenarios=tuple(files), seeds=seed_range,
-                 planners=tuple(plan), baseline=base, variants=tuple(_variants(path, data.get("grid"), data.get("variants"))))
+                 planners=tuple(plan), baseline=base, variants=tuple(_variants(path, data.get("grid"), data.get("variants"))),
+                 placement=placement)
 
 
 def _scenarios(path: Path, items) -> list[Path]:

@@ -1,0 +1,124 @@
+"""The report of ``react-cosim place``: ``place.md`` and a self-contained ``place.html`` with the
+greedy choices and the coverage-only ones side by side, the CRR-against-K curve of both with
+intervals, and a map of the candidates (matplotlib with Agg, imported when drawn)."""
+from __future__ import annotations
+
+import base64
+import html
+from pathlib import Path
+
+from react_cosim.report import placement
+from react_cosim.report.stats import format_ci
+from react_cosim.study.report import _plt, _png, _table_html, _table_md
+from react_cosim.world import network
+
+
+def _fmt(v, spec=".2f") -> str:
+    return "" if v is None else format(v, spec)
+
+
+def _curve(result: dict) -> bytes:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
+    for rows, label, fmt, shift in ((result["greedy"], "greedy by marginal CRR", "o-", -0.05),
+                                    (result["coverage"], "coverage only", "s--", 0.05)):
+        ks = [r["k"] + shift for r in rows if r["crr"] is not None]
+        vals = [r["crr"] for r in rows if r["crr"] is not None]
+        lo = [r["crr"] - max(-1.0, r["crr_ci95"][0] if r["crr_ci95"][0] is not None else -1.0) for r in rows
+              if r["crr"] is not None]
+        hi = [r["crr_ci95"][1] - r["crr"] for r in rows if r["crr"] is not None]
+        ax.errorbar(ks, vals, yerr=[lo, hi], fmt=fmt, capsize=3, label=label)
+    ax.set_xticks(range(1, result["budget"] + 1))
+    ax.set_xlabel("number of RSUs (K)")
+    ax.set_ylabel("CRR (95% score interval)")
+    ax.set_ylim(-1.05, 1.05)
+    ax.axhline(0.0, color="grey", linewidth=0.8)
+    ax.legend(fontsize=8)
+    return _png(fig)
+
+
+def _map(result: dict) -> bytes | None:
+    net = Path(result["network"])
+    if not net.is_file():
+        return None
+    plt = _plt()
+    from matplotlib.patches import Circle  # noqa: PLC0415
+
+    fig, ax = plt.subplots(figsize=(7.5, 6.5), constrained_layout=True)
+    for shape, _, normal in network.lane_shapes(str(net)):
+        if normal:
+            ax.plot(shape[:, 0], shape[:, 1], color="0.65", linewidth=0.7, zorder=1)
+    if result.get("buildings") and Path(result["buildings"]).is_file():
+        for poly in network.building_outlines(result["buildings"]):
+            ax.fill(poly[:, 0], poly[:, 1], color="0.88", zorder=0)
+    cands = result["candidates"]
+    reach = float(result["rsu"]["comm_range_m"])
+    xs = [c["x_m"] for c in cands]
+    ys = [c["y_m"] for c in cands]
+    sc = ax.scatter(xs, ys, c=[c["alone_crr"] if c["alone_crr"] is not None else float("nan") for c in cands],
+                    cmap="viridis", vmin=-1, vmax=1, s=40, edgecolors="black", linewidths=0.5, zorder=3)
+    for row in result["greedy"]:
+        ax.add_patch(Circle((row["x_m"], row["y_m"]), reach, fill=False, edgecolor="C3", linewidth=1.2, zorder=2))
+        ax.scatter([row["x_m"]], [row["y_m"]], marker="*", s=260, color="C3", edgecolors="black", zorder=4)
+        ax.annotate(f"greedy {row['k']}", (row["x_m"], row["y_m"]), xytext=(6, 6), textcoords="offset points",
+                    fontsize=8, color="C3", zorder=5)
+    for row in result["coverage"]:
+        ax.scatter([row["x_m"]], [row["y_m"]], marker="s", s=90, facecolors="none", edgecolors="C0", linewidths=1.5,
+                   zorder=4)
+        ax.annotate(f"coverage {row['k']}", (row["x_m"], row["y_m"]), xytext=(6, -12), textcoords="offset points",
+                    fontsize=8, color="C0", zorder=5)
+    for name, x, y in placement.incident_points(net, result.get("incidents", [])):
+        ax.scatter([x], [y], marker="X", s=60, color="red", zorder=5)
+        ax.annotate(name, (x, y), xytext=(5, -10), textcoords="offset points", fontsize=7, color="red")
+    pad = reach + 50.0
+    ax.set_xlim(min(xs) - pad, max(xs) + pad)
+    ax.set_ylim(min(ys) - pad, max(ys) + pad)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"RSU candidates coloured by their CRR alone;\ngreedy choices (stars, {reach:.0f} m range) "
+                 "and coverage-only ones (squares)", fontsize=9)
+    fig.colorbar(sc, ax=ax, label="CRR of the candidate alone", shrink=0.8)
+    return _png(fig)
+
+
+def write(folder: Path, result: dict) -> tuple[Path, Path]:
+    """``place.md`` (plots in ``place_files/``) and ``place.html``."""
+    head = ["K", "added", "edge", "pos (m)", "CRR", "95% CI", "marginal CRR", "collision rate", "mean lead time (s)",
+            "lead-time gain (s)", "note"]
+    greedy = [[r["k"], r["added"], r["edge"], r["pos_m"], _fmt(r["crr"]), format_ci(r["crr_ci95"]), _fmt(r["marginal_crr"]),
+               _fmt(r["collision_rate"], ".3f"), _fmt(r["mean_lead_time_s"]), _fmt(r["lead_time_gain_s"]),
+               r.get("crr_note") or ""] for r in result["greedy"]]
+    chead = ["K", "added", "edge", "pos (m)", "road covered (km)", "CRR", "95% CI", "collision rate",
+             "mean lead time (s)", "note"]
+    cover = [[r["k"], r["added"], r["edge"], r["pos_m"], r["covered_road_km"], _fmt(r["crr"]), format_ci(r["crr_ci95"]),
+              _fmt(r["collision_rate"], ".3f"), _fmt(r["mean_lead_time_s"]), r.get("crr_note") or ""]
+             for r in result["coverage"]]
+    verdict = ("The greedy and the coverage-only rule chose the same RSUs."
+               if result["same_choice"] else "The greedy choice differs from the coverage-only one.")
+    plots = [("CRR against the number of RSUs", _curve(result))]
+    m = _map(result)
+    if m:
+        plots.append(("Candidates and choices", m))
+    files = folder / "place_files"
+    files.mkdir(exist_ok=True)
+    intro = (f"Planner {result['planner']} against {result['baseline']}, seeds {result['seeds']}, "
+             f"{len(result['candidates'])} candidates, budget {result['budget']}. {verdict}")
+    md = [f"# RSU placement: {result['study']}", "", intro, "", "## Greedy by marginal CRR", "", _table_md(head, greedy), "",
+          "## Coverage only (most road within communication range)", "", _table_md(chead, cover), ""]
+    body = [f"<h1>RSU placement: {html.escape(result['study'])}</h1><p>{html.escape(intro)}</p>",
+            "<h2>Greedy by marginal CRR</h2>", _table_html(head, greedy),
+            "<h2>Coverage only (most road within communication range)</h2>", _table_html(chead, cover)]
+    for k, (title, png) in enumerate(plots):
+        (files / f"plot{k}.png").write_bytes(png)
+        md += [f"## {title}", "", f"![{title}](place_files/plot{k}.png)", ""]
+        body.append(f"<h2>{html.escape(title)}</h2><img alt=\"{html.escape(title)}\" "
+                    f"src=\"data:image/png;base64,{base64.b64encode(png).decode('ascii')}\">")
+    md_path, html_path = folder / "place.md", folder / "place.html"
+    md_path.write_text("\n".join(md), encoding="utf-8")
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;"
+             "font-size:12px}td,th{border:1px solid #bbb;padding:3px 6px}img{max-width:100%}")
+    html_path.write_text(f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>RSU placement "
+                         f"{html.escape(result['study'])}</title><style>{style}</style></head><body>{''.join(body)}"
+                         "</body></html>\n", encoding="utf-8")
+    return md_path, html_path

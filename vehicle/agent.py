@@ -124,7 +124,7 @@ class EgoAgent:
         t = float(sensor["t_s"])
         ego = sensor["ego"]
         hazards = []
-        for body in self.alerts.hazards.values():
+        for body in self.alerts.events():
             ahead = self.alerts.ahead_m(body, route_pos, route_index, path)
             if ahead is not None:
                 hazards.append((body, ahead))
@@ -204,7 +204,7 @@ class EgoAgent:
         hazards = None
         if cfg.draw_hazard:
             yaw = float(sensor["ego"]["yaw_rad"])
-            hazards = np.array([[b["event_x_m"], b["event_y_m"], yaw, *bev.HAZARD_BOX_M] for b in self.alerts.hazards.values()],
+            hazards = np.array([[b["event_x_m"], b["event_y_m"], yaw, *bev.HAZARD_BOX_M] for b in self.alerts.events()],
                                dtype=float).reshape(-1, 5)
         return bev.render_pair((now[1], now[2]), (past[1], past[2]), cfg, self._road, hazards)
 

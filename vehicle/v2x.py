@@ -14,7 +14,10 @@ Checks, in order (the first that fails names the reason the alert is dropped and
    delta_t_s`` with ``t_h`` the absolute hazard time (reference time + ``t_h_s``).
 
 A termination that passes 1-5 removes its hazard. Accepted alerts form ``hazards`` (the paper's
-H_val), keyed by action id, and expire after their validity. Nothing raises on bad input.
+H_val), keyed by action id, and expire after their validity. ``events()`` is what the planners
+see: the hazards with reports of the same event from several RSUs (the same cause, within
+``SAME_EVENT_M``) merged into the one accepted first, so the ego reacts once and keeps the earliest
+alert. Nothing raises on bad input.
 """
 from __future__ import annotations
 
@@ -28,6 +31,7 @@ from react_cosim.wire import denm, signing
 from react_cosim.world import geometry
 
 PATH_MATCH_M = 8.0  # an event this close to the path ahead lies on it
+SAME_EVENT_M = 10.0  # two RSUs reporting the same cause this close together report one event
 REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated")
 
 
@@ -126,6 +130,18 @@ class AlertValidator:
         if ahead is None or not (-self.s.behind_margin_m <= ahead <= self.s.lookahead_m):
             return None
         return ahead
+
+    def events(self) -> list[dict]:
+        """The active hazards, one per event: in the order they were first accepted, a hazard is
+        left out when one kept already comes from another station with the same cause within
+        ``SAME_EVENT_M`` (several RSUs seeing one crash). One RSU's own events stay apart."""
+        kept: list[dict] = []
+        for body in self.hazards.values():
+            if not any(k["station_id"] != body["station_id"] and k["cause"] == body["cause"]
+                       and math.hypot(k["event_x_m"] - body["event_x_m"], k["event_y_m"] - body["event_y_m"]) <= SAME_EVENT_M
+                       for k in kept):
+                kept.append(body)
+        return kept
 
     def expire(self, t_now_s: float) -> None:
         """Drop hazards whose validity ran out."""

@@ -61,7 +61,7 @@ class EpisodeVideo:
 
 def overlay(agent, nominal: list, fused: list | None) -> annotate.Overlay:
     """The hazards the ego accepted and its plans, for the annotated view."""
-    hazards = np.array([[b["event_x_m"], b["event_y_m"]] for b in agent.alerts.hazards.values()], dtype=float).reshape(-1, 2)
+    hazards = np.array([[b["event_x_m"], b["event_y_m"]] for b in agent.alerts.events()], dtype=float).reshape(-1, 2)
     nom = np.asarray(nominal, dtype=float)[:, 1:3]
     return annotate.Overlay(hazards_xy=hazards, nominal_xy=nom,
                             fused_xy=np.asarray(fused, dtype=float)[:, 1:3] if fused is not None else None)

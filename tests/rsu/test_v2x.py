@@ -207,3 +207,20 @@ def test_conflict_prediction_flags_crossing_runner_not_a_car_braking_for_red():
     gentle = {**north, "tls_dist_m": 60.0}  # 10 m/s, 60 m before a red light: can stop gently
     det2.update(0.0, [east, gentle], [])
     assert det2.events == []
+
+
+def test_two_rsus_reporting_one_event_are_one_hazard():
+    """Reports of one crash from two trusted RSUs are one event (the first accepted kept); another
+    cause, a place farther than SAME_EVENT_M, or a second event of the same RSU stay apart."""
+    key_b = signing.private_key(signing.derive_private_seed("test:rsu1"))
+    route = RoutePosition([["e0", 0.0], ["e1", 60.0], ["e2", 200.0]])
+    v = AlertValidator({"rsu0": signing.public_hex(KEY), "rsu1": signing.public_hex(key_b)}, route,
+                       V2xSettings(max_age_s=1.0, delta_t_s=5.0, lookahead_m=400.0))
+    assert ingest(v, signed(body())) == "accepted"
+    assert ingest(v, signed(body(station_id=1001, signer="rsu1", event_x_m=104.0), key_b)) == "accepted"
+    assert len(v.hazards) == 2 and [b["station_id"] for b in v.events()] == [1000]
+    assert ingest(v, signed(body(station_id=1001, signer="rsu1", sequence=2, cause=94, event_x_m=104.0), key_b)) == "accepted"
+    assert ingest(v, signed(body(sequence=3, event_x_m=103.0))) == "accepted"  # rsu0's own second event
+    assert ingest(v, signed(body(station_id=1001, signer="rsu1", sequence=4, event_x_m=130.0), key_b)) == "accepted"
+    kept = [(b["station_id"], b["sequence"]) for b in v.events()]
+    assert kept == [(1000, 1), (1001, 2), (1000, 3), (1001, 4)]

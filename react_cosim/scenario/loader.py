@@ -27,7 +27,7 @@ from react_cosim.world.seeds import parse_seed_range
 SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 TOP_REQUIRED = {"version", "name", "network", "duration_s", "egos"}
 TOP_OPTIONAL = {"description", "buildings", "step_length_s", "seeds", "conditions", "demand", "actors", "incidents",
-                "sim", "rsus", "channel", "v2x", "attackers", "family"}
+                "sim", "rsus", "channel", "v2x", "attackers", "family", "traffic_lights"}
 
 
 class ScenarioError(Exception):
@@ -87,10 +87,40 @@ def _read(data: Any, path: Path, r: Reader) -> Scenario | None:
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
             r.err(what, f"ids must be unique, duplicated: {', '.join(dup)}")
+    tls = _read_tls_programs(top, head, r)
     if r.problems:
         return None
     return Scenario(path=path, **head, **people, incidents=tuple(incidents), sim=sim, rsus=tuple(rsus),
-                    channel=channel, v2x=v2x, trusted_rsus=trusted, attackers=tuple(attackers))
+                    channel=channel, v2x=v2x, trusted_rsus=trusted, attackers=tuple(attackers), tls_programs=tls)
+
+
+def _read_tls_programs(top: dict, head: dict, r: Reader) -> tuple[tuple[str, str], ...]:
+    """``traffic_lights: {TLS_ID: PROGRAM_ID}``: the program each listed traffic light runs (one of
+    the network's programs for it, or ``off``)."""
+    if "traffic_lights" not in top or top["traffic_lights"] is None:
+        return ()
+    m = top["traffic_lights"]
+    if not isinstance(m, dict):
+        r.err("traffic_lights", "expected a mapping of traffic light ids to program ids")
+        return ()
+    programs: dict[str, set[str]] = {}
+    if head.get("network") is not None:
+        try:
+            for t in network.parse_xml(head["network"]).getroot().iter("tlLogic"):
+                programs.setdefault(t.get("id", ""), set()).add(t.get("programID", "0"))
+        except (OSError, ValueError, EOFError) as exc:
+            r.err("network", f"cannot read traffic lights: {exc}")
+    out = []
+    for tls_id, prog in m.items():
+        key = f"traffic_lights.{tls_id}"
+        if str(tls_id) not in programs:
+            r.err(key, f"no traffic light '{tls_id}' in the network (it has {', '.join(sorted(programs)) or 'none'})")
+        elif not isinstance(prog, (str, int)) or isinstance(prog, bool) or (str(prog) not in programs[str(tls_id)]
+                                                                            and str(prog) != "off"):
+            r.err(key, f"expected one of the programs {', '.join(sorted(programs[str(tls_id)]))} or off, got {prog!r}")
+        else:
+            out.append((str(tls_id), str(prog)))
+    return tuple(out)
 
 
 def _read_head(top: dict, path: Path, r: Reader) -> dict:

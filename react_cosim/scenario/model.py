@@ -152,6 +152,7 @@ class Scenario:
     v2x: V2xSettings = field(default_factory=V2xSettings)
     trusted_rsus: tuple[str, ...] | None = None  # v2x.trusted; None: every RSU of the scenario
     attackers: tuple[Attacker, ...] = ()
+    tls_programs: tuple[tuple[str, str], ...] = ()  # traffic_lights: (traffic light id, program id) to switch to
     overrides: tuple[str, ...] = field(default=(), compare=False)  # the --set items applied before validation
 
     @property

@@ -192,6 +192,10 @@ class SumoSim:
         """Vehicle length (m)."""
         return float(self._veh.getLength(vid))
 
+    def set_tls_program(self, tls_id: str, program_id: str) -> None:
+        """Switch a traffic light to one of its programs (``off``: dark)."""
+        self._api.trafficlight.setProgram(tls_id, program_id)
+
     def next_tls(self, vid: str) -> list[TrafficLight]:
         """Traffic lights ahead of the vehicle, nearest first."""
         return [TrafficLight(*t) for t in self._veh.getNextTLS(vid)]

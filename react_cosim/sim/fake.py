@@ -235,6 +235,10 @@ class FakeSim:
         ok = [ln.index for ln in self.lanes.values() if ln.edge_id == edge_id and ln.for_cars]
         return (min(ok), max(ok)) if ok else (min(idx, default=0), max(idx, default=0))
 
+    def set_tls_program(self, tls_id: str, program_id: str) -> None:
+        """Recorded only: the fake world has no traffic lights."""
+        self.commands.append(("tls_program", tls_id, program_id))
+
     def internal_successor(self, lane_id: str) -> Link | None:
         """No junction-internal lanes in the fake world."""
         return None

@@ -104,6 +104,8 @@ class Episode:
         dims = {name: (params[0], params[1]) for name, params in VTYPE_PARAMS.items()}
         self.sim = self.make_sim(sumo_options(sc.network, sc.step_length_s, self.seed, add, routes) + options_extra,
                                  self.gui, dims)
+        for tls_id, program in sc.tls_programs:
+            self.sim.set_tls_program(tls_id, program)
         self.actor_lc = {a.actor_id: a.lane_changes for a in sc.actors}
         self.crash = CrashEngine(self.sim, sc, rng_for(self.seed, "incidents"), enabled=self.incidents)
         offsets = {e.ego_id: route_offsets(sc, e.route) for e in sc.egos}

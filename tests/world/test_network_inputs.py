@@ -111,3 +111,30 @@ def test_sidewalks_are_not_lanes_beside_the_ego(sidewalk_net):
         assert real.edge_car_lanes("e0") == fake.edge_car_lanes("e0") == (1, 2)
     finally:
         real.close()
+
+
+DOWNTOWN = ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml"
+
+
+def test_traffic_light_programs_are_chosen_by_the_scenario():
+    sc = scenario.load(DOWNTOWN, ["traffic_lights={B1: 'off', A1: '0'}"])
+    assert sc.tls_programs == (("B1", "off"), ("A1", "0"))
+    assert scenario.load(DOWNTOWN).tls_programs == ()
+    with pytest.raises(scenario.ScenarioError) as exc:
+        scenario.load(DOWNTOWN, ["traffic_lights={ZZ: '0', B1: night}"])
+    assert "traffic_lights.ZZ: no traffic light 'ZZ' in the network" in str(exc.value)
+    assert "traffic_lights.B1: expected one of the programs 0 or off, got 'night'" in str(exc.value)
+
+
+@pytest.mark.sumo
+def test_the_chosen_program_runs_in_sumo(tmp_path):
+    sc = scenario.load(DOWNTOWN, ["traffic_lights={B1: 'off'}"])
+    sim = SumoSim(sumo_options(sc.network, 0.1, 0))
+    try:
+        sim.set_tls_program("B1", "off")
+        sim.step()
+        assert sim._api.trafficlight.getProgram("B1") == "off" and sim._api.trafficlight.getProgram("A1") == "0"
+    finally:
+        sim.close()
+    out = runner.run(sc, range(0, 1), tmp_path / "run", planner="rule", in_process=True, quiet=True)
+    assert out["failed_episodes"] == 0

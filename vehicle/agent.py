@@ -123,11 +123,13 @@ class EgoAgent:
     def _react(self, sensor, nominal, path, route_pos, route_index):
         t = float(sensor["t_s"])
         ego = sensor["ego"]
-        hazards = []
-        for body in self.alerts.events():
-            ahead = self.alerts.ahead_m(body, route_pos, route_index, path)
-            if ahead is not None:
-                hazards.append((body, ahead))
+        ahead_of = {}
+
+        def usable(body) -> bool:
+            ahead_of[id(body)] = self.alerts.ahead_m(body, route_pos, route_index, path)
+            return ahead_of[id(body)] is not None
+
+        hazards = [(body, ahead_of[id(body)]) for body in self.alerts.events(usable)]
         if not hazards:
             self.pending.clear()
             self.current = None

@@ -131,12 +131,16 @@ class AlertValidator:
             return None
         return ahead
 
-    def events(self) -> list[dict]:
+    def events(self, usable=None) -> list[dict]:
         """The active hazards, one per event: in the order they were first accepted, a hazard is
         left out when one kept already comes from another station with the same cause within
-        ``SAME_EVENT_M`` (several RSUs seeing one crash). One RSU's own events stay apart."""
+        ``SAME_EVENT_M`` (several RSUs seeing one crash). One RSU's own events stay apart.
+        ``usable(body)``: only hazards it accepts take part (the ones ahead on the route), so a
+        report that is usable is never hidden behind one that is not."""
         kept: list[dict] = []
         for body in self.hazards.values():
+            if usable is not None and not usable(body):
+                continue
             if not any(k["station_id"] != body["station_id"] and k["cause"] == body["cause"]
                        and math.hypot(k["event_x_m"] - body["event_x_m"], k["event_y_m"] - body["event_y_m"]) <= SAME_EVENT_M
                        for k in kept):

@@ -9,6 +9,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+from react_cosim.scenario.loader import SAFE_NAME
+from react_cosim.scenario.model import FAMILIES
+
 
 def add_parser(sub) -> None:
     """The ``import-net`` sub-command."""
@@ -32,7 +35,7 @@ def add_parser(sub) -> None:
 
 def _stem(path: Path) -> str:
     name = path.name
-    for suffix in (".osm.pbf", ".osm.gz", ".osm.xml", ".osm", ".net.xml.gz", ".net.xml"):
+    for suffix in (".osm.pbf", ".osm.gz", ".osm.xml", ".osm", ".net.xml.gz", ".net.xml"):  # longest first
         if name.lower().endswith(suffix):
             return name[: -len(suffix)] or "network"
     return path.stem
@@ -108,12 +111,12 @@ def add_new_scenario_parser(sub) -> None:
     p.add_argument("net", help="a SUMO network (.net.xml or .net.xml.gz), e.g. from 'react-cosim import-net'")
     p.add_argument("--buildings", default=None, metavar="FILE",
                    help="building outlines (.poly.xml[.gz]); default: NET's NAME.poly.xml[.gz] beside it, if any")
-    p.add_argument("--family", default=None, choices=("intersection", "highway", "downtown", "other"),
+    p.add_argument("--family", default=None, choices=FAMILIES,
                    help="the scenario's family (default: the network folder's, else downtown with buildings, else other)")
     p.add_argument("--incident", default="rear_end", choices=("rear_end", "stalled_vehicle"),
-                   help="rear_end (default): a car pulls out in front of the van the ego follows, which rams it; "
-                        "stalled_vehicle: a vehicle stalls in the ego's lane in plain view")
-    p.add_argument("--occluded", action="store_true", help="hide the incident behind a leading van (rear_end)")
+                   help="rear_end (default): occluded, a car pulls out in front of the van the ego follows, which "
+                        "rams it and stops dead ahead of the ego; stalled_vehicle: a vehicle stalls in the ego's lane "
+                        "in plain view")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--route", nargs=2, metavar=("FROM", "TO"),
                    help="the ego's first and last edge (an id that starts with '-', as OpenStreetMap ids often do: "
@@ -133,9 +136,12 @@ def add_new_scenario_parser(sub) -> None:
 
 
 def _beside(net: Path) -> Path | None:
+    """NET's ``NAME.poly.xml[.gz]`` beside it, when it holds building outlines."""
+    from react_cosim.world import network  # noqa: PLC0415
+
     base = net.name.removesuffix(".gz").removesuffix(".net.xml")
     for cand in (net.parent / f"{base}.poly.xml.gz", net.parent / f"{base}.poly.xml"):
-        if cand.is_file():
+        if cand.is_file() and network.building_outlines(cand):
             return cand
     return None
 
@@ -160,9 +166,6 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
             raise generate.GenerateError(f"--out {out}: exists (use --overwrite)")
         if args.conditions not in PRESETS:
             raise generate.GenerateError(f"--conditions {args.conditions}: expected one of {', '.join(PRESETS)}")
-        if args.occluded and args.incident != "rear_end":
-            raise generate.GenerateError("--occluded stages a rear_end behind the van the ego follows; "
-                                         "drop --incident stalled_vehicle")
         if not 20.0 <= args.incident_at_m <= 2000.0:
             raise generate.GenerateError(f"--incident-at-m {args.incident_at_m}: expected 20 to 2000 m")
         if not 0 <= args.vehicles_per_hour <= 3600:
@@ -178,6 +181,9 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
         choice = generate.choose(str(net), route=route, seed=args.seed,
                                  incident_at_m=args.incident_at_m)
         name = args.name or out.stem
+        if not SAFE_NAME.fullmatch(name):
+            raise generate.GenerateError(f"scenario name {name!r}: expected letters, digits, '_', '.' or '-' "
+                                         "(give --name)")
         text = generate.scenario_text(net, buildings, out, choice, name=name, family=family,
                                       occluded=args.incident == "rear_end", rsu=args.rsu == "auto",
                                       conditions=args.conditions, seed=args.seed,
@@ -187,11 +193,12 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
         tmp.write_text(text, encoding="utf-8")
         try:
             load_scenario(tmp)
+            tmp.replace(out)
         except ScenarioError as exc:
-            tmp.unlink()
             raise generate.GenerateError(f"the generated scenario does not validate (a bug; please report): "
                                          f"{' | '.join(exc.problems[:3])}") from None
-        tmp.replace(out)
+        finally:
+            tmp.unlink(missing_ok=True)
     except (generate.GenerateError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

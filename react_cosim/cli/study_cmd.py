@@ -214,6 +214,7 @@ def add_place_parser(sub) -> None:
 def cmd_place(args: argparse.Namespace) -> int:
     """Validate, place, report; exit 2 on bad input."""
     from react_cosim.report import outdir  # noqa: PLC0415
+    from react_cosim.scenario import ScenarioError  # noqa: PLC0415
     from react_cosim.study import place, place_report, spec  # noqa: PLC0415
     from react_cosim.study import run as study_run  # noqa: PLC0415
     from react_cosim.study.db import DB_FILE  # noqa: PLC0415
@@ -221,11 +222,12 @@ def cmd_place(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print(f"error: --jobs {args.jobs}: expected at least 1", file=sys.stderr)
         return 2
+    out = Path(args.out) if args.out else None
     try:
         st = spec.load(args.study, seeds=args.seeds,
                        planners=[args.planner] if args.planner else None)
         planner = st.planners[0]
-        out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), f"{st.name}_place")
+        out = out or outdir.default_folder(Path.cwd(), f"{st.name}_place")
 
         def run_study(step: spec.Study, folder: Path) -> dict:
             if not args.quiet:
@@ -235,11 +237,12 @@ def cmd_place(args: argparse.Namespace) -> int:
         result = place.run(st, out, budget=args.budget, planner=planner, jobs=args.jobs, quiet=args.quiet,
                            run_study=run_study)
         md, page = place_report.write(out, result)
-    except (spec.StudyError, study_run.StudyRunError, study_run.cluster.ClusterError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (spec.StudyError, study_run.StudyRunError, study_run.cluster.ClusterError, ScenarioError, ValueError,
+            OSError) as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"interrupted; rerun with --out {out} to resume", file=sys.stderr)
+        print("interrupted" + (f"; rerun with --out {out} to resume" if out else ""), file=sys.stderr)
         return 130
     for r in result["greedy"]:
         print(f"greedy   K={r['k']}: +{r['added']} ({r['edge']} @ {r['pos_m']} m)  CRR {r['crr']} {r['crr_ci95']}  "

@@ -6,8 +6,8 @@ What it builds, and why (the comments of the written file say the same for the c
 * the ego's route: a shortest path between two edges given, or drawn with a seed (first edge long
   enough for the scene, route long enough to reach the incident and drive on);
 * background traffic that fits the roads: a seeded Poisson flow along the ego's route;
-* the incident at a stated distance along the route. ``--occluded`` (the default) stages the
-  packaged downtown scene: the ego follows a van, a parked car pulls out in front of the van and
+* the incident at a stated distance along the route. ``rear_end`` (the default) stages the
+  packaged downtown scene, hidden (occluded): the ego follows a van, a parked car pulls out in front of the van and
   stalls, the van rams it and stops dead ahead of the ego, which could not see the stalled car.
   Without it a vehicle stalls in the ego's lane, in plain view;
 * with ``--rsu auto`` one roadside unit beside the incident, whose sensing circle covers it.
@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from react_cosim.netimport import routes
+from react_cosim.scenario.model import FAMILIES  # noqa: F401 - re-exported for the CLI's --family
 from react_cosim.world import network
 
-FAMILIES = ("intersection", "highway", "downtown", "other")
 DEPART_S = 3.0
 VAN_AHEAD_M = 20.0          # the van departs this far ahead of the ego, as in the packaged scene
 PULL_OUT_AHEAD_M = 15.0     # the car pulls out this far in front of the van (25 m in the packaged scene)
@@ -55,26 +55,32 @@ class Choice:
     speed_mps: float
 
 
-def car_lane(net_file: str, edge: str) -> int:
-    """The rightmost lane of ``edge`` that admits passenger cars."""
-    idx = [ln.index for ln in network.lanes(net_file) if ln.edge_id == edge and ln.for_cars]
-    return min(idx) if idx else 0
+def car_lanes(net_file: str) -> dict[str, list[int]]:
+    """Per normal edge, the indices of its lanes that admit passenger cars (edges without any left out)."""
+    out: dict[str, list[int]] = {}
+    for ln in network.lanes(net_file):
+        if not ln.internal and ln.for_cars:
+            out.setdefault(ln.edge_id, []).append(ln.index)
+    return out
 
 
 def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_at_m: float) -> Choice:
     """The route and the incident's place. The incident must lie on the route's first edge (the
     van keeps its lane there, so it is in the lane where the car pulls out)."""
     net = network.load(str(net_file))
-    car_edges = [e for e in net.edges if any(ln.for_cars for ln in network.lanes(str(net_file)) if ln.edge_id == e)]
+    lanes_for_cars = car_lanes(str(net_file))
+    car_edges = sorted(e for e in net.edges if e in lanes_for_cars)
     need_first = incident_at_m + MARGIN_M
     if route is not None:
         a, b = route
         for e in (a, b):
             if e not in net.edges:
                 raise GenerateError(f"--route: edge '{e}' is not in the network")
-        path = routes.shortest_route(net, a, b)
+            if e not in lanes_for_cars:
+                raise GenerateError(f"--route: edge '{e}' has no lane open to passenger cars")
+        path = routes.shortest_route(net, a, b, set(car_edges))
         if path is None:
-            raise GenerateError(f"--route {a} {b}: {b} cannot be reached from {a} by the network's connections")
+            raise GenerateError(f"--route {a} {b}: {b} cannot be reached from {a} by roads open to cars")
         if net.edges[a].length_m < need_first:
             raise GenerateError(f"--route: the first edge {a} is {net.edges[a].length_m:.0f} m long; the incident "
                                 f"at {incident_at_m:.0f} m needs at least {need_first:.0f} m (lower --incident-at-m)")
@@ -88,15 +94,15 @@ def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_
                                 f"{need_first:.0f} m (the longest edge open to cars is {longest:.0f} m; lower "
                                 "--incident-at-m) followed by 150 m more of road")
     first = path[0]
-    lane = car_lane(str(net_file), first)
+    lane = min(lanes_for_cars[first])
     speed = next((ln.max_speed_mps for ln in network.lanes(str(net_file)) if ln.lane_id == f"{first}_{lane}"), 13.89)
     return Choice(route=path, route_length_m=routes.route_length_m(net, path), incident_edge=first, incident_lane=lane,
                   incident_pos_m=incident_at_m, incident_at_m=incident_at_m, ego_lane=lane, speed_mps=speed)
 
 
-def _q(edge_id: str) -> str:
-    """An edge id as a YAML string (OSM ids such as -84651919 or 172093341#3 need quotes)."""
-    return json.dumps(edge_id)
+def _q(text: str) -> str:
+    """A YAML string (OSM edge ids such as -84651919 or 172093341#3, and paths, need quotes)."""
+    return json.dumps(text)
 
 
 def _rel(path: Path, base: Path) -> str:
@@ -139,14 +145,14 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
         lines += ["# No roadside unit (--rsu none): add one under rsus: to compare placements."]
     lines += [
         "version: 1",
-        f"name: {name}",
+        f"name: {_q(name)}",
         "description: >",
         f"  Generated on {net_file.name}: {'a crash hidden by the van the ego follows' if occluded else 'a stalled vehicle'}"
         f" {c.incident_at_m:.0f} m along a {c.route_length_m:.0f} m route.",
-        f"network: {_rel(net_file, base)}",
+        f"network: {_q(_rel(net_file, base))}",
     ]
     if buildings is not None:
-        lines.append(f"buildings: {_rel(buildings, base)}")
+        lines.append(f"buildings: {_q(_rel(buildings, base))}")
     lines += [
         f"family: {family}",
         f"duration_s: {duration}",

@@ -55,9 +55,9 @@ def _tool_env() -> dict[str, str]:
     home = sumo_home()
     env = {**os.environ, "SUMO_HOME": str(home)}
     proj = home / "data" / "proj"
-    if proj.is_dir():
-        env.setdefault("PROJ_DATA", str(proj))
-        env.setdefault("PROJ_LIB", str(proj))
+    if proj.is_dir():  # the wheel's PROJ database matches its tools (a system one may not)
+        env["PROJ_DATA"] = str(proj)
+        env["PROJ_LIB"] = str(proj)
     return env
 
 

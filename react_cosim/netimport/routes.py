@@ -8,18 +8,19 @@ import random
 from react_cosim.world.network import NetInfo
 
 
-def _successors(net: NetInfo) -> dict[str, list[str]]:
-    out: dict[str, list[str]] = {e: [] for e in net.edges}
+def _successors(net: NetInfo, allowed: set[str] | None) -> dict[str, list[str]]:
+    ok = set(net.edges) if allowed is None else set(allowed) & set(net.edges)
+    out: dict[str, list[str]] = {e: [] for e in sorted(ok)}
     for a, b in sorted(net.connections):
-        if a in out and b in net.edges:
+        if a in out and b in ok:
             out[a].append(b)
     return out
 
 
-def distances_from(net: NetInfo, start: str) -> tuple[dict[str, float], dict[str, str]]:
-    """Dijkstra from the start of edge ``start``: for every reachable edge, the distance (m) to
-    its start, and its predecessor on a shortest route."""
-    succ = _successors(net)
+def distances_from(net: NetInfo, start: str, allowed: set[str] | None = None) -> tuple[dict[str, float], dict[str, str]]:
+    """Dijkstra from the start of edge ``start`` over the ``allowed`` edges (default: all): for
+    every reachable edge, the distance (m) to its start, and its predecessor on a shortest route."""
+    succ = _successors(net, allowed)
     dist = {start: 0.0}
     prev: dict[str, str] = {}
     heap = [(0.0, start)]
@@ -43,10 +44,10 @@ def _path(prev: dict[str, str], start: str, end: str) -> list[str]:
     return out[::-1]
 
 
-def shortest_route(net: NetInfo, start: str, end: str) -> list[str] | None:
-    """The shortest edge sequence from ``start`` to ``end`` (both included), or None when ``end``
-    cannot be reached."""
-    dist, prev = distances_from(net, start)
+def shortest_route(net: NetInfo, start: str, end: str, allowed: set[str] | None = None) -> list[str] | None:
+    """The shortest edge sequence from ``start`` to ``end`` (both included) over the ``allowed``
+    edges, or None when ``end`` cannot be reached."""
+    dist, prev = distances_from(net, start, allowed)
     return _path(prev, start, end) if end in dist else None
 
 
@@ -59,11 +60,12 @@ def random_route(net: NetInfo, rng: random.Random, *, first_edge_min_m: float, m
                  max_length_m: float, candidates: list[str] | None = None) -> list[str] | None:
     """A shortest route whose first edge is at least ``first_edge_min_m`` long and whose length
     lies between the two bounds, drawn with ``rng`` (deterministic for a seed); None when the
-    network has none. ``candidates``: the edges allowed as a start (default: every edge)."""
-    starts = sorted(e for e in (candidates or net.edges) if net.edges[e].length_m >= first_edge_min_m)
+    network has none. ``candidates``: the edges the route may use (default: every edge)."""
+    allowed = set(net.edges) if candidates is None else set(candidates)
+    starts = sorted(e for e in allowed if net.edges[e].length_m >= first_edge_min_m)
     rng.shuffle(starts)
     for start in starts:
-        dist, prev = distances_from(net, start)
+        dist, prev = distances_from(net, start, allowed)
         ends = sorted(e for e, d in dist.items()
                       if min_length_m <= d + net.edges[e].length_m <= max_length_m and e != start)
         if ends:

@@ -87,14 +87,14 @@ def _read(data: Any, path: Path, r: Reader) -> Scenario | None:
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
             r.err(what, f"ids must be unique, duplicated: {', '.join(dup)}")
-    tls = _read_tls_programs(top, head, r)
+    tls = _read_tls_programs(top, head, ctx.net is not None, r)
     if r.problems:
         return None
     return Scenario(path=path, **head, **people, incidents=tuple(incidents), sim=sim, rsus=tuple(rsus),
                     channel=channel, v2x=v2x, trusted_rsus=trusted, attackers=tuple(attackers), tls_programs=tls)
 
 
-def _read_tls_programs(top: dict, head: dict, r: Reader) -> tuple[tuple[str, str], ...]:
+def _read_tls_programs(top: dict, head: dict, net_ok: bool, r: Reader) -> tuple[tuple[str, str], ...]:
     """``traffic_lights: {TLS_ID: PROGRAM_ID}``: the program each listed traffic light runs (one of
     the network's programs for it, or ``off``)."""
     if "traffic_lights" not in top or top["traffic_lights"] is None:
@@ -103,17 +103,21 @@ def _read_tls_programs(top: dict, head: dict, r: Reader) -> tuple[tuple[str, str
     if not isinstance(m, dict):
         r.err("traffic_lights", "expected a mapping of traffic light ids to program ids")
         return ()
+    if not net_ok:  # the network itself was refused above
+        return ()
     programs: dict[str, set[str]] = {}
-    if head.get("network") is not None:
-        try:
-            for t in network.parse_xml(head["network"]).getroot().iter("tlLogic"):
-                programs.setdefault(t.get("id", ""), set()).add(t.get("programID", "0"))
-        except (OSError, ValueError, EOFError) as exc:
-            r.err("network", f"cannot read traffic lights: {exc}")
+    try:
+        for t in network.parse_xml(head["network"]).getroot().iter("tlLogic"):
+            programs.setdefault(t.get("id", ""), set()).add(t.get("programID", "0"))
+    except (OSError, ValueError) as exc:
+        r.err("network", f"cannot read traffic lights: {exc}")
+        return ()
     out = []
     for tls_id, prog in m.items():
         key = f"traffic_lights.{tls_id}"
-        if str(tls_id) not in programs:
+        if not isinstance(tls_id, str):
+            r.err(key, f"expected a traffic light id as a string, got {tls_id!r} (quote ids such as '0123')")
+        elif tls_id not in programs:
             r.err(key, f"no traffic light '{tls_id}' in the network (it has {', '.join(sorted(programs)) or 'none'})")
         elif not isinstance(prog, (str, int)) or isinstance(prog, bool) or (str(prog) not in programs[str(tls_id)]
                                                                             and str(prog) != "off"):

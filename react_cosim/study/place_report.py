@@ -22,11 +22,11 @@ def _curve(result: dict) -> bytes:
     fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
     for rows, label, fmt, shift in ((result["greedy"], "greedy by marginal CRR", "o-", -0.05),
                                     (result["coverage"], "coverage only", "s--", 0.05)):
-        ks = [r["k"] + shift for r in rows if r["crr"] is not None]
-        vals = [r["crr"] for r in rows if r["crr"] is not None]
-        lo = [r["crr"] - max(-1.0, r["crr_ci95"][0] if r["crr_ci95"][0] is not None else -1.0) for r in rows
-              if r["crr"] is not None]
-        hi = [r["crr_ci95"][1] - r["crr"] for r in rows if r["crr"] is not None]
+        done = [r for r in rows if r["crr"] is not None]
+        ks = [r["k"] + shift for r in done]
+        vals = [max(-1.0, r["crr"]) for r in done]  # drawn clipped at -1
+        lo = [v - (-1.0 if r["crr_ci95"][0] is None else max(-1.0, min(r["crr_ci95"][0], v))) for v, r in zip(vals, done)]
+        hi = [max(r["crr_ci95"][1], v) - v for v, r in zip(vals, done)]
         ax.errorbar(ks, vals, yerr=[lo, hi], fmt=fmt, capsize=3, label=label)
     ax.set_xticks(range(1, result["budget"] + 1))
     ax.set_xlabel("number of RSUs (K)")

@@ -64,9 +64,13 @@ def _collision_plot(results: list[dict], label) -> bytes:
 
 
 def _crr_plot(pooled: list[dict], label) -> bytes:
-    points = [(f"{r['family']} {label(r['variant'])[:36]} {r['planner']}", r["crr"],
-               -1.0 if r["crr_ci95"][0] is None or r["crr_ci95"][0] < -1.0 else r["crr_ci95"][0], r["crr_ci95"][1])
-              for r in pooled if r.get("crr") is not None]
+    points = []
+    for r in pooled:
+        if r.get("crr") is None:
+            continue
+        crr = max(-1.0, r["crr"])  # drawn clipped at -1, with its interval
+        lo = -1.0 if r["crr_ci95"][0] is None else max(-1.0, min(r["crr_ci95"][0], crr))
+        points.append((f"{r['family']} {label(r['variant'])[:36]} {r['planner']}", crr, lo, max(r["crr_ci95"][1], crr)))
     return _interval_chart(points, (-1.05, 1.05), "CRR against the baseline (95% score interval; clipped at -1)", "s", "C1",
                            zero_line=True)
 

@@ -60,11 +60,15 @@ class EdgeInfo:
 
 
 def parse_xml(path: str | Path) -> ET.ElementTree:
-    """An XML file, gunzipped when its name ends in ``.gz``."""
-    if str(path).endswith(".gz"):
-        with gzip.open(path) as f:
-            return ET.parse(f)
-    return ET.parse(path)
+    """An XML file, gunzipped when its name ends in ``.gz``; ValueError naming the file when it is
+    not well-formed XML or not a complete gzip stream (OSError when it cannot be opened)."""
+    try:
+        if str(path).endswith(".gz"):
+            with gzip.open(path) as f:
+                return ET.parse(f)
+        return ET.parse(path)
+    except (ET.ParseError, EOFError, gzip.BadGzipFile) as exc:
+        raise ValueError(f"{path}: not a readable XML file ({exc})") from None
 
 
 def is_building(poly_type: str | None) -> bool:
@@ -102,7 +106,7 @@ def load(path: str) -> NetInfo:
     """Parse ``path`` (a .net.xml file). Raises ValueError if it is not a SUMO network."""
     try:
         root = parse_xml(path).getroot()
-    except (ET.ParseError, OSError, EOFError) as exc:
+    except (ValueError, OSError) as exc:
         raise ValueError(f"cannot read SUMO network {path}: {exc}") from None
     if root.tag != "net":
         raise ValueError(f"{path} is not a SUMO network (root element <{root.tag}>, expected <net>)")

@@ -65,6 +65,9 @@ def test_an_existing_folder_is_refused_and_left_as_it_was(town, tmp_path):
     (lambda d: ["--osm", PBF, "--buildings", d / "b.poly.xml"], "--buildings goes with --net"),
     (lambda d: ["--osm", (d / "junk.osm.pbf").write_bytes(b"not a pbf") and d / "junk.osm.pbf"], "cannot be read"),
     (lambda d: ["--osm", (d / "bad.osm").write_text("<osm><way id='x'></osm>") and d / "bad.osm"], "netconvert failed"),
+    (lambda d: ["--net", (d / "bad.net.xml").write_text("<net><edge") and d / "bad.net.xml"], "not a readable XML file"),
+    (lambda d: ["--net", (d / "cut.net.xml.gz").write_bytes(gzip.compress(HIGHWAY.read_bytes())[:500])
+                and d / "cut.net.xml.gz"], "not a readable XML file"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, make, words):
     (tmp_path / "map.txt").write_text("x")

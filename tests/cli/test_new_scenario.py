@@ -79,8 +79,7 @@ def test_bad_requests_are_one_line_and_write_nothing(nets, tmp_path):
         (["new-scenario", town, "--route-from", "x", "--out", tmp_path / "x.yaml"], "go together"),
         (["new-scenario", town, "--out", tmp_path / "x.txt"], "expected a .yaml file name"),
         (["new-scenario", town, "--incident-at-m", "5000", "--out", tmp_path / "x.yaml"], "expected 20 to 2000 m"),
-        (["new-scenario", town, "--incident", "stalled_vehicle", "--occluded", "--out", tmp_path / "x.yaml"],
-         "--occluded stages a rear_end"),
+        (["new-scenario", town, "--name", "a #1", "--out", tmp_path / "x.yaml"], "scenario name 'a #1'"),
         (["new-scenario", town, "--conditions", "sunny", "--out", tmp_path / "x.yaml"], "expected one of"),
         (["new-scenario", town, "--incident-at-m", "1900", "--out", tmp_path / "x.yaml"], "no route found"),
     ]

@@ -127,14 +127,21 @@ def test_traffic_light_programs_are_chosen_by_the_scenario():
 
 
 @pytest.mark.sumo
-def test_the_chosen_program_runs_in_sumo(tmp_path):
-    sc = scenario.load(DOWNTOWN, ["traffic_lights={B1: 'off'}"])
-    sim = SumoSim(sumo_options(sc.network, 0.1, 0))
-    try:
-        sim.set_tls_program("B1", "off")
-        sim.step()
-        assert sim._api.trafficlight.getProgram("B1") == "off" and sim._api.trafficlight.getProgram("A1") == "0"
-    finally:
-        sim.close()
-    out = runner.run(sc, range(0, 1), tmp_path / "run", planner="rule", in_process=True, quiet=True)
-    assert out["failed_episodes"] == 0
+def test_the_chosen_program_runs_in_sumo():
+    """The episode host switches the light when the episode starts (SUMO reports the program)."""
+    from react_cosim.runner import InProcessLink, resolve_planners
+    from react_cosim.sim.host import Episode
+    from react_cosim.sim.setup import credentials
+
+    seen = {}
+
+    class Watching(SumoSim):
+        def step(self):
+            super().step()
+            seen.setdefault("programs", (self._api.trafficlight.getProgram("B1"), self._api.trafficlight.getProgram("A1")))
+
+    sc = scenario.load(DOWNTOWN, ["traffic_lights={B1: 'off'}", "duration_s=2"])
+    res = Episode(sc, 0, InProcessLink(credentials(sc, "t")), planners=resolve_planners(sc, None, None, None),
+                  make_sim=lambda opts, gui, dims: Watching(opts, dims=dims)).run()
+    assert res.status == "ok", res.message
+    assert seen["programs"] == ("off", "0")

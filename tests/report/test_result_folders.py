@@ -126,7 +126,9 @@ def test_ctrl_c_ends_with_one_line_and_kill_leaves_no_temporary_files(tmp_path):
     outs = {}
     for sig in (signal.SIGINT, signal.SIGKILL):
         out = tmp_path / f"out_{sig.name}"
-        proc = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "run", str(scen), "--seeds", "0:3",
+        # 30 seeds: the run must still be going when the signal comes 1 s after its temporary folder
+        # appears (an idle machine finished 3 seeds first once)
+        proc = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "run", str(scen), "--seeds", "0:30",
                                  "--no-incidents", "--out", str(out), "--quiet"], cwd=tmp_path, env=env,
                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
         deadline = time.monotonic() + 120

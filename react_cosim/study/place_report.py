@@ -3,13 +3,12 @@ greedy choices and the coverage-only ones side by side, the CRR-against-K curve 
 intervals, and a map of the candidates (matplotlib with Agg, imported when drawn)."""
 from __future__ import annotations
 
-import base64
 import html
 from pathlib import Path
 
 from react_cosim.report import placement
 from react_cosim.report.stats import format_ci
-from react_cosim.study.report import _plt, _png, _table_html, _table_md
+from react_cosim.study.report import _plt, _png, _table_html, _table_md, write_pages
 from react_cosim.world import network
 
 
@@ -100,8 +99,6 @@ def write(folder: Path, result: dict) -> tuple[Path, Path]:
     m = _map(result)
     if m:
         plots.append(("Candidates and choices", m))
-    files = folder / "place_files"
-    files.mkdir(exist_ok=True)
     intro = (f"Planner {result['planner']} against {result['baseline']}, seeds {result['seeds']}, "
              f"{len(result['candidates'])} candidates, budget {result['budget']}. {verdict}")
     md = [f"# RSU placement: {result['study']}", "", intro, "", "## Greedy by marginal CRR", "", _table_md(head, greedy), "",
@@ -109,16 +106,4 @@ def write(folder: Path, result: dict) -> tuple[Path, Path]:
     body = [f"<h1>RSU placement: {html.escape(result['study'])}</h1><p>{html.escape(intro)}</p>",
             "<h2>Greedy by marginal CRR</h2>", _table_html(head, greedy),
             "<h2>Coverage only (most road within communication range)</h2>", _table_html(chead, cover)]
-    for k, (title, png) in enumerate(plots):
-        (files / f"plot{k}.png").write_bytes(png)
-        md += [f"## {title}", "", f"![{title}](place_files/plot{k}.png)", ""]
-        body.append(f"<h2>{html.escape(title)}</h2><img alt=\"{html.escape(title)}\" "
-                    f"src=\"data:image/png;base64,{base64.b64encode(png).decode('ascii')}\">")
-    md_path, html_path = folder / "place.md", folder / "place.html"
-    md_path.write_text("\n".join(md), encoding="utf-8")
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;"
-             "font-size:12px}td,th{border:1px solid #bbb;padding:3px 6px}img{max-width:100%}")
-    html_path.write_text(f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>RSU placement "
-                         f"{html.escape(result['study'])}</title><style>{style}</style></head><body>{''.join(body)}"
-                         "</body></html>\n", encoding="utf-8")
-    return md_path, html_path
+    return write_pages(folder, "place", f"RSU placement {result['study']}", md, body, plots)

@@ -214,8 +214,6 @@ def write(folder: Path) -> tuple[Path, Path]:
         maps, notes = _placement_maps(cands, resolved)
         tables.append(("RSU placement", head, rows_ + [[n] + [""] * (len(head) - 1) for n in notes]))
         plots += maps
-    files = folder / "report_files"
-    files.mkdir(exist_ok=True)
     md = [f"# Study {study.name}", "", study.description.strip(), "",
           f"Seeds {summary['seeds']}, baseline {summary['baseline']}. Intervals: Wilson for rates; the Tang-Tang-Chan "
           "score interval for CRR; exact McNemar test on the discordant pairs.", ""]
@@ -229,17 +227,26 @@ def write(folder: Path) -> tuple[Path, Path]:
             body.append(f"<p>{html.escape(summary['pooled_method'])}</p>")
         md += [_table_md(head, trows), ""]
         body.append(_table_html(head, trows))
-    for k, (title, png) in enumerate(plots):
-        name = f"plot{k}.png"
-        (files / name).write_bytes(png)
-        md += [f"## {title}", "", f"![{title}](report_files/{name})", ""]
-        body.append(f"<h2>{html.escape(title)}</h2><img alt=\"{html.escape(title)}\" "
+    return write_pages(folder, "report", f"Study {study.name}", md, body, plots)
+
+
+def write_pages(folder: Path, stem: str, title: str, md: list[str], body: list[str],
+                plots: list[tuple[str, bytes]]) -> tuple[Path, Path]:
+    """Add the plots to a report's Markdown lines (PNG files in ``<stem>_files/``) and HTML parts
+    (embedded as data URIs, so the page is self-contained) and write ``<stem>.md`` and ``<stem>.html``."""
+    files = folder / f"{stem}_files"
+    files.mkdir(exist_ok=True)
+    md, body = list(md), list(body)
+    for k, (caption, png) in enumerate(plots):
+        (files / f"plot{k}.png").write_bytes(png)
+        md += [f"## {caption}", "", f"![{caption}]({stem}_files/plot{k}.png)", ""]
+        body.append(f"<h2>{html.escape(caption)}</h2><img alt=\"{html.escape(caption)}\" "
                     f"src=\"data:image/png;base64,{base64.b64encode(png).decode('ascii')}\">")
-    md_path, html_path = folder / "report.md", folder / "report.html"
+    md_path, html_path = folder / f"{stem}.md", folder / f"{stem}.html"
     md_path.write_text("\n".join(md), encoding="utf-8")
     style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;"
              "font-size:12px}td,th{border:1px solid #bbb;padding:3px 6px}img{max-width:100%}")
-    html_path.write_text(f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>Study {html.escape(study.name)}"
+    html_path.write_text(f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>{html.escape(title)}"
                          f"</title><style>{style}</style></head><body>{''.join(body)}</body></html>\n", encoding="utf-8")
     return md_path, html_path
 

@@ -126,11 +126,12 @@ def test_ctrl_c_ends_with_one_line_and_kill_leaves_no_temporary_files(tmp_path):
     outs = {}
     for sig in (signal.SIGINT, signal.SIGKILL):
         out = tmp_path / f"out_{sig.name}"
-        # 30 seeds: the run must still be going when the signal comes 1 s after its temporary folder
-        # appears (an idle machine finished 3 seeds first once)
+        # SIGINT as in a terminal: a test runner started in the background by a shell without job
+        # control inherits SIGINT ignored, and so would the run (it then finished its seeds)
         proc = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "run", str(scen), "--seeds", "0:30",
                                  "--no-incidents", "--out", str(out), "--quiet"], cwd=tmp_path, env=env,
-                                stderr=subprocess.PIPE, text=True, start_new_session=True)
+                                stderr=subprocess.PIPE, text=True, start_new_session=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         deadline = time.monotonic() + 120
         while not (out / ".tmp").exists() and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.1)

@@ -383,33 +383,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _dispatch(args: argparse.Namespace) -> int:
-    if args.command in ("run", "sim"):
-        return cmd_run(args, args.command)
-    if args.command in ("vehicle", "rsu"):
-        return cmd_participant(args)
-    if args.command == "validate":
-        return cmd_validate(args)
-    if args.command == "replay":
-        return cli_watch.cmd_replay(args)
-    if args.command == "study":
-        return study_cmd.cmd_study(args)
-    if args.command == "export":
-        return study_cmd.cmd_export(args)
-    if args.command == "report":
-        return study_cmd.cmd_report(args)
-    if args.command == "place":
-        return study_cmd.cmd_place(args)
-    if args.command == "import-net":
-        return netimport_cmd.cmd_import_net(args)
-    if args.command == "new-scenario":
-        return netimport_cmd.cmd_new_scenario(args)
-    if args.command == "dataset":
-        return cli_ml.cmd_dataset(args, _load)
-    if args.command == "train":
-        return cli_ml.cmd_train(args)
-    if args.command == "eval-model":
-        return cli_ml.cmd_eval(args)
-    return cmd_list(args)
+    handlers = {
+        "run": lambda a: cmd_run(a, "run"), "sim": lambda a: cmd_run(a, "sim"),
+        "vehicle": cmd_participant, "rsu": cmd_participant, "validate": cmd_validate,
+        "replay": cli_watch.cmd_replay, "study": study_cmd.cmd_study, "export": study_cmd.cmd_export,
+        "report": study_cmd.cmd_report, "place": study_cmd.cmd_place, "import-net": netimport_cmd.cmd_import_net,
+        "new-scenario": netimport_cmd.cmd_new_scenario, "dataset": lambda a: cli_ml.cmd_dataset(a, _load),
+        "train": cli_ml.cmd_train, "eval-model": cli_ml.cmd_eval,
+    }
+    return handlers.get(args.command, cmd_list)(args)
 
 
 if __name__ == "__main__":

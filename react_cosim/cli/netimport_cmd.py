@@ -34,8 +34,10 @@ def add_parser(sub) -> None:
 
 
 def _stem(path: Path) -> str:
+    from react_cosim.netimport.osm import NET_SUFFIXES, OSM_SUFFIXES  # noqa: PLC0415
+
     name = path.name
-    for suffix in (".osm.pbf", ".osm.gz", ".osm.xml", ".osm", ".net.xml.gz", ".net.xml"):  # longest first
+    for suffix in sorted(OSM_SUFFIXES + NET_SUFFIXES, key=len, reverse=True):  # .osm.pbf before .osm
         if name.lower().endswith(suffix):
             return name[: -len(suffix)] or "network"
     return path.stem

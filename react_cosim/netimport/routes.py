@@ -20,7 +20,10 @@ def _successors(net: NetInfo, allowed: set[str] | None) -> dict[str, list[str]]:
 def distances_from(net: NetInfo, start: str, allowed: set[str] | None = None) -> tuple[dict[str, float], dict[str, str]]:
     """Dijkstra from the start of edge ``start`` over the ``allowed`` edges (default: all): for
     every reachable edge, the distance (m) to its start, and its predecessor on a shortest route."""
-    succ = _successors(net, allowed)
+    return _dijkstra(net, _successors(net, allowed), start)
+
+
+def _dijkstra(net: NetInfo, succ: dict[str, list[str]], start: str) -> tuple[dict[str, float], dict[str, str]]:
     dist = {start: 0.0}
     prev: dict[str, str] = {}
     heap = [(0.0, start)]
@@ -62,10 +65,11 @@ def random_route(net: NetInfo, rng: random.Random, *, first_edge_min_m: float, m
     lies between the two bounds, drawn with ``rng`` (deterministic for a seed); None when the
     network has none. ``candidates``: the edges the route may use (default: every edge)."""
     allowed = set(net.edges) if candidates is None else set(candidates)
+    succ = _successors(net, allowed)  # once, for every start tried
     starts = sorted(e for e in allowed if net.edges[e].length_m >= first_edge_min_m)
     rng.shuffle(starts)
     for start in starts:
-        dist, prev = distances_from(net, start, allowed)
+        dist, prev = _dijkstra(net, succ, start)
         ends = sorted(e for e, d in dist.items()
                       if min_length_m <= d + net.edges[e].length_m <= max_length_m and e != start)
         if ends:

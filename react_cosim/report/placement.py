@@ -99,6 +99,20 @@ def incident_points(net_file: Path, incidents: list[dict]) -> list[tuple[str, fl
     return out
 
 
+def draw_base(ax, lanes: list, outlines: list, incidents=(), incident_zorder: float = 2.5) -> None:
+    """The map's base layer on a matplotlib axis: the normal lanes (``network.lane_shapes``) in
+    grey, building outlines filled light grey, incidents ``(id, x m, y m)`` as labelled red crosses."""
+    for shape, _, normal in lanes:
+        if normal:
+            ax.plot(shape[:, 0], shape[:, 1], color="0.6", linewidth=0.8, zorder=1)
+    for poly in outlines:
+        ax.fill(poly[:, 0], poly[:, 1], color="0.85", edgecolor="0.7", linewidth=0.3, zorder=0)
+    for name, x, y in incidents:
+        ax.scatter([x], [y], s=40, marker="X", color="red", zorder=incident_zorder)
+        ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, -10), fontsize=7, color="red",
+                    zorder=incident_zorder)
+
+
 def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate], title: str,
             incidents: list[tuple[str, float, float]] = ()) -> bytes:
     """The network (lanes, buildings) with each candidate's RSUs as markers coloured by CRR
@@ -134,11 +148,7 @@ def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate],
     for ax in axes.flat[len(shown):]:
         ax.axis("off")
     for ax, (label, cs) in zip(axes.flat, shown):
-        for shape, _, normal in lanes:
-            if normal:
-                ax.plot(shape[:, 0], shape[:, 1], color="0.6", linewidth=0.8, zorder=1)
-        for poly in outlines:
-            ax.fill(poly[:, 0], poly[:, 1], color="0.85", edgecolor="0.7", linewidth=0.3, zorder=0)
+        draw_base(ax, lanes, outlines, incidents)
         for c in cs:
             colour = "0.5" if c.crr is None else cmap((max(-1.0, c.crr) + 1.0) / 2.0)
             for _, x, y, reach, sensing in c.rsus:
@@ -149,9 +159,6 @@ def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate],
                            facecolors="none" if c.crr is None else [colour])
                 ax.annotate("n/a" if c.crr is None else f"{c.crr:.2f}", (x, y), textcoords="offset points",
                             xytext=(5, 6), fontsize=7, zorder=4)
-        for name, x, y in incidents:
-            ax.scatter([x], [y], s=40, marker="X", color="red", zorder=2.5)
-            ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, -10), fontsize=7, color="red", zorder=2.5)
         ax.set_xlim(x0 - pad, x1 + pad)
         ax.set_ylim(y0 - pad, y1 + pad)
         ax.set_aspect("equal", adjustable="box")

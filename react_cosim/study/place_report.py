@@ -44,12 +44,10 @@ def _map(result: dict) -> bytes | None:
     from matplotlib.patches import Circle  # noqa: PLC0415
 
     fig, ax = plt.subplots(figsize=(7.5, 6.5), constrained_layout=True)
-    for shape, _, normal in network.lane_shapes(str(net)):
-        if normal:
-            ax.plot(shape[:, 0], shape[:, 1], color="0.65", linewidth=0.7, zorder=1)
-    if result.get("buildings") and Path(result["buildings"]).is_file():
-        for poly in network.building_outlines(result["buildings"]):
-            ax.fill(poly[:, 0], poly[:, 1], color="0.88", zorder=0)
+    bld = result.get("buildings")
+    placement.draw_base(ax, network.lane_shapes(str(net)),
+                        network.building_outlines(bld) if bld and Path(bld).is_file() else [],
+                        placement.incident_points(net, result.get("incidents", [])), incident_zorder=5)
     cands = result["candidates"]
     reach = float(result["rsu"]["comm_range_m"])
     xs = [c["x_m"] for c in cands]
@@ -66,9 +64,6 @@ def _map(result: dict) -> bytes | None:
                    zorder=4)
         ax.annotate(f"coverage {row['k']}", (row["x_m"], row["y_m"]), xytext=(6, -12), textcoords="offset points",
                     fontsize=8, color="C0", zorder=5)
-    for name, x, y in placement.incident_points(net, result.get("incidents", [])):
-        ax.scatter([x], [y], marker="X", s=60, color="red", zorder=5)
-        ax.annotate(name, (x, y), xytext=(5, -10), textcoords="offset points", fontsize=7, color="red")
     pad = reach + 50.0
     ax.set_xlim(min(xs) - pad, max(xs) + pad)
     ax.set_ylim(min(ys) - pad, max(ys) + pad)

@@ -16,6 +16,7 @@ from pathlib import Path
 from react_cosim.report import metrics, outdir, plots, provenance
 from react_cosim.report.results import ResultWriter
 from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, with_overrides
+from react_cosim.scenario import draw
 from react_cosim.sim import setup
 from react_cosim.sim.host import Episode
 from react_cosim.sim.links import ZenohLink
@@ -239,7 +240,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
         session, link, procs = _connect(scenario, creds, in_process, endpoint, spawn_egos, quiet, allow_remote, secrets_dir,
                                         tls)
         kept = outdir.prepare(out_dir, mode, ident, keep_subdirs, seeds=seeds, egos=len(scenario.egos))
-        writer = ResultWriter(out_dir, kept)
+        writer = ResultWriter(out_dir, kept, drawn=draw.has_drawn(scenario))
         ctx = dict(planners=planners, incidents=incidents, gui=gui, record=record,
                    dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None, dump_every=dump_every,
                    outputs=outputs or OutputOptions())

@@ -21,7 +21,7 @@ import random
 from dataclasses import dataclass
 from pathlib import Path
 
-from react_cosim.netimport import routes
+from react_cosim.world import routing as routes
 from react_cosim.scenario.model import FAMILIES  # noqa: F401 - re-exported for the CLI's --family
 from react_cosim.world import network
 
@@ -55,20 +55,11 @@ class Choice:
     speed_mps: float
 
 
-def car_lanes(net_file: str) -> dict[str, list[int]]:
-    """Per normal edge, the indices of its lanes that admit passenger cars (edges without any left out)."""
-    out: dict[str, list[int]] = {}
-    for ln in network.lanes(net_file):
-        if not ln.internal and ln.for_cars:
-            out.setdefault(ln.edge_id, []).append(ln.index)
-    return out
-
-
 def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_at_m: float) -> Choice:
     """The route and the incident's place. The incident must lie on the route's first edge (the
     van keeps its lane there, so it is in the lane where the car pulls out)."""
     net = network.load(str(net_file))
-    lanes_for_cars = car_lanes(str(net_file))
+    lanes_for_cars = routes.car_lanes(str(net_file))
     car_edges = sorted(e for e in net.edges if e in lanes_for_cars)
     need_first = incident_at_m + MARGIN_M
     if route is not None:

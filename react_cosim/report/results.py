@@ -19,6 +19,8 @@ EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status
                    "alert_lead_time_s", "attack_sent", "attack_delivered", "progress_m", "planner_calls",
                    "planner_active_steps", "format_failures", "clipped_plans",
                    "accident_frames", "framewise_collision_frames", "mean_mcd_m", "message"]
+DRAWN_COLUMNS = ["incident_type", "incident_edge", "incident_lane", "incident_pos_m", "incident_x_m", "incident_y_m",
+                 "incident_trigger_m"]  # after EPISODE_COLUMNS when the scenario draws incidents per seed
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor", "planner_calls",
                   "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses",
                   "messages_dropped"]
@@ -41,8 +43,27 @@ def percentile(values: list[float], q: float) -> float | None:
     return v[lo] + (v[hi] - v[lo]) * (k - lo)
 
 
+def episode_columns(drawn: bool) -> list[str]:
+    """The columns of ``episodes.csv``: ``EPISODE_COLUMNS``, then ``DRAWN_COLUMNS`` for a scenario
+    that draws its incidents per seed (where the drawn incident was: type, edge, lane, position along
+    the edge and map position in m, trigger distance in m; several drawn incidents joined by ``;``)."""
+    return EPISODE_COLUMNS + DRAWN_COLUMNS if drawn else list(EPISODE_COLUMNS)
+
+
+def drawn_fields(drawn: list) -> dict[str, str]:
+    """The ``DRAWN_COLUMNS`` of one episode's drawn incidents (``react_cosim.scenario.draw.Drawn``);
+    empty without any."""
+    if not drawn:
+        return {}
+    def fmt(v) -> str:
+        return "" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v))
+    names = ("type", "edge", "lane", "pos_m", "x_m", "y_m", "trigger_m")
+    return {col: ";".join(fmt(getattr(d, n)) for d in drawn) for col, n in zip(DRAWN_COLUMNS, names)}
+
+
 def episode_rows(result) -> list[dict]:
-    """One dict per ego of an EpisodeResult, keyed by EPISODE_COLUMNS."""
+    """One dict per ego of an EpisodeResult, keyed by EPISODE_COLUMNS (and DRAWN_COLUMNS when its
+    incidents were drawn)."""
     rows = []
     for e in result.egos:
         links = result.v2x_links.get(e.ego_id, {})
@@ -72,6 +93,7 @@ def episode_rows(result) -> list[dict]:
             "framewise_collision_frames": e.framewise_collision_frames,
             "mean_mcd_m": _fmt(e.mcd_sum_m / e.mcd_n if e.mcd_n else None),
             "message": result.message if result.status != "ok" else ("" if e.departed_s is not None else "ego never departed"),
+            **drawn_fields(getattr(result, "drawn", [])),
         })
     return rows
 
@@ -81,10 +103,11 @@ class ResultWriter:
 
     ``kept`` (a resumed folder's complete seeds, ``report.outdir.Kept``) is written first; at
     ``close`` both CSV files are rewritten in seed order, so a resumed run's files equal those of a
-    run that never stopped."""
+    run that never stopped. ``drawn``: the scenario draws incidents per seed (``DRAWN_COLUMNS`` too)."""
 
-    def __init__(self, out_dir: Path, kept=None):
+    def __init__(self, out_dir: Path, kept=None, drawn: bool = False):
         self.out_dir = Path(out_dir)
+        self.columns = episode_columns(drawn)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.rows: list[dict] = []
         self.timing_rows: list[dict] = []
@@ -93,18 +116,18 @@ class ResultWriter:
         if kept is not None:
             self._keep(kept)
         # the kept rows are in place (written through a temporary file) before the files are opened to append
-        _write_csv(self.out_dir / "episodes.csv", EPISODE_COLUMNS, self.rows)
+        _write_csv(self.out_dir / "episodes.csv", self.columns, self.rows)
         _write_csv(self.out_dir / "timing.csv", TIMING_COLUMNS, self.timing_rows)
         self._ep = open(self.out_dir / "episodes.csv", "a", newline="", encoding="utf-8")
         self._tm = open(self.out_dir / "timing.csv", "a", newline="", encoding="utf-8")
-        self.ep_writer = csv.DictWriter(self._ep, fieldnames=EPISODE_COLUMNS, lineterminator="\n")
+        self.ep_writer = csv.DictWriter(self._ep, fieldnames=self.columns, lineterminator="\n")
         self.tm_writer = csv.DictWriter(self._tm, fieldnames=TIMING_COLUMNS, lineterminator="\n")
         self.planner_wall_ms: list[float] = []  # every REACT query's wall time (ms), all episodes
         self.deadline_misses = 0  # queries whose wall time exceeded their sim-time latency
 
     def _keep(self, kept) -> None:
         """Take a resumed folder's rows of complete seeds and count their times."""
-        self.rows.extend({k: r.get(k, "") for k in EPISODE_COLUMNS} for r in kept.episodes)
+        self.rows.extend({k: r.get(k, "") for k in self.columns} for r in kept.episodes)
         self.timing_rows.extend({k: r.get(k, "") for k in TIMING_COLUMNS} for r in kept.timing)
         for seed in sorted({int(r["seed"]) for r in kept.timing}):
             first = next(r for r in kept.timing if int(r["seed"]) == seed)
@@ -142,7 +165,7 @@ class ResultWriter:
         (through a temporary file); return its path."""
         self._ep.close()
         self._tm.close()
-        for name, cols, rows in (("episodes.csv", EPISODE_COLUMNS, self.rows), ("timing.csv", TIMING_COLUMNS, self.timing_rows)):
+        for name, cols, rows in (("episodes.csv", self.columns, self.rows), ("timing.csv", TIMING_COLUMNS, self.timing_rows)):
             ordered = sorted(rows, key=lambda r: int(r["seed"]))
             if ordered != rows:
                 _write_csv(self.out_dir / name, cols, ordered)

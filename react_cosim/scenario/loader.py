@@ -72,7 +72,8 @@ def _read(data: Any, path: Path, r: Reader) -> Scenario | None:
     if not top:
         return None
     head = _read_head(top, path, r)
-    ctx = Ctx(r, head.pop("net"), head["duration_s"] or 0.0)
+    ctx = Ctx(r, head.pop("net"), head["duration_s"] or 0.0,
+              network.network_path(head["network"]) if head["network"] else "")
     people = _read_road_users(top, ctx)
     incidents = [read_incident(x, f"incidents[{i}]", ctx) for i, x in enumerate(r.items(top, "incidents", ""))]
     sim = fields.read(SimSettings, top["sim"], "sim", r.problems) if "sim" in top else SimSettings()
@@ -186,6 +187,8 @@ def _read_road_users(top: dict, ctx: Ctx) -> dict:
     if dup:
         r.err("actors/egos/demand", f"ids must be unique, duplicated: {', '.join(dup)}")
     ctx.ego_ids = {e.ego_id for e in egos if e}
+    ctx.routes = {x.ego_id: x.route for x in egos if x} | {x.actor_id: x.route for x in actors if x}
+    ctx.depart_pos = {x.ego_id: x.depart_pos_m for x in egos if x} | {x.actor_id: x.depart_pos_m for x in actors if x}
     ctx.actor_ids = {a.actor_id for a in actors if a}
     return {"flows": tuple(flows), "actors": tuple(actors), "egos": tuple(egos)}
 

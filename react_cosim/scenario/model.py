@@ -13,6 +13,7 @@ from react_cosim.scenario.settings import ChannelSettings, DetectionSettings, Pl
 FAMILIES = ("intersection", "highway", "downtown", "other")
 SCHEMA_VERSION = 1
 INCIDENT_TYPES = ("stalled_vehicle", "rear_end", "side_impact", "pileup")
+DRAWN_TYPES = ("stalled_vehicle", "rear_end", "pileup")  # the types a region may draw (they need no actor)
 VTYPES = ("passenger", "van", "truck")
 ATTACK_KINDS = ("forged", "unknown_key", "replayed", "stale", "out_of_area", "malformed")
 
@@ -76,8 +77,34 @@ class Occluder:
 
 
 @dataclass(frozen=True)
+class IncidentRegion:
+    """Where and how a drawn incident may happen; each seed draws one place, type and trigger distance.
+
+    ``edges``: the candidate edges (a ``route_span`` is resolved to the route's edges it touches);
+    ``span_m``: for a route span, the range of arc length along ``span_ego``'s route (m), else None;
+    ``pos_m``: the range of position along the drawn edge (m, clipped to the edge); ``lane``: a lane
+    index or None (drawn among the edge's car lanes); ``types``: ``(type, weight)`` pairs;
+    ``trigger_distance_m``: the range the trigger distance is drawn from (m); ``reroute``: the ids of
+    the egos and actors whose routes are redrawn to pass the drawn edge (shortest paths from each
+    one's first edge to the incident's and on to its last); with ``start_on_edge`` they start on the
+    drawn edge instead (their depart lane, position and speed kept) and go on to their last edge."""
+
+    edges: tuple[str, ...]
+    types: tuple[tuple[str, float], ...]
+    trigger_distance_m: tuple[float, float] | None
+    pos_m: tuple[float, float] | None = None
+    lane: int | None = 0
+    span_ego: str | None = None
+    span_m: tuple[float, float] | None = None
+    reroute: tuple[str, ...] = ()
+    start_on_edge: bool = False
+
+
+@dataclass(frozen=True)
 class Incident:
-    """A scripted incident at ``edge``/``lane``/``pos_m`` that blocks its lanes for ``duration_s`` once triggered."""
+    """A scripted incident at ``edge``/``lane``/``pos_m`` that blocks its lanes for ``duration_s`` once triggered.
+    With a ``region``, each seed draws the place, type and trigger distance first
+    (``react_cosim.scenario.draw``); until then ``edge``/``pos_m`` hold the region's first place."""
 
     incident_id: str
     type: str
@@ -94,6 +121,7 @@ class Incident:
     striker_lane: int = 0
     striker_depart_pos_m: float = 0.0
     pull_out_ahead_m: float = 9.0
+    region: IncidentRegion | None = None
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from react_cosim.scenario import fields
+from react_cosim.scenario import draw, fields
 from react_cosim.scenario.fields import join as _join
 from react_cosim.scenario.fields import show
 from react_cosim.scenario.keyfile import load_private_key_file
@@ -23,14 +23,16 @@ from react_cosim.scenario.model import (
     Attacker,
     Ego,
     Flow,
+    DRAWN_TYPES,
     Incident,
+    IncidentRegion,
     Occluder,
     Rsu,
     Trigger,
 )
 from react_cosim.scenario.reader import Reader
 from react_cosim.scenario.settings import DetectionSettings, PlannerSettings
-from react_cosim.world import geometry, network
+from react_cosim.world import geometry, network, routing
 
 MAX_TIME_S = 86400.0   # no time in a scenario lies beyond a day
 MAX_POS_M = 100000.0   # nor a position beyond 100 km
@@ -40,9 +42,11 @@ MAX_LANES = 63
 class Ctx:
     """What the part readers share: the problem collector, the network, the duration and the known ids."""
 
-    def __init__(self, r: Reader, net: network.NetInfo | None, duration_s: float):
-        self.r, self.net, self.duration_s = r, net, duration_s
+    def __init__(self, r: Reader, net: network.NetInfo | None, duration_s: float, net_file: str = ""):
+        self.r, self.net, self.duration_s, self.net_file = r, net, duration_s, net_file
         self.ego_ids: set[str] = set()
+        self.routes: dict[str, tuple[str, ...]] = {}  # of the egos and actors, by id
+        self.depart_pos: dict[str, float] = {}  # their depart positions (m), by id
         self.actor_ids: set[str] = set()
 
     def route(self, m: dict, key: str, path: str) -> tuple[str, ...]:
@@ -135,8 +139,11 @@ def read_ego(v: Any, path: str, c: Ctx) -> Ego | None:
 
 
 def read_incident(v: Any, path: str, c: Ctx) -> Incident | None:
-    """One ``incidents`` entry: type, trigger, place on the network and the type's own fields (victim, striker, occluder, lanes)."""
+    """One ``incidents`` entry: type, trigger, place on the network and the type's own fields (victim, striker, occluder, lanes);
+    with ``region``, a drawn incident (``read_drawn_incident``)."""
     r = c.r
+    if isinstance(v, dict) and "region" in v:
+        return read_drawn_incident(v, path, c)
     m = r.mapping(v, path, {"id", "type", "trigger", "edge", "pos_m", "duration_s"},
                   {"lane", "lanes", "vehicles_per_lane", "occluder", "victim", "striker_route", "striker_lane",
                    "striker_depart_pos_m", "pull_out_ahead_m"})
@@ -169,6 +176,182 @@ def read_incident(v: Any, path: str, c: Ctx) -> Incident | None:
                     striker_lane=c.lane(m, "striker_lane", path, s_first),
                     striker_depart_pos_m=c.pos(m, "striker_depart_pos_m", path, s_first),
                     pull_out_ahead_m=r.num(m, "pull_out_ahead_m", path, 9.0, lo=1, hi=200))
+
+
+def read_drawn_incident(v: dict, path: str, c: Ctx) -> Incident | None:
+    """An ``incidents`` entry with a ``region``: each seed draws its place, type and trigger distance
+    (``react_cosim.scenario.draw``). ``type`` is one type or ``{type: weight, ...}`` of the types
+    that need no actor; ``trigger: {ego, distance_m}`` may give ``distance_m: [lo, hi]``."""
+    r = c.r
+    m = r.mapping(v, path, {"id", "type", "region", "duration_s"}, {"trigger", "vehicles_per_lane", "victim",
+                                                                       "pull_out_ahead_m", "occluder"})
+    if not m:
+        return None
+    types = _drawn_types(m, path, c)
+    trig_range = None
+    if isinstance(m.get("trigger"), dict) and isinstance(m["trigger"].get("distance_m"), list):
+        tm = dict(m["trigger"])
+        trig_range = _range(tm, "distance_m", _join(path, "trigger"), c, lo=0.1, hi=5000)
+        tm["distance_m"] = trig_range[0] if trig_range else 100.0
+        trig = _trigger({"trigger": tm}, path, c)
+    else:
+        trig = _trigger(m, path, c)
+    vpl = r.num(m, "vehicles_per_lane", path, 2, lo=1, hi=8, integer=True)
+    victim = r.string(m, "victim", path, None)
+    if victim is not None and victim not in c.actor_ids:
+        r.err(_join(path, "victim"), f"expected the id of an actor (the vehicle a car pulls out in front of), got '{victim}'")
+    if victim is not None and any(t != "rear_end" for t, _ in types):
+        r.err(_join(path, "victim"), "a victim goes with type rear_end only (a car pulls out in front of it)")
+    region = _region(m["region"], _join(path, "region"), c, types, trig_range, vpl, victim is not None)
+    if region is None:
+        return None
+    occ = _occluder(m["occluder"], _join(path, "occluder"), c, None) if "occluder" in m else None
+    if occ is not None and c.net is not None:
+        for e in region.edges:
+            if e in c.net.edges and occ.to_lane >= c.net.edges[e].num_lanes:
+                r.err(_join(path, "occluder.to_lane"), f"edge '{e}' of the region has {c.net.edges[e].num_lanes} lanes; "
+                                                       f"expected a lane index below that, got {occ.to_lane}")
+                break
+    first = region.edges[0] if region.edges else ""
+    return Incident(incident_id=r.string(m, "id", path, ""), type=types[0][0] if types else "stalled_vehicle",
+                    trigger=trig, edge=first, lane=region.lane or 0,
+                    pos_m=region.pos_m[0] if region.pos_m else 0.0,
+                    duration_s=r.num(m, "duration_s", path, 60.0, lo=0, lo_open=True, hi=MAX_TIME_S),
+                    vehicles_per_lane=vpl, victim=victim, occluder=occ,
+                    pull_out_ahead_m=r.num(m, "pull_out_ahead_m", path, 9.0, lo=1, hi=200), region=region)
+
+
+def _drawn_types(m: dict, path: str, c: Ctx) -> tuple[tuple[str, float], ...]:
+    """``type: T`` or ``type: {T: weight, ...}`` (weights > 0) among ``DRAWN_TYPES``."""
+    r, tp = c.r, _join(path, "type")
+    v = m.get("type")
+    if isinstance(v, str):
+        v = {v: 1}
+    if not isinstance(v, dict) or not v:
+        r.err(tp, f"expected a type or a mapping {{type: weight}} of {', '.join(DRAWN_TYPES)}, got {show(v)}")
+        return ()
+    out = []
+    for k, w in v.items():
+        if k not in DRAWN_TYPES:
+            why = " (side_impact needs a striker route through one junction)" if k == "side_impact" else ""
+            r.err(_join(tp, str(k)), f"a region draws one of {', '.join(DRAWN_TYPES)}; got {show(k)}{why}")
+        elif not isinstance(w, (int, float)) or isinstance(w, bool) or not math.isfinite(w) or w <= 0:
+            r.err(_join(tp, str(k)), f"expected a weight > 0, got {show(w)}")
+        else:
+            out.append((k, float(w)))
+    return tuple(out)
+
+
+def _range(m: dict, key: str, path: str, c: Ctx, lo: float, hi: float) -> tuple[float, float] | None:
+    """``key: [a, b]`` with lo <= a <= b <= hi (or one number, a = b); None when absent or bad."""
+    if key not in m:
+        return None
+    v = m[key]
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        v = [v, v]
+    if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                         and math.isfinite(x) for x in v)
+            and lo <= v[0] <= v[1] <= hi):
+        c.r.err(_join(path, key), f"expected [low, high] with {lo:g} <= low <= high <= {hi:g}, got {show(v)}")
+        return None
+    return float(v[0]), float(v[1])
+
+
+def _region(v: Any, rp: str, c: Ctx, types, trig_range, vpl: int, victim: bool) -> IncidentRegion | None:
+    """``region: {edges: [...] | route_span: {ego, from_m, to_m}, pos_m: [lo, hi], lane: N | any, reroute: [ID, ...]}``,
+    checked against the network: every place has room for every type, and every rerouted vehicle can pass every edge."""
+    r = c.r
+    m = r.mapping(v, rp, set(), {"edges", "route_span", "pos_m", "lane", "reroute", "start_on_edge"})
+    if not m:
+        return None
+    if ("edges" in m) == ("route_span" in m):
+        r.err(rp, "expected exactly one of edges: [EDGE, ...] or route_span: {ego, from_m, to_m}")
+        return None
+    lane_v = m.get("lane", 0)
+    lane = None if lane_v == "any" else r.num(m, "lane", rp, 0, lo=0, hi=MAX_LANES, integer=True)
+    reroute = m.get("reroute", [])
+    reroute = [reroute] if isinstance(reroute, str) else reroute
+    if not isinstance(reroute, list) or not all(isinstance(x, str) and x in c.ego_ids | c.actor_ids for x in reroute):
+        r.err(_join(rp, "reroute"), f"expected an id or a list of ids of egos and actors, got {show(m.get('reroute'))}")
+        reroute = []
+    reroute = tuple(reroute)
+    start_on_edge = r.boolean(m, "start_on_edge", rp, False)
+    if start_on_edge and not reroute:
+        r.err(_join(rp, "start_on_edge"), "start_on_edge needs reroute (the vehicles that start on the drawn edge)")
+    span_ego, span = None, None
+    places: list[tuple[str, float, float, str]] = []  # (edge, lo m, hi m, its path) to check
+    if "route_span" in m:
+        sp = _join(rp, "route_span")
+        sm = r.mapping(m["route_span"], sp, {"ego", "from_m", "to_m"}, set())
+        if not sm:
+            return None
+        span_ego = r.string(sm, "ego", sp, "")
+        lo, hi = r.num(sm, "from_m", sp, 0.0, lo=0, hi=MAX_POS_M), r.num(sm, "to_m", sp, 0.0, lo=0, hi=MAX_POS_M)
+        if span_ego not in c.ego_ids:
+            r.err(_join(sp, "ego"), f"expected the id of an ego in egos, got '{span_ego}'")
+            return None
+        if lo is None or hi is None or hi <= lo:
+            r.err(_join(sp, "to_m"), f"expected to_m > from_m ({lo}), got {hi}")
+            return None
+        if reroute:
+            r.err(_join(rp, "reroute"), "a route span lies on the ego's route already; reroute goes with edges")
+        span = (lo, hi)
+        if c.net is None:
+            return None
+        route = c.routes.get(span_ego, ())
+        if not route or any(e not in c.net.edges for e in route):
+            return None
+        pieces = draw.span_edges(c.net, route, span)
+        if not pieces:
+            r.err(_join(sp, "from_m"), f"the span starts beyond the end of {span_ego}'s route")
+            return None
+        places = [(e, a, b, sp) for e, a, b in pieces]
+        edges = tuple(e for e, _, _ in pieces)
+        pos = None
+    else:
+        edges = tuple(r.str_list(m, "edges", rp))
+        if not edges:
+            r.err(_join(rp, "edges"), "expected a non-empty list of edge ids")
+            return None
+        pos = _range(m, "pos_m", rp, c, lo=0, hi=MAX_POS_M)
+        for j, e in enumerate(edges):
+            if c.net is not None and e not in c.net.edges:
+                r.err(f"{_join(rp, 'edges')}[{j}]", f"edge '{e}' is not in the network")
+                return None
+            if c.net is not None:
+                length = c.net.edges[e].length_m
+                places.append((e, pos[0] if pos else 0.0, min(pos[1], length) if pos else length, f"{_join(rp, 'edges')}[{j}]"))
+    if c.net is not None:
+        _check_places(c, rp, places, types, lane, vpl, reroute, victim, start_on_edge)
+    return IncidentRegion(edges=edges, types=types, trigger_distance_m=trig_range, pos_m=pos, lane=lane,
+                          span_ego=span_ego, span_m=span, reroute=reroute, start_on_edge=start_on_edge)
+
+
+def _check_places(c: Ctx, rp: str, places, types, lane: int | None, vpl: int, reroute: tuple[str, ...],
+                  victim: bool, start_on_edge: bool) -> None:
+    """Every place of a region admits cars, has room for every type and a route through it for every rerouted vehicle."""
+    cars = routing.car_lanes(c.net_file)
+    for e, lo, hi, p in places:
+        if e not in cars:
+            c.r.err(p, f"edge '{e}' has no lane open to cars")
+            continue
+        if lane is not None and lane not in cars[e]:
+            c.r.err(_join(rp, "lane"), f"edge '{e}' has no car lane {lane} (its car lanes: {cars[e]})")
+        length = c.net.edges[e].length_m
+        for t, _ in types:
+            need = draw.room_needed_m(t, len(cars[e]), vpl, victim)
+            if max(lo, need) > length - draw.END_MARGIN_M or need > hi:
+                c.r.err(p, f"edge '{e}' ({length:.1f} m, positions {lo:g}..{hi:g} m) leaves no room for a {t} "
+                           f"(it needs a position of at least {need:g} m)")
+        for vid in reroute:
+            route = c.routes.get(vid, ())
+            if not route or not all(x in c.net.edges for x in route):
+                continue
+            if draw.reroute(c.net, set(cars), route, e, start_on_edge) is None:
+                where = f"from '{e}'" if start_on_edge else f"from '{route[0]}' through '{e}'"
+                c.r.err(p, f"{vid} cannot be routed {where} to '{route[-1]}'")
+            elif start_on_edge and c.depart_pos.get(vid, 0.0) > length:
+                c.r.err(p, f"{vid} departs at {c.depart_pos[vid]:g} m, beyond the end of edge '{e}' ({length:.1f} m)")
 
 
 def _trigger(m: dict, path: str, c: Ctx) -> Trigger:

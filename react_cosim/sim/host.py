@@ -19,6 +19,7 @@ import numpy as np
 
 from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario
 from react_cosim.scenario import conditions as conditions_mod
+from react_cosim.scenario import draw
 from react_cosim.sim import episode_metrics
 from react_cosim.sim.adapter import Snapshot, SumoSim, save_configuration, sumo_options
 from react_cosim.sim.attackers import RogueStation
@@ -49,6 +50,7 @@ class Episode:
                  record: RecordSettings | None = None, make_sim=SumoSim, tmp_root: Path | None = None,
                  stages: dict | None = None, outputs: OutputOptions | None = None, folder: Path | None = None,
                  replay: dict[int, list[tuple]] | None = None, routes_file: Path | None = None):
+        scenario, self.drawn = draw.for_seed(scenario, seed)  # region incidents drawn (and egos rerouted) for this seed
         self.sc, self.seed, self.link = scenario, seed, link
         self.incidents, self.gui, self.progress = incidents, gui, progress
         self.planners, self.dump_dir, self.record, self.make_sim = planners, dump_dir, record, make_sim
@@ -150,7 +152,7 @@ class Episode:
                              wall_time_s=time.perf_counter() - wall0, egos=[self.records[e] for e in self.ego_ids],
                              collisions=self.collisions, log=self.crash.log if self.crash is not None else [],
                              failed_pid=failed_pid, failed_frozen=frozen, v2x_links=self._v2x_totals(),
-                             attacks_sent=sum(sum(a.sent.values()) for a in self.attackers))
+                             attacks_sent=sum(sum(a.sent.values()) for a in self.attackers), drawn=self.drawn)
 
     def _v2x_totals(self) -> dict:
         rsu_ids = {r.rsu_id for r in self.sc.rsus}

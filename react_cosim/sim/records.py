@@ -94,4 +94,5 @@ class EpisodeResult:
     attacks_sent: int = 0
     failed_pid: tuple | None = None
     failed_frozen: bool = False
+    drawn: list = field(default_factory=list)  # the incidents drawn for this seed (scenario.draw.Drawn)
     messages_dropped: int = 0  # unauthenticated, replayed, malformed or stale messages during the episode (timing)

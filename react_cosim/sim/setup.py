@@ -3,14 +3,13 @@ hand each ego and RSU process its settings, route and keys. Pure (no libsumo).
 """
 from __future__ import annotations
 
-import math
 import secrets
 
 from react_cosim.scenario import Ego, PlannerSettings, RecordSettings, Scenario, fields
 from react_cosim.scenario import conditions as conditions_mod
 from react_cosim.sim.demand import VTYPE_PARAMS, background_departures
 from react_cosim.wire import auth, messages, signing
-from react_cosim.world import network
+from react_cosim.world import network, routing
 from react_cosim.world.seeds import rng_for
 
 
@@ -80,15 +79,7 @@ def route_offsets(scenario: Scenario, route: tuple[str, ...]) -> list[list]:
     """``[[edge, offset_m], ...]``: arc length (m) from the route start to each edge's start,
     counting the junction between consecutive edges as the straight gap between their lanes."""
     net = network.load(network.network_path(scenario.network))
-    out, pos = [], 0.0
-    for i, e in enumerate(route):
-        out.append([e, round(pos, 3)])
-        pos += net.edges[e].length_m
-        if i + 1 < len(route):
-            a, b = net.edges[e].lane0_shape, net.edges[route[i + 1]].lane0_shape
-            if a and b:
-                pos += math.hypot(b[0][0] - a[-1][0], b[0][1] - a[-1][1])
-    return out
+    return [[e, round(off, 3)] for e, off in zip(route, routing.edge_offsets_m(net, route))]
 
 
 def rsu_episode_message(scenario: Scenario, rsu, seed: int) -> dict:

@@ -3,7 +3,7 @@
 Tables:
 
 * ``episodes``: one row per episode and ego, every ``episodes.csv`` column (as ``react-cosim run``
-  writes it, text), plus ``variant``, ``role`` (``baseline`` or ``planner``), the scenario file's
+  writes it, text; the drawn incident's columns empty for scripted incidents), plus ``variant``, ``role`` (``baseline`` or ``planner``), the scenario file's
   stem ``scenario_file`` and one column per override path of the study (JSON text of its value);
 * ``variants``: per scenario file and variant, its overrides and resolved scenario (JSON) and the
   configuration hash;
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import duckdb
 
-from react_cosim.report.results import EPISODE_COLUMNS
+from react_cosim.report.results import DRAWN_COLUMNS, EPISODE_COLUMNS
 
 DB_FILE = "results.duckdb"
 KEY_COLUMNS = ("scenario_file", "variant", "planner", "seed")
@@ -38,9 +38,15 @@ class ResultsDB:
         self.override_paths = list(override_paths)
         self.con = duckdb.connect(str(self.path))
         cols = ["scenario_file VARCHAR", "variant VARCHAR", "role VARCHAR"]
-        cols += [f"{_q(c)} {'INTEGER' if c == 'seed' else 'VARCHAR'}" for c in EPISODE_COLUMNS]
+        cols += [f"{_q(c)} {'INTEGER' if c == 'seed' else 'VARCHAR'}" for c in EPISODE_COLUMNS + DRAWN_COLUMNS]
         cols += [f"{_q('set:' + p)} VARCHAR" for p in self.override_paths]
         self.con.execute(f"CREATE TABLE IF NOT EXISTS episodes ({', '.join(cols)})")
+        have = {r[0] for r in self.con.execute("SELECT column_name FROM information_schema.columns "
+                                               "WHERE table_name = 'episodes'").fetchall()}
+        if not set(DRAWN_COLUMNS) <= have:  # a folder written before drawn incidents existed: resume it as it is
+            self.columns = [c for c in EPISODE_COLUMNS + DRAWN_COLUMNS if c in have]
+        else:
+            self.columns = EPISODE_COLUMNS + DRAWN_COLUMNS
         self.con.execute("CREATE TABLE IF NOT EXISTS variants (scenario_file VARCHAR, variant VARCHAR, "
                          "overrides VARCHAR, resolved VARCHAR, config_hash VARCHAR)")
         self.con.execute("CREATE TABLE IF NOT EXISTS provenance (key VARCHAR, value VARCHAR)")
@@ -88,7 +94,7 @@ class ResultsDB:
                                   json.dumps(result["resolved"], sort_keys=True, default=str), result.get("config_hash")])
             for row in result["rows"]:
                 rec = [scenario_file, variant.name, role]
-                rec += [int(row[c]) if c == "seed" else row.get(c, "") for c in EPISODE_COLUMNS]
+                rec += [int(row[c]) if c == "seed" else row.get(c, "") for c in self.columns]
                 rec += [json.dumps(values[p]) if p in values else None for p in self.override_paths]
                 self.con.execute(f"INSERT INTO episodes VALUES ({', '.join('?' * len(rec))})", rec)
             self.con.execute("COMMIT")

@@ -1,11 +1,36 @@
-"""Routes on a network's edge graph (pure): shortest paths by length over the network's
-connections, and a seeded random route long enough for a scenario."""
+"""Routes on a network's edge graph (pure): the lanes open to cars, shortest paths by length over
+the network's connections, and a seeded random route long enough for a scenario."""
 from __future__ import annotations
 
 import heapq
+import math
 import random
 
+from react_cosim.world import network
 from react_cosim.world.network import NetInfo
+
+
+def car_lanes(net_file: str) -> dict[str, list[int]]:
+    """Per normal edge, the indices of its lanes that admit passenger cars (edges without any left out)."""
+    out: dict[str, list[int]] = {}
+    for ln in network.lanes(net_file):
+        if not ln.internal and ln.for_cars:
+            out.setdefault(ln.edge_id, []).append(ln.index)
+    return out
+
+
+def edge_offsets_m(net: network.NetInfo, route: tuple[str, ...]) -> list[float]:
+    """Arc length (m) from the route's start to each edge's start, counting the junction between two
+    edges as the straight gap between their rightmost lanes (as the host measures routes)."""
+    out, pos = [], 0.0
+    for i, e in enumerate(route):
+        out.append(pos)
+        pos += net.edges[e].length_m
+        if i + 1 < len(route):
+            a, b = net.edges[e].lane0_shape, net.edges[route[i + 1]].lane0_shape
+            if a and b:
+                pos += math.hypot(b[0][0] - a[-1][0], b[0][1] - a[-1][1])
+    return out
 
 
 def _successors(net: NetInfo, allowed: set[str] | None) -> dict[str, list[str]]:

@@ -15,8 +15,7 @@ from pathlib import Path
 
 from react_cosim.report import metrics, outdir, plots, provenance
 from react_cosim.report.results import ResultWriter
-from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, with_overrides
-from react_cosim.scenario import draw
+from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, draw, with_overrides
 from react_cosim.sim import setup
 from react_cosim.sim.host import Episode
 from react_cosim.sim.links import ZenohLink

@@ -21,9 +21,9 @@ import random
 from dataclasses import dataclass
 from pathlib import Path
 
-from react_cosim.world import routing as routes
 from react_cosim.scenario.model import FAMILIES  # noqa: F401 - re-exported for the CLI's --family
 from react_cosim.world import network
+from react_cosim.world import routing as routes
 
 DEPART_S = 3.0
 VAN_AHEAD_M = 20.0          # the van departs this far ahead of the ego, as in the packaged scene

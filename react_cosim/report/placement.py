@@ -101,7 +101,8 @@ def incident_points(net_file: Path, incidents: list[dict]) -> list[tuple[str, fl
 
 def draw_base(ax, lanes: list, outlines: list, incidents=(), incident_zorder: float = 2.5) -> None:
     """The map's base layer on a matplotlib axis: the normal lanes (``network.lane_shapes``) in
-    grey, building outlines filled light grey, incidents ``(id, x m, y m)`` as labelled red crosses."""
+    grey, building outlines filled light grey, incidents ``(id, x m, y m)`` as red crosses, labelled
+    with their id (an empty id, as for the places drawn per seed: unlabelled)."""
     for shape, _, normal in lanes:
         if normal:
             ax.plot(shape[:, 0], shape[:, 1], color="0.6", linewidth=0.8, zorder=1)
@@ -109,8 +110,9 @@ def draw_base(ax, lanes: list, outlines: list, incidents=(), incident_zorder: fl
         ax.fill(poly[:, 0], poly[:, 1], color="0.85", edgecolor="0.7", linewidth=0.3, zorder=0)
     for name, x, y in incidents:
         ax.scatter([x], [y], s=40, marker="X", color="red", zorder=incident_zorder)
-        ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, -10), fontsize=7, color="red",
-                    zorder=incident_zorder)
+        if name:
+            ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, -10), fontsize=7, color="red",
+                        zorder=incident_zorder)
 
 
 def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate], title: str,

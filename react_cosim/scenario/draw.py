@@ -8,7 +8,8 @@ distance. The same scenario and seed always give the same incidents, on any mach
 second drawn incident does not change the draws of the first. When the region reroutes egos or
 actors, each one's route becomes the shortest path (over roads open to cars) from its first edge
 to the drawn edge and on to its last edge (unchanged when it passes the drawn edge already), or
-with ``start_on_edge`` the path from the drawn edge to its last edge.
+with ``start_on_edge`` the path from the drawn edge to its last edge, or with ``straight_on`` too
+the road straight on from the drawn edge, as far as it goes.
 
 ``for_seed`` returns the scenario with those incidents (and routes) in place and one ``Drawn``
 record per drawn incident, which ``episodes.csv`` reports (``report.results.DRAWN_COLUMNS``).
@@ -84,10 +85,14 @@ def _uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
 
 
 def reroute(net: network.NetInfo, allowed: set[str], route: tuple[str, ...], edge: str,
-            start_on_edge: bool = False) -> tuple[str, ...] | None:
+            start_on_edge: bool = False, straight_on: bool = False, net_file: str = "") -> tuple[str, ...] | None:
     """``route`` redrawn through ``edge``: shortest paths over the ``allowed`` edges from its first
     edge to ``edge`` and on to its last (unchanged when it passes ``edge`` already), or, with
-    ``start_on_edge``, from ``edge`` to its last; None when there is no such path."""
+    ``start_on_edge``, from ``edge`` to its last, or with ``straight_on`` too, from ``edge``
+    straight on as far as the roads go (``routing.straight_route`` on ``net_file``); None when
+    there is no such path."""
+    if straight_on:
+        return tuple(routing.straight_route(net_file, edge, allowed))
     if start_on_edge:
         b = routing.shortest_route(net, edge, route[-1], allowed)
         return None if b is None else tuple(b)
@@ -136,7 +141,7 @@ def draw_one(scenario: Scenario, inc: Incident, seed: int) -> tuple[Incident, Dr
         car_edges = set(routing.car_lanes(net_file))
         old = {e.ego_id: e.route for e in scenario.egos} | {a.actor_id: a.route for a in scenario.actors}
         for vid in reg.reroute:
-            new_routes[vid] = reroute(net, car_edges, old[vid], edge, reg.start_on_edge)
+            new_routes[vid] = reroute(net, car_edges, old[vid], edge, reg.start_on_edge, reg.straight_on, net_file)
             if new_routes[vid] is None:
                 raise ValueError(f"{scenario.path}: no route for {vid} through edge '{edge}'")
     lane_shape = next((ln.shape for ln in network.lanes(net_file) if ln.lane_id == f"{edge}_{lane}"), None)

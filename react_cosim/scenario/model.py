@@ -87,7 +87,8 @@ class IncidentRegion:
     ``trigger_distance_m``: the range the trigger distance is drawn from (m); ``reroute``: the ids of
     the egos and actors whose routes are redrawn to pass the drawn edge (shortest paths from each
     one's first edge to the incident's and on to its last); with ``start_on_edge`` they start on the
-    drawn edge instead (their depart lane, position and speed kept) and go on to their last edge."""
+    drawn edge instead (their depart lane, position and speed kept) and go on to their last edge,
+    or with ``straight_on`` too, straight on from it as far as the road goes."""
 
     edges: tuple[str, ...]
     types: tuple[tuple[str, float], ...]
@@ -98,6 +99,7 @@ class IncidentRegion:
     span_m: tuple[float, float] | None = None
     reroute: tuple[str, ...] = ()
     start_on_edge: bool = False
+    straight_on: bool = False
 
 
 @dataclass(frozen=True)

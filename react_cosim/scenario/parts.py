@@ -17,13 +17,13 @@ from react_cosim.scenario.fields import show
 from react_cosim.scenario.keyfile import load_private_key_file
 from react_cosim.scenario.model import (
     ATTACK_KINDS,
+    DRAWN_TYPES,
     INCIDENT_TYPES,
     VTYPES,
     Actor,
     Attacker,
     Ego,
     Flow,
-    DRAWN_TYPES,
     Incident,
     IncidentRegion,
     Occluder,
@@ -261,7 +261,7 @@ def _region(v: Any, rp: str, c: Ctx, types, trig_range, vpl: int, victim: bool) 
     """``region: {edges: [...] | route_span: {ego, from_m, to_m}, pos_m: [lo, hi], lane: N | any, reroute: [ID, ...]}``,
     checked against the network: every place has room for every type, and every rerouted vehicle can pass every edge."""
     r = c.r
-    m = r.mapping(v, rp, set(), {"edges", "route_span", "pos_m", "lane", "reroute", "start_on_edge"})
+    m = r.mapping(v, rp, set(), {"edges", "route_span", "pos_m", "lane", "reroute", "start_on_edge", "straight_on"})
     if not m:
         return None
     if ("edges" in m) == ("route_span" in m):
@@ -278,6 +278,10 @@ def _region(v: Any, rp: str, c: Ctx, types, trig_range, vpl: int, victim: bool) 
     start_on_edge = r.boolean(m, "start_on_edge", rp, False)
     if start_on_edge and not reroute:
         r.err(_join(rp, "start_on_edge"), "start_on_edge needs reroute (the vehicles that start on the drawn edge)")
+    straight_on = r.boolean(m, "straight_on", rp, False)
+    if straight_on and not start_on_edge:
+        r.err(_join(rp, "straight_on"), "straight_on goes with start_on_edge: true (the vehicles start on the drawn edge "
+                                        "and drive straight on from it)")
     span_ego, span = None, None
     places: list[tuple[str, float, float, str]] = []  # (edge, lo m, hi m, its path) to check
     if "route_span" in m:
@@ -322,13 +326,14 @@ def _region(v: Any, rp: str, c: Ctx, types, trig_range, vpl: int, victim: bool) 
                 length = c.net.edges[e].length_m
                 places.append((e, pos[0] if pos else 0.0, min(pos[1], length) if pos else length, f"{_join(rp, 'edges')}[{j}]"))
     if c.net is not None:
-        _check_places(c, rp, places, types, lane, vpl, reroute, victim, start_on_edge)
+        _check_places(c, rp, places, types, lane, vpl, reroute, victim, start_on_edge, straight_on)
     return IncidentRegion(edges=edges, types=types, trigger_distance_m=trig_range, pos_m=pos, lane=lane,
-                          span_ego=span_ego, span_m=span, reroute=reroute, start_on_edge=start_on_edge)
+                          span_ego=span_ego, span_m=span, reroute=reroute, start_on_edge=start_on_edge,
+                          straight_on=straight_on)
 
 
 def _check_places(c: Ctx, rp: str, places, types, lane: int | None, vpl: int, reroute: tuple[str, ...],
-                  victim: bool, start_on_edge: bool) -> None:
+                  victim: bool, start_on_edge: bool, straight_on: bool) -> None:
     """Every place of a region admits cars, has room for every type and a route through it for every rerouted vehicle."""
     cars = routing.car_lanes(c.net_file)
     for e, lo, hi, p in places:
@@ -347,7 +352,7 @@ def _check_places(c: Ctx, rp: str, places, types, lane: int | None, vpl: int, re
             route = c.routes.get(vid, ())
             if not route or not all(x in c.net.edges for x in route):
                 continue
-            if draw.reroute(c.net, set(cars), route, e, start_on_edge) is None:
+            if not straight_on and draw.reroute(c.net, set(cars), route, e, start_on_edge) is None:
                 where = f"from '{e}'" if start_on_edge else f"from '{route[0]}' through '{e}'"
                 c.r.err(p, f"{vid} cannot be routed {where} to '{route[-1]}'")
             elif start_on_edge and c.depart_pos.get(vid, 0.0) > length:

@@ -17,9 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario
+from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, draw
 from react_cosim.scenario import conditions as conditions_mod
-from react_cosim.scenario import draw
 from react_cosim.sim import episode_metrics
 from react_cosim.sim.adapter import Snapshot, SumoSim, save_configuration, sumo_options
 from react_cosim.sim.attackers import RogueStation

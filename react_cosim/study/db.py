@@ -3,7 +3,8 @@
 Tables:
 
 * ``episodes``: one row per episode and ego, every ``episodes.csv`` column (as ``react-cosim run``
-  writes it, text; the drawn incident's columns empty for scripted incidents), plus ``variant``, ``role`` (``baseline`` or ``planner``), the scenario file's
+  writes it, text; the drawn incident's columns empty for scripted incidents), plus ``variant``,
+  ``role`` (``baseline`` or ``planner``), the scenario file's
   stem ``scenario_file`` and one column per override path of the study (JSON text of its value);
 * ``variants``: per scenario file and variant, its overrides and resolved scenario (JSON) and the
   configuration hash;

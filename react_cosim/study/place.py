@@ -172,6 +172,20 @@ def pick(results: list[dict], names: dict[str, list[str]]) -> tuple[str, dict] |
     return best["variant"], best
 
 
+def incident_places(scenario, seeds: range) -> list[dict]:
+    """Where the scenario's incidents happen on these seeds (``edge``, ``lane``, ``pos_m``,
+    ``incident_id``): each scripted incident once, each incident drawn per seed once per seed
+    (with an empty id, so the map leaves the many crosses unlabelled)."""
+    from react_cosim.scenario import draw  # noqa: PLC0415
+
+    out = [dict(edge=i.edge, lane=i.lane, pos_m=i.pos_m, incident_id=i.incident_id)
+           for i in scenario.incidents if i.region is None]
+    if draw.has_drawn(scenario):
+        for seed in seeds:
+            out += [dict(edge=d.edge, lane=d.lane, pos_m=d.pos_m, incident_id="") for d in draw.for_seed(scenario, seed)[1]]
+    return out
+
+
 def write_json(path: Path, data) -> None:
     """JSON with a trailing newline."""
     path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
@@ -265,7 +279,7 @@ def run(study: spec.Study, out: Path, *, budget: int, planner: str, jobs: int, q
                               "alone_crr": first_step.get(variant_for([c]).name, {}).get("crr")} for c in cands],
               "greedy": steps, "coverage": coverage, "same_choice": [s["added"] for s in steps] == [c["added"] for c in coverage],
               "network": str(first.network), "buildings": str(first.buildings) if first.buildings else None,
-              "incidents": [dict(edge=i.edge, lane=i.lane, pos_m=i.pos_m, incident_id=i.incident_id) for i in first.incidents],
+              "incidents": incident_places(first, study.seeds),
               "rsu": cands[0].rsu}
     write_json(out / "place.json", result)
     return result

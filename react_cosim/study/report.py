@@ -131,9 +131,23 @@ def _axis_plots(results: list[dict], variants: dict[str, dict]) -> list[tuple[st
     return out
 
 
-def _placement_maps(cands: list, resolved: dict) -> tuple[list[tuple[str, bytes]], list[str]]:
+def _drawn_points(rows: list[dict], scenario: str) -> list[tuple[str, float, float]]:
+    """The places of the incidents drawn per seed in a scenario's rows (``incident_x_m``/``_y_m``,
+    several per row joined by ``;``), each seed once, unlabelled."""
+    seen, out = set(), []
+    for r in rows:
+        xs, ys = str(r.get("incident_x_m") or ""), str(r.get("incident_y_m") or "")
+        if r.get("scenario") != scenario or not xs or (r["seed"], xs, ys) in seen:
+            continue
+        seen.add((r["seed"], xs, ys))
+        out += [("", float(x), float(y)) for x, y in zip(xs.split(";"), ys.split(";")) if x and y]
+    return out
+
+
+def _placement_maps(cands: list, resolved: dict, rows: list[dict]) -> tuple[list[tuple[str, bytes]], list[str]]:
     """One placement map per scenario and planner (the scenario's network and buildings), and a
-    note for each map left out because its network file is not where the study ran it."""
+    note for each map left out because its network file is not where the study ran it. The map
+    marks each scripted incident, and each place drawn per seed in the rows."""
     out, notes = [], []
     for key in sorted({(c.scenario, c.planner) for c in cands}):
         group = [c for c in cands if (c.scenario, c.planner) == key]
@@ -146,7 +160,9 @@ def _placement_maps(cands: list, resolved: dict) -> tuple[list[tuple[str, bytes]
         if net.is_file():
             out.append((f"RSU placement map, {key[0]} {key[1]}",
                         placement.map_png(net, Path(bld) if bld else None, group, f"{key[0]}, {key[1]}",
-                                          placement.incident_points(net, sc.get("incidents", [])))))
+                                          placement.incident_points(net, [i for i in sc.get("incidents", [])
+                                                                          if not i.get("region")])
+                                          + _drawn_points(rows, sc.get("name", "")))))
         else:
             notes.append(f"No map for {key[0]} {key[1]}: its network {net} is not on this machine.")
     return out, notes
@@ -211,7 +227,7 @@ def write(folder: Path) -> tuple[Path, Path]:
     if placement.is_placement_study({k for o in variants.values() for k in o}):
         cands = placement.candidates(res, resolved)
         head, rows_ = placement.table(cands, label)
-        maps, notes = _placement_maps(cands, resolved)
+        maps, notes = _placement_maps(cands, resolved, rows)
         tables.append(("RSU placement", head, rows_ + [[n] + [""] * (len(head) - 1) for n in notes]))
         plots += maps
     md = [f"# Study {study.name}", "", study.description.strip(), "",

@@ -2,6 +2,7 @@
 the network's connections, and a seeded random route long enough for a scenario."""
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 import random
@@ -31,6 +32,28 @@ def edge_offsets_m(net: network.NetInfo, route: tuple[str, ...]) -> list[float]:
             if a and b:
                 pos += math.hypot(b[0][0] - a[-1][0], b[0][1] - a[-1][1])
     return out
+
+
+@functools.lru_cache(maxsize=8)
+def straight_successors(net_file: str) -> dict[str, str]:
+    """Per normal edge, the edge straight ahead (its connection of direction ``s``, SUMO's
+    ``dir="s"``), where there is one; edges with none are left out."""
+    out: dict[str, str] = {}
+    for c in network.parse_xml(net_file).getroot().iter("connection"):
+        a, b = c.get("from", ""), c.get("to", "")
+        if c.get("dir") == "s" and not a.startswith(":") and not b.startswith(":"):
+            out.setdefault(a, b)
+    return out
+
+
+def straight_route(net_file: str, start: str, allowed: set[str], max_edges: int = 64) -> list[str]:
+    """From ``start``, straight on (``straight_successors``) over the ``allowed`` edges until no
+    edge lies straight ahead, an edge would repeat, or ``max_edges`` edges are reached."""
+    ahead = straight_successors(net_file)
+    route = [start]
+    while len(route) < max_edges and ahead.get(route[-1]) in allowed and ahead[route[-1]] not in route:
+        route.append(ahead[route[-1]])
+    return route
 
 
 def _successors(net: NetInfo, allowed: set[str] | None) -> dict[str, list[str]]:

@@ -13,8 +13,8 @@ from conftest import ROOT
 
 from react_cosim import runner, scenario
 from react_cosim.netimport import osm
-from react_cosim.world import routing as routes
 from react_cosim.world import network
+from react_cosim.world import routing as routes
 
 PBF = ROOT / "sumo_networks" / "osm_town" / "town.osm.pbf"
 

@@ -1,5 +1,6 @@
 """Nominal AD stack of the ego: route following, car following on the *visible* leader, traffic
-lights and speed limits, with a reaction (actuation) delay and a braking limit. Pure numpy.
+lights, speed limits and right of way at junctions, with a reaction (actuation) delay and a braking
+limit. Pure numpy.
 
 It sees only the ``sensor`` message (its own state, the path ahead along its route, the road users
 its sensors can see, the next traffic light and speed limits), so a crash hidden behind a truck is
@@ -9,6 +10,14 @@ Car following is the Intelligent Driver Model (Treiber et al.): ``a = a_max (1 -
 (s*/s)^2)`` with ``s* = s0 + v T + v dv / (2 sqrt(a_max b))``. The command computed at time t is
 applied after the reaction time (a FIFO of commands), and the result is clipped to
 ``[-brake_limit, a_max]``.
+
+Right of way: where the ego's next link must give way (``sensor.right_of_way``: a minor link of a
+priority junction, right before left, a stop or all-way stop sign, a dark traffic light), it comes
+to a halt at a stop or all-way stop line first, and it stops at the line while a *visible* road
+user crossing its way (heading more than ``CROSSING_MIN_DEG`` away from the ego's) is inside the
+junction or reaches the middle of the ego's way through it within ``YIELD_GAP_S``. Once stopping
+would need more than ``YIELD_MAX_DECEL_FACTOR`` times the comfort deceleration, it goes on (it
+does not brake into the junction).
 """
 from __future__ import annotations
 
@@ -25,6 +34,14 @@ from react_cosim.world import geometry
 WAYPOINT_DT_S = 0.25
 STOP_LINE_MARGIN_M = 1.0
 YELLOW_GO_DECEL_MPS2 = 3.5
+STOP_SIGN_STATES = "sw"       # link states that require a halt at the line first
+STOPPED_MPS = 0.3             # below this speed within STOP_ZONE_M of the line, the ego has halted there
+STOP_ZONE_M = 4.0
+CROSSING_MIN_DEG = 35.0       # a road user heading at least this far from the ego's heading crosses its way
+FOE_RADIUS_M = 60.0           # road users farther than this from the junction are not considered
+IN_JUNCTION_M = 8.0           # a road user this close to the middle of the ego's way is in the junction
+YIELD_GAP_S = 4.0             # time gap (s) a crossing road user must leave before the ego goes
+YIELD_MAX_DECEL_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
@@ -107,6 +124,28 @@ def emergency_accel(v: float, gap_m: float, v_lead: float, cfg: StackConfig) -> 
     return -1.2 * need if need > cfg.comfort_decel_mps2 else math.inf
 
 
+def crossing_traffic(sensor: dict, x_m: float, y_m: float) -> bool:
+    """Whether a visible road user crossing the ego's way (heading at least CROSSING_MIN_DEG away
+    from the ego's) is within IN_JUNCTION_M of the point (x_m, y_m) (m), or heads for it and would
+    reach it within YIELD_GAP_S."""
+    ego_yaw = float(sensor["ego"]["yaw_rad"])
+    for r in sensor["visible"]:
+        dx, dy = x_m - float(r["x_m"]), y_m - float(r["y_m"])
+        d = math.hypot(dx, dy)
+        if d > FOE_RADIUS_M:
+            continue
+        dh = abs((float(r["yaw_rad"]) - ego_yaw + math.pi) % (2.0 * math.pi) - math.pi)
+        if math.degrees(dh) < CROSSING_MIN_DEG:
+            continue
+        if d < IN_JUNCTION_M:
+            return True
+        yaw, v = float(r["yaw_rad"]), float(r["speed_mps"])
+        closing = v * (math.cos(yaw) * dx + math.sin(yaw) * dy) / d
+        if closing > 0.5 and d / closing < YIELD_GAP_S:
+            return True
+    return False
+
+
 class NominalStack:
     """One ego's nominal planner for one episode. ``plan(sensor)`` -> waypoints rows."""
 
@@ -117,6 +156,7 @@ class NominalStack:
         n_delay = max(0, int(round(cfg.reaction_time_s / cfg.step_length_s)))
         self._pending: deque[float] = deque([0.0] * n_delay)
         self._rng = np.random.default_rng([cfg.seed, 7919])
+        self._halted_at: set[tuple[float, float]] = set()  # stop lines (junction middles, m) already halted at
 
     def desired_accel(self, sensor: dict, path: np.ndarray) -> float:
         """Acceleration command (m/s^2) from what is seen now, before delay and clipping."""
@@ -141,7 +181,26 @@ class NominalStack:
         for dist, v_lim in ((lim["dist_m"], lim["speed_mps"]) for lim in sensor["limits"]):
             if v > v_lim:
                 acc = min(acc, (v_lim * v_lim - v * v) / (2.0 * max(float(dist), 1.0)))
+        rw = sensor.get("right_of_way")
+        if rw:
+            acc = min(acc, self._give_way_accel(sensor, rw, v, v0))
         return acc
+
+    def _give_way_accel(self, sensor: dict, rw: dict, v: float, v0: float) -> float:
+        """The acceleration (m/s^2) that stops the ego at the line of a link that gives way, or +inf
+        when it may go (see the module docstring)."""
+        cfg = self.cfg
+        stop_gap = float(rw["dist_m"]) - STOP_LINE_MARGIN_M
+        stop_here = idm_accel(v, v0, max(stop_gap, 0.1), 0.0, cfg)
+        key = (round(float(rw["x_m"]), 1), round(float(rw["y_m"]), 1))
+        if rw["state"] in STOP_SIGN_STATES and key not in self._halted_at:
+            if v < STOPPED_MPS and stop_gap < STOP_ZONE_M:
+                self._halted_at.add(key)
+            else:
+                return stop_here
+        if v * v / (2.0 * max(stop_gap, 0.1)) > YIELD_MAX_DECEL_FACTOR * cfg.comfort_decel_mps2:
+            return math.inf  # too late to stop before the junction: clear it
+        return stop_here if crossing_traffic(sensor, float(rw["x_m"]), float(rw["y_m"])) else math.inf
 
     def plan(self, sensor: dict) -> list[list[float]]:
         """Waypoints ``[t_s, x_m, y_m, speed_mps]`` (box centre, map frame) over the horizon."""

@@ -33,6 +33,7 @@ from react_cosim.report import outdir
 from react_cosim.scenario import packaged
 from react_cosim.scenario.settings import PLANNERS
 from react_cosim.sim.adapter import GuiError
+from react_cosim.sim.sumotools import ToolError
 from react_cosim.wire.endpoints import SessionError
 
 EXIT_USAGE = 2
@@ -182,7 +183,7 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
         return 130
     except outdir.OutputError as exc:
         return _fail(f"--out {exc}")
-    except (SessionError, GuiError) as exc:
+    except (SessionError, GuiError, ToolError) as exc:
         return _fail(str(exc))
     except OSError as exc:  # e.g. a --secrets-dir that cannot be written
         return _fail(f"{exc.filename or ''}: {exc.strerror or exc}")

@@ -130,7 +130,14 @@ def add_new_scenario_parser(sub) -> None:
     p.add_argument("--incident-at-m", type=float, default=110.0,
                    help="distance of the incident from the ego's departure, on the route's first edge (default 110)")
     p.add_argument("--rsu", default="auto", choices=("auto", "none"), help="auto: one RSU covering the incident")
-    p.add_argument("--vehicles-per-hour", type=int, default=300, help="background flow along the route (default 300)")
+    p.add_argument("--vehicles-per-hour", type=int, default=300,
+                   help="background traffic (default 300): along the route, or with --demand random over the network")
+    p.add_argument("--demand", default="route", choices=("route", "random"),
+                   help="route (default): a Poisson flow along the ego's route; random: trips between random edges "
+                        "drawn per seed by SUMO's randomTrips.py and routed by duarouter (crossing traffic included)")
+    p.add_argument("--check", type=int, default=None, metavar="N",
+                   help="run the written scenario incident-free on seeds 0:N (nominal stack) and report collisions "
+                        "and background vehicles stuck in a gridlock (default: 3 with --demand random, else 0)")
     p.add_argument("--conditions", default="clear_noon", help="weather and light preset (default clear_noon)")
     p.add_argument("--name", default=None, help="scenario name (default: the --out file's stem)")
     p.add_argument("--out", required=True, help="the scenario file to write (.yaml)")
@@ -172,6 +179,10 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
             raise generate.GenerateError(f"--incident-at-m {args.incident_at_m}: expected 20 to 2000 m")
         if not 0 <= args.vehicles_per_hour <= 3600:
             raise generate.GenerateError(f"--vehicles-per-hour {args.vehicles_per_hour}: expected 0 to 3600")
+        if args.demand == "random" and args.vehicles_per_hour == 0:
+            raise generate.GenerateError("--vehicles-per-hour 0: --demand random needs some traffic")
+        if args.check is not None and not 0 <= args.check <= 100:
+            raise generate.GenerateError(f"--check {args.check}: expected 0 to 100 seeds")
         if (args.route_from is None) != (args.route_to is None):
             raise generate.GenerateError("--route-from and --route-to go together")
         route = tuple(args.route) if args.route else (args.route_from, args.route_to) if args.route_from else None
@@ -189,7 +200,7 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
         text = generate.scenario_text(net, buildings, out, choice, name=name, family=family,
                                       occluded=args.incident == "rear_end", rsu=args.rsu == "auto",
                                       conditions=args.conditions, seed=args.seed,
-                                      vehicles_per_hour=args.vehicles_per_hour)
+                                      vehicles_per_hour=args.vehicles_per_hour, random_demand=args.demand == "random")
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_name(f".{out.name}.tmp")
         tmp.write_text(text, encoding="utf-8")
@@ -207,5 +218,21 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
     print(f"wrote {out}: route of {len(choice.route)} edges ({choice.route_length_m:.0f} m) from {choice.route[0]} to "
           f"{choice.route[-1]}, {args.incident} on {choice.incident_edge} at {choice.incident_pos_m:.0f} m, family "
           f"{family}, RSU {args.rsu}")
+    checks = args.check if args.check is not None else (3 if args.demand == "random" else 0)
+    if checks:
+        from react_cosim.netimport import check  # noqa: PLC0415
+        from react_cosim.sim.sumotools import ToolError  # noqa: PLC0415
+
+        try:
+            found = check.incident_free(out, checks)
+        except ToolError as exc:
+            print(f"error: {out} is written, but its check could not run: {exc}", file=sys.stderr)
+            return 2
+        for line in found.lines():
+            print(line)
+        if not found.ok():
+            print(f"warning: {out} is written, but its incident-free traffic is not clean (see above): lower "
+                  "--vehicles-per-hour, or pick another route", file=sys.stderr)
+            return 1
     print(f"next: react-cosim validate {out}; react-cosim run {out} --planner rule --baseline nominal")
     return 0

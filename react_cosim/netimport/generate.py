@@ -5,7 +5,8 @@ What it builds, and why (the comments of the written file say the same for the c
 
 * the ego's route: a shortest path between two edges given, or drawn with a seed (first edge long
   enough for the scene, route long enough to reach the incident and drive on);
-* background traffic that fits the roads: a seeded Poisson flow along the ego's route;
+* background traffic that fits the roads: a seeded Poisson flow along the ego's route, or
+  (``--demand random``) trips between random edges drawn per seed by SUMO's randomTrips.py;
 * the incident at a stated distance along the route. ``rear_end`` (the default) stages the
   packaged downtown scene, hidden (occluded): the ego follows a van, a parked car pulls out in front of the van and
   stalls, the van rams it and stops dead ahead of the ego, which could not see the stalled car.
@@ -101,7 +102,8 @@ def _rel(path: Path, base: Path) -> str:
 
 
 def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, *, name: str, family: str,
-                  occluded: bool, rsu: bool, conditions: str, seed: int, vehicles_per_hour: int) -> str:
+                  occluded: bool, rsu: bool, conditions: str, seed: int, vehicles_per_hour: int,
+                  random_demand: bool = False) -> str:
     """The scenario YAML, commented."""
     depart_speed = round(min(13.0, 0.9 * c.speed_mps), 1)
     duration = max(60, int(math.ceil(DEPART_S + c.route_length_m / max(depart_speed, 5.0) * 1.5 + 20)))
@@ -124,11 +126,18 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
     else:
         lines += [f"# Incident {c.incident_at_m:.0f} m along the route: a vehicle stalls in the ego's lane, in plain view,"
                   f" when the ego is {TRIGGER_DISTANCE_M * 2:.0f} m away."]
-    lines += [
-        f"# Background: a Poisson flow of {vehicles_per_hour} vehicles/h along the ego's route (seeded by each episode's"
-        " seed),",
-        "# so every road it uses carries traffic and no flow crosses a junction the ego's stack would have to yield at.",
-    ]
+    if random_demand:
+        lines += [
+            f"# Background: {vehicles_per_hour} vehicles/h between random edges of the whole network, drawn for each",
+            "# episode by SUMO's randomTrips.py (seeded from the episode's seed) and routed by duarouter, so",
+            "# traffic crosses the ego's way; the ego's stack gives way where its links are minor.",
+        ]
+    else:
+        lines += [
+            f"# Background: a Poisson flow of {vehicles_per_hour} vehicles/h along the ego's route (seeded by each"
+            " episode's seed),",
+            "# so every road it uses carries traffic (--demand random adds crossing traffic over the network).",
+        ]
     if rsu:
         lines += [f"# RSU rsu0 stands {RSU_OFFSET_M:.0f} m beside the incident point: its {RSU_SENSING_M:.0f} m sensing "
                   f"circle covers it, its {RSU_COMM_M:.0f} m radio reaches the ego well before."]
@@ -151,9 +160,12 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
         'seeds: "0:20"',
         f"conditions: {conditions}",
         "demand:",
-        "  flows:",
-        f"    - {{id: bg_route, route: {route}, vehicles_per_hour: {vehicles_per_hour}, depart_lane: random}}",
     ]
+    if random_demand:
+        lines.append(f"  random_trips: {{vehicles_per_hour: {vehicles_per_hour}, min_distance_m: 300, fringe_factor: 5}}")
+    else:
+        lines += ["  flows:",
+                  f"    - {{id: bg_route, route: {route}, vehicles_per_hour: {vehicles_per_hour}, depart_lane: random}}"]
     if occluded:
         lines += [
             "actors:",

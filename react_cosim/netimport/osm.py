@@ -9,12 +9,12 @@ the PROJ database of that wheel set, so that the projection to UTM works without
 """
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+
+from react_cosim.sim import sumotools
 
 # the options a SUMO user would pick for vehicle traffic on an OSM import (SUMO documentation,
 # "Networks/Import/OpenStreetMap" and "Further Options"): geometry nodes removed with the edges'
@@ -27,7 +27,6 @@ NETCONVERT_OSM_OPTIONS = (
 )
 OSM_SUFFIXES = (".osm", ".osm.gz", ".osm.xml", ".osm.pbf")
 NET_SUFFIXES = (".net.xml", ".net.xml.gz")
-TOOL_TIMEOUT_S = 600
 
 
 class NetImportError(RuntimeError):
@@ -44,38 +43,16 @@ class Imported:
     sumocfg: Path
 
 
-def sumo_home() -> Path:
-    """The SUMO installation of the eclipse-sumo wheel."""
-    import sumo  # noqa: PLC0415 - the eclipse-sumo wheel's package (binaries and data)
-
-    return Path(sumo.SUMO_HOME)
-
-
-def _tool_env() -> dict[str, str]:
-    home = sumo_home()
-    env = {**os.environ, "SUMO_HOME": str(home)}
-    proj = home / "data" / "proj"
-    if proj.is_dir():  # the wheel's PROJ database matches its tools (a system one may not)
-        env["PROJ_DATA"] = str(proj)
-        env["PROJ_LIB"] = str(proj)
-    return env
+sumo_home = sumotools.sumo_home
 
 
 def run_tool(name: str, args: list[str]) -> str:
     """Run a SUMO tool (``netconvert``, ``polyconvert``, ...) of the wheel; its output, or
     NetImportError with the tool's last error lines."""
-    exe = sumo_home() / "bin" / name
-    if not exe.is_file():
-        raise NetImportError(f"{exe}: not found (is the eclipse-sumo package installed?)")
     try:
-        done = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=TOOL_TIMEOUT_S,
-                              env=_tool_env())
-    except subprocess.TimeoutExpired:
-        raise NetImportError(f"{name} took longer than {TOOL_TIMEOUT_S} s") from None
-    if done.returncode != 0:
-        lines = [ln for ln in (done.stderr + done.stdout).splitlines() if "rror" in ln] or done.stderr.splitlines()
-        raise NetImportError(f"{name} failed (exit {done.returncode}): {' | '.join(lines[-3:])[:400]}")
-    return done.stdout + done.stderr
+        return sumotools.run_tool(name, args)
+    except sumotools.ToolError as exc:
+        raise NetImportError(str(exc)) from None
 
 
 def kind_of(path: Path) -> str:

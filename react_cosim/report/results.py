@@ -21,6 +21,7 @@ EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status
                    "accident_frames", "framewise_collision_frames", "mean_mcd_m", "message"]
 DRAWN_COLUMNS = ["incident_type", "incident_edge", "incident_lane", "incident_pos_m", "incident_x_m", "incident_y_m",
                  "incident_trigger_m"]  # after EPISODE_COLUMNS when the scenario draws incidents per seed
+DEMAND_COLUMNS = ["stuck_vehicles"]  # last, when the scenario's demand comes from randomTrips
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor", "planner_calls",
                   "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses",
                   "messages_dropped"]
@@ -43,11 +44,13 @@ def percentile(values: list[float], q: float) -> float | None:
     return v[lo] + (v[hi] - v[lo]) * (k - lo)
 
 
-def episode_columns(drawn: bool) -> list[str]:
+def episode_columns(drawn: bool = False, random_trips: bool = False) -> list[str]:
     """The columns of ``episodes.csv``: ``EPISODE_COLUMNS``, then ``DRAWN_COLUMNS`` for a scenario
     that draws its incidents per seed (where the drawn incident was: type, edge, lane, position along
-    the edge and map position in m, trigger distance in m; several drawn incidents joined by ``;``)."""
-    return EPISODE_COLUMNS + DRAWN_COLUMNS if drawn else list(EPISODE_COLUMNS)
+    the edge and map position in m, trigger distance in m; several drawn incidents joined by ``;``),
+    then ``DEMAND_COLUMNS`` for one whose demand comes from randomTrips (background vehicles standing
+    still 60 s or more at the end of the episode: a gridlock)."""
+    return EPISODE_COLUMNS + (DRAWN_COLUMNS if drawn else []) + (DEMAND_COLUMNS if random_trips else [])
 
 
 def drawn_fields(drawn: list) -> dict[str, str]:
@@ -94,6 +97,7 @@ def episode_rows(result) -> list[dict]:
             "mean_mcd_m": _fmt(e.mcd_sum_m / e.mcd_n if e.mcd_n else None),
             "message": result.message if result.status != "ok" else ("" if e.departed_s is not None else "ego never departed"),
             **drawn_fields(getattr(result, "drawn", [])),
+            **({} if getattr(result, "stuck_vehicles", None) is None else {"stuck_vehicles": result.stuck_vehicles}),
         })
     return rows
 
@@ -103,11 +107,12 @@ class ResultWriter:
 
     ``kept`` (a resumed folder's complete seeds, ``report.outdir.Kept``) is written first; at
     ``close`` both CSV files are rewritten in seed order, so a resumed run's files equal those of a
-    run that never stopped. ``drawn``: the scenario draws incidents per seed (``DRAWN_COLUMNS`` too)."""
+    run that never stopped. ``drawn``: the scenario draws incidents per seed (``DRAWN_COLUMNS`` too);
+    ``random_trips``: its demand comes from randomTrips (``DEMAND_COLUMNS`` too)."""
 
-    def __init__(self, out_dir: Path, kept=None, drawn: bool = False):
+    def __init__(self, out_dir: Path, kept=None, drawn: bool = False, random_trips: bool = False):
         self.out_dir = Path(out_dir)
-        self.columns = episode_columns(drawn)
+        self.columns = episode_columns(drawn, random_trips)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.rows: list[dict] = []
         self.timing_rows: list[dict] = []

@@ -18,7 +18,16 @@ from react_cosim.scenario import conditions as conditions_mod
 from react_cosim.scenario import fields, yaml_io
 from react_cosim.scenario.fields import show
 from react_cosim.scenario.model import FAMILIES, SCHEMA_VERSION, Scenario
-from react_cosim.scenario.parts import Ctx, read_actor, read_attacker, read_ego, read_flow, read_incident, read_rsu
+from react_cosim.scenario.parts import (
+    Ctx,
+    read_actor,
+    read_attacker,
+    read_ego,
+    read_flow,
+    read_incident,
+    read_random_trips,
+    read_rsu,
+)
 from react_cosim.scenario.reader import Reader, apply_overrides
 from react_cosim.scenario.settings import ChannelSettings, SimSettings, V2xSettings
 from react_cosim.world import network
@@ -173,10 +182,12 @@ def _read_head(top: dict, path: Path, r: Reader) -> dict:
 def _read_road_users(top: dict, ctx: Ctx) -> dict:
     """Demand flows, actors and egos, with unique ids across the three."""
     r = ctx.r
-    flows = []
+    flows, trips = [], None
     if "demand" in top:
-        dm = r.mapping(top.get("demand") or {}, "demand", set(), {"flows"})
+        dm = r.mapping(top.get("demand") or {}, "demand", set(), {"flows", "random_trips"})
         flows = [read_flow(f, f"demand.flows[{i}]", ctx) for i, f in enumerate(r.items(dm, "flows", "demand"))]
+        if "random_trips" in dm:
+            trips = read_random_trips(dm["random_trips"], "demand.random_trips", ctx)
     actors = [read_actor(a, f"actors[{i}]", ctx) for i, a in enumerate(r.items(top, "actors", ""))]
     egos_raw = r.items(top, "egos", "")
     if "egos" in top and not egos_raw:
@@ -190,7 +201,7 @@ def _read_road_users(top: dict, ctx: Ctx) -> dict:
     ctx.routes = {x.ego_id: x.route for x in egos if x} | {x.actor_id: x.route for x in actors if x}
     ctx.depart_pos = {x.ego_id: x.depart_pos_m for x in egos if x} | {x.actor_id: x.depart_pos_m for x in actors if x}
     ctx.actor_ids = {a.actor_id for a in actors if a}
-    return {"flows": tuple(flows), "actors": tuple(actors), "egos": tuple(egos)}
+    return {"flows": tuple(flows), "actors": tuple(actors), "egos": tuple(egos), "random_trips": trips}
 
 
 def _read_v2x(top: dict, rsu_ids: list[str], r: Reader) -> tuple[V2xSettings, tuple[str, ...] | None]:

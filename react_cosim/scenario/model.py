@@ -32,6 +32,20 @@ class Flow:
 
 
 @dataclass(frozen=True)
+class RandomTrips:
+    """Background demand drawn per seed by SUMO's ``randomTrips.py`` and routed by ``duarouter``:
+    ``vehicles_per_hour`` on average in ``begin_s..end_s`` (random departure times), origin and
+    destination at least ``min_distance_m`` apart, ``fringe_factor`` times likelier to start and
+    end at the network's fringe; passenger cars."""
+
+    vehicles_per_hour: float
+    begin_s: float
+    end_s: float
+    min_distance_m: float = 300.0
+    fringe_factor: float = 5.0
+
+
+@dataclass(frozen=True)
 class Actor:
     """A scripted road user with its own route and departure."""
 
@@ -183,6 +197,7 @@ class Scenario:
     trusted_rsus: tuple[str, ...] | None = None  # v2x.trusted; None: every RSU of the scenario
     attackers: tuple[Attacker, ...] = ()
     tls_programs: tuple[tuple[str, str], ...] = ()  # traffic_lights: (traffic light id, program id) to switch to
+    random_trips: RandomTrips | None = None  # demand.random_trips
     overrides: tuple[str, ...] = field(default=(), compare=False)  # the --set items applied before validation
 
     @property

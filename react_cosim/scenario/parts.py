@@ -27,6 +27,7 @@ from react_cosim.scenario.model import (
     Incident,
     IncidentRegion,
     Occluder,
+    RandomTrips,
     Rsu,
     Trigger,
 )
@@ -103,6 +104,21 @@ def read_flow(v: Any, path: str, c: Ctx) -> Flow | None:
                 vehicles_per_hour=r.num(m, "vehicles_per_hour", path, 0.0, lo=0, lo_open=True, hi=4000),
                 vtype=r.string(m, "vtype", path, "passenger", VTYPES), begin_s=begin, end_s=end,
                 depart_lane=str(lane))
+
+
+def read_random_trips(v: Any, path: str, c: Ctx) -> RandomTrips | None:
+    """``demand.random_trips``: vehicles per hour, begin and end (s), minimum trip distance (m) and fringe factor."""
+    r = c.r
+    m = r.mapping(v, path, {"vehicles_per_hour"}, {"begin_s", "end_s", "min_distance_m", "fringe_factor"})
+    if not m:
+        return None
+    begin = r.num(m, "begin_s", path, 0.0, lo=0, hi=MAX_TIME_S)
+    end = r.num(m, "end_s", path, c.duration_s, lo=0, hi=MAX_TIME_S)
+    if begin is not None and end is not None and end <= begin:
+        r.err(_join(path, "end_s"), f"expected end_s > begin_s ({begin}), got {end}")
+    return RandomTrips(vehicles_per_hour=r.num(m, "vehicles_per_hour", path, 0.0, lo=0, lo_open=True, hi=20000),
+                       begin_s=begin, end_s=end, min_distance_m=r.num(m, "min_distance_m", path, 300.0, lo=0, hi=MAX_POS_M),
+                       fringe_factor=r.num(m, "fringe_factor", path, 5.0, lo=1, hi=1000))
 
 
 def read_actor(v: Any, path: str, c: Ctx) -> Actor | None:

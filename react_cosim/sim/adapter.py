@@ -119,6 +119,10 @@ class SumoSim:
         """Ids of the vehicles on the road, in SUMO's order."""
         return list(self._veh.getIDList())
 
+    def waiting_times_s(self) -> dict[str, float]:
+        """How long each vehicle on the road has been standing still (s; SUMO's waiting time, reset when it moves)."""
+        return {v: float(self._veh.getWaitingTime(v)) for v in self._veh.getIDList()}
+
     def snapshot(self) -> Snapshot:
         """Every vehicle's box and speed now (SUMO's front-bumper position turned into the centre).
 

@@ -90,6 +90,10 @@ class FakeSim:
         """Ids of the vehicles on the road, in insertion order."""
         return list(self.vehicles)
 
+    def waiting_times_s(self) -> dict[str, float]:
+        """Standing time per vehicle (s): the fake keeps none, so 0 for each."""
+        return {v: 0.0 for v in self.vehicles}
+
     def _dims(self, v: _Vehicle) -> tuple[float, float]:
         return self.dims.get(v.vid) or self.dims.get(v.vtype) or DEFAULT_DIMS
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, draw
 from react_cosim.scenario import conditions as conditions_mod
-from react_cosim.sim import episode_metrics
+from react_cosim.sim import episode_metrics, sumotools
 from react_cosim.sim.adapter import Snapshot, SumoSim, save_configuration, sumo_options
 from react_cosim.sim.attackers import RogueStation
 from react_cosim.sim.channel import Channel
@@ -37,6 +37,7 @@ WRECK_HOLD_S = 1e6
 LANE_CHANGE_LOOKAHEAD_S = 2.0
 LANE_CHANGE_DURATION_S = 2.0
 TRACE_LEADER_LOOKAHEAD_M = 200.0
+STUCK_WAIT_S = 60.0  # a background vehicle standing this long at the end of an episode counts as stuck
 
 
 class Episode:
@@ -83,6 +84,7 @@ class Episode:
         self.crash: CrashEngine | None = None
         self.observer: Observer | None = None
         self.actor_lc: dict[str, bool] = {}
+        self.stuck: int | None = None  # stuck background vehicles at the end (demand.random_trips only)
 
     # ------------------------------------------------------------------ setup
 
@@ -97,7 +99,13 @@ class Episode:
             routes = self.routes_file
         else:
             routes = (self.folder if self.outputs.keep_replay else tmp_dir) / "episode.rou.xml"
-            routes.write_text(routes_xml(sc, self.seed, self.cond), encoding="utf-8")
+            trips = []
+            if sc.random_trips is not None:
+                rt = sc.random_trips
+                trips = sumotools.random_trips(Path(sc.network), tmp_dir, seed=int(rng_for(self.seed, "random_trips").integers(2**31 - 1)),
+                                               vehicles_per_hour=rt.vehicles_per_hour, begin_s=rt.begin_s, end_s=rt.end_s,
+                                               min_distance_m=rt.min_distance_m, fringe_factor=rt.fringe_factor, prefix="rt.")
+            routes.write_text(routes_xml(sc, self.seed, self.cond, trips), encoding="utf-8")
         if self.outputs.keep_replay:  # the run's own SUMO options, without its output files
             save_configuration(sumo_options(Path(sc.network).resolve(), sc.step_length_s, self.seed,
                                             [Path(sc.buildings).resolve()] if sc.buildings else None, routes.resolve()),
@@ -151,7 +159,8 @@ class Episode:
                              wall_time_s=time.perf_counter() - wall0, egos=[self.records[e] for e in self.ego_ids],
                              collisions=self.collisions, log=self.crash.log if self.crash is not None else [],
                              failed_pid=failed_pid, failed_frozen=frozen, v2x_links=self._v2x_totals(),
-                             attacks_sent=sum(sum(a.sent.values()) for a in self.attackers), drawn=self.drawn)
+                             attacks_sent=sum(sum(a.sent.values()) for a in self.attackers), drawn=self.drawn,
+                             stuck_vehicles=self.stuck)
 
     def _v2x_totals(self) -> dict:
         rsu_ids = {r.rsu_id for r in self.sc.rsus}
@@ -204,7 +213,16 @@ class Episode:
             self._lap("collisions", t0)
             if self.progress:
                 self.progress(step + 1, sc.steps)
+        if sc.random_trips is not None:
+            self.stuck = self._stuck_background()
         return round(sim.time_s(), 6)
+
+    def _stuck_background(self) -> int:
+        """Background vehicles standing still for STUCK_WAIT_S or more at the end of the episode
+        (a gridlocked junction keeps them there; the scenario's own vehicles and wrecks are not counted)."""
+        own = set(self.ego_ids) | {a.actor_id for a in self.sc.actors} | set(self.crash.wreck_release_s)
+        own |= {v for st in self.crash.states for v in st.vehicles + st.strikers}
+        return sum(1 for vid, wait_s in self.sim.waiting_times_s().items() if vid not in own and wait_s >= STUCK_WAIT_S)
 
     def _observations(self, step: int, t_s: float, snap: Snapshot, index: dict) -> dict:
         """This step's messages by participant; also departures and arrivals."""

@@ -2,7 +2,8 @@
 
 An ego's ``sensor`` message holds its own state, the path ahead along its route, the road users its
 onboard sensors see (range from the conditions preset, line of sight blocked by other vehicles'
-footprints and by buildings), the next traffic light, speed limits and the alerts delivered to it.
+footprints and by buildings), the next traffic light, speed limits, the next junction where it
+must give way (SUMO's link state there) and the alerts delivered to it.
 An RSU's ``rsu_obs`` holds the road users within its sensing radius and new collisions there.
 Rows are named (``react_cosim.wire.rows``).
 """
@@ -14,12 +15,14 @@ import numpy as np
 
 from react_cosim.sim.adapter import Snapshot
 from react_cosim.wire import messages
-from react_cosim.wire.rows import RSU_VEHICLE_FIELDS, VISIBLE_FIELDS, make_row
+from react_cosim.wire.rows import RIGHT_OF_WAY_FIELDS, RSU_VEHICLE_FIELDS, VISIBLE_FIELDS, make_row
 from react_cosim.world import geometry, lanepath
 
 PATH_AHEAD_EXTRA_M = 30.0
 TLS_LOOKAHEAD_M = 150.0
 LIMIT_LOOKAHEAD_M = 150.0
+RIGHT_OF_WAY_LOOKAHEAD_M = 80.0
+YIELD_STATES = "m=swo"  # link states that give way: minor, right before left, stop, all-way stop, dark signal
 MAX_CHAINS = 4096  # centre lines kept by (lane, links ahead); the lane shapes never change
 
 
@@ -56,6 +59,7 @@ class Observer:
                              ego=self._ego_state(ego_id, box, float(snap.speeds_mps[i]), lane_id, lane_pos),
                              path=self._path_ahead(links, lane_id, lane_pos, self.range_m + PATH_AHEAD_EXTRA_M),
                              visible=self._visible(i, snap), tls=tls, limits=self._limits(links, lane_id, lane_pos),
+                             right_of_way=self._right_of_way(links, lane_id, lane_pos),
                              alerts=[a.decode("utf-8", "surrogateescape") for a in alerts],
                              route_index=route_index, route_pos_m=route_pos)
 
@@ -114,6 +118,22 @@ class Observer:
                 out.append({"dist_m": round(max(dist, 0.0), 3), "speed_mps": sim.lane_max_speed(lane)})
                 dist += sim.lane_length(lane)
         return out
+
+    def _right_of_way(self, links, lane_id: str, lane_pos: float) -> dict | None:
+        """The next junction, when the ego's link there gives way (``YIELD_STATES``) and its stop line
+        is within ``RIGHT_OF_WAY_LOOKAHEAD_M``: a ``RIGHT_OF_WAY_FIELDS`` row; None otherwise (and
+        inside a junction, where the decision is taken)."""
+        if lane_id.startswith(":") or not links or links[0].state not in YIELD_STATES:
+            return None
+        dist = self.sim.lane_length(lane_id) - lane_pos
+        if dist > RIGHT_OF_WAY_LOOKAHEAD_M:
+            return None
+        link = links[0]
+        shape = np.asarray(self.sim.lane_shape(link.via_lane_id or link.lane_id), dtype=float)
+        mid = geometry.polyline_point_at(shape, [0.5 * float(geometry.polyline_lengths(shape)[-1])])[0] \
+            if link.via_lane_id else shape[0]
+        return make_row(RIGHT_OF_WAY_FIELDS, (round(max(dist, 0.0), 3), link.state, round(float(mid[0]), 3),
+                                              round(float(mid[1]), 3)))
 
     def _route_pos(self, ego_id: str, lane_id: str, lane_pos: float) -> tuple[int, float]:
         """(route index, arc length from the route start of the front bumper, m)."""

@@ -95,4 +95,5 @@ class EpisodeResult:
     failed_pid: tuple | None = None
     failed_frozen: bool = False
     drawn: list = field(default_factory=list)  # the incidents drawn for this seed (scenario.draw.Drawn)
+    stuck_vehicles: int | None = None  # background vehicles standing 60 s or more at the end (random trips only)
     messages_dropped: int = 0  # unauthenticated, replayed, malformed or stale messages during the episode (timing)

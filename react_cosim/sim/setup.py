@@ -13,8 +13,9 @@ from react_cosim.world import network, routing
 from react_cosim.world.seeds import rng_for
 
 
-def routes_xml(scenario: Scenario, seed: int, cond) -> str:
-    """SUMO route file of one episode: vehicle types, background demand, actors and egos.
+def routes_xml(scenario: Scenario, seed: int, cond, trips: list[tuple[str, float, list[str]]] = ()) -> str:
+    """SUMO route file of one episode: vehicle types, background demand (the flows' vehicles, and
+    ``trips``: ``(id, departure s, edges)`` from ``demand.random_trips``), actors and egos.
 
     Every vehicle here keeps SUMO's insertion checks (``insertionChecks="all"``).
     """
@@ -36,6 +37,9 @@ def routes_xml(scenario: Scenario, seed: int, cond) -> str:
     for d in background_departures(scenario, seed, scenario.step_length_s):
         vehicles.append((d.depart_s, f'    <vehicle id="{d.vehicle_id}" type="{d.vtype}" route="route_{d.flow_id}" '
                          f'depart="{d.depart_s!r}" departLane="{d.depart_lane}" departSpeed="max" insertionChecks="all"/>'))
+    for vid, depart_s, edges in trips:
+        vehicles.append((depart_s, f'    <vehicle id="{vid}" type="passenger" depart="{depart_s!r}" departLane="best" '
+                         f'departSpeed="max" insertionChecks="all"><route edges="{" ".join(edges)}"/></vehicle>'))
     for a in scenario.actors:
         vehicles.append((a.depart_s, f'    <vehicle id="{a.actor_id}" type="{a.vtype}" route="route_{a.actor_id}" '
                          f'depart="{a.depart_s!r}" departLane="{a.depart_lane}" departPos="{a.depart_pos_m!r}" '

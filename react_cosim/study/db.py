@@ -3,7 +3,7 @@
 Tables:
 
 * ``episodes``: one row per episode and ego, every ``episodes.csv`` column (as ``react-cosim run``
-  writes it, text; the drawn incident's columns empty for scripted incidents), plus ``variant``,
+  writes it, text; the drawn incident's and the demand's columns empty where they do not apply), plus ``variant``,
   ``role`` (``baseline`` or ``planner``), the scenario file's
   stem ``scenario_file`` and one column per override path of the study (JSON text of its value);
 * ``variants``: per scenario file and variant, its overrides and resolved scenario (JSON) and the
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import duckdb
 
-from react_cosim.report.results import DRAWN_COLUMNS, EPISODE_COLUMNS
+from react_cosim.report.results import DEMAND_COLUMNS, DRAWN_COLUMNS, EPISODE_COLUMNS
 
 DB_FILE = "results.duckdb"
 KEY_COLUMNS = ("scenario_file", "variant", "planner", "seed")
@@ -39,15 +39,13 @@ class ResultsDB:
         self.override_paths = list(override_paths)
         self.con = duckdb.connect(str(self.path))
         cols = ["scenario_file VARCHAR", "variant VARCHAR", "role VARCHAR"]
-        cols += [f"{_q(c)} {'INTEGER' if c == 'seed' else 'VARCHAR'}" for c in EPISODE_COLUMNS + DRAWN_COLUMNS]
+        every = EPISODE_COLUMNS + DRAWN_COLUMNS + DEMAND_COLUMNS
+        cols += [f"{_q(c)} {'INTEGER' if c == 'seed' else 'VARCHAR'}" for c in every]
         cols += [f"{_q('set:' + p)} VARCHAR" for p in self.override_paths]
         self.con.execute(f"CREATE TABLE IF NOT EXISTS episodes ({', '.join(cols)})")
         have = {r[0] for r in self.con.execute("SELECT column_name FROM information_schema.columns "
                                                "WHERE table_name = 'episodes'").fetchall()}
-        if not set(DRAWN_COLUMNS) <= have:  # a folder written before drawn incidents existed: resume it as it is
-            self.columns = [c for c in EPISODE_COLUMNS + DRAWN_COLUMNS if c in have]
-        else:
-            self.columns = EPISODE_COLUMNS + DRAWN_COLUMNS
+        self.columns = [c for c in every if c in have]  # a folder written before some columns existed: as it is
         self.con.execute("CREATE TABLE IF NOT EXISTS variants (scenario_file VARCHAR, variant VARCHAR, "
                          "overrides VARCHAR, resolved VARCHAR, config_hash VARCHAR)")
         self.con.execute("CREATE TABLE IF NOT EXISTS provenance (key VARCHAR, value VARCHAR)")

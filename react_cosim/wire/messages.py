@@ -13,6 +13,7 @@ from typing import Any
 
 from react_cosim.wire.rows import (
     LIMIT_FIELDS,
+    RIGHT_OF_WAY_FIELDS,
     RSU_VEHICLE_FIELDS,
     TLS_FIELDS,
     VISIBLE_FIELDS,
@@ -120,6 +121,8 @@ def _check(msg: dict, mtype: Any) -> None:
             check_rows(msg["limits"], LIMIT_FIELDS, "'sensor'.limits")
             if msg["tls"] is not None:
                 check_rows([msg["tls"]], TLS_FIELDS, "'sensor'.tls")
+            if msg.get("right_of_way") is not None:  # optional: absent or null when the next link has priority
+                check_rows([msg["right_of_way"]], RIGHT_OF_WAY_FIELDS, "'sensor'.right_of_way")
         elif mtype == "rsu_obs":
             check_rows(msg["vehicles"], RSU_VEHICLE_FIELDS, "'rsu_obs'.vehicles")
     except RowError as exc:

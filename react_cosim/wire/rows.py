@@ -41,6 +41,12 @@ TLS_FIELDS: dict[str, tuple] = {"dist_m": NUM, "state": (str,)}
 LIMIT_FIELDS: dict[str, tuple] = {"dist_m": NUM, "speed_mps": NUM}
 """``sensor.limits[i]``: a speed limit that starts ``dist_m`` ahead of the front bumper."""
 
+RIGHT_OF_WAY_FIELDS: dict[str, tuple] = {"dist_m": NUM, "state": (str,), "x_m": NUM, "y_m": NUM}
+"""``sensor.right_of_way``: the ego's next junction when its link there must give way (or null):
+distance to the stop line (m), SUMO's link state (``m`` minor, ``=`` right before left, ``s`` stop,
+``w`` all-way stop, ``o`` dark traffic light) and the middle of the link's way through the
+junction (map frame, m)."""
+
 
 class RowError(ValueError):
     """A row does not match its schema."""

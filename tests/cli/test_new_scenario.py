@@ -99,3 +99,50 @@ def test_bad_requests_are_one_line_and_write_nothing(nets, tmp_path):
     existing.write_text("mine\n")
     p = _cli("new-scenario", town, "--out", existing)
     assert p.returncode == 2 and "exists" in p.stderr and existing.read_text() == "mine\n"
+
+
+@pytest.mark.sumo
+def test_random_demand_is_seeded_crosses_the_ego_and_is_checked(nets, tmp_path):
+    """--demand random: trips over the whole network from randomTrips.py and duarouter, the same
+    for the same episode seed and different for another; new-scenario runs the incident-free check
+    (no collision, nothing stuck), and episodes.csv counts stuck background vehicles."""
+    from react_cosim.sim import sumotools
+
+    out = tmp_path / "town_rt.yaml"
+    p = _cli("new-scenario", nets["town"], "--seed", 0, "--demand", "random", "--vehicles-per-hour", 900, "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert "check: 3 incident-free episodes (seeds 0:3, nominal stack): 0 with a collision" in p.stdout
+    assert "stuck at the end (60 s or more standing): 0 in all" in p.stdout
+    data = yaml.safe_load(out.read_text())
+    assert data["demand"] == {"random_trips": {"vehicles_per_hour": 900, "min_distance_m": 300, "fringe_factor": 5}}
+    kw = dict(vehicles_per_hour=900.0, begin_s=0.0, end_s=60.0, min_distance_m=300.0, fringe_factor=5.0, prefix="rt.")
+    a = sumotools.random_trips(nets["town"], tmp_path, seed=11, **kw)
+    b = sumotools.random_trips(nets["town"], tmp_path, seed=11, **kw)
+    c = sumotools.random_trips(nets["town"], tmp_path, seed=12, **kw)
+    assert a == b and a != c and 5 <= len(a) <= 40
+    net = network.load(str(nets["town"]))
+    for vid, depart_s, edges in a:
+        assert vid.startswith("rt.") and 0.0 <= depart_s <= 60.0
+        assert all(net.connected(x, y) for x, y in zip(edges, edges[1:]))
+    ego_route = set(data["egos"][0]["route"])
+    assert any(not set(edges) <= ego_route for _, _, edges in a)  # traffic beyond the ego's own roads
+    run = _cli("run", out, "--seeds", "0:2", "--planner", "nominal", "--out", tmp_path / "run", "--quiet")
+    assert run.returncode == 0, run.stderr
+    with open(tmp_path / "run" / "episodes.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["stuck_vehicles"] for r in rows] == ["0", "0"]
+
+
+def test_a_gridlock_counts_only_stuck_background_vehicles():
+    """The end-of-episode count: background vehicles standing 60 s or more; the ego, the scenario's
+    actors and the incident's vehicles are never counted."""
+    from types import SimpleNamespace
+
+    from react_cosim.sim.host import Episode
+
+    sc = scenario.load(ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml")
+    ep = Episode(sc, 0, runner.InProcessLink({}), planners=runner.resolve_planners(sc, "nominal", None, None))
+    ep.sim = SimpleNamespace(waiting_times_s=lambda: {"ego0": 300.0, "van0": 90.0, "inc_x": 70.0, "rt.1": 61.0,
+                                                      "rt.2": 59.0, "bg.3": 120.0})
+    ep.crash = SimpleNamespace(wreck_release_s={"inc_x": 1.0}, states=[SimpleNamespace(vehicles=[], strikers=["bg.3"])])
+    assert ep._stuck_background() == 1  # rt.1 only

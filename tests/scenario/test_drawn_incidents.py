@@ -181,3 +181,17 @@ def test_closed_loop_on_the_packaged_drawn_downtown_scenario(tmp_path):
                 saved += 1
     assert saved >= 1  # seed 2 (C4C3, next to the RSU) at least
     assert {r["incident_edge"] for r in rows} >= {"C1C2", "D2D3", "C4C3"}
+
+
+def test_random_trips_demand_is_read_and_checked(tmp_path):
+    ok = _downtown(tmp_path, _region_incident(), name="rt.yaml",
+                   demand={"random_trips": {"vehicles_per_hour": 600, "end_s": 30}})
+    rt = scenario.load(ok).random_trips
+    assert (rt.vehicles_per_hour, rt.begin_s, rt.end_s, rt.min_distance_m, rt.fringe_factor) == (600, 0.0, 30, 300.0, 5.0)
+    bad = _downtown(tmp_path, _region_incident(), name="bad.yaml",
+                    demand={"random_trips": {"vehicles_per_hour": 0, "end_s": 30, "begin_s": 40, "seed": 3}})
+    out = run_cli("validate", bad)
+    assert out.returncode != 0 and "Traceback" not in out.stderr
+    for expected in ("demand.random_trips.vehicles_per_hour", "demand.random_trips.end_s: expected end_s > begin_s",
+                     "demand.random_trips.seed: unknown key"):
+        assert expected in out.stderr, out.stderr

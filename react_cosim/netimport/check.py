@@ -1,0 +1,54 @@
+"""The incident-free check of a generated scenario (``react-cosim new-scenario --check N``): its
+background demand and the nominal stack on seeds 0..N-1 with the incidents off, in-process. A
+scenario passes when no ego collides and no background vehicle is stuck at the end (standing 60 s
+or more: a gridlocked junction; randomTrips demand only). SUMO's teleports are off in every run
+(``--time-to-teleport -1``), so a gridlock shows as stuck vehicles, never as vehicles jumping away.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Per seed: whether the ego collided, arrived, and how many background vehicles were stuck (None: not counted)."""
+
+    seeds: int
+    collisions: list[int]
+    not_arrived: list[int]
+    stuck: dict[int, int]
+
+    def ok(self) -> bool:
+        """No collision and nothing stuck."""
+        return not self.collisions and not any(self.stuck.values())
+
+    def lines(self) -> list[str]:
+        """What the check found, for the terminal."""
+        out = [f"check: {self.seeds} incident-free episodes (seeds 0:{self.seeds}, nominal stack): "
+               f"{len(self.collisions)} with a collision, {len(self.not_arrived)} with the ego not arrived"]
+        if self.stuck:
+            out.append(f"check: background vehicles stuck at the end (60 s or more standing): "
+                       f"{sum(self.stuck.values())} in all, most {max(self.stuck.values())} in one episode")
+        return out
+
+
+def incident_free(scenario_file, seeds: int) -> CheckResult:
+    """Run the check on ``scenario_file`` (nominal stack, incidents off, seeds 0..seeds-1)."""
+    from react_cosim import runner  # noqa: PLC0415 - the sim, only when a check runs
+    from react_cosim.scenario import load  # noqa: PLC0415
+    from react_cosim.sim import setup  # noqa: PLC0415
+    from react_cosim.sim.host import Episode  # noqa: PLC0415
+
+    sc = load(scenario_file)
+    planners = runner.resolve_planners(sc, "nominal", None, None)
+    collisions, not_arrived, stuck = [], [], {}
+    for seed in range(seeds):
+        link = runner.InProcessLink(setup.credentials(sc, "check"))
+        res = Episode(sc, seed, link, planners=planners, incidents=False).run()
+        if any(e.collided for e in res.egos):
+            collisions.append(seed)
+        if not all(e.arrived for e in res.egos):
+            not_arrived.append(seed)
+        if res.stuck_vehicles is not None:
+            stuck[seed] = res.stuck_vehicles
+    return CheckResult(seeds, collisions, not_arrived, stuck)

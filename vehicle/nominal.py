@@ -34,8 +34,8 @@ from react_cosim.world import geometry
 WAYPOINT_DT_S = 0.25
 STOP_LINE_MARGIN_M = 1.0
 YELLOW_GO_DECEL_MPS2 = 3.5
-STOP_SIGN_STATES = "sw"       # link states that require a halt at the line first
-STOPPED_MPS = 0.3             # below this speed within STOP_ZONE_M of the line, the ego has halted there
+STOP_SIGN_STATES = frozenset("sw")  # link states that require a halt at the line first
+STOPPED_MPS = 0.3             # below this speed within STOP_ZONE_M (or min gap + 1.5 m) of the line, the ego has halted
 STOP_ZONE_M = 4.0
 CROSSING_MIN_DEG = 35.0       # a road user heading at least this far from the ego's heading crosses its way
 FOE_RADIUS_M = 60.0           # road users farther than this from the junction are not considered
@@ -126,10 +126,14 @@ def emergency_accel(v: float, gap_m: float, v_lead: float, cfg: StackConfig) -> 
 
 def crossing_traffic(sensor: dict, x_m: float, y_m: float) -> bool:
     """Whether a visible road user crossing the ego's way (heading at least CROSSING_MIN_DEG away
-    from the ego's) is within IN_JUNCTION_M of the point (x_m, y_m) (m), or heads for it and would
-    reach it within YIELD_GAP_S."""
+    from the ego's) and moving (STOPPED_MPS or faster) is within IN_JUNCTION_M of the point
+    (x_m, y_m) (m), or heads for it and would reach it within YIELD_GAP_S. Road users standing
+    still are left to car following (one on the ego's path is its leader): one waiting at its own
+    line for the ego must not make the ego wait for it in turn."""
     ego_yaw = float(sensor["ego"]["yaw_rad"])
     for r in sensor["visible"]:
+        if float(r["speed_mps"]) < STOPPED_MPS:
+            continue
         dx, dy = x_m - float(r["x_m"]), y_m - float(r["y_m"])
         d = math.hypot(dx, dy)
         if d > FOE_RADIUS_M:
@@ -194,7 +198,7 @@ class NominalStack:
         stop_here = idm_accel(v, v0, max(stop_gap, 0.1), 0.0, cfg)
         key = (round(float(rw["x_m"]), 1), round(float(rw["y_m"]), 1))
         if rw["state"] in STOP_SIGN_STATES and key not in self._halted_at:
-            if v < STOPPED_MPS and stop_gap < STOP_ZONE_M:
+            if v < STOPPED_MPS and stop_gap < max(STOP_ZONE_M, cfg.min_gap_m + 1.5):  # IDM halts min_gap short
                 self._halted_at.add(key)
             else:
                 return stop_here

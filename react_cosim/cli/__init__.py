@@ -183,8 +183,10 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
         return 130
     except outdir.OutputError as exc:
         return _fail(f"--out {exc}")
-    except (SessionError, GuiError, ToolError) as exc:
+    except (SessionError, GuiError) as exc:
         return _fail(str(exc))
+    except ToolError as exc:  # randomTrips / duarouter for the scenario's demand
+        return _fail(f"{sc.path}: demand.random_trips: {exc}")
     except OSError as exc:  # e.g. a --secrets-dir that cannot be written
         return _fail(f"{exc.filename or ''}: {exc.strerror or exc}")
     finally:

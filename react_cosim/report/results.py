@@ -49,7 +49,8 @@ def episode_columns(drawn: bool = False, random_trips: bool = False) -> list[str
     that draws its incidents per seed (where the drawn incident was: type, edge, lane, position along
     the edge and map position in m, trigger distance in m; several drawn incidents joined by ``;``),
     then ``DEMAND_COLUMNS`` for one whose demand comes from randomTrips (background vehicles standing
-    still 60 s or more at the end of the episode: a gridlock)."""
+    still 60 s or more at the end of the episode: a gridlock, or a queue behind a wreck that still
+    blocks; an episode shorter than 60 s cannot show any)."""
     return EPISODE_COLUMNS + (DRAWN_COLUMNS if drawn else []) + (DEMAND_COLUMNS if random_trips else [])
 
 

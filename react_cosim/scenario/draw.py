@@ -49,14 +49,15 @@ def has_drawn(scenario: Scenario) -> bool:
     return any(i.region is not None for i in scenario.incidents)
 
 
-def room_needed_m(itype: str, lanes: int, vehicles_per_lane: int, victim: bool = False) -> float:
+def room_needed_m(itype: str, lanes: list[int], vehicles_per_lane: int, victim: bool = False) -> float:
     """The least position along an edge (m) at which the crash engine can stage an incident of
-    ``itype`` (its strikers start behind it on the same edge; a rear-end with a victim actor is
-    staged ahead of that actor, wherever it is)."""
+    ``itype`` on these lane indices (its strikers start behind it on the same edge, a pile-up's
+    head on lane i 2 i m further back; a rear-end with a victim actor is staged ahead of that actor,
+    wherever it is)."""
     if itype == "rear_end" and not victim:
         return REAR_END_ROOM_M
     if itype == "pileup":
-        return 2.0 * (lanes - 1) + PILEUP_GAP_M * vehicles_per_lane + 1.0
+        return 2.0 * max(lanes, default=0) + PILEUP_GAP_M * vehicles_per_lane + 1.0
     return 0.0
 
 
@@ -70,7 +71,7 @@ def span_edges(net: network.NetInfo, route: tuple[str, ...], span_m: tuple[float
     out = []
     for e, off in zip(route, routing.edge_offsets_m(net, route)):
         lo, hi = max(span_m[0] - off, 0.0), min(span_m[1] - off, net.edges[e].length_m)
-        if lo <= hi:
+        if hi - lo > 1e-6:  # a span that only touches an edge's end does not reach onto it
             out.append((e, lo, hi))
     return out
 
@@ -115,21 +116,22 @@ def draw_one(scenario: Scenario, inc: Incident, seed: int) -> tuple[Incident, Dr
     if reg.span_m is not None:
         ego = next(e for e in scenario.egos if e.ego_id == reg.span_ego)
         pieces = span_edges(net, ego.route, reg.span_m)
-        total = sum(hi - lo for _, lo, hi in pieces)
-        d = _uniform(rng, 0.0, total)
-        for edge, lo, hi in pieces:
-            if d <= hi - lo or edge == pieces[-1][0]:
-                at = lo + min(d, hi - lo)
+        if not pieces:
+            raise ValueError(f"{scenario.path}: incident {inc.incident_id}: the route span lies beyond the end of "
+                             f"{reg.span_ego}'s route")
+        d = _uniform(rng, 0.0, sum(hi - lo for _, lo, hi in pieces))
+        for k, (edge, lo, hi) in enumerate(pieces):
+            if d <= hi - lo or k == len(pieces) - 1:
+                pos_range = (lo + min(d, hi - lo),) * 2
                 break
             d -= hi - lo
-        pos_range = (at, at)
     else:
         edge = reg.edges[int(rng.integers(len(reg.edges)))]
         pos_range = reg.pos_m or (0.0, net.edges[edge].length_m)
     lanes = car_lane_indices(net_file, edge)
     lane = lanes[int(rng.integers(len(lanes)))] if reg.lane is None else reg.lane
     length = net.edges[edge].length_m
-    need = room_needed_m(itype, len(lanes), inc.vehicles_per_lane, inc.victim is not None)
+    need = room_needed_m(itype, lanes, inc.vehicles_per_lane, inc.victim is not None)
     lo = min(max(pos_range[0], need), length - END_MARGIN_M)
     hi = max(min(pos_range[1], length - END_MARGIN_M), lo)
     pos = round(_uniform(rng, lo, hi), 2)

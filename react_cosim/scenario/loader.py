@@ -20,6 +20,7 @@ from react_cosim.scenario.fields import show
 from react_cosim.scenario.model import FAMILIES, SCHEMA_VERSION, Scenario
 from react_cosim.scenario.parts import (
     Ctx,
+    check_drawn_routes,
     read_actor,
     read_attacker,
     read_ego,
@@ -85,6 +86,7 @@ def _read(data: Any, path: Path, r: Reader) -> Scenario | None:
               network.network_path(head["network"]) if head["network"] else "")
     people = _read_road_users(top, ctx)
     incidents = [read_incident(x, f"incidents[{i}]", ctx) for i, x in enumerate(r.items(top, "incidents", ""))]
+    check_drawn_routes(incidents, r)
     sim = fields.read(SimSettings, top["sim"], "sim", r.problems) if "sim" in top else SimSettings()
     rsus = [read_rsu(x, f"rsus[{i}]", ctx, path.resolve().parent, i) for i, x in enumerate(r.items(top, "rsus", ""))]
     rsu_ids = [x.rsu_id for x in rsus if x]
@@ -200,6 +202,7 @@ def _read_road_users(top: dict, ctx: Ctx) -> dict:
     ctx.ego_ids = {e.ego_id for e in egos if e}
     ctx.routes = {x.ego_id: x.route for x in egos if x} | {x.actor_id: x.route for x in actors if x}
     ctx.depart_pos = {x.ego_id: x.depart_pos_m for x in egos if x} | {x.actor_id: x.depart_pos_m for x in actors if x}
+    ctx.depart_lane = {x.ego_id: x.depart_lane for x in egos if x} | {x.actor_id: x.depart_lane for x in actors if x}
     ctx.actor_ids = {a.actor_id for a in actors if a}
     return {"flows": tuple(flows), "actors": tuple(actors), "egos": tuple(egos), "random_trips": trips}
 

@@ -120,7 +120,8 @@ class IncidentRegion:
 class Incident:
     """A scripted incident at ``edge``/``lane``/``pos_m`` that blocks its lanes for ``duration_s`` once triggered.
     With a ``region``, each seed draws the place, type and trigger distance first
-    (``react_cosim.scenario.draw``); until then ``edge``/``pos_m`` hold the region's first place."""
+    (``react_cosim.scenario.draw``); until then ``edge`` holds the region's first edge and ``pos_m``
+    the low end of its ``pos_m`` range (0 for a route span)."""
 
     incident_id: str
     type: str

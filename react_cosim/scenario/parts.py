@@ -48,6 +48,7 @@ class Ctx:
         self.ego_ids: set[str] = set()
         self.routes: dict[str, tuple[str, ...]] = {}  # of the egos and actors, by id
         self.depart_pos: dict[str, float] = {}  # their depart positions (m), by id
+        self.depart_lane: dict[str, int] = {}  # and depart lanes
         self.actor_ids: set[str] = set()
 
     def route(self, m: dict, key: str, path: str) -> tuple[str, ...]:
@@ -218,7 +219,7 @@ def read_drawn_incident(v: dict, path: str, c: Ctx) -> Incident | None:
         r.err(_join(path, "victim"), f"expected the id of an actor (the vehicle a car pulls out in front of), got '{victim}'")
     if victim is not None and any(t != "rear_end" for t, _ in types):
         r.err(_join(path, "victim"), "a victim goes with type rear_end only (a car pulls out in front of it)")
-    region = _region(m["region"], _join(path, "region"), c, types, trig_range, vpl, victim is not None)
+    region = _region(m["region"], _join(path, "region"), c, types, trig_range, vpl, victim is not None, trig.ego)
     if region is None:
         return None
     occ = _occluder(m["occluder"], _join(path, "occluder"), c, None) if "occluder" in m else None
@@ -273,15 +274,16 @@ def _range(m: dict, key: str, path: str, c: Ctx, lo: float, hi: float) -> tuple[
     return float(v[0]), float(v[1])
 
 
-def _region(v: Any, rp: str, c: Ctx, types, trig_range, vpl: int, victim: bool) -> IncidentRegion | None:
-    """``region: {edges: [...] | route_span: {ego, from_m, to_m}, pos_m: [lo, hi], lane: N | any, reroute: [ID, ...]}``,
-    checked against the network: every place has room for every type, and every rerouted vehicle can pass every edge."""
+def _region(v: Any, rp: str, c: Ctx, types, trig_range, vpl: int, victim: bool,
+            trigger_ego: str | None) -> IncidentRegion | None:
+    """``region: {edges: [...] | route_span: {ego, from_m, to_m}, pos_m: [lo, hi], lane: N | any, reroute: [ID, ...],
+    start_on_edge, straight_on}``, checked against the network: every place has room for every type,
+    lies where the trigger ego drives (or the ego is rerouted), and every rerouted vehicle can pass it."""
     r = c.r
     m = r.mapping(v, rp, set(), {"edges", "route_span", "pos_m", "lane", "reroute", "start_on_edge", "straight_on"})
-    if not m:
-        return None
     if ("edges" in m) == ("route_span" in m):
-        r.err(rp, "expected exactly one of edges: [EDGE, ...] or route_span: {ego, from_m, to_m}")
+        if isinstance(v, dict):
+            r.err(rp, "expected exactly one of edges: [EDGE, ...] or route_span: {ego, from_m, to_m}")
         return None
     lane_v = m.get("lane", 0)
     lane = None if lane_v == "any" else r.num(m, "lane", rp, 0, lo=0, hi=MAX_LANES, integer=True)
@@ -341,38 +343,57 @@ def _region(v: Any, rp: str, c: Ctx, types, trig_range, vpl: int, victim: bool) 
             if c.net is not None:
                 length = c.net.edges[e].length_m
                 places.append((e, pos[0] if pos else 0.0, min(pos[1], length) if pos else length, f"{_join(rp, 'edges')}[{j}]"))
+    region = IncidentRegion(edges=edges, types=types, trigger_distance_m=trig_range, pos_m=pos, lane=lane,
+                            span_ego=span_ego, span_m=span, reroute=reroute, start_on_edge=start_on_edge,
+                            straight_on=straight_on)
     if c.net is not None:
-        _check_places(c, rp, places, types, lane, vpl, reroute, victim, start_on_edge, straight_on)
-    return IncidentRegion(edges=edges, types=types, trigger_distance_m=trig_range, pos_m=pos, lane=lane,
-                          span_ego=span_ego, span_m=span, reroute=reroute, start_on_edge=start_on_edge,
-                          straight_on=straight_on)
+        _check_places(c, rp, places, region, vpl, victim, trigger_ego)
+    return region
 
 
-def _check_places(c: Ctx, rp: str, places, types, lane: int | None, vpl: int, reroute: tuple[str, ...],
-                  victim: bool, start_on_edge: bool, straight_on: bool) -> None:
-    """Every place of a region admits cars, has room for every type and a route through it for every rerouted vehicle."""
+def _check_places(c: Ctx, rp: str, places, reg: IncidentRegion, vpl: int, victim: bool, trigger_ego: str | None) -> None:
+    """Every place of a region admits cars, has room for every type, lies on the trigger ego's
+    route unless that ego is rerouted, and can be passed (or started on) by every rerouted vehicle."""
     cars = routing.car_lanes(c.net_file)
     for e, lo, hi, p in places:
         if e not in cars:
             c.r.err(p, f"edge '{e}' has no lane open to cars")
             continue
-        if lane is not None and lane not in cars[e]:
-            c.r.err(_join(rp, "lane"), f"edge '{e}' has no car lane {lane} (its car lanes: {cars[e]})")
+        if reg.lane is not None and reg.lane not in cars[e]:
+            c.r.err(_join(rp, "lane"), f"edge '{e}' has no car lane {reg.lane} (its car lanes: {cars[e]})")
         length = c.net.edges[e].length_m
-        for t, _ in types:
-            need = draw.room_needed_m(t, len(cars[e]), vpl, victim)
-            if max(lo, need) > length - draw.END_MARGIN_M or need > hi:
+        for t, _ in reg.types:
+            need = draw.room_needed_m(t, cars[e], vpl, victim)
+            # a span's place moves forward to the room it needs; a pos_m range must leave that room itself
+            if need > length - draw.END_MARGIN_M or (reg.span_m is None and need > hi):
                 c.r.err(p, f"edge '{e}' ({length:.1f} m, positions {lo:g}..{hi:g} m) leaves no room for a {t} "
                            f"(it needs a position of at least {need:g} m)")
-        for vid in reroute:
+        if trigger_ego and trigger_ego not in reg.reroute and e not in c.routes.get(trigger_ego, ()):
+            c.r.err(p, f"edge '{e}' is not on the route of {trigger_ego}, whose distance triggers the incident "
+                       f"(list {trigger_ego} under reroute to route it there)")
+        for vid in reg.reroute:
             route = c.routes.get(vid, ())
             if not route or not all(x in c.net.edges for x in route):
                 continue
-            if not straight_on and draw.reroute(c.net, set(cars), route, e, start_on_edge) is None:
-                where = f"from '{e}'" if start_on_edge else f"from '{route[0]}' through '{e}'"
+            if not reg.straight_on and draw.reroute(c.net, set(cars), route, e, reg.start_on_edge) is None:
+                where = f"from '{e}'" if reg.start_on_edge else f"from '{route[0]}' through '{e}'"
                 c.r.err(p, f"{vid} cannot be routed {where} to '{route[-1]}'")
-            elif start_on_edge and c.depart_pos.get(vid, 0.0) > length:
-                c.r.err(p, f"{vid} departs at {c.depart_pos[vid]:g} m, beyond the end of edge '{e}' ({length:.1f} m)")
+            if reg.start_on_edge:
+                dpos, dlane = c.depart_pos.get(vid, 0.0), c.depart_lane.get(vid, 0)
+                if dpos >= lo:
+                    c.r.err(p, f"{vid} departs at {dpos:g} m, not before the incident's first position on edge '{e}' "
+                               f"({lo:g} m)")
+                if dlane >= c.net.edges[e].num_lanes:
+                    c.r.err(p, f"{vid} departs on lane {dlane}; edge '{e}' has {c.net.edges[e].num_lanes} lanes")
+
+
+def check_drawn_routes(incidents: list, r) -> None:
+    """Across incidents: a route span must not lie on the route of an ego that another incident reroutes."""
+    rerouted = {vid: inc.incident_id for inc in incidents if inc and inc.region for vid in inc.region.reroute}
+    for i, inc in enumerate(incidents):
+        if inc and inc.region and inc.region.span_ego in rerouted:
+            r.err(f"incidents[{i}].region.route_span.ego", f"{inc.region.span_ego}'s route is redrawn by incident "
+                  f"'{rerouted[inc.region.span_ego]}'; a route span needs a route that stays as written")
 
 
 def _trigger(m: dict, path: str, c: Ctx) -> Trigger:

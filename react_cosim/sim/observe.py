@@ -22,7 +22,7 @@ PATH_AHEAD_EXTRA_M = 30.0
 TLS_LOOKAHEAD_M = 150.0
 LIMIT_LOOKAHEAD_M = 150.0
 RIGHT_OF_WAY_LOOKAHEAD_M = 80.0
-YIELD_STATES = "m=swo"  # link states that give way: minor, right before left, stop, all-way stop, dark signal
+YIELD_STATES = frozenset("m=swo")  # link states that give way: minor, right before left, stop, all-way stop, dark signal
 MAX_CHAINS = 4096  # centre lines kept by (lane, links ahead); the lane shapes never change
 
 

@@ -45,7 +45,10 @@ class ResultsDB:
         self.con.execute(f"CREATE TABLE IF NOT EXISTS episodes ({', '.join(cols)})")
         have = {r[0] for r in self.con.execute("SELECT column_name FROM information_schema.columns "
                                                "WHERE table_name = 'episodes'").fetchall()}
-        self.columns = [c for c in every if c in have]  # a folder written before some columns existed: as it is
+        for c in every:
+            if c not in have:  # a folder written before these columns existed: add them (empty for its rows)
+                self.con.execute(f"ALTER TABLE episodes ADD COLUMN {_q(c)} VARCHAR")
+        self.columns = every
         self.con.execute("CREATE TABLE IF NOT EXISTS variants (scenario_file VARCHAR, variant VARCHAR, "
                          "overrides VARCHAR, resolved VARCHAR, config_hash VARCHAR)")
         self.con.execute("CREATE TABLE IF NOT EXISTS provenance (key VARCHAR, value VARCHAR)")

@@ -47,7 +47,7 @@ def test_same_seed_same_draw_and_every_draw_inside_its_region(tmp_path):
         inc = a.incidents[0]
         assert inc.region is None and (inc.edge, inc.lane, inc.pos_m, inc.type) == (d.edge, d.lane, d.pos_m, d.type)
         assert d.edge in STREETS and d.type in ("stalled_vehicle", "pileup") and d.lane in (0, 1)
-        low = max(40.0, draw.room_needed_m(d.type, 2, 2))
+        low = max(40.0, draw.room_needed_m(d.type, [0, 1], 2))
         assert low <= d.pos_m <= 90.0
         assert 40.0 <= d.trigger_m <= 60.0 and inc.trigger.distance_m == d.trigger_m
         if d.type == "pileup":
@@ -103,6 +103,10 @@ def test_route_span_draws_along_the_route():
     (lambda i: i["region"].update(start_on_edge=True), "incidents[0].region.start_on_edge: start_on_edge needs reroute"),
     (lambda i: i["trigger"].update(distance_m=[60, "far"]), "incidents[0].trigger.distance_m: expected [low, high]"),
     (lambda i: i.update(edge="A4A3"), "incidents[0].edge: unknown key"),
+    (lambda i: i.update(region={}), "incidents[0].region: expected exactly one of edges"),
+    (lambda i: i["region"].update(reroute=[]), "edge 'A4A3' is not on the route of ego0, whose distance triggers"),
+    (lambda i: i["region"].update(reroute=["ego0"], start_on_edge=True, pos_m=[0, 90]),
+     "ego0 departs at 0 m, not before the incident's first position on edge 'A4A3' (0 m)"),
 ])
 def test_bad_regions_are_refused_naming_the_field(tmp_path, change, expected):
     inc = _region_incident()
@@ -110,6 +114,30 @@ def test_bad_regions_are_refused_naming_the_field(tmp_path, change, expected):
     out = run_cli("validate", _downtown(tmp_path, inc))
     assert out.returncode != 0 and "Traceback" not in out.stderr
     assert expected in out.stderr + out.stdout, out.stderr + out.stdout
+
+
+def test_two_drawn_incidents_draw_independently_and_a_span_needs_a_route_that_stays(tmp_path):
+    first = _region_incident(reroute=["ego0", "van0"])
+    second = {"id": "second", "type": "stalled_vehicle", "trigger": {"time_s": 5}, "duration_s": 10,
+              "region": {"edges": ["B4C4", "C4D4"], "pos_m": [10, 50]}}
+    alone = scenario.load(_downtown(tmp_path, first, name="one.yaml"))
+    both = scenario.load(_downtown(tmp_path, first, name="two.yaml", incidents=[first, second]))
+    for seed in range(8):
+        (a,) = draw.for_seed(alone, seed)[1]
+        drawn_both = draw.for_seed(both, seed)
+        assert drawn_both[1][0] == a  # a second incident does not change the first one's draw
+        assert drawn_both[1][1].edge in ("B4C4", "C4D4") and drawn_both[0].egos[0].route == draw.for_seed(alone, seed)[0].egos[0].route
+    span = {"id": "span", "type": "stalled_vehicle", "trigger": {"ego": "ego0", "distance_m": 50}, "duration_s": 10,
+            "region": {"route_span": {"ego": "ego0", "from_m": 20, "to_m": 60}}}
+    out = run_cli("validate", _downtown(tmp_path, first, name="span.yaml", incidents=[first, span]))
+    assert out.returncode != 0 and "incidents[1].region.route_span.ego: ego0's route is redrawn by incident 'crash'" in out.stderr
+
+
+def test_a_pileup_needs_room_for_every_car_lane_index():
+    """A pile-up's head on lane i stands 2 i m further back: an edge whose car lanes are 1 and 2
+    (a sidewalk at 0, as on many OpenStreetMap imports) needs 2 m more than one with 0 and 1."""
+    assert draw.room_needed_m("pileup", [1, 2], 2) == draw.room_needed_m("pileup", [0, 1], 2) + 2.0 == 33.0
+    assert draw.room_needed_m("rear_end", [0], 2) == 23.0 and draw.room_needed_m("rear_end", [0], 2, victim=True) == 0.0
 
 
 def test_a_street_the_vehicle_cannot_reach_is_refused(tmp_path):
@@ -184,7 +212,7 @@ def test_closed_loop_on_the_packaged_drawn_downtown_scenario(tmp_path):
 
 
 def test_random_trips_demand_is_read_and_checked(tmp_path):
-    ok = _downtown(tmp_path, _region_incident(), name="rt.yaml",
+    ok = _downtown(tmp_path, _region_incident(reroute="ego0"), name="rt.yaml",
                    demand={"random_trips": {"vehicles_per_hour": 600, "end_s": 30}})
     rt = scenario.load(ok).random_trips
     assert (rt.vehicles_per_hour, rt.begin_s, rt.end_s, rt.min_distance_m, rt.fringe_factor) == (600, 0.0, 30, 300.0, 5.0)

@@ -3,6 +3,7 @@ at the line while visible crossing traffic is near; a stop sign needs a halt fir
 loop at the intersection network's priority T-junction, incident-free egos coming from the minor
 road no longer collide with the major road's traffic."""
 import csv
+import dataclasses
 import math
 
 import numpy as np
@@ -22,7 +23,9 @@ def with_row(s, state="m", dist=15.0):
 
 def test_crossing_traffic_counts_only_road_users_crossing_and_near():
     north = math.pi / 2
-    assert crossing_traffic(sensor([vis("in", 42.0, 3.0, yaw=north, speed=0.0)]), *JUNCTION)  # inside the junction
+    assert crossing_traffic(sensor([vis("in", 42.0, 3.0, yaw=north, speed=1.0)]), *JUNCTION)  # inside the junction
+    # standing still: waiting at its own line (or a leader for car following), never a reason to wait
+    assert not crossing_traffic(sensor([vis("waits", 42.0, -6.0, yaw=north, speed=0.0)]), *JUNCTION)
     assert crossing_traffic(sensor([vis("come", 40.0, -30.0, yaw=north, speed=10.0)]), *JUNCTION)  # 3 s away
     assert not crossing_traffic(sensor([vis("slow", 40.0, -30.0, yaw=north, speed=5.0)]), *JUNCTION)  # 6 s away
     assert not crossing_traffic(sensor([vis("gone", 40.0, 20.0, yaw=north, speed=10.0)]), *JUNCTION)  # moving away
@@ -50,6 +53,9 @@ def test_stop_sign_needs_a_halt_first_then_gives_way():
     # an all-way stop also needs a halt: approaching it, the stack plans to stop at the line
     approach = NominalStack(CFG).desired_accel(with_row(sensor([], speed=6.0), state="w", dist=8.0), PATH)
     assert approach < -1.0 < NominalStack(CFG).desired_accel(sensor([], speed=6.0), PATH)
+    # a large min gap: the IDM halts farther from the line, which still counts as the halt
+    wide = NominalStack(dataclasses.replace(CFG, min_gap_m=6.0))
+    assert wide.desired_accel(with_row(sensor([], speed=0.0), state="s", dist=7.5), PATH) > 0.0
 
 
 def test_minor_road_egos_no_longer_hit_the_major_road(tmp_path):

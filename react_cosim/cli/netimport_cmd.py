@@ -75,6 +75,8 @@ def cmd_import_net(args: argparse.Namespace) -> int:
             else:
                 done = osm.import_net(src, work, name, Path(args.buildings) if args.buildings else None)
             facts = summary.summarize(done.net, done.buildings)
+            if kind == "osm":  # a derived database of OpenStreetMap data: the ODbL notice goes with it
+                (work / "ATTRIBUTION.md").write_text(osm.attribution(src), encoding="utf-8")
             (work / "network.json").write_text(json.dumps(
                 {"source": str(src.resolve()), "kind": kind, "net": done.net.name,
                  "buildings": done.buildings.name if done.buildings else None, "sumocfg": done.sumocfg.name,
@@ -94,7 +96,7 @@ def cmd_import_net(args: argparse.Namespace) -> int:
         print(f"  {line}")
     net_rel = out / done.net.name
     print(f"  files           {done.net.name}" + (f", {done.buildings.name}" if done.buildings else "")
-          + f", {done.sumocfg.name}, network.json")
+          + f", {done.sumocfg.name}, network.json" + (", ATTRIBUTION.md (ODbL)" if kind == "osm" else ""))
     print(f"next: in a scenario, network: {net_rel}" + (f" and buildings: {out / done.buildings.name}"
                                                         if done.buildings else "")
           + f"; view it with sumo-gui -c {out / done.sumocfg.name}")

@@ -55,6 +55,15 @@ def run_tool(name: str, args: list[str]) -> str:
         raise NetImportError(str(exc)) from None
 
 
+def attribution(src: Path) -> str:
+    """The notice for files derived from an OpenStreetMap extract (the ODbL asks for it)."""
+    return (f"# Derived from OpenStreetMap data\n\nThe network and polygon files here were made by `react-cosim import-net` "
+            f"(SUMO's netconvert and polyconvert) from `{src.name}`.\n\n**Map data (c) OpenStreetMap contributors**, "
+            "available under the Open Database License (ODbL) 1.0: https://www.openstreetmap.org/copyright and "
+            "https://opendatacommons.org/licenses/odbl/1-0/. These files are a derived database of OpenStreetMap data "
+            "and are likewise under the ODbL; keep this notice with them.\n")
+
+
 def kind_of(path: Path) -> str:
     """``osm`` or ``net`` from the file name; NetImportError naming the expected suffixes otherwise."""
     name = path.name.lower()

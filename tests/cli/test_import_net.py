@@ -40,6 +40,9 @@ def test_the_shipped_extract_imports_with_roads_and_buildings(town):
     xs = [p[0] for ln in lanes for p in ln.shape]
     assert min(xs) >= -10.0 and max(xs) <= facts["width_m"] + 10.0  # projected to metres, not degrees
     assert oct(out.stat().st_mode & 0o777) == "0o755"
+    notice = (out / "ATTRIBUTION.md").read_text()  # the ODbL notice travels with the derived network
+    assert "OpenStreetMap contributors" in notice and "ODbL" in notice and "town.osm.pbf" in notice
+    assert "ATTRIBUTION.md (ODbL)" in stdout
 
 
 @pytest.mark.sumo

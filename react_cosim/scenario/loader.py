@@ -88,11 +88,12 @@ def _read(data: Any, path: Path, r: Reader) -> Scenario | None:
     incidents = [read_incident(x, f"incidents[{i}]", ctx) for i, x in enumerate(r.items(top, "incidents", ""))]
     check_drawn_routes(incidents, r)
     sim = fields.read(SimSettings, top["sim"], "sim", r.problems) if "sim" in top else SimSettings()
-    rsus = [read_rsu(x, f"rsus[{i}]", ctx, path.resolve().parent, i) for i, x in enumerate(r.items(top, "rsus", ""))]
+    channel = fields.read(ChannelSettings, top["channel"], "channel", r.problems) if "channel" in top else ChannelSettings()
+    rsus = [read_rsu(x, f"rsus[{i}]", ctx, path.resolve().parent, i, channel)
+            for i, x in enumerate(r.items(top, "rsus", ""))]
     rsu_ids = [x.rsu_id for x in rsus if x]
     if len(set(rsu_ids)) != len(rsu_ids):
         r.err("rsus", "RSU ids must be unique")
-    channel = fields.read(ChannelSettings, top["channel"], "channel", r.problems) if "channel" in top else ChannelSettings()
     v2x, trusted = _read_v2x(top, rsu_ids, r)
     attackers = [read_attacker(x, f"attackers[{i}]", ctx) for i, x in enumerate(r.items(top, "attackers", ""))]
     for what, ids in (("incidents", [x.incident_id for x in incidents if x]), ("attackers", [x.attacker_id for x in attackers if x])):

@@ -158,6 +158,7 @@ class Rsu:
     validity_s: float
     relevance_distance_m: float
     key_file: Path | None
+    channel: ChannelSettings | None = None  # its own channel settings; None: the scenario's
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ from react_cosim.scenario.model import (
     Trigger,
 )
 from react_cosim.scenario.reader import Reader
-from react_cosim.scenario.settings import DetectionSettings, PlannerSettings
+from react_cosim.scenario.settings import ChannelSettings, DetectionSettings, PlannerSettings
 from react_cosim.world import geometry, network, routing
 
 MAX_TIME_S = 86400.0   # no time in a scenario lies beyond a day
@@ -477,15 +477,25 @@ def _position(m: dict, path: str, c: Ctx) -> tuple[float, float] | None:
     return round(float(x), 2), round(float(y), 2)
 
 
-def read_rsu(v: Any, path: str, c: Ctx, base: Path, index: int) -> Rsu | None:
-    """One ``rsus`` entry (the ``index``-th): position, sensing and radio ranges (m), detection, alert timing (s) and
-    key file (relative to ``base``)."""
+def read_rsu(v: Any, path: str, c: Ctx, base: Path, index: int,
+             channel: ChannelSettings | None = None) -> Rsu | None:
+    """One ``rsus`` entry (the ``index``-th): position, sensing and radio ranges (m), detection, alert timing (s),
+    key file (relative to ``base``) and its own channel settings (the keys it gives replace those of
+    the scenario's ``channel``)."""
     r = c.r
     m = r.mapping(v, path, {"id"}, {"position", "at", "height_m", "heading_deg", "sensing_radius_m", "comm_range_m",
                                     "detection", "repeat_interval_s", "validity_s", "relevance_distance_m", "key_file",
-                                    "station_id"})
+                                    "station_id", "channel"})
     if not m:
         return None
+    own_channel = None
+    if "channel" in m:
+        cp = _join(path, "channel")
+        if isinstance(m["channel"], dict):
+            own_channel = fields.read(ChannelSettings, {**fields.to_wire(channel or ChannelSettings()), **m["channel"]},
+                                      cp, r.problems)
+        else:
+            r.err(cp, f"expected a mapping of channel settings, got {fields.type_name(m['channel'])}")
     pos = _position(m, path, c)
     det = fields.read(DetectionSettings, m["detection"], _join(path, "detection"), r.problems) if "detection" in m \
         else DetectionSettings()
@@ -509,7 +519,7 @@ def read_rsu(v: Any, path: str, c: Ctx, base: Path, index: int) -> Rsu | None:
                detection=det, repeat_interval_s=r.num(m, "repeat_interval_s", path, 0.5, lo=0.05, hi=60),
                validity_s=r.num(m, "validity_s", path, 10.0, lo=0, lo_open=True, hi=3600),
                relevance_distance_m=r.num(m, "relevance_distance_m", path, 800.0, lo=0, lo_open=True, hi=20000),
-               key_file=key_file)
+               key_file=key_file, channel=own_channel)
 
 
 

@@ -27,10 +27,12 @@ class LinkStats:
 
 
 class Channel:
-    """Queues transmissions and releases them at their delivery time."""
+    """Queues transmissions and releases them at their delivery time. ``per_sender``: the settings
+    of senders that have their own (an RSU's ``channel``); every other sender uses ``spec``."""
 
-    def __init__(self, spec: ChannelSettings, seed: int):
+    def __init__(self, spec: ChannelSettings, seed: int, per_sender: dict[str, ChannelSettings] | None = None):
         self.spec = spec
+        self.per_sender = dict(per_sender or {})
         self.seed = seed
         self._rngs: dict = {}
         self._bad: dict = {}
@@ -55,7 +57,7 @@ class Channel:
             return False
         rng = self._rng(link)
         u_loss, u_state, jitter = float(rng.random()), float(rng.random()), float(rng.normal(0.0, 1.0))
-        sp = self.spec
+        sp = self.per_sender.get(sender, self.spec)
         if sp.loss_model == "gilbert_elliott":
             bad = self._bad[link]
             p = sp.ge_loss_bad if bad else sp.ge_loss_good

@@ -76,7 +76,7 @@ class Episode:
         self.pairs_seen: set[frozenset] = set()
         self.collisions: list[tuple[float, str, str]] = []
         self.new_pairs: list[tuple[str, str]] = []
-        self.channel = Channel(scenario.channel, seed)
+        self.channel = Channel(scenario.channel, seed, {r.rsu_id: r.channel for r in scenario.rsus if r.channel is not None})
         names = list(trusted_rsu_names(scenario)) if scenario.rsus else []
         self.attackers = [RogueStation(a, seed, names, rng_for(seed, f"attacker:{a.attacker_id}"))
                           for a in scenario.attackers]

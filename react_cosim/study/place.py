@@ -56,7 +56,8 @@ class Candidate:
 
 
 RSU_DEFAULTS = {"sensing_radius_m": 150.0, "comm_range_m": 300.0, "height_m": 6.0, "offset_m": 8.0}
-RSU_KEYS = set(RSU_DEFAULTS) | {"detection", "repeat_interval_s", "validity_s", "heading_deg", "relevance_distance_m"}
+RSU_KEYS = set(RSU_DEFAULTS) | {"detection", "repeat_interval_s", "validity_s", "heading_deg", "relevance_distance_m",
+                                "channel"}
 
 
 def _fail(path: Path, field: str, what: str) -> spec.StudyError:

@@ -223,3 +223,27 @@ def test_random_trips_demand_is_read_and_checked(tmp_path):
     for expected in ("demand.random_trips.vehicles_per_hour", "demand.random_trips.end_s: expected end_s > begin_s",
                      "demand.random_trips.seed: unknown key"):
         assert expected in out.stderr, out.stderr
+
+
+def test_each_rsu_may_have_its_own_channel(tmp_path):
+    """``rsus[i].channel`` replaces the keys it gives of the scenario's ``channel``; the channel
+    model then loses that RSU's messages by its own settings and no one else's."""
+    from react_cosim.sim.channel import Channel
+
+    rsus = [{"id": "lossy", "position": [300, 700], "channel": {"loss_p": 1.0}},
+            {"id": "plain", "position": [400, 700]}]
+    p = _downtown(tmp_path, _region_incident(reroute="ego0"), name="ch.yaml", rsus=rsus,
+                  channel={"latency_s": 0.05, "loss_p": 0.0})
+    sc = scenario.load(p)
+    lossy, plain = sc.rsus
+    assert plain.channel is None and sc.channel.latency_s == 0.05
+    assert (lossy.channel.loss_p, lossy.channel.latency_s) == (1.0, 0.05)  # the scenario's latency kept
+    ch = Channel(sc.channel, 0, {r.rsu_id: r.channel for r in sc.rsus if r.channel is not None})
+    sent = [(ch.transmit(0.0, "lossy", "ego0", 50.0, 300.0, b"a"), ch.transmit(0.0, "plain", "ego0", 50.0, 300.0, b"b"))
+            for _ in range(20)]
+    assert all(a is False and b is True for a, b in sent)
+    assert ch.totals({"lossy"})["lost"] == 20 and ch.totals({"plain"})["lost"] == 0
+    bad = _downtown(tmp_path, _region_incident(reroute="ego0"), name="chbad.yaml",
+                    rsus=[{"id": "r", "position": [300, 700], "channel": {"loss_p": 2}}])
+    out = run_cli("validate", bad)
+    assert out.returncode != 0 and "rsus[0].channel.loss_p" in out.stderr, out.stderr

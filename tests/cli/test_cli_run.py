@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, SCENARIOS
 
 NAME = "intersection_crash_just_past_t_junction_exit"
 
@@ -20,7 +20,7 @@ def test_list_names_the_packaged_scenarios_from_any_folder(tmp_path):
     p = _cli(tmp_path, "list")
     assert p.returncode == 0, p.stderr
     names = [line for line in p.stdout.splitlines() if line and not line.startswith((" ", "("))]
-    assert len(names) == 10 and NAME in names
+    assert len(names) == len(SCENARIOS) == 12 and NAME in names
 
 
 @pytest.mark.sumo

@@ -35,6 +35,7 @@ def _paths(node, prefix=()):
 
 
 def _mutate(tree, path, op, value):
+    value = copy.deepcopy(value)  # a later mutation must never change the shared ODD_VALUES
     parent = tree
     for part in path[:-1]:
         parent = parent[part]

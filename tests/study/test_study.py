@@ -170,7 +170,7 @@ def test_every_packaged_study_validates_and_its_variants_apply_to_its_scenarios(
         for sc_file in st.scenarios:
             for v in st.variants:
                 scenario.load(sc_file, v.set_args())  # raises ScenarioError naming the override otherwise
-    assert len(spec.load("crr_all_scenarios").scenarios) == 10
+    assert len(spec.load("crr_all_scenarios").scenarios) == 12
 
 
 @pytest.fixture(scope="module")

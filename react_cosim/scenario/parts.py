@@ -85,16 +85,22 @@ class Ctx:
         return pos
 
 
+def _time_window(m: dict, path: str, c: Ctx) -> tuple[float, float]:
+    """``begin_s`` (default 0) and ``end_s`` (default: the scenario's duration), s, with end > begin."""
+    begin = c.r.num(m, "begin_s", path, 0.0, lo=0, hi=MAX_TIME_S)
+    end = c.r.num(m, "end_s", path, c.duration_s, lo=0, hi=MAX_TIME_S)
+    if begin is not None and end is not None and end <= begin:
+        c.r.err(_join(path, "end_s"), f"expected end_s > begin_s ({begin}), got {end}")
+    return begin, end
+
+
 def read_flow(v: Any, path: str, c: Ctx) -> Flow | None:
     """One ``flows`` entry: id, route, vehicles per hour, vehicle type, begin and end (s) and depart lane."""
     r = c.r
     m = r.mapping(v, path, {"id", "route", "vehicles_per_hour"}, {"vtype", "begin_s", "end_s", "depart_lane"})
     if not m:
         return None
-    begin = r.num(m, "begin_s", path, 0.0, lo=0, hi=MAX_TIME_S)
-    end = r.num(m, "end_s", path, c.duration_s, lo=0, hi=MAX_TIME_S)
-    if begin is not None and end is not None and end <= begin:
-        r.err(_join(path, "end_s"), f"expected end_s > begin_s ({begin}), got {end}")
+    begin, end = _time_window(m, path, c)
     lane = m.get("depart_lane", "best")
     route = c.route(m, "route", path)
     if isinstance(lane, int) and not isinstance(lane, bool):
@@ -113,10 +119,7 @@ def read_random_trips(v: Any, path: str, c: Ctx) -> RandomTrips | None:
     m = r.mapping(v, path, {"vehicles_per_hour"}, {"begin_s", "end_s", "min_distance_m", "fringe_factor"})
     if not m:
         return None
-    begin = r.num(m, "begin_s", path, 0.0, lo=0, hi=MAX_TIME_S)
-    end = r.num(m, "end_s", path, c.duration_s, lo=0, hi=MAX_TIME_S)
-    if begin is not None and end is not None and end <= begin:
-        r.err(_join(path, "end_s"), f"expected end_s > begin_s ({begin}), got {end}")
+    begin, end = _time_window(m, path, c)
     return RandomTrips(vehicles_per_hour=r.num(m, "vehicles_per_hour", path, 0.0, lo=0, lo_open=True, hi=20000),
                        begin_s=begin, end_s=end, min_distance_m=r.num(m, "min_distance_m", path, 300.0, lo=0, hi=MAX_POS_M),
                        fringe_factor=r.num(m, "fringe_factor", path, 5.0, lo=1, hi=1000))

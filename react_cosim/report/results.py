@@ -59,10 +59,9 @@ def drawn_fields(drawn: list) -> dict[str, str]:
     empty without any."""
     if not drawn:
         return {}
-    def fmt(v) -> str:
-        return "" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v))
     names = ("type", "edge", "lane", "pos_m", "x_m", "y_m", "trigger_m")
-    return {col: ";".join(fmt(getattr(d, n)) for d in drawn) for col, n in zip(DRAWN_COLUMNS, names)}
+    return {col: ";".join(_fmt(v, 2) if v is None or isinstance(v, float) else str(v)
+                          for v in (getattr(d, n) for d in drawn)) for col, n in zip(DRAWN_COLUMNS, names)}
 
 
 def episode_rows(result) -> list[dict]:

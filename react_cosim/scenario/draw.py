@@ -61,11 +61,6 @@ def room_needed_m(itype: str, lanes: list[int], vehicles_per_lane: int, victim: 
     return 0.0
 
 
-def car_lane_indices(net_file: str, edge: str) -> list[int]:
-    """The indices of ``edge``'s lanes that admit cars (sorted)."""
-    return sorted(routing.car_lanes(net_file).get(edge, []))
-
-
 def span_edges(net: network.NetInfo, route: tuple[str, ...], span_m: tuple[float, float]) -> list[tuple[str, float, float]]:
     """The route's edges that the span touches: ``(edge, first position m, last position m)`` on each."""
     out = []
@@ -128,7 +123,8 @@ def draw_one(scenario: Scenario, inc: Incident, seed: int) -> tuple[Incident, Dr
     else:
         edge = reg.edges[int(rng.integers(len(reg.edges)))]
         pos_range = reg.pos_m or (0.0, net.edges[edge].length_m)
-    lanes = car_lane_indices(net_file, edge)
+    cars = routing.car_lanes(net_file)  # once per draw: the drawn edge's lanes and the edges a reroute may use
+    lanes = sorted(cars[edge])
     lane = lanes[int(rng.integers(len(lanes)))] if reg.lane is None else reg.lane
     length = net.edges[edge].length_m
     need = room_needed_m(itype, lanes, inc.vehicles_per_lane, inc.victim is not None)
@@ -140,7 +136,7 @@ def draw_one(scenario: Scenario, inc: Incident, seed: int) -> tuple[Incident, Dr
         trig = Trigger(ego=trig.ego, distance_m=round(_uniform(rng, *reg.trigger_distance_m), 1))
     new_routes = {}
     if reg.reroute:
-        car_edges = set(routing.car_lanes(net_file))
+        car_edges = set(cars)
         old = {e.ego_id: e.route for e in scenario.egos} | {a.actor_id: a.route for a in scenario.actors}
         for vid in reg.reroute:
             new_routes[vid] = reroute(net, car_edges, old[vid], edge, reg.start_on_edge, reg.straight_on, net_file)

@@ -31,7 +31,9 @@ except ImportError:  # pragma: no cover - older transformers
 
 from react_cosim.scenario.settings import VlmSettings  # noqa: E402
 from vehicle.react import prompt as prompt_mod  # noqa: E402
-from vehicle.vlm import chat, grammar  # noqa: E402
+from vehicle.vlm import chat, decode, fixed_shape, grammar  # noqa: E402
+
+FEED_WIDTH = 4  # tokens fed per sequence and decode pass (longer forced text takes more passes)
 
 # (vision: hidden, layers, heads, patch; text: hidden, layers, heads, kv heads, mlp; scale factor)
 PRESETS = {
@@ -150,6 +152,9 @@ class VlmRunner:
         # decode steps run the text decoder and the head alone (None: a model without that layout)
         tm = getattr(getattr(model, "model", None), "text_model", None)
         self._text_model = tm if tm is not None and hasattr(model, "lm_head") else None
+        self.pad_id = int(tokenizer.pad_token_id)
+        self.image_id = int(tokenizer.convert_tokens_to_ids(chat.IMAGE))
+        self.decoder = fixed_shape.FixedShapeDecoder(model, opts.max_new_tokens, FEED_WIDTH)
 
     @classmethod
     def load(cls, model_dir: Path, opts: VlmSettings, m_residuals: int = 6) -> "VlmRunner":
@@ -175,6 +180,17 @@ class VlmRunner:
         """(2, H, W, 3) uint8 BEV pair -> processor tensors ``pixel_values`` (1, 2, 3, S, S)."""
         return pixel_inputs(self.processor, [bev_pair], self.model.dtype, self.opts.device)
 
+    def image_features(self, bev_pairs: list) -> torch.Tensor:
+        """The connector's image tokens (B * 2, seq_len, D) of B BEV pairs (each (2, H, W, 3) uint8)."""
+        px = pixel_inputs(self.processor, bev_pairs, self.model.dtype, self.opts.device)
+        out = self.model.model.get_image_features(px["pixel_values"], px["pixel_attention_mask"], return_dict=True)
+        feats = out.pooler_output
+        return torch.cat(feats, dim=0) if isinstance(feats, (list, tuple)) else feats
+
+    def generate_many(self, queries: list) -> list:
+        """Answers (``decode.Answer``) to [(prompt text, BEV pair)], each the same as asked alone."""
+        return decode.generate_batch(self, queries)
+
     def encode_prompt(self, prompt: str) -> torch.Tensor:
         """Token ids (1, T) of the chat text up to ``Assistant:``, image tokens included."""
         ids = self.tokenizer(chat.user_text(prompt, self.seq_len), add_special_tokens=False)["input_ids"]
@@ -191,8 +207,13 @@ class VlmRunner:
         out = text_model(input_ids=ids, cache=cache, use_cache=True)
         return self.model.lm_head(out.last_hidden_state[:, -1])[0].float(), out.cache
 
-    @torch.inference_mode()
     def generate(self, prompt: str, bev_pair: np.ndarray) -> tuple[str, int, float]:
+        """Greedy decoding under the answer grammar at fixed shapes: (text, generated tokens, wall ms)."""
+        answer = decode.generate_batch(self, [(prompt, bev_pair)])[0]
+        return answer.text, answer.n_tokens, answer.wall_ms
+
+    @torch.inference_mode()
+    def generate_reference(self, prompt: str, bev_pair: np.ndarray) -> tuple[str, int, float]:
         """Greedy decoding under the answer grammar: (text, generated tokens, wall ms). Tokens the
         grammar forces are fed without a forward pass of their own (jump-forward)."""
         t0 = time.perf_counter()

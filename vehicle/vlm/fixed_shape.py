@@ -1,0 +1,151 @@
+"""The text decoder of a SmolVLM-architecture model run at fixed shapes, for answers that never
+depend on the batch. Imports torch.
+
+Why: a floating-point reduction can round differently when the shape of the tensors around it
+changes (a kernel is picked by shape; a softmax over more keys sums in other blocks). So every
+query is computed at shapes that depend on the query alone, never on its batch companions:
+
+* the prompt is right-padded to a bucket of ``PROMPT_BUCKET`` tokens (its own length rounded up),
+  so the prompt pass of every row has the same length and the causal mask alone hides the padding;
+* the KV cache of every sequence has a fixed length ``cache_len`` (the prompt bucket plus the most
+  tokens an answer may take, rounded up to a bucket) and every attention reduces over all of it
+  with a mask, whatever the number of tokens written so far;
+* every decode pass feeds exactly ``feed_width`` tokens per sequence (jump-forward grammar text
+  fills more than one slot; the unused slots are padding whose keys are overwritten before any
+  query can see them);
+* rows are computed by batched matrix products whose per-row arithmetic does not depend on the
+  number of rows (checked on this CPU by ``tests/vehicle/test_batch_invariance.py`` over 2,000
+  recorded queries, one at a time and in random batches).
+
+The in-ego path uses the same code with a batch of one, so an ego with its own model and an ego
+served by the planner service get identical answers (on one machine and device).
+
+Shapes: B sequences, W fed tokens, D hidden size, H query heads, G key/value heads, Dh head size,
+L cache length, V vocabulary.
+"""
+from __future__ import annotations
+
+import torch
+from torch.nn.functional import scaled_dot_product_attention as sdpa
+
+PROMPT_BUCKET = 64  # tokens: prompt lengths are rounded up to a multiple of this
+
+
+def bucket(n_tokens: int, size: int = PROMPT_BUCKET) -> int:
+    """``n_tokens`` rounded up to a multiple of ``size`` (at least one bucket)."""
+    return max(size, -(-int(n_tokens) // size) * size)
+
+
+class FixedShapeDecoder:
+    """The Llama text decoder and head of a loaded SmolVLM model, with a static KV cache.
+
+    ``model`` is a ``SmolVLMForConditionalGeneration`` (its weights are used as they are, in place).
+    """
+
+    def __init__(self, model, max_new_tokens: int, feed_width: int):
+        tm = model.model.text_model
+        cfg = tm.config
+        self.n_heads = int(cfg.num_attention_heads)
+        self.n_kv = int(cfg.num_key_value_heads)
+        self.head_dim = int(getattr(cfg, "head_dim", None) or cfg.hidden_size // cfg.num_attention_heads)
+        self.eps = float(cfg.rms_norm_eps)
+        self.max_new_tokens = int(max_new_tokens)
+        self.feed_width = int(feed_width)
+        self.embed = tm.embed_tokens.weight
+        # the projections as modules (plain or dynamically quantized Linear layers)
+        self.layers = [dict(q=l.self_attn.q_proj, k=l.self_attn.k_proj, v=l.self_attn.v_proj, o=l.self_attn.o_proj,
+                            gate=l.mlp.gate_proj, up=l.mlp.up_proj, down=l.mlp.down_proj, ln1=l.input_layernorm.weight,
+                            ln2=l.post_attention_layernorm.weight) for l in tm.layers]
+        self.norm = tm.norm.weight
+        self.head = model.lm_head
+        self.dtype = self.embed.dtype
+        self.device = self.embed.device
+        theta = _rope_theta(cfg)
+        self._inv_freq = 1.0 / (theta ** (torch.arange(0, self.head_dim, 2, dtype=torch.float32,
+                                                        device=self.device) / self.head_dim))
+        self._rope_len = 0
+        self._cos = self._sin = None
+
+    def cache_len(self, prompt_bucket: int) -> int:
+        """Cache length (tokens) for a prompt bucket: room for the answer and one pass of padding."""
+        return bucket(prompt_bucket + self.max_new_tokens + self.feed_width)
+
+    def new_cache(self, batch: int, cache_len: int) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Zeroed K and V per layer, each (B, G, L, Dh)."""
+        shape = (batch, self.n_kv, cache_len, self.head_dim)
+        return [(torch.zeros(shape, dtype=self.dtype, device=self.device),
+                 torch.zeros(shape, dtype=self.dtype, device=self.device)) for _ in self.layers]
+
+    def _rope(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """cos, sin (B, 1, W, Dh) of integer ``positions`` (B, W), from a table."""
+        need = int(positions.max()) + 1
+        if need > self._rope_len:
+            n = bucket(need, 512)
+            freqs = torch.arange(n, dtype=torch.float32, device=self.device)[:, None] * self._inv_freq[None, :]
+            emb = torch.cat((freqs, freqs), dim=-1)
+            self._cos, self._sin = emb.cos().to(self.dtype), emb.sin().to(self.dtype)
+            self._rope_len = n
+        return self._cos[positions][:, None], self._sin[positions][:, None]
+
+    def forward(self, hidden: torch.Tensor, positions: torch.Tensor, cache: list, prefill: bool = False) -> torch.Tensor:
+        """Run the decoder over ``hidden`` (B, W, D) at ``positions`` (B, W), writing each token's
+        key and value into ``cache`` at its position; returns the final-normed states (B, W, D).
+
+        ``prefill``: the prompt pass (every row at positions 0..W-1): causal attention within the
+        fed tokens. Otherwise a query attends to the cache positions at or before its own, over
+        the whole cache length (masked), whatever the number of tokens written so far."""
+        b, w, _ = hidden.shape
+        cache_len = cache[0][0].shape[2]
+        cos, sin = self._rope(positions)
+        mask = None
+        if not prefill:  # (B, 1, W, L): True where the key position is at or before the query's
+            keys_at = torch.arange(cache_len, device=self.device)
+            mask = keys_at[None, None, None, :] <= positions[:, None, :, None]
+            rows = torch.arange(b, device=self.device)[:, None].expand(b, w)
+        h = hidden
+        for p, (k_cache, v_cache) in zip(self.layers, cache):
+            x = _rms(h, p["ln1"], self.eps)
+            q = p["q"](x).view(b, w, self.n_heads, self.head_dim).transpose(1, 2)
+            k = p["k"](x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
+            v = p["v"](x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
+            q = q * cos + _rotate_half(q) * sin
+            k = k * cos + _rotate_half(k) * sin
+            if prefill:
+                k_cache[:, :, :w] = k
+                v_cache[:, :, :w] = v
+                att = sdpa(q, k, v, is_causal=True, enable_gqa=True)
+            else:  # write the fed tokens at their positions: cache[b, :, pos[b, j]] = k[b, :, j]
+                k_cache[rows, :, positions] = k.transpose(1, 2)
+                v_cache[rows, :, positions] = v.transpose(1, 2)
+                att = sdpa(q, k_cache, v_cache, attn_mask=mask, enable_gqa=True)
+            h = h + p["o"](att.transpose(1, 2).reshape(b, w, -1))
+            x = _rms(h, p["ln2"], self.eps)
+            h = h + p["down"](torch.nn.functional.silu(p["gate"](x)) * p["up"](x))
+        return _rms(h, self.norm, self.eps)
+
+    def logits(self, states: torch.Tensor) -> torch.Tensor:
+        """Next-token logits (B, V) of final-normed states (B, D), as float32."""
+        return self.head(states).float()
+
+    def embed_ids(self, ids: torch.Tensor) -> torch.Tensor:
+        """Token embeddings (B, W, D) of ids (B, W)."""
+        return self.embed[ids]
+
+
+def _rms(x: torch.Tensor, weight: torch.Tensor, eps: float) -> torch.Tensor:
+    """Llama's RMS norm (computed in float32, as the reference does)."""
+    xf = x.float()
+    xf = xf * torch.rsqrt(xf.pow(2).mean(-1, keepdim=True) + eps)
+    return weight * xf.to(x.dtype)
+
+
+def _rotate_half(x: torch.Tensor) -> torch.Tensor:
+    half = x.shape[-1] // 2
+    return torch.cat((-x[..., half:], x[..., :half]), dim=-1)
+
+
+def _rope_theta(cfg) -> float:
+    params = getattr(cfg, "rope_parameters", None) or {}
+    if params.get("rope_type", "default") != "default":
+        raise ValueError(f"rope type '{params.get('rope_type')}' is not supported by the fixed-shape decoder")
+    return float(params.get("rope_theta", getattr(cfg, "rope_theta", 10000.0)))

@@ -4,12 +4,15 @@ in-process (``InProcessLink``: same logic, no processes, no messaging). Only thi
 ego and RSU agents in the sim's process."""
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
 import shutil
 import subprocess
 import sys
+import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -25,6 +28,7 @@ from react_cosim.wire import auth, zsession
 from react_cosim.wire.auth import Credentials
 from rsu.station import Station
 from vehicle.agent import EgoAgent
+from vehicle.vlm import client as planner_client
 
 
 class InProcessLink:
@@ -347,3 +351,84 @@ def _disconnect(session, link, procs) -> None:
         procs.stop()
     if session is not None:
         zsession.close_all(session, link.parts() if isinstance(link, ZenohLink) else [])
+
+
+class PlannerServerError(RuntimeError):
+    """A planner service that was to be started did not come up."""
+
+
+def first_vlm(planners) -> "object | None":
+    """The VLM settings of the first ego (in id order) that uses the vlm planner, or None."""
+    return next((p.vlm for _, p in sorted(planners.items()) if p.name == "vlm"), None)
+
+
+@contextlib.contextmanager
+def planner_service(choice, vlm, max_batch: int = 16, quiet: bool = False):
+    """Within this block, every VLM ego of this process and of the processes it starts asks one
+    planner service (``REACT_COSIM_PLANNER_SERVICE``): ``choice`` ``"start"`` starts a
+    ``react-cosim planner-server`` for the VLM settings ``vlm`` and stops it at the end; a
+    ``ServiceInfo`` uses that running service; None, or ``vlm`` None (no VLM ego), changes nothing.
+    Yields the service's ``ready`` line ('' when none)."""
+    if choice is None or vlm is None:
+        yield ""
+        return
+    folder = Path(tempfile.mkdtemp(prefix="react-planner-"))  # mode 0700
+    path = folder / "planner.service"
+    proc = None
+    old = os.environ.get(planner_client.ENV_VAR)
+    try:
+        if choice == "start":
+            info = planner_client.new_service(f"tcp/127.0.0.1:{zsession.free_port()}")
+            planner_client.write_service_file(path, info)
+            proc, line = _start_planner_server(path, vlm, max_batch)
+            if not quiet:
+                print(f"planner service: {line}", file=sys.stderr)
+        else:
+            planner_client.write_service_file(path, choice)
+            line = f"using {choice.endpoint} ({choice.service_id})"
+        os.environ[planner_client.ENV_VAR] = str(path)
+        yield line
+    finally:
+        if old is None:
+            os.environ.pop(planner_client.ENV_VAR, None)
+        else:
+            os.environ[planner_client.ENV_VAR] = old
+        if proc is not None:
+            _stop(proc)
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _start_planner_server(path: Path, vlm, max_batch: int) -> tuple[subprocess.Popen, str]:
+    """Spawn ``planner-server --service-file path`` and wait for its ``ready`` line (the model
+    loaded and warmed up); PlannerServerError with its last words if it exits first."""
+    cmd = [sys.executable, "-m", "react_cosim.cli", "planner-server", "--service-file", str(path),
+           "--model", vlm.model, "--dtype", vlm.dtype, "--attn", vlm.attn, "--device", vlm.device,
+           "--threads", str(vlm.threads), "--max-new-tokens", str(vlm.max_new_tokens), "--max-batch", str(max_batch),
+           "--parent-pid", str(os.getpid())]
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    for line in proc.stdout:
+        if line.startswith("ready "):
+            for stream in (proc.stdout, proc.stderr):
+                threading.Thread(target=_drain, args=(stream,), daemon=True).start()
+            return proc, line.strip()
+    err = (proc.stderr.read() or "").strip().splitlines()
+    proc.wait()
+    raise PlannerServerError(f"the planner service did not start (exit {proc.returncode}): "
+                             f"{err[-1] if err else 'no message'}")
+
+
+def _drain(stream) -> None:
+    """Read a started service's output stream to its end (so that it never blocks on a full pipe)."""
+    with contextlib.suppress(Exception):
+        for _ in stream:
+            pass
+
+
+def _stop(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:
+    proc.terminate()
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()

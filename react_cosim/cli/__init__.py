@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 from react_cosim.cli import ml as cli_ml
-from react_cosim.cli import netimport_cmd, study_cmd
+from react_cosim.cli import netimport_cmd, planner_cmd, study_cmd
 from react_cosim.cli import watch as cli_watch
 from react_cosim.report import outdir
 from react_cosim.scenario import packaged
@@ -173,10 +173,20 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
               allow_remote=args.allow_remote, secrets_dir=getattr(args, "secrets_dir", None), tls=tls,
               outputs=outputs, dump_every=args.dump_every)
     try:
-        if args.baseline:
-            summary = runner.run_paired(sc, seeds, out, planner=args.planner, baseline=args.baseline, **kw)
-        else:
-            summary = runner.run(sc, seeds, out, planner=args.planner, **kw)
+        choice = planner_cmd.service_choice(args) if role == "run" else None
+        vlm = runner.first_vlm(runner.resolve_planners(sc, args.planner, args.planner_latency_s, kw["vlm"]))
+    except ValueError as exc:
+        lock.release()
+        _tidy_default_folder(args, out)
+        return _fail(str(exc))
+    try:
+        with runner.planner_service(choice, vlm, getattr(args, "planner_max_batch", 16), args.quiet):
+            if args.baseline:
+                summary = runner.run_paired(sc, seeds, out, planner=args.planner, baseline=args.baseline, **kw)
+            else:
+                summary = runner.run(sc, seeds, out, planner=args.planner, **kw)
+    except runner.PlannerServerError as exc:
+        return _fail(str(exc))
     except KeyboardInterrupt:
         print(f"interrupted; the episodes finished so far are in {out}/episodes.csv (finish them with --resume)",
               file=sys.stderr)
@@ -344,6 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--zenoh-endpoint", default=None, help="where the sim listens, tcp/HOST:PORT (default: tcp/127.0.0.1:<free port>)")
     p.add_argument("--gui", action="store_true", help="show the run in sumo-gui (needs a display)")
     p.add_argument("--in-process", action="store_true", help="call the planners in this process (no Zenoh; for debugging)")
+    planner_cmd.add_client_args(p)
     p = sub.add_parser("sim", help="the sim role alone; egos join with 'react-cosim vehicle'",
                        description="Listen on --listen and wait for 'react-cosim vehicle' processes (one per ego).")
     _add_run_args(p, "sim")
@@ -369,6 +380,7 @@ def build_parser() -> argparse.ArgumentParser:
     netimport_cmd.add_parser(sub)
     netimport_cmd.add_new_scenario_parser(sub)
     cli_ml.add_parsers(sub)
+    planner_cmd.add_parser(sub)
     return ap
 
 
@@ -393,6 +405,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         "report": study_cmd.cmd_report, "place": study_cmd.cmd_place, "import-net": netimport_cmd.cmd_import_net,
         "new-scenario": netimport_cmd.cmd_new_scenario, "dataset": lambda a: cli_ml.cmd_dataset(a, _load),
         "train": cli_ml.cmd_train, "eval-model": cli_ml.cmd_eval,
+        "planner-server": planner_cmd.cmd_planner_server,
     }
     return handlers.get(args.command, cmd_list)(args)
 

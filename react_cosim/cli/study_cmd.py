@@ -6,6 +6,8 @@ import os
 import sys
 from pathlib import Path
 
+from react_cosim.cli import planner_cmd
+
 
 def add_parser(sub) -> None:
     """The ``study`` sub-command."""
@@ -18,8 +20,10 @@ def add_parser(sub) -> None:
                                    "summary (collision rates, CRR with score intervals, McNemar) and writes "
                                    "OUT/summary.json.")
     p.add_argument("study", help="a study YAML file")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                   help="worker processes (default: the number of cores, here %(default)s)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help=f"worker processes (default: the number of cores, here {os.cpu_count() or 1}; with VLM "
+                        "episodes and the planner service, twice the service's max batch: many episodes in "
+                        "flight fill its batches, and a worker waiting for an answer costs no CPU)")
     p.add_argument("--out", default=None, help="study folder (default: ./results/<study name>/<date-time>/, with "
                                                "./results/<study name>/latest pointing at it)")
     p.add_argument("--resume", action="store_true", help="finish the study in --out (same study; seeds may grow)")
@@ -41,6 +45,7 @@ def add_parser(sub) -> None:
     g.add_argument("--tls-cert", default=None, metavar="PEM", help="this client's certificate")
     g.add_argument("--tls-key", default=None, metavar="PEM", help="this client's private key")
     p.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    planner_cmd.add_client_args(p)
 
 
 def add_export_parser(sub) -> None:
@@ -105,8 +110,13 @@ def cmd_study(args: argparse.Namespace) -> int:
     from react_cosim.study import run as study_run  # noqa: PLC0415
     from react_cosim.study import spec  # noqa: PLC0415
 
-    if args.jobs < 1:
+    if args.jobs is not None and args.jobs < 1:
         print(f"error: --jobs {args.jobs}: expected at least 1", file=sys.stderr)
+        return 2
+    try:
+        service = planner_cmd.service_choice(args)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     try:
         st = spec.load(args.study, scenarios=args.scenarios, seeds=args.seeds,
@@ -133,10 +143,20 @@ def cmd_study(args: argparse.Namespace) -> int:
         print("error: --allow-remote and --tls-* apply only with --scheduler", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), st.name)
+    if scheduler is not None:
+        service = None  # workers on other hosts run their own model
+    jobs = args.jobs
+    if jobs is None:
+        jobs = os.cpu_count() or 1
+        if service is not None and "vlm" in st.planners:
+            jobs = max(jobs, 2 * args.planner_max_batch)
+    from react_cosim.runner import PlannerServerError  # noqa: PLC0415
+
     try:
-        summary = study_run.run(st, out, jobs=args.jobs, resume=args.resume, quiet=args.quiet,
-                                executor="dask" if scheduler else args.executor, scheduler=scheduler)
-    except (study_run.StudyRunError, spec.StudyError, study_run.cluster.ClusterError) as exc:
+        summary = study_run.run(st, out, jobs=jobs, resume=args.resume, quiet=args.quiet,
+                                executor="dask" if scheduler else args.executor, scheduler=scheduler,
+                                planner_service=service, planner_max_batch=args.planner_max_batch)
+    except (study_run.StudyRunError, spec.StudyError, study_run.cluster.ClusterError, PlannerServerError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

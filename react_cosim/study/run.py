@@ -63,11 +63,37 @@ def _versions() -> dict[str, str]:
 
 
 def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, quiet: bool = False,
-        executor: str = "local", scheduler: cluster.Scheduler | None = None) -> dict:
+        executor: str = "local", scheduler: cluster.Scheduler | None = None, planner_service=None,
+        planner_max_batch: int = 16) -> dict:
     """Run the study's uncommitted tasks with ``jobs`` worker processes (``executor`` ``local``: a
     process pool; ``dask``: a Dask distributed local cluster on 127.0.0.1), or on the workers of a
-    running Dask ``scheduler``; return the summary."""
+    running Dask ``scheduler``; return the summary.
+
+    ``planner_service`` (``runner.planner_service``'s choice: None, ``"start"`` or a running
+    service's ``ServiceInfo``): whether the VLM episodes ask one planner service (started here for
+    the first VLM task's settings) instead of a model in every worker; results are the same."""
+    from react_cosim import runner  # noqa: PLC0415 - the service helpers (zenoh), only when a study runs
+
     spec.check_variants(study)
+    vlm = _study_vlm(study) if planner_service is not None and scheduler is None else None
+    with runner.planner_service(planner_service, vlm, planner_max_batch, quiet):
+        return _run(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor, scheduler=scheduler)
+
+
+def _study_vlm(study: spec.Study):
+    """The VLM settings of the study's first task with the vlm planner (None when there is none)."""
+    from react_cosim import runner  # noqa: PLC0415
+    from react_cosim.scenario import load  # noqa: PLC0415
+
+    for t in spec.tasks(study):
+        if t.planner == "vlm":
+            sc = load(t.scenario, t.variant.set_args())
+            return runner.first_vlm(runner.resolve_planners(sc, t.planner, None, None))
+    return None
+
+
+def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, executor: str,
+         scheduler: cluster.Scheduler | None) -> dict:
     # the executor before the folder: a scheduler that cannot be reached leaves nothing behind
     pool = cluster.open_pool(jobs, executor, scheduler) if executor != "local" or scheduler else None
     try:

@@ -8,6 +8,8 @@ One key per direction keeps the messages of one ego in order:
 | ``react/<run>/ego/<ego>/up`` | vehicle -> sim | ``hello`` (process is up), ``ready``, ``alive``, ``plan`` (the reply for a step) |
 | ``react/<run>/rsu/<rsu>/down`` | sim -> RSU | ``rsu_episode`` (reset), ``rsu_obs`` (one per step), ``end``, ``shutdown`` |
 | ``react/<run>/rsu/<rsu>/up`` | RSU -> sim | ``hello``, ``ready``, ``alive``, ``rsu_out`` (the signed alerts of that step) |
+| ``react/planner/<service>/query`` | ego -> planner service | a query (``wire.planner_wire``), answered by the queryable |
+| ``react/planner/<service>/alive`` | planner service | its liveliness token, declared once it is ready |
 """
 from __future__ import annotations
 
@@ -34,3 +36,13 @@ def up(run_id: str, role: str, pid: str) -> str:
     if role not in ("ego", "rsu"):
         raise ValueError(f"unknown role {role}")
     return f"react/{_check(run_id, 'run id')}/{role}/{_check(pid, role + ' id')}/up"
+
+
+def planner_query(service_id: str) -> str:
+    """The planner service's queryable key."""
+    return f"react/planner/{_check(service_id, 'planner service id')}/query"
+
+
+def planner_alive(service_id: str) -> str:
+    """The planner service's liveliness token key (declared once the service is ready)."""
+    return f"react/planner/{_check(service_id, 'planner service id')}/alive"

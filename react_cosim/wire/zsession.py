@@ -142,3 +142,79 @@ def close_all(session: "zenoh.Session", parts: Iterable) -> None:
     except Exception:
         pass
 
+
+
+class Queryable:
+    """Answer queries on one key later, from any thread: each query's payload and a ``Pending``
+    reply land in a bounded queue (overflow: the query is dropped unanswered and counted)."""
+
+    def __init__(self, session: "zenoh.Session", key: str, maxsize: int = 4096):
+        self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
+        self.dropped = 0
+        self._q = session.declare_queryable(key, self._on_query)
+
+    def _on_query(self, query: "zenoh.Query") -> None:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        try:
+            self.queue.put_nowait((payload, Pending(query)))
+        except queue.Full:
+            self.dropped += 1
+            query.drop()
+
+    def get(self, timeout_s: float | None) -> tuple[bytes, "Pending"] | None:
+        """The oldest (payload, pending reply), waiting up to ``timeout_s`` (s); None when none came."""
+        try:
+            return self.queue.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+
+    def close(self) -> None:
+        """Undeclare the queryable, ignoring any error."""
+        try:
+            self._q.undeclare()
+        except Exception:
+            pass
+
+
+class Pending:
+    """A query still to be answered: ``reply`` once (or ``drop`` to answer nothing)."""
+
+    def __init__(self, query: "zenoh.Query"):
+        self._query = query
+
+    def reply(self, payload: bytes) -> None:
+        """Send ``payload`` as the reply and finish the query."""
+        q, self._query = self._query, None
+        if q is not None:
+            try:
+                q.reply(q.key_expr, payload)
+            finally:
+                q.drop()
+
+    def drop(self) -> None:
+        """Finish the query without a reply."""
+        q, self._query = self._query, None
+        if q is not None:
+            q.drop()
+
+
+def ask(session: "zenoh.Session", key: str, payload: bytes, timeout_s: float) -> list[bytes]:
+    """Every reply payload to one query on ``key`` within ``timeout_s`` (s): all queryables are
+    asked and no reply is merged away, so a rogue queryable cannot hide the genuine answer."""
+    replies = session.get(key, payload=payload, timeout=timeout_s, target=zenoh.QueryTarget.ALL,
+                          consolidation=zenoh.ConsolidationMode.NONE)
+    out = []
+    for reply in replies:
+        if reply.ok is not None:
+            out.append(reply.ok.payload.to_bytes())
+    return out
+
+
+def declare_token(session: "zenoh.Session", key: str):
+    """A liveliness token on ``key`` (alive while the session and the token live)."""
+    return session.liveliness().declare_token(key)
+
+
+def is_alive(session: "zenoh.Session", key: str, timeout_s: float = 2.0) -> bool:
+    """Whether a liveliness token on ``key`` is alive now."""
+    return any(r.ok is not None for r in session.liveliness().get(key, timeout=timeout_s))

@@ -1,6 +1,7 @@
 """``--planner vlm``: the REACT backend that asks a SmolVLM-architecture model for the residuals.
 
-The only vehicle module that imports torch / transformers (through ``model``). Per query: the
+It imports torch / transformers (through ``model``) only when the ego runs the model itself; with
+a planner service configured (``vehicle.vlm.client``) it asks the service instead. Per query: the
 aligned prompt (``vehicle.react.prompt``, variant from the options) and the BEV pair (2, S, S, 3) go to
 the model; its grammar-constrained answer is parsed strictly; an unusable answer falls back to the
 nominal plan (``None``) and is counted in ``format_failures``.
@@ -9,7 +10,8 @@ from __future__ import annotations
 
 from react_cosim.scenario.settings import VlmSettings
 from vehicle.react import prompt
-from vehicle.vlm import model as vm
+from vehicle.vlm import chat, client
+from vehicle.vlm.paths import resolve_model_dir, weights_sha256
 
 
 class VlmPlanner:
@@ -22,7 +24,14 @@ class VlmPlanner:
     def __init__(self, options: VlmSettings, m_residuals: int):
         self.opts = options
         self.m = m_residuals
-        self.runner = vm.get_runner(self.opts, m_residuals)
+        service = client.configured()
+        if service is not None:
+            sha = weights_sha256(resolve_model_dir(self.opts.model))
+            self.runner = client.get_client(service, client.want_of(self.opts, m_residuals, sha))
+        else:
+            from vehicle.vlm import model as vm  # noqa: PLC0415 - torch only for a model of its own
+
+            self.runner = vm.get_runner(self.opts, m_residuals)
         self.format_failures = 0
         self.reason = ""
         self.last_text = ""
@@ -30,7 +39,8 @@ class VlmPlanner:
 
     def residuals(self, ctx: prompt.Context, st) -> list[tuple[float, float]] | None:
         """The model's residuals (dx, dy) in m, ego frame, for one query; None (counted as a format failure) when unusable."""
-        pairs, text, n_tokens, _ = self.runner.residuals(prompt.build(ctx, self.opts.prompt), st.bev_pair, self.m)
+        text, n_tokens, _ = self.runner.generate(prompt.build(ctx, self.opts.prompt), st.bev_pair)
+        pairs = chat.answer_residuals(text, self.m)
         self.last_text, self.last_tokens = text, n_tokens
         self.reason = text.split("\n", 1)[0] if "\n" in text else ""
         if pairs is None:

@@ -46,3 +46,12 @@ def target_text(reasoning: str, residuals: list) -> str:
     if "\n" in reasoning:
         raise ValueError("the reasoning must be one line")
     return f"{reasoning}\n{answer_text(residuals)}"
+
+
+def answer_residuals(text: str, m: int) -> list | None:
+    """The M residual pairs of a generated answer (end-of-utterance tokens ignored), strictly
+    parsed; None when the text is not a usable answer."""
+    try:
+        return prompt.parse_residuals(text.replace(EOU, ""), m)
+    except prompt.ResidualFormatError:
+        return None

@@ -120,12 +120,10 @@ def _generate_group(runner, ids: list[list[int]], bevs: list, p_len: int) -> lis
     hidden[image_at] = feats.reshape(-1, feats.shape[-1]).to(hidden.dtype)
     cache = dec.new_cache(b, dec.cache_len(p_len))
     positions = torch.arange(p_len, device=dev)[None, :].expand(b, p_len)
-    states = dec.forward(hidden, positions, cache, prefill=True)
-    last = states[torch.arange(b), torch.tensor(lengths) - 1]
+    last = dec.forward(hidden, positions, cache, torch.tensor(lengths, device=dev) - 1, prefill=True)
     logits = dec.logits(last)[:, :n_tok]
     seqs = [_Sequence(length=n, state=runner.table.automaton.start) for n in lengths]
     active = list(range(b))  # sequence index of each cache row
-    width = dec.feed_width
     for r, i in enumerate(active):
         _choose(runner, seqs[i], logits[r])
     while True:
@@ -137,6 +135,7 @@ def _generate_group(runner, ids: list[list[int]], bevs: list, p_len: int) -> lis
             cache = [(k.index_select(0, index), v.index_select(0, index)) for k, v in cache]
             active = [active[r] for r in keep]
         n = len(active)
+        width = min(dec.feed_width, max(len(seqs[i].pending) for i in active))
         feed = torch.full((n, width), runner.pad_id, dtype=torch.long, device=dev)
         pos = torch.empty((n, width), dtype=torch.long, device=dev)
         last_slot = []
@@ -147,8 +146,8 @@ def _generate_group(runner, ids: list[list[int]], bevs: list, p_len: int) -> lis
             pos[r] = torch.arange(s.length, s.length + width)
             s.length += len(now)
             last_slot.append(len(now) - 1)
-        states = dec.forward(dec.embed_ids(feed), pos, cache)
-        logits = dec.logits(states[torch.arange(n), torch.tensor(last_slot)])[:, :n_tok]
+        states = dec.forward(dec.embed_ids(feed), pos, cache, torch.tensor(last_slot, device=dev))
+        logits = dec.logits(states)[:, :n_tok]
         for r, i in enumerate(active):
             if not seqs[i].pending:  # a sequence with text still to feed decides nothing yet
                 _choose(runner, seqs[i], logits[r])

@@ -87,9 +87,12 @@ class FixedShapeDecoder:
             self._rope_len = n
         return self._cos[positions][:, None], self._sin[positions][:, None]
 
-    def forward(self, hidden: torch.Tensor, positions: torch.Tensor, cache: list, prefill: bool = False) -> torch.Tensor:
-        """Run the decoder over ``hidden`` (B, W, D) at ``positions`` (B, W), writing each token's
-        key and value into ``cache`` at its position; returns the final-normed states (B, W, D).
+    def forward(self, hidden: torch.Tensor, positions: torch.Tensor, cache: list, out_slot: torch.Tensor,
+                prefill: bool = False) -> torch.Tensor:
+        """Run the decoder over ``hidden`` (B, W, D) at ``positions`` (B, W), writing every fed
+        token's key and value into ``cache`` at its position; returns the final-normed state
+        (B, D) of the fed slot ``out_slot`` (B,) of each row (the only one whose logits are used:
+        the last layer computes its attention output and MLP for that slot alone).
 
         ``prefill``: the prompt pass (every row at positions 0..W-1): causal attention within the
         fed tokens. Otherwise a query attends to the cache positions at or before its own, over
@@ -97,31 +100,47 @@ class FixedShapeDecoder:
         b, w, _ = hidden.shape
         cache_len = cache[0][0].shape[2]
         cos, sin = self._rope(positions)
-        mask = None
-        if not prefill:  # (B, 1, W, L): True where the key position is at or before the query's
-            keys_at = torch.arange(cache_len, device=self.device)
-            mask = keys_at[None, None, None, :] <= positions[:, None, :, None]
-            rows = torch.arange(b, device=self.device)[:, None].expand(b, w)
+        batch_rows = torch.arange(b, device=self.device)
+        out_pos = positions[batch_rows, out_slot]  # (B,)
+        keys_at = torch.arange(w if prefill else cache_len, device=self.device)
+        mask = None if prefill else keys_at[None, None, None, :] <= positions[:, None, :, None]  # (B, 1, W, L)
+        out_mask = keys_at[None, None, None, :] <= out_pos[:, None, None, None]  # (B, 1, 1, W or L)
+        rows = batch_rows[:, None].expand(b, w)
         h = hidden
-        for p, (k_cache, v_cache) in zip(self.layers, cache):
+        last = len(self.layers) - 1
+        for li, (p, (k_cache, v_cache)) in enumerate(zip(self.layers, cache)):
             x = _rms(h, p["ln1"], self.eps)
-            q = p["q"](x).view(b, w, self.n_heads, self.head_dim).transpose(1, 2)
             k = p["k"](x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
             v = p["v"](x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
-            q = q * cos + _rotate_half(q) * sin
             k = k * cos + _rotate_half(k) * sin
             if prefill:
                 k_cache[:, :, :w] = k
                 v_cache[:, :, :w] = v
-                att = sdpa(q, k, v, is_causal=True, enable_gqa=True)
+                keys, values = k, v
             else:  # write the fed tokens at their positions: cache[b, :, pos[b, j]] = k[b, :, j]
                 k_cache[rows, :, positions] = k.transpose(1, 2)
                 v_cache[rows, :, positions] = v.transpose(1, 2)
-                att = sdpa(q, k_cache, v_cache, attn_mask=mask, enable_gqa=True)
-            h = h + p["o"](att.transpose(1, 2).reshape(b, w, -1))
+                keys, values = k_cache, v_cache
+            if li == last:  # the selected slot only, from here on
+                x = x[batch_rows, out_slot][:, None]
+                h = h[batch_rows, out_slot][:, None]
+                c, s_ = cos[batch_rows, :, out_slot][:, :, None], sin[batch_rows, :, out_slot][:, :, None]
+                q = p["q"](x).view(b, 1, self.n_heads, self.head_dim).transpose(1, 2)
+                q = q * c + _rotate_half(q) * s_
+                att = sdpa(q, keys, values, attn_mask=out_mask, enable_gqa=True)
+                width = 1
+            else:
+                q = p["q"](x).view(b, w, self.n_heads, self.head_dim).transpose(1, 2)
+                q = q * cos + _rotate_half(q) * sin
+                if prefill:
+                    att = sdpa(q, keys, values, is_causal=True, enable_gqa=True)
+                else:
+                    att = sdpa(q, keys, values, attn_mask=mask, enable_gqa=True)
+                width = w
+            h = h + p["o"](att.transpose(1, 2).reshape(b, width, -1))
             x = _rms(h, p["ln2"], self.eps)
             h = h + p["down"](torch.nn.functional.silu(p["gate"](x)) * p["up"](x))
-        return _rms(h, self.norm, self.eps)
+        return _rms(h, self.norm, self.eps)[:, 0]
 
     def logits(self, states: torch.Tensor) -> torch.Tensor:
         """Next-token logits (B, V) of final-normed states (B, D), as float32."""

@@ -33,7 +33,7 @@ from react_cosim.scenario.settings import VlmSettings  # noqa: E402
 from vehicle.react import prompt as prompt_mod  # noqa: E402
 from vehicle.vlm import chat, decode, fixed_shape, grammar  # noqa: E402
 
-FEED_WIDTH = 4  # tokens fed per sequence and decode pass (longer forced text takes more passes)
+FEED_WIDTH = 8  # most tokens fed per sequence and decode pass (longer forced text takes more passes)
 
 # (vision: hidden, layers, heads, patch; text: hidden, layers, heads, kv heads, mlp; scale factor)
 PRESETS = {
@@ -258,11 +258,7 @@ class VlmRunner:
         """Generate and strictly parse: (M residual pairs or None when unusable, text, generated
         tokens, wall ms)."""
         text, n_tokens, ms = self.generate(prompt_text, bev_pair)
-        try:
-            pairs = prompt_mod.parse_residuals(text.replace(chat.EOU, ""), m)
-        except prompt_mod.ResidualFormatError:
-            pairs = None
-        return pairs, text, n_tokens, ms
+        return chat.answer_residuals(text, m), text, n_tokens, ms
 
     def _allowed_tensor(self, state) -> torch.Tensor:
         t = self._allowed.get(state)

@@ -1,6 +1,7 @@
 """Where VLM model directories are found. Pure: never downloads (the machines are offline)."""
 from __future__ import annotations
 
+import hashlib
 import re
 from pathlib import Path
 
@@ -25,3 +26,15 @@ def resolve_model_dir(name: str) -> Path:
         raise ModelError(f"'{name}' looks like a Hugging Face hub name, but models are never downloaded here "
                          f"(offline). Download it elsewhere and pass its local directory, e.g. --vlm-model ./SmolVLM2-500M")
     raise ModelError(f"model directory '{path}' does not exist")
+
+
+def weights_sha256(model_dir: Path) -> str:
+    """SHA-256 of each ``*.safetensors`` file of a model directory, in name order, joined by commas."""
+    out = []
+    for path in sorted(Path(model_dir).glob("*.safetensors")):
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        out.append(h.hexdigest())
+    return ",".join(out)

@@ -1,0 +1,153 @@
+"""The ego's side of the planner service: ask a running ``react-cosim planner-server`` instead of a
+model of its own. No torch here (a study worker that uses the service never loads the model).
+
+A process uses the service when ``REACT_COSIM_PLANNER_SERVICE`` names a service file (written by
+``planner-server --secret-file`` or by ``run``/``study`` when they start a service): its endpoint,
+id and secret, readable by its owner alone. The secret never travels on the bus.
+
+Per query the client signs the prompt, the BEV pair and what it expects the service to run (model
+hash, dtype, decoding limits); it takes only an answer signed with the service secret for that very
+query (a rogue queryable's replies are dropped and counted), and asks again as long as the service
+is alive: how long the service takes never decides a result.
+"""
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import socket
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+from react_cosim.wire import auth, keys, planner_wire, zsession
+
+ENV_VAR = "REACT_COSIM_PLANNER_SERVICE"
+READY_WAIT_S = 600.0   # how long a client waits for a service that is starting (model load, warm-up)
+ANSWER_WAIT_S = 30.0   # one ask; a live service that has not answered is asked again
+
+
+class PlannerServiceError(RuntimeError):
+    """The planner service cannot be used (not there, gone, or refusing the query)."""
+
+
+@dataclass(frozen=True)
+class ServiceInfo:
+    """How to reach one planner service: its Zenoh endpoint, its id and its secret (hex)."""
+
+    endpoint: str
+    service_id: str
+    secret_hex: str
+
+    @property
+    def secret(self) -> bytes:
+        """The MAC key."""
+        return bytes.fromhex(self.secret_hex)
+
+    def to_json(self) -> str:
+        """The service file's content."""
+        return json.dumps({"endpoint": self.endpoint, "service_id": self.service_id, "secret_hex": self.secret_hex},
+                          sort_keys=True)
+
+    @staticmethod
+    def from_json(text: str, where: str) -> "ServiceInfo":
+        """Read a service file's content; ValueError naming the file and what is wrong."""
+        try:
+            d = json.loads(text)
+            info = ServiceInfo(str(d["endpoint"]), str(d["service_id"]), str(d["secret_hex"]))
+            keys.planner_query(info.service_id)
+            if len(info.secret) != auth.SECRET_BYTES:
+                raise ValueError("secret_hex: expected 32 bytes")
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"{where}: not a planner service file of react-cosim ({type(exc).__name__}: {exc})") from None
+        return info
+
+
+def new_service(endpoint: str) -> ServiceInfo:
+    """A fresh service id and secret for a service that will listen on ``endpoint``."""
+    return ServiceInfo(endpoint, "svc-" + secrets.token_hex(6), auth.new_secret_hex())
+
+
+def write_service_file(path: Path, info: ServiceInfo) -> None:
+    """Write ``info`` to ``path`` (mode 0600)."""
+    auth.write_private(Path(path), info.to_json())
+
+
+def read_service_file(path: Path) -> ServiceInfo:
+    """Read a service file (ValueError when it is missing, readable by others or not one)."""
+    return ServiceInfo.from_json(auth.read_private(Path(path)), str(path))
+
+
+def configured() -> ServiceInfo | None:
+    """The service this process is told to use (``REACT_COSIM_PLANNER_SERVICE``), or None."""
+    path = os.environ.get(ENV_VAR, "")
+    return read_service_file(Path(path)) if path else None
+
+
+class ServiceClient:
+    """Asks one planner service; ``generate`` has the in-ego runner's signature."""
+
+    def __init__(self, info: ServiceInfo, want: dict, ready_wait_s: float = READY_WAIT_S):
+        self.info, self.want = info, dict(want)
+        self.client_id = f"{socket.gethostname()[:40]}-{os.getpid()}-{secrets.token_hex(4)}".replace(".", "-")
+        self.epoch = time.time_ns()
+        self.seq = 0
+        self.dropped: Counter = Counter()
+        self.served_by: dict = {}
+        self._key = keys.planner_query(info.service_id)
+        self._alive_key = keys.planner_alive(info.service_id)
+        try:
+            self.session = zsession.open_session(connect=[info.endpoint])
+        except zsession.SessionError as exc:
+            raise PlannerServiceError(f"planner service at {info.endpoint}: {exc}") from None
+        deadline = time.monotonic() + ready_wait_s
+        while not zsession.is_alive(self.session, self._alive_key, timeout_s=1.0):
+            if time.monotonic() > deadline:
+                self.close()
+                raise PlannerServiceError(f"planner service {info.service_id} at {info.endpoint} did not become "
+                                          f"ready within {ready_wait_s:.0f} s")
+            time.sleep(0.2)
+
+    def generate(self, prompt: str, bev_pair) -> tuple[str, int, float]:
+        """(answer text, generated tokens, wall ms) for one query, from the service."""
+        t0 = time.perf_counter()
+        while True:
+            self.seq += 1
+            payload = planner_wire.encode_query(self.info.secret, self.info.service_id, self.client_id, self.epoch,
+                                                self.seq, prompt, bev_pair, self.want)
+            for raw in zsession.ask(self.session, self._key, payload, ANSWER_WAIT_S):
+                try:
+                    ans = planner_wire.decode_answer(raw, self.info.secret, self.info.service_id, self.client_id,
+                                                     self.epoch, self.seq)
+                except (planner_wire.WireError, auth.AuthError) as exc:
+                    self.dropped[auth.drop_reason(exc)] += 1
+                    continue
+                if ans.error:
+                    raise PlannerServiceError(f"planner service {self.info.service_id}: {ans.error}")
+                self.served_by = ans.served_by
+                return ans.text, ans.n_tokens, (time.perf_counter() - t0) * 1e3
+            if not zsession.is_alive(self.session, self._alive_key):
+                raise PlannerServiceError(f"planner service {self.info.service_id} at {self.info.endpoint} is gone")
+
+    def close(self) -> None:
+        """Close the session."""
+        zsession.close_all(self.session, [])
+
+
+_CLIENTS: dict = {}
+
+
+def get_client(info: ServiceInfo, want: dict) -> ServiceClient:
+    """One client (one Zenoh session) per process, service and expectation."""
+    key = (info, json.dumps(want, sort_keys=True))
+    if key not in _CLIENTS:
+        _CLIENTS[key] = ServiceClient(info, want)
+    return _CLIENTS[key]
+
+
+def want_of(opts, m_residuals: int, model_sha256: str) -> dict:
+    """What a query expects the service to run: the model's weights hash and the decoding settings
+    that shape an answer (``opts``: ``VlmSettings``)."""
+    return {"model_sha256": model_sha256, "dtype": opts.dtype, "attn": opts.attn, "max_new_tokens": opts.max_new_tokens,
+            "max_reason_tokens": opts.max_reason_tokens, "m_residuals": m_residuals}

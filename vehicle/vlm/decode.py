@@ -12,6 +12,7 @@ the grammar forces is fed without a decision of its own (jump-forward), several 
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass, field
 
@@ -32,6 +33,7 @@ class _Sequence:
     n_reason: int = 0
     state: object = None
     done: bool = False
+    digest: object = None             # hashlib object over every logit vector decided on (or None)
 
 
 @dataclass(frozen=True)
@@ -42,11 +44,14 @@ class Answer:
     text: str
     n_tokens: int
     wall_ms: float
+    logits_sha256: str = ""  # with ``digests``: SHA-256 over the bytes of every logit vector decided on
 
 
 def _choose(runner, seq: _Sequence, logits: torch.Tensor) -> None:
     """Pick the next token from ``logits`` (V,) under the grammar; queue it and what it forces."""
     table, opts = runner.table, runner.opts
+    if seq.digest is not None:
+        seq.digest.update(logits.cpu().numpy().tobytes())
     if seq.reasoning:
         if seq.n_reason >= opts.max_reason_tokens:
             tok = table.newline_ids[0]
@@ -86,9 +91,10 @@ def prompt_ids(runner, prompt: str) -> list[int]:
 
 
 @torch.inference_mode()
-def generate_batch(runner, queries: list[tuple[str, np.ndarray]]) -> list[Answer]:
+def generate_batch(runner, queries: list[tuple[str, np.ndarray]], digests: bool = False) -> list[Answer]:
     """Answers to ``queries`` [(prompt text, BEV pair (2, S, S, 3) uint8)], in order. Queries of
-    different prompt buckets are answered in separate groups (each at its own shapes)."""
+    different prompt buckets are answered in separate groups (each at its own shapes).
+    ``digests``: also hash every logit vector each answer was decided on (to prove bit-identity)."""
     t0 = time.perf_counter()
     ids = [prompt_ids(runner, p) for p, _ in queries]
     groups: dict[int, list[int]] = {}
@@ -96,16 +102,17 @@ def generate_batch(runner, queries: list[tuple[str, np.ndarray]]) -> list[Answer
         groups.setdefault(fixed_shape.bucket(len(row)), []).append(i)
     texts: list = [None] * len(queries)
     for p_len, members in sorted(groups.items()):
-        out = _generate_group(runner, [ids[i] for i in members], [queries[i][1] for i in members], p_len)
+        out = _generate_group(runner, [ids[i] for i in members], [queries[i][1] for i in members], p_len, digests)
         for i, answer in zip(members, out):
             texts[i] = answer
     wall_ms = (time.perf_counter() - t0) * 1e3
     strings = runner.table.token_strings
-    return [Answer("".join(strings[t] for t in tid), len(tid), wall_ms) for tid in texts]
+    return [Answer("".join(strings[t] for t in s.text_ids), len(s.text_ids), wall_ms,
+                   s.digest.hexdigest() if s.digest is not None else "") for s in texts]
 
 
-def _generate_group(runner, ids: list[list[int]], bevs: list, p_len: int) -> list[list[int]]:
-    """Generated token ids per query of one prompt bucket ``p_len``."""
+def _generate_group(runner, ids: list[list[int]], bevs: list, p_len: int, digests: bool) -> list[_Sequence]:
+    """The finished decoding state of each query of one prompt bucket ``p_len``."""
     dec: fixed_shape.FixedShapeDecoder = runner.decoder
     dev = dec.device
     b = len(ids)
@@ -122,7 +129,8 @@ def _generate_group(runner, ids: list[list[int]], bevs: list, p_len: int) -> lis
     positions = torch.arange(p_len, device=dev)[None, :].expand(b, p_len)
     last = dec.forward(hidden, positions, cache, torch.tensor(lengths, device=dev) - 1, prefill=True)
     logits = dec.logits(last)[:, :n_tok]
-    seqs = [_Sequence(length=n, state=runner.table.automaton.start) for n in lengths]
+    seqs = [_Sequence(length=n, state=runner.table.automaton.start, digest=hashlib.sha256() if digests else None)
+            for n in lengths]
     active = list(range(b))  # sequence index of each cache row
     for r, i in enumerate(active):
         _choose(runner, seqs[i], logits[r])
@@ -135,7 +143,9 @@ def _generate_group(runner, ids: list[list[int]], bevs: list, p_len: int) -> lis
             cache = [(k.index_select(0, index), v.index_select(0, index)) for k, v in cache]
             active = [active[r] for r in keep]
         n = len(active)
-        width = min(dec.feed_width, max(len(seqs[i].pending) for i in active))
+        # the pass width follows the tokens to feed, but is never 1: attention over a single query
+        # takes another kernel than over two or more, which rounds differently
+        width = max(2, min(dec.feed_width, max(len(seqs[i].pending) for i in active)))
         feed = torch.full((n, width), runner.pad_id, dtype=torch.long, device=dev)
         pos = torch.empty((n, width), dtype=torch.long, device=dev)
         last_slot = []
@@ -151,4 +161,4 @@ def _generate_group(runner, ids: list[list[int]], bevs: list, p_len: int) -> lis
         for r, i in enumerate(active):
             if not seqs[i].pending:  # a sequence with text still to feed decides nothing yet
                 _choose(runner, seqs[i], logits[r])
-    return [s.text_ids for s in seqs]
+    return seqs

@@ -13,9 +13,13 @@ query is computed at shapes that depend on the query alone, never on its batch c
 * every decode pass feeds exactly ``feed_width`` tokens per sequence (jump-forward grammar text
   fills more than one slot; the unused slots are padding whose keys are overwritten before any
   query can see them);
-* rows are computed by batched matrix products whose per-row arithmetic does not depend on the
-  number of rows (checked on this CPU by ``tests/vehicle/test_batch_invariance.py`` over 2,000
-  recorded queries, one at a time and in random batches).
+* every projection runs on at least ``MIN_ROWS`` rows (fewer are padded with zeros): on this CPU a
+  product of 1 to 15 rows takes a kernel that rounds differently, while 16 to 4,096 rows agree bit
+  for bit; attention runs per (row, head) over the fixed key length, the vision encoder per image.
+
+``tests/vehicle/test_batch_invariance.py`` checks the whole on the machine it runs on: 2,000
+recorded queries, one at a time and in random batches, give identical answers and identical bytes
+of every logit vector they were decided on.
 
 The in-ego path uses the same code with a batch of one, so an ego with its own model and an ego
 served by the planner service get identical answers (on one machine and device).
@@ -29,6 +33,7 @@ import torch
 from torch.nn.functional import scaled_dot_product_attention as sdpa
 
 PROMPT_BUCKET = 64  # tokens: prompt lengths are rounded up to a multiple of this
+MIN_ROWS = 16       # a matrix product is computed on at least this many rows (see ``_linear``)
 
 
 def bucket(n_tokens: int, size: int = PROMPT_BUCKET) -> int:
@@ -110,8 +115,8 @@ class FixedShapeDecoder:
         last = len(self.layers) - 1
         for li, (p, (k_cache, v_cache)) in enumerate(zip(self.layers, cache)):
             x = _rms(h, p["ln1"], self.eps)
-            k = p["k"](x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
-            v = p["v"](x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
+            k = _linear(p["k"], x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
+            v = _linear(p["v"], x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
             k = k * cos + _rotate_half(k) * sin
             if prefill:
                 k_cache[:, :, :w] = k
@@ -125,30 +130,43 @@ class FixedShapeDecoder:
                 x = x[batch_rows, out_slot][:, None]
                 h = h[batch_rows, out_slot][:, None]
                 c, s_ = cos[batch_rows, :, out_slot][:, :, None], sin[batch_rows, :, out_slot][:, :, None]
-                q = p["q"](x).view(b, 1, self.n_heads, self.head_dim).transpose(1, 2)
+                q = _linear(p["q"], x).view(b, 1, self.n_heads, self.head_dim).transpose(1, 2)
                 q = q * c + _rotate_half(q) * s_
                 att = sdpa(q, keys, values, attn_mask=out_mask, enable_gqa=True)
                 width = 1
             else:
-                q = p["q"](x).view(b, w, self.n_heads, self.head_dim).transpose(1, 2)
+                q = _linear(p["q"], x).view(b, w, self.n_heads, self.head_dim).transpose(1, 2)
                 q = q * cos + _rotate_half(q) * sin
                 if prefill:
                     att = sdpa(q, keys, values, is_causal=True, enable_gqa=True)
                 else:
                     att = sdpa(q, keys, values, attn_mask=mask, enable_gqa=True)
                 width = w
-            h = h + p["o"](att.transpose(1, 2).reshape(b, width, -1))
+            h = h + _linear(p["o"], att.transpose(1, 2).reshape(b, width, -1))
             x = _rms(h, p["ln2"], self.eps)
-            h = h + p["down"](torch.nn.functional.silu(p["gate"](x)) * p["up"](x))
+            h = h + _linear(p["down"], torch.nn.functional.silu(_linear(p["gate"], x)) * _linear(p["up"], x))
         return _rms(h, self.norm, self.eps)[:, 0]
 
     def logits(self, states: torch.Tensor) -> torch.Tensor:
         """Next-token logits (B, V) of final-normed states (B, D), as float32."""
-        return self.head(states).float()
+        return _linear(self.head, states).float()
 
     def embed_ids(self, ids: torch.Tensor) -> torch.Tensor:
         """Token embeddings (B, W, D) of ids (B, W)."""
         return self.embed[ids]
+
+
+def _linear(module, x: torch.Tensor) -> torch.Tensor:
+    """``module(x)`` for x (..., K), computed on at least ``MIN_ROWS`` rows: a matrix product of
+    fewer rows takes another kernel whose sums round differently (measured on this CPU: 1 to 15
+    rows differ from 16 or more; 16 to 4,096 rows agree bit for bit), so few rows are padded with
+    zeros to that many."""
+    rows = x.numel() // x.shape[-1]
+    if rows >= MIN_ROWS:
+        return module(x)
+    flat = x.reshape(rows, x.shape[-1])
+    padded = torch.cat((flat, flat.new_zeros((MIN_ROWS - rows, flat.shape[1]))))
+    return module(padded)[:rows].reshape(*x.shape[:-1], -1)
 
 
 def _rms(x: torch.Tensor, weight: torch.Tensor, eps: float) -> torch.Tensor:

@@ -187,9 +187,10 @@ class VlmRunner:
         feats = out.pooler_output
         return torch.cat(feats, dim=0) if isinstance(feats, (list, tuple)) else feats
 
-    def generate_many(self, queries: list) -> list:
-        """Answers (``decode.Answer``) to [(prompt text, BEV pair)], each the same as asked alone."""
-        return decode.generate_batch(self, queries)
+    def generate_many(self, queries: list, digests: bool = False) -> list:
+        """Answers (``decode.Answer``) to [(prompt text, BEV pair)], each the same as asked alone
+        (``digests``: with a hash of the logits each answer was decided on)."""
+        return decode.generate_batch(self, queries, digests)
 
     def encode_prompt(self, prompt: str) -> torch.Tensor:
         """Token ids (1, T) of the chat text up to ``Assistant:``, image tokens included."""

@@ -57,12 +57,16 @@ class FixedShapeDecoder:
         self.max_new_tokens = int(max_new_tokens)
         self.feed_width = int(feed_width)
         self.embed = tm.embed_tokens.weight
-        # the projections as modules (plain or dynamically quantized Linear layers)
-        self.layers = [dict(q=l.self_attn.q_proj, k=l.self_attn.k_proj, v=l.self_attn.v_proj, o=l.self_attn.o_proj,
-                            gate=l.mlp.gate_proj, up=l.mlp.up_proj, down=l.mlp.down_proj, ln1=l.input_layernorm.weight,
-                            ln2=l.post_attention_layernorm.weight) for l in tm.layers]
+        # the projections, q|k|v and gate|up each fused into one product (fewer, larger kernels)
+        self.layers = []
+        for layer in tm.layers:
+            att, mlp = layer.self_attn, layer.mlp
+            qkv = _Projection([att.q_proj, att.k_proj, att.v_proj])
+            self.layers.append(dict(qkv=qkv, q=qkv.part(0), kv=qkv.part(1, 3), o=_Projection([att.o_proj]),
+                                    gu=_Projection([mlp.gate_proj, mlp.up_proj]), down=_Projection([mlp.down_proj]),
+                                    ln1=layer.input_layernorm.weight, ln2=layer.post_attention_layernorm.weight))
         self.norm = tm.norm.weight
-        self.head = model.lm_head
+        self.head = _Projection([model.lm_head])
         self.dtype = self.embed.dtype
         self.device = self.embed.device
         theta = _rope_theta(cfg)
@@ -113,10 +117,17 @@ class FixedShapeDecoder:
         rows = batch_rows[:, None].expand(b, w)
         h = hidden
         last = len(self.layers) - 1
+        q_width, kv_width = self.n_heads * self.head_dim, self.n_kv * self.head_dim
         for li, (p, (k_cache, v_cache)) in enumerate(zip(self.layers, cache)):
             x = _rms(h, p["ln1"], self.eps)
-            k = _linear(p["k"], x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
-            v = _linear(p["v"], x).view(b, w, self.n_kv, self.head_dim).transpose(1, 2)
+            if li == last:  # keys and values for every fed token, the query of the selected slot only
+                kv = _linear(p["kv"], x)
+                q = None
+            else:
+                qkv = _linear(p["qkv"], x)
+                q, kv = qkv[..., :q_width], qkv[..., q_width:]
+            k = kv[..., :kv_width].reshape(b, w, self.n_kv, self.head_dim).transpose(1, 2)
+            v = kv[..., kv_width:].reshape(b, w, self.n_kv, self.head_dim).transpose(1, 2)
             k = k * cos + _rotate_half(k) * sin
             if prefill:
                 k_cache[:, :, :w] = k
@@ -126,7 +137,7 @@ class FixedShapeDecoder:
                 k_cache[rows, :, positions] = k.transpose(1, 2)
                 v_cache[rows, :, positions] = v.transpose(1, 2)
                 keys, values = k_cache, v_cache
-            if li == last:  # the selected slot only, from here on
+            if q is None:  # the selected slot only, from here on
                 x = x[batch_rows, out_slot][:, None]
                 h = h[batch_rows, out_slot][:, None]
                 c, s_ = cos[batch_rows, :, out_slot][:, :, None], sin[batch_rows, :, out_slot][:, :, None]
@@ -135,7 +146,7 @@ class FixedShapeDecoder:
                 att = sdpa(q, keys, values, attn_mask=out_mask, enable_gqa=True)
                 width = 1
             else:
-                q = _linear(p["q"], x).view(b, w, self.n_heads, self.head_dim).transpose(1, 2)
+                q = q.reshape(b, w, self.n_heads, self.head_dim).transpose(1, 2)
                 q = q * cos + _rotate_half(q) * sin
                 if prefill:
                     att = sdpa(q, keys, values, is_causal=True, enable_gqa=True)
@@ -144,7 +155,8 @@ class FixedShapeDecoder:
                 width = w
             h = h + _linear(p["o"], att.transpose(1, 2).reshape(b, width, -1))
             x = _rms(h, p["ln2"], self.eps)
-            h = h + _linear(p["down"], torch.nn.functional.silu(_linear(p["gate"], x)) * _linear(p["up"], x))
+            gate, up = _linear(p["gu"], x).chunk(2, dim=-1)
+            h = h + _linear(p["down"], torch.nn.functional.silu(gate) * up)
         return _rms(h, self.norm, self.eps)[:, 0]
 
     def logits(self, states: torch.Tensor) -> torch.Tensor:
@@ -154,6 +166,30 @@ class FixedShapeDecoder:
     def embed_ids(self, ids: torch.Tensor) -> torch.Tensor:
         """Token embeddings (B, W, D) of ids (B, W)."""
         return self.embed[ids]
+
+
+class _Projection:
+    """Bias-free linear layers applied as one: their weights stacked into one (N, K) matrix, or,
+    for other modules (dynamically quantized ones), each applied and the outputs concatenated."""
+
+    def __init__(self, modules: list, weight: torch.Tensor | None = None, sizes: list | None = None):
+        self.modules = modules
+        self.sizes = sizes or [int(m.out_features) for m in modules]
+        plain = all(type(m) is torch.nn.Linear and m.bias is None for m in modules)
+        self.weight = weight if weight is not None else (torch.cat([m.weight for m in modules]) if plain else None)
+
+    def part(self, start: int, stop: int | None = None) -> "_Projection":
+        """The projection of modules ``start:stop`` (a view of the stacked weights)."""
+        stop = start + 1 if stop is None else stop
+        lo, hi = sum(self.sizes[:start]), sum(self.sizes[:stop])
+        return _Projection(self.modules[start:stop], None if self.weight is None else self.weight[lo:hi],
+                           self.sizes[start:stop])
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        if self.weight is not None:
+            return torch.nn.functional.linear(x, self.weight)
+        outs = [m(x) for m in self.modules]
+        return outs[0] if len(outs) == 1 else torch.cat(outs, dim=-1)
 
 
 def _linear(module, x: torch.Tensor) -> torch.Tensor:

@@ -7,5 +7,5 @@ scenarios:
   - ../../scenarios/highway_truck_hides_rear_end_on_curve.yaml
   - ../../scenarios/intersection_crash_just_past_t_junction_exit.yaml
   - ../../scenarios/downtown_midblock_crash_hidden_by_van.yaml
-seeds: "0:4"
+seeds: "0:8"
 planners: [vlm]

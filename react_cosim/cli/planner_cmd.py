@@ -14,6 +14,7 @@ from react_cosim.scenario.settings import VLM_ATTN, VLM_DTYPES
 EXIT_USAGE = 2
 DEFAULT_LISTEN = "tcp/127.0.0.1:7450"
 DEFAULT_SERVICE_FILE = "react_cosim_secrets/planner.service"
+DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 
 def add_parser(sub) -> None:
@@ -33,6 +34,9 @@ def add_parser(sub) -> None:
     p.add_argument("--max-wait-ms", type=float, default=5.0,
                    help="how long the first query of a batch waits for others (default 5 ms; never changes an answer)")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads, fixed (default 1)")
+    p.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
+                   help=f"batches decoded at once, each on its own thread (default {DEFAULT_WORKERS}: the cores, at "
+                        "most 2); answers are the same with any number")
     p.add_argument("--max-new-tokens", type=int, default=96, help="default generation budget (queries may ask for another)")
     p.add_argument("--listen", default=DEFAULT_LISTEN, help=f"endpoint to listen on (default {DEFAULT_LISTEN})")
     p.add_argument("--allow-remote", action="store_true", help="allow a non-loopback --listen endpoint")
@@ -83,8 +87,9 @@ def cmd_planner_server(args: argparse.Namespace) -> int:
     from vehicle.vlm.paths import ModelError, resolve_model_dir  # noqa: PLC0415
 
     try:
-        if args.max_batch < 1 or args.threads < 1:
-            raise ValueError(f"--max-batch {args.max_batch} and --threads {args.threads}: expected at least 1")
+        if min(args.max_batch, args.threads, args.workers) < 1:
+            raise ValueError(f"--max-batch {args.max_batch}, --threads {args.threads} and --workers {args.workers}: "
+                             "expected at least 1")
         resolve_model_dir(args.model)
         opts = VlmSettings(model=args.model, dtype=args.dtype, attn=args.attn, device=args.device,
                            threads=args.threads, max_new_tokens=args.max_new_tokens)
@@ -116,7 +121,7 @@ def cmd_planner_server(args: argparse.Namespace) -> int:
     try:
         return service.main(opts, info, args.max_batch, args.max_wait_ms, args.allow_remote,
                             Path(args.stats_file) if args.stats_file else None,
-                            announce=lambda line: print(line, flush=True), stop=stop)
+                            announce=lambda line: print(line, flush=True), stop=stop, workers=args.workers)
     except (SessionError, ValueError) as exc:
         print(f"error: planner-server: {exc}", file=sys.stderr)
         return EXIT_USAGE

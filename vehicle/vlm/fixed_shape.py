@@ -72,12 +72,21 @@ class FixedShapeDecoder:
         theta = _rope_theta(cfg)
         self._inv_freq = 1.0 / (theta ** (torch.arange(0, self.head_dim, 2, dtype=torch.float32,
                                                         device=self.device) / self.head_dim))
-        self._rope_len = 0
-        self._cos = self._sin = None
+        # the rotary table for every position the model has (built once: read-only afterwards,
+        # so several threads may decode at once)
+        self.max_positions = int(getattr(cfg, "max_position_embeddings", 2048))
+        freqs = torch.arange(self.max_positions, dtype=torch.float32, device=self.device)[:, None] * self._inv_freq[None, :]
+        emb = torch.cat((freqs, freqs), dim=-1)
+        self._cos, self._sin = emb.cos().to(self.dtype), emb.sin().to(self.dtype)
 
     def cache_len(self, prompt_bucket: int) -> int:
-        """Cache length (tokens) for a prompt bucket: room for the answer and one pass of padding."""
-        return bucket(prompt_bucket + self.max_new_tokens + self.feed_width)
+        """Cache length (tokens) for a prompt bucket: room for the answer and one pass of padding;
+        ValueError when that exceeds the model's positions."""
+        n = bucket(prompt_bucket + self.max_new_tokens + self.feed_width)
+        if n > self.max_positions:
+            raise ValueError(f"a prompt of up to {prompt_bucket} tokens and {self.max_new_tokens} new tokens need "
+                             f"{n} positions; the model has {self.max_positions}")
+        return n
 
     def new_cache(self, batch: int, cache_len: int) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """Zeroed K and V per layer, each (B, G, L, Dh)."""
@@ -86,14 +95,7 @@ class FixedShapeDecoder:
                  torch.zeros(shape, dtype=self.dtype, device=self.device)) for _ in self.layers]
 
     def _rope(self, positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """cos, sin (B, 1, W, Dh) of integer ``positions`` (B, W), from a table."""
-        need = int(positions.max()) + 1
-        if need > self._rope_len:
-            n = bucket(need, 512)
-            freqs = torch.arange(n, dtype=torch.float32, device=self.device)[:, None] * self._inv_freq[None, :]
-            emb = torch.cat((freqs, freqs), dim=-1)
-            self._cos, self._sin = emb.cos().to(self.dtype), emb.sin().to(self.dtype)
-            self._rope_len = n
+        """cos, sin (B, 1, W, Dh) of integer ``positions`` (B, W), from the table."""
         return self._cos[positions][:, None], self._sin[positions][:, None]
 
     def forward(self, hidden: torch.Tensor, positions: torch.Tensor, cache: list, out_slot: torch.Tensor,

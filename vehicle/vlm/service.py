@@ -35,12 +35,15 @@ DEFAULT_MAX_WAIT_MS = 5.0
 class PlannerService:
     """A loaded model and its batching loop (``serve``); ``answer`` is the transport-free core."""
 
-    def __init__(self, opts: VlmSettings, max_batch: int = DEFAULT_MAX_BATCH, max_wait_ms: float = DEFAULT_MAX_WAIT_MS):
+    def __init__(self, opts: VlmSettings, max_batch: int = DEFAULT_MAX_BATCH, max_wait_ms: float = DEFAULT_MAX_WAIT_MS,
+                 workers: int = 1):
         if opts.dtype == "int8":
             raise ValueError("the planner service needs dtype fp32 or bf16: int8 dynamic quantization scales "
                              "activations per batch, so an answer would depend on its batch")
-        if max_batch < 1:
-            raise ValueError(f"max batch {max_batch}: expected at least 1")
+        if max_batch < 1 or workers < 1:
+            raise ValueError(f"max batch {max_batch}, workers {workers}: expected at least 1")
+        self.workers = int(workers)
+        self._lock = threading.Lock()
         self.opts = opts
         self.max_batch = int(max_batch)
         self.max_wait_s = max(0.0, float(max_wait_ms)) / 1e3
@@ -52,7 +55,7 @@ class PlannerService:
 
         self.threads = torch.get_num_threads()
         self.served_by = {"model_sha256": self.model_sha256, "device": self._device_name(torch),
-                          "threads": self.threads, "max_batch": self.max_batch}
+                          "threads": self.threads, "workers": self.workers, "max_batch": self.max_batch}
         self.stats: Counter = Counter()
         self.batch_sizes: Counter = Counter()
 
@@ -74,11 +77,12 @@ class PlannerService:
             raise ValueError("the query's decoding limits are missing or not integers") from None
         if not (8 <= limits[0] <= 1024 and 0 <= limits[1] <= 256 and 1 <= limits[2] <= 32):
             raise ValueError(f"decoding limits {limits} out of range")
-        runner = self._runners.get(limits)
-        if runner is None:
-            opts = dataclasses.replace(self.opts, max_new_tokens=limits[0], max_reason_tokens=limits[1])
-            runner = vm.VlmRunner(self.base.model, self.base.tokenizer, opts, limits[2], self.model_dir)
-            self._runners[limits] = runner
+        with self._lock:
+            runner = self._runners.get(limits)
+            if runner is None:
+                opts = dataclasses.replace(self.opts, max_new_tokens=limits[0], max_reason_tokens=limits[1])
+                runner = vm.VlmRunner(self.base.model, self.base.tokenizer, opts, limits[2], self.model_dir)
+                self._runners[limits] = runner
         return runner
 
     def warm_up(self, bev_px: int = 64) -> None:
@@ -113,23 +117,42 @@ class PlannerService:
         if on_ready is not None:
             on_ready()
         guards: dict = {}
+        threads = [threading.Thread(target=self._batch_loop, args=(qa, info, guards, stop, i), daemon=True,
+                                    name=f"batcher-{i}") for i in range(self.workers)]
         try:
+            for t in threads:
+                t.start()
             while not stop.is_set():
-                first = qa.get(0.2)
-                if first is None:
-                    continue
-                batch = [first]
-                deadline = time.monotonic() + self.max_wait_s
-                while len(batch) < self.max_batch:
-                    item = qa.get(max(0.0, deadline - time.monotonic())) if qa.queue.empty() else qa.get(0)
-                    if item is None:
-                        break
-                    batch.append(item)
-                self._answer_batch(batch, info, guards)
+                stop.wait(0.2)
         finally:
+            stop.set()
+            for t in threads:
+                t.join()
             token.undeclare()
             qa.close()
             self.stats["queue_overflow"] = qa.dropped
+
+    def _batch_loop(self, qa, info: ServiceInfo, guards: dict, stop: threading.Event, index: int) -> None:
+        """One batching worker: the oldest query, then whatever else comes within the wait, up to
+        the max batch; answered together. Several workers decode in parallel (torch releases the
+        GIL), each with the same intra-op thread count, so their answers are the same. Workers
+        after the first start a batch only when half a batch is waiting: under light load one
+        worker gathers everything (larger batches cost less per query)."""
+        while not stop.is_set():
+            if index > 0 and qa.queue.qsize() < max(1, self.max_batch // 2):
+                time.sleep(0.002)
+                continue
+            first = qa.get(0.2)
+            if first is None:
+                continue
+            batch = [first]
+            deadline = time.monotonic() + self.max_wait_s
+            while len(batch) < self.max_batch:
+                item = qa.get(max(0.0, deadline - time.monotonic())) if qa.queue.empty() else qa.get(0)
+                if item is None:
+                    break
+                batch.append(item)
+            self._answer_batch(batch, info, guards)
 
     def _answer_batch(self, batch: list, info: ServiceInfo, guards: dict) -> None:
         good, pending = [], []
@@ -138,15 +161,19 @@ class PlannerService:
                 good.append(planner_wire.decode_query(payload, info.secret, info.service_id, guards))
                 pending.append(reply)
             except (planner_wire.WireError, auth.AuthError) as exc:
-                self.stats["dropped_" + auth.drop_reason(exc)] += 1
+                with self._lock:
+                    self.stats["dropped_" + auth.drop_reason(exc)] += 1
                 reply.drop()
-        if len(guards) > 100_000:  # a bounded memory of clients: forget all (their next epoch is newer)
-            guards.clear()
+        if len(guards) > 100_000:  # a bounded memory of clients: forget all of them; a query replayed after
+            guards.clear()          # that is answered once more (costs CPU; the answer is signed for its client)
         if not good:
             return
-        self.batch_sizes[len(good)] += 1
-        for q, reply, (text, n, error) in zip(good, pending, self.answer(good)):
-            self.stats["answered" if not error else "refused"] += 1
+        answers = self.answer(good)
+        with self._lock:
+            self.batch_sizes[len(good)] += 1
+            for _, _, error in answers:
+                self.stats["answered" if not error else "refused"] += 1
+        for q, reply, (text, n, error) in zip(good, pending, answers):
             reply.reply(planner_wire.encode_answer(info.secret, info.service_id, q, text, n, self.served_by, error))
 
     def summary(self) -> dict:
@@ -156,13 +183,13 @@ class PlannerService:
 
 
 def main(opts: VlmSettings, info: ServiceInfo, max_batch: int, max_wait_ms: float, allow_remote: bool = False,
-         stats_file: Path | None = None, announce=print, stop: threading.Event | None = None) -> int:
+         stats_file: Path | None = None, announce=print, stop: threading.Event | None = None, workers: int = 1) -> int:
     """Load, warm up, listen on ``info.endpoint`` and serve until ``stop`` (or Ctrl-C / SIGTERM)."""
     import json  # noqa: PLC0415
     import signal  # noqa: PLC0415
 
     t0 = time.perf_counter()
-    service = PlannerService(opts, max_batch, max_wait_ms)
+    service = PlannerService(opts, max_batch, max_wait_ms, workers)
     service.warm_up()
     session = zsession.open_session(listen=[info.endpoint], allow_remote=allow_remote)
     stop = stop or threading.Event()
@@ -171,7 +198,7 @@ def main(opts: VlmSettings, info: ServiceInfo, max_batch: int, max_wait_ms: floa
 
     def ready() -> None:
         announce(f"ready {info.endpoint} {info.service_id} model {service.model_dir} ({service.model_sha256[:12]}) "
-                 f"device {service.served_by['device']} threads {service.threads} max batch {max_batch} "
+                 f"device {service.served_by['device']} threads {service.threads} workers {workers} max batch {max_batch} "
                  f"in {time.perf_counter() - t0:.1f} s")
 
     try:

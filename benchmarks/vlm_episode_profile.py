@@ -8,8 +8,8 @@ agents called directly) under cProfile and prints the share of each part of the 
 * the ego side, from the profile (cumulative time of the functions that do each part): the nominal
   stack, the BEV pair (``EgoAgent._bev_pair``), the prompt (``prompt.build``), the image
   preprocessing (``VlmRunner.pixels``), the prompt pass (the first model forward, with the images),
-  the decode steps (``VlmRunner._decode_step``) and the grammar (allowed-token masks, forced tokens,
-  automaton steps).
+  the decoder passes (``FixedShapeDecoder.forward``: the prompt pass and every decode step) and the
+  grammar (choosing tokens, forced tokens, automaton steps).
 
 The profiler slows Python-heavy parts more than torch kernels, so the shares are a guide to where
 time goes, not exact figures; the episodes' own results are unchanged by it.
@@ -44,10 +44,11 @@ EGO_PARTS = [
     ("  BEV pair (raster, overlay)", "vehicle/agent.py", "_bev_pair"),
     ("  prompt text", "vehicle/react/prompt.py", "build"),
     ("  VLM generate (all of a query)", "vehicle/vlm/model.py", "generate"),
-    ("    image preprocessing", "vehicle/vlm/model.py", "pixels"),
-    ("    prompt tokens", "vehicle/vlm/model.py", "encode_prompt"),
-    ("    decode steps (text decoder + head)", "vehicle/vlm/model.py", "_decode_step"),
-    ("    grammar: allowed-token masks", "vehicle/vlm/model.py", "_allowed_tensor"),
+    ("    prompt tokens", "vehicle/vlm/decode.py", "prompt_ids"),
+    ("    images: preprocessing and vision encoder", "vehicle/vlm/model.py", "image_features"),
+    ("    decoder passes (prompt pass and decode steps)", "vehicle/vlm/fixed_shape.py", "forward"),
+    ("    next-token logits (head)", "vehicle/vlm/fixed_shape.py", "logits"),
+    ("    grammar: choosing tokens (masks, argmax)", "vehicle/vlm/decode.py", "_choose"),
     ("    grammar: forced tokens", "vehicle/vlm/grammar.py", "forced"),
     ("    grammar: automaton steps", "vehicle/vlm/grammar.py", "advance"),
 ]
@@ -98,9 +99,8 @@ def main() -> int:
         per = f"{s / n * 1e3:8.3f} ms/call" if n else ""
         print(f"  {label:<48} {s:8.2f} s {100 * s / wall:5.1f} %  {n:8d} calls {per}")
     gen, _ = cumulative(stats, "vehicle/vlm/model.py", "generate")
-    parts = sum(cumulative(stats, "vehicle/vlm/model.py", f)[0] for f in ("pixels", "encode_prompt", "_decode_step"))
-    print(f"    prompt pass and the rest of generate (generate minus the above) {gen - parts:8.2f} s "
-          f"{100 * (gen - parts) / wall:5.1f} %")
+    parts = sum(cumulative(stats, suffix, f)[0] for _, suffix, f in EGO_PARTS[5:10])
+    print(f"    the rest of generate (padding, cache, bookkeeping) {gen - parts:8.2f} s {100 * (gen - parts) / wall:5.1f} %")
     if args.top:
         print()
         stats.sort_stats("cumulative").print_stats(args.top)

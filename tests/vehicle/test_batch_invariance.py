@@ -6,7 +6,6 @@ import random
 from collections import Counter
 
 import pytest
-
 from conftest import ROOT, run_cli
 
 N_QUERIES = 2000

@@ -86,9 +86,11 @@ def configured() -> ServiceInfo | None:
 
 
 class ServiceClient:
-    """Asks one planner service; ``generate`` has the in-ego runner's signature."""
+    """Asks one planner service; ``generate`` has the in-ego runner's signature. ``connect``: the
+    endpoints to connect to (default: the service's own)."""
 
-    def __init__(self, info: ServiceInfo, want: dict, ready_wait_s: float = READY_WAIT_S):
+    def __init__(self, info: ServiceInfo, want: dict, ready_wait_s: float = READY_WAIT_S,
+                 connect: list[str] | None = None):
         self.info, self.want = info, dict(want)
         self.client_id = f"{socket.gethostname()[:40]}-{os.getpid()}-{secrets.token_hex(4)}".replace(".", "-")
         self.epoch = time.time_ns()
@@ -98,7 +100,7 @@ class ServiceClient:
         self._key = keys.planner_query(info.service_id)
         self._alive_key = keys.planner_alive(info.service_id)
         try:
-            self.session = zsession.open_session(connect=[info.endpoint])
+            self.session = zsession.open_session(connect=connect or [info.endpoint])
         except zsession.SessionError as exc:
             raise PlannerServiceError(f"planner service at {info.endpoint}: {exc}") from None
         deadline = time.monotonic() + ready_wait_s

@@ -178,7 +178,10 @@ class _Projection:
         self.modules = modules
         self.sizes = sizes or [int(m.out_features) for m in modules]
         plain = all(type(m) is torch.nn.Linear and m.bias is None for m in modules)
-        self.weight = weight if weight is not None else (torch.cat([m.weight for m in modules]) if plain else None)
+        if weight is None and plain:
+            with torch.no_grad():  # a copy of the current weights (a runner is made again after training steps)
+                weight = torch.cat([m.weight for m in modules])
+        self.weight = weight
 
     def part(self, start: int, stop: int | None = None) -> "_Projection":
         """The projection of modules ``start:stop`` (a view of the stacked weights)."""

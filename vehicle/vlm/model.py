@@ -30,7 +30,6 @@ except ImportError:  # pragma: no cover - older transformers
     from transformers import SmolVLMImageProcessor as _ImageProcessor
 
 from react_cosim.scenario.settings import VlmSettings  # noqa: E402
-from vehicle.react import prompt as prompt_mod  # noqa: E402
 from vehicle.vlm import chat, decode, fixed_shape, grammar  # noqa: E402
 
 FEED_WIDTH = 8  # most tokens fed per sequence and decode pass (longer forced text takes more passes)
@@ -149,9 +148,6 @@ class VlmRunner:
         self._reason_mask = torch.full((len(self.table.token_strings),), float("-inf"))
         self._reason_mask[self.table.reason_ids + self.table.newline_ids] = 0.0
         self._allowed: dict = {}
-        # decode steps run the text decoder and the head alone (None: a model without that layout)
-        tm = getattr(getattr(model, "model", None), "text_model", None)
-        self._text_model = tm if tm is not None and hasattr(model, "lm_head") else None
         self.pad_id = int(tokenizer.pad_token_id)
         self.image_id = int(tokenizer.convert_tokens_to_ids(chat.IMAGE))
         self.decoder = fixed_shape.FixedShapeDecoder(model, opts.max_new_tokens, FEED_WIDTH)
@@ -194,66 +190,12 @@ class VlmRunner:
 
     def encode_prompt(self, prompt: str) -> torch.Tensor:
         """Token ids (1, T) of the chat text up to ``Assistant:``, image tokens included."""
-        ids = self.tokenizer(chat.user_text(prompt, self.seq_len), add_special_tokens=False)["input_ids"]
-        return torch.tensor([ids], device=self.opts.device)
-
-    def _decode_step(self, feed: list[int], cache):
-        """One forward of the text decoder over the fed tokens with the KV cache (the images are
-        already in the cache): (next-token logits (V,), cache)."""
-        ids = torch.tensor([feed], device=self.opts.device)
-        text_model = self._text_model
-        if text_model is None:
-            out = self.model(input_ids=ids, cache=cache, use_cache=True)
-            return out.logits[0, -1].float(), out.cache
-        out = text_model(input_ids=ids, cache=cache, use_cache=True)
-        return self.model.lm_head(out.last_hidden_state[:, -1])[0].float(), out.cache
+        return torch.tensor([decode.prompt_ids(self, prompt)], device=self.opts.device)
 
     def generate(self, prompt: str, bev_pair: np.ndarray) -> tuple[str, int, float]:
         """Greedy decoding under the answer grammar at fixed shapes: (text, generated tokens, wall ms)."""
         answer = decode.generate_batch(self, [(prompt, bev_pair)])[0]
         return answer.text, answer.n_tokens, answer.wall_ms
-
-    @torch.inference_mode()
-    def generate_reference(self, prompt: str, bev_pair: np.ndarray) -> tuple[str, int, float]:
-        """Greedy decoding under the answer grammar: (text, generated tokens, wall ms). Tokens the
-        grammar forces are fed without a forward pass of their own (jump-forward)."""
-        t0 = time.perf_counter()
-        ids = self.encode_prompt(prompt)
-        out = self.model(input_ids=ids, **self.pixels(bev_pair), use_cache=True)
-        n_tok = len(self.table.token_strings)  # a model's vocabulary may be padded beyond the tokenizer's
-        cache, logits = out.cache, out.logits[0, -1, :n_tok].float()
-        table, text_ids = self.table, []
-        reasoning, n_reason, state = True, 0, table.automaton.start
-        while len(text_ids) < self.opts.max_new_tokens:
-            if reasoning:
-                if n_reason >= self.opts.max_reason_tokens:
-                    tok = table.newline_ids[0]
-                else:
-                    tok = int(torch.argmax(logits + self._reason_mask))
-                n_reason += 1
-                feed = [tok]
-                if tok in table.newline_ids:
-                    reasoning = False
-            else:
-                allowed = self._allowed_tensor(state)
-                tok = int(allowed[torch.argmax(logits[allowed])])
-                feed = [tok]
-                if tok == table.eos_id:
-                    text_ids.append(tok)
-                    break
-                state = table.advance(state, tok)
-            if not reasoning:  # jump forward over tokens the grammar forces
-                while (nxt := table.forced(state)) is not None:
-                    feed.append(nxt)
-                    state = table.advance(state, nxt)
-            text_ids.extend(feed)
-            if table.automaton.is_final(state) and not reasoning:
-                text_ids.append(table.eos_id)
-                break
-            logits, cache = self._decode_step(feed, cache)
-            logits = logits[:n_tok]
-        text = "".join(table.token_strings[i] for i in text_ids)
-        return text, len(text_ids), (time.perf_counter() - t0) * 1e3
 
     def residuals(self, prompt_text: str, bev_pair: np.ndarray, m: int) -> tuple[list | None, str, int, float]:
         """Generate and strictly parse: (M residual pairs or None when unusable, text, generated

@@ -1,0 +1,205 @@
+"""Benchmark: VLM planner throughput, side by side in one run on this machine.
+
+1. **Batched decoding** (the planner service's core, in this process): queries per second and the
+   p50 / p95 latency of a query (the wall time of the batch that answers it) for batch sizes 1, 4,
+   8 and 16, on recorded queries (``react-cosim dataset``, made here unless ``--data`` is given).
+2. **The service end to end over Zenoh**: a ``react-cosim planner-server`` and K client processes
+   that each ask one query after another (as egos do): queries per second and per-query latency
+   seen by the clients.
+3. **VLM episodes per minute of a small study** (``benchmarks/studies/vlm_throughput_small.yaml``):
+   * sequential in-ego VLM runs of an older commit (default ``8e009ba``, checked out beside this
+     one with ``git worktree``): ``react-cosim run FILE --planner vlm --in-process`` per scenario;
+   * the same with this checkout (the model in the ego, one episode at a time);
+   * ``react-cosim study`` with the planner service (many episodes in flight, two worker cores).
+
+    python benchmarks/vlm_throughput.py [--data DIR] [--queries 256] [--clients 1 8 16]
+        [--baseline-commit 8e009ba] [--skip-episodes]
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import multiprocessing as mp
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+STUDY = ROOT / "benchmarks" / "studies" / "vlm_throughput_small.yaml"
+DATA_SCENARIOS = ["highway_truck_hides_rear_end_on_curve", "downtown_midblock_crash_hidden_by_van"]
+
+
+def pct(values: list[float], q: float) -> float:
+    from react_cosim.report.results import percentile  # noqa: PLC0415
+
+    return percentile(sorted(values), q)
+
+
+def load_queries(data: Path, n: int) -> list:
+    from react_cosim.learn import dataset  # noqa: PLC0415
+    from react_cosim.learn.train import load_pairs  # noqa: PLC0415
+
+    recs = (dataset.load_samples(data, "train") + dataset.load_samples(data, "val"))[:n]
+    pairs = load_pairs(data, recs)
+    return [(r["prompt_compact"], pairs[i]) for i, r in enumerate(recs)]
+
+
+def make_data(out: Path) -> Path:
+    cmd = [sys.executable, "-m", "react_cosim.cli", "dataset", "--scenarios",
+           *[str(ROOT / "scenarios" / f"{s}.yaml") for s in DATA_SCENARIOS], "--seeds", "0:2", "--every-steps", "1",
+           "--val-every", "1000", "--out", str(out), "--quiet"]
+    subprocess.run(cmd, check=True, cwd=ROOT)
+    return out
+
+
+def batched(queries: list) -> None:
+    from react_cosim.scenario.settings import VlmSettings  # noqa: PLC0415
+    from vehicle.vlm import model as vm  # noqa: PLC0415
+
+    runner = vm.get_runner(VlmSettings())
+    runner.generate_many(queries[:16])  # warm up
+    print(f"\n1. batched decoding in this process ({len(queries)} recorded queries, 1 torch thread)")
+    print(f"   {'batch':>5} {'queries/s':>10} {'p50 ms':>8} {'p95 ms':>8} {'ms per query':>13}")
+    for b in (1, 4, 8, 16):
+        lat, t0 = [], time.perf_counter()
+        for i in range(0, len(queries), b):
+            chunk = queries[i:i + b]
+            t = time.perf_counter()
+            runner.generate_many(chunk)
+            lat += [(time.perf_counter() - t) * 1e3] * len(chunk)
+        wall = time.perf_counter() - t0
+        print(f"   {b:>5} {len(queries) / wall:>10.1f} {pct(lat, 50):>8.1f} {pct(lat, 95):>8.1f} "
+              f"{wall / len(queries) * 1e3:>13.2f}")
+
+
+def _client(info_json: str, queries: list, out) -> None:
+    from react_cosim.scenario.settings import VlmSettings  # noqa: PLC0415
+    from vehicle.vlm import client  # noqa: PLC0415
+    from vehicle.vlm.paths import shipped_model_dir, weights_sha256  # noqa: PLC0415
+
+    info = client.ServiceInfo.from_json(info_json, "benchmark")
+    c = client.ServiceClient(info, client.want_of(VlmSettings(), 6, weights_sha256(shipped_model_dir())))
+    lat = []
+    for prompt, bev in queries:
+        t = time.perf_counter()
+        c.generate(prompt, bev)
+        lat.append((time.perf_counter() - t) * 1e3)
+    c.close()
+    out.put(lat)
+
+
+def service(queries: list, clients: list[int]) -> None:
+    from react_cosim import runner  # noqa: PLC0415
+    from react_cosim.scenario.settings import VlmSettings  # noqa: PLC0415
+    from vehicle.vlm import client  # noqa: PLC0415
+
+    print("\n2. the planner service over Zenoh (loopback), K client processes asking one query after another")
+    with runner.planner_service("start", VlmSettings(), 16, quiet=True) as line:
+        print(f"   service: {line}")
+        info = client.configured()
+        ctx = mp.get_context("spawn")
+        print(f"   {'K':>3} {'queries/s':>10} {'p50 ms':>8} {'p95 ms':>8}")
+        for k in clients:
+            per = max(8, len(queries) // k)
+            out = ctx.Queue()
+            procs = [ctx.Process(target=_client, args=(info.to_json(), queries[(i * per) % len(queries):][:per], out))
+                     for i in range(k)]
+            t0 = time.perf_counter()
+            for p in procs:
+                p.start()
+            lat = []
+            for _ in procs:
+                lat += out.get(timeout=600)
+            wall = time.perf_counter() - t0
+            for p in procs:
+                p.join(30)
+            print(f"   {k:>3} {len(lat) / wall:>10.1f} {pct(lat, 50):>8.1f} {pct(lat, 95):>8.1f}"
+                  f"   (wall {wall:.1f} s incl. client start-up)")
+
+
+def _study_scenarios() -> tuple[list[Path], str]:
+    from react_cosim.study import spec  # noqa: PLC0415
+
+    st = spec.load(STUDY)
+    return list(st.scenarios), f"{st.seeds.start}:{st.seeds.stop}"
+
+
+def sequential(src: Path, scenarios: list[Path], seeds: str, tmp: Path, label: str) -> tuple[int, float]:
+    """(episodes, wall s) of ``react-cosim run FILE --planner vlm --in-process`` per scenario, code from ``src``."""
+    env = {**os.environ, "PYTHONPATH": str(src), "HF_HUB_OFFLINE": "1"}
+    env.pop("REACT_COSIM_PLANNER_SERVICE", None)
+    n, t0 = 0, time.perf_counter()
+    for sc in scenarios:
+        out = tmp / f"{label}_{sc.stem}"
+        cmd = [sys.executable, "-m", "react_cosim.cli", "run", str(src / "scenarios" / sc.name), "--seeds", seeds,
+               "--planner", "vlm", "--in-process", "--quiet", "--out", str(out)]
+        if src == ROOT:
+            cmd.append("--no-planner-server")
+        subprocess.run(cmd, check=True, cwd=src, env=env, stdout=subprocess.DEVNULL)
+        with open(out / "episodes.csv", newline="") as f:
+            n += sum(1 for _ in csv.DictReader(f))
+    return n, time.perf_counter() - t0
+
+
+def episodes(baseline_commit: str, tmp: Path) -> None:
+    scenarios, seeds = _study_scenarios()
+    print(f"\n3. VLM episodes per minute: {len(scenarios)} scenarios x seeds {seeds} ({STUDY.name}); load average before: "
+          f"{os.getloadavg()[0]:.2f}")
+    rows = []
+    wt = tmp / f"wt_{baseline_commit}"
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "-f", "--detach", str(wt), baseline_commit], check=True,
+                   capture_output=True)
+    try:
+        n, wall = sequential(wt, scenarios, seeds, tmp, "old")
+        rows.append((f"sequential in-ego, commit {baseline_commit}", n, wall))
+    finally:
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)], capture_output=True)
+    n, wall = sequential(ROOT, scenarios, seeds, tmp, "new")
+    rows.append(("sequential in-ego, this checkout", n, wall))
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "react_cosim.cli", "study", str(STUDY), "--out", str(tmp / "served"),
+                    "--quiet"], check=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    wall = time.perf_counter() - t0
+    from react_cosim.study.db import ResultsDB  # noqa: PLC0415
+
+    db = ResultsDB(tmp / "served", [])
+    n = len(db.rows())
+    db.close()
+    rows.append((f"study with the planner service ({os.cpu_count()} cores, default jobs)", n, wall))
+    base = rows[0][1] / rows[0][2]
+    print(f"   {'how':<58} {'episodes':>8} {'wall s':>8} {'per min':>8} {'x ' + baseline_commit:>10}")
+    for how, n, wall in rows:
+        print(f"   {how:<58} {n:>8} {wall:>8.1f} {n / wall * 60:>8.2f} {n / wall / base:>10.2f}")
+    print(f"   load average after: {os.getloadavg()[0]:.2f}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--data", default=None, help="a data set of recorded queries (default: recorded here)")
+    ap.add_argument("--queries", type=int, default=256, help="queries for parts 1 and 2 (default 256)")
+    ap.add_argument("--clients", type=int, nargs="+", default=[1, 8, 16], help="client processes for part 2")
+    ap.add_argument("--baseline-commit", default="8e009ba", help="the commit of the sequential baseline")
+    ap.add_argument("--skip-episodes", action="store_true", help="parts 1 and 2 only")
+    args = ap.parse_args()
+    import torch  # noqa: PLC0415
+
+    torch.set_num_threads(1)
+    print(f"cpu: {os.cpu_count()} cores, torch {torch.__version__} ({torch.backends.cpu.get_cpu_capability()})")
+    with tempfile.TemporaryDirectory(prefix="vlm_throughput_") as tmp:
+        tmp = Path(tmp)
+        data = Path(args.data) if args.data else make_data(tmp / "data")
+        queries = load_queries(data, args.queries)
+        batched(queries)
+        service(queries, args.clients)
+        if not args.skip_episodes:
+            episodes(args.baseline_commit, tmp)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

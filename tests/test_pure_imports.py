@@ -10,6 +10,7 @@ PACKAGES = ("react_cosim", "vehicle", "rsu")
 # modules that import a heavy dependency when loaded (zenoh, torch), and the CLI entry that runs on import
 NOT_PURE = {"react_cosim.wire.zsession", "react_cosim.wire.participant", "react_cosim.runner",
             "react_cosim.learn.train", "react_cosim.learn.evaluate", "vehicle.vlm.model", "vehicle.vlm.backend",
+            "vehicle.vlm.fixed_shape", "vehicle.vlm.decode", "vehicle.vlm.service", "vehicle.vlm.client",
             "vehicle.process", "rsu.process", "react_cosim.cli.__main__"}
 
 

@@ -105,13 +105,6 @@ def cmd_planner_server(args: argparse.Namespace) -> int:
     except (ValueError, ModelError, SettingsError, OSError) as exc:
         print(f"error: planner-server: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    if args.device.startswith("cuda"):
-        import torch  # noqa: PLC0415
-
-        if not torch.cuda.is_available():
-            print(f"error: planner-server: --device {args.device}: this torch build sees no CUDA GPU "
-                  f"(torch {torch.__version__})", file=sys.stderr)
-            return EXIT_USAGE
     from react_cosim.wire.endpoints import SessionError  # noqa: PLC0415
     from vehicle.vlm import service  # noqa: PLC0415
 

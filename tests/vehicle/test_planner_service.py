@@ -123,6 +123,11 @@ def test_planner_server_bad_input_is_one_line(tmp_path):
     assert r.returncode == 2 and "does not exist" in r.stderr
     r = run_cli("planner-server", "--dtype", "int8", timeout=60)
     assert r.returncode == 2 and "int8" in r.stderr
+    import torch
+
+    if not torch.cuda.is_available():  # a GPU host runs it instead; never required
+        r = run_cli("planner-server", "--service-file", tmp_path / "c.service", "--device", "cuda", timeout=120)
+        assert r.returncode == 2 and "sees no CUDA GPU" in r.stderr and "Traceback" not in r.stderr
 
 
 @pytest.mark.slow

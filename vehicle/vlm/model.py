@@ -10,7 +10,6 @@ off (one 64-token image per BEV for the 500M model instead of 17 tiles and 1,088
 from __future__ import annotations
 
 import os
-import time
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -225,6 +224,26 @@ def token_table(tokenizer, m_residuals: int) -> grammar.TokenTable:
     for i in range(len(tokenizer)):
         strings.append("" if i in special else tokenizer.decode([i], clean_up_tokenization_spaces=False))
     return grammar.TokenTable(strings, int(tokenizer.eos_token_id), grammar.AnswerGrammar(m=m_residuals))
+
+
+def device_problem(device: str) -> str | None:
+    """Why ``device`` cannot run the model here (None when it can): a CUDA device needs a CUDA build
+    of torch that sees a GPU."""
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        return f"--device {device}: this torch build sees no CUDA GPU (torch {torch.__version__})"
+    return None
+
+
+def device_name(device: str) -> str:
+    """The device in words, for provenance: ``cpu (AVX512)`` or ``cuda:0 (NVIDIA H100 ...)``."""
+    if device.startswith("cuda"):
+        return f"{device} ({torch.cuda.get_device_name(torch.device(device))})"
+    return f"cpu ({torch.backends.cpu.get_cpu_capability()})"
+
+
+def intra_op_threads() -> int:
+    """torch's intra-op thread count in this process."""
+    return torch.get_num_threads()
 
 
 _RUNNERS: dict = {}

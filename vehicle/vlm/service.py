@@ -40,6 +40,9 @@ class PlannerService:
         if opts.dtype == "int8":
             raise ValueError("the planner service needs dtype fp32 or bf16: int8 dynamic quantization scales "
                              "activations per batch, so an answer would depend on its batch")
+        problem = vm.device_problem(opts.device)
+        if problem:
+            raise ValueError(problem)
         if max_batch < 1 or workers < 1:
             raise ValueError(f"max batch {max_batch}, workers {workers}: expected at least 1")
         self.workers = int(workers)
@@ -51,18 +54,11 @@ class PlannerService:
         self.model_sha256 = weights_sha256(self.model_dir)
         self.base = vm.get_runner(opts)
         self._runners: dict = {}
-        import torch  # noqa: PLC0415 - already loaded by the model
-
-        self.threads = torch.get_num_threads()
-        self.served_by = {"model_sha256": self.model_sha256, "device": self._device_name(torch),
+        self.threads = vm.intra_op_threads()
+        self.served_by = {"model_sha256": self.model_sha256, "device": vm.device_name(opts.device),
                           "threads": self.threads, "workers": self.workers, "max_batch": self.max_batch}
         self.stats: Counter = Counter()
         self.batch_sizes: Counter = Counter()
-
-    def _device_name(self, torch) -> str:
-        if self.opts.device.startswith("cuda"):
-            return f"{self.opts.device} ({torch.cuda.get_device_name(torch.device(self.opts.device))})"
-        return f"cpu ({torch.backends.cpu.get_cpu_capability()})"
 
     def runner_for(self, want: dict) -> "vm.VlmRunner":
         """The runner for a query's expectations (decoding limits may differ per query; model,

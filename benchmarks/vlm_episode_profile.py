@@ -7,9 +7,9 @@ agents called directly) under cProfile and prints the share of each part of the 
   observations (sensing, line of sight, RSU), metrics and driving;
 * the ego side, from the profile (cumulative time of the functions that do each part): the nominal
   stack, the BEV pair (``EgoAgent._bev_pair``), the prompt (``prompt.build``), the image
-  preprocessing (``VlmRunner.pixels``), the prompt pass (the first model forward, with the images),
-  the decoder passes (``FixedShapeDecoder.forward``: the prompt pass and every decode step) and the
-  grammar (choosing tokens, forced tokens, automaton steps).
+  preprocessing and vision encoder (``VlmRunner.image_features``), the decoder passes
+  (``FixedShapeDecoder.forward``: the prompt pass and every decode step) and the grammar
+  (choosing tokens, forced tokens, automaton steps).
 
 The profiler slows Python-heavy parts more than torch kernels, so the shares are a guide to where
 time goes, not exact figures; the episodes' own results are unchanged by it.

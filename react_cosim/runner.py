@@ -4,10 +4,12 @@ in-process (``InProcessLink``: same logic, no processes, no messaging). Only thi
 ego and RSU agents in the sim's process."""
 from __future__ import annotations
 
+import collections
 import contextlib
 import csv
 import json
 import os
+import queue
 import shutil
 import subprocess
 import sys
@@ -357,9 +359,22 @@ class PlannerServerError(RuntimeError):
     """A planner service that was to be started did not come up."""
 
 
-def first_vlm(planners) -> "object | None":
-    """The VLM settings of the first ego (in id order) that uses the vlm planner, or None."""
-    return next((p.vlm for _, p in sorted(planners.items()) if p.name == "vlm"), None)
+def vlm_settings(planners) -> list:
+    """The VLM settings of every ego (in id order) that uses the vlm planner."""
+    return [p.vlm for _, p in sorted(planners.items()) if p.name == "vlm"]
+
+
+def service_vlm(vlm_settings: list):
+    """The one VLM setting a started service can serve for all of ``vlm_settings`` (egos or study
+    tasks), or None (each ego keeps its own model) when there are none, when they differ in model,
+    dtype, attention, device or threads, or when they use int8 (whose answers depend on the batch)."""
+    if not vlm_settings:
+        return None
+    first = vlm_settings[0]
+    same = {(v.model, v.dtype, v.attn, v.device, v.threads) for v in vlm_settings}
+    if len(same) > 1 or first.dtype == "int8":
+        return None
+    return first
 
 
 @contextlib.contextmanager
@@ -367,20 +382,23 @@ def planner_service(choice, vlm, max_batch: int = 16, quiet: bool = False):
     """Within this block, every VLM ego of this process and of the processes it starts asks one
     planner service (``REACT_COSIM_PLANNER_SERVICE``): ``choice`` ``"start"`` starts a
     ``react-cosim planner-server`` for the VLM settings ``vlm`` and stops it at the end; a
-    ``ServiceInfo`` uses that running service; None, or ``vlm`` None (no VLM ego), changes nothing.
-    Yields the service's ``ready`` line ('' when none)."""
-    if choice is None or vlm is None:
-        yield ""
-        return
-    folder = Path(tempfile.mkdtemp(prefix="react-planner-"))  # mode 0700
-    path = folder / "planner.service"
-    proc = None
+    ``ServiceInfo`` uses that running service. ``choice`` None keeps every model in its ego (an
+    inherited service setting is ignored); ``vlm`` None with ``"start"`` too (no VLM ego, or egos
+    that one service cannot serve: see ``service_vlm``). Yields a line saying which ('' for none)."""
     old = os.environ.get(planner_client.ENV_VAR)
+    folder = proc = None
     try:
+        if choice is None or (choice == "start" and vlm is None):
+            os.environ.pop(planner_client.ENV_VAR, None)
+            yield ""
+            return
+        folder = Path(tempfile.mkdtemp(prefix="react-planner-"))  # mode 0700
+        path = folder / "planner.service"
         if choice == "start":
             info = planner_client.new_service(f"tcp/127.0.0.1:{zsession.free_port()}")
             planner_client.write_service_file(path, info)
-            proc, line = _start_planner_server(path, vlm, max_batch)
+            proc = _spawn_planner_server(path, vlm, max_batch)
+            line = _wait_ready(proc)
             if not quiet:
                 print(f"planner service: {line}", file=sys.stderr)
         else:
@@ -395,34 +413,57 @@ def planner_service(choice, vlm, max_batch: int = 16, quiet: bool = False):
             os.environ[planner_client.ENV_VAR] = old
         if proc is not None:
             _stop(proc)
-        shutil.rmtree(folder, ignore_errors=True)
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
 
 
-def _start_planner_server(path: Path, vlm, max_batch: int) -> tuple[subprocess.Popen, str]:
-    """Spawn ``planner-server --service-file path`` and wait for its ``ready`` line (the model
-    loaded and warmed up); PlannerServerError with its last words if it exits first."""
+PLANNER_READY_WAIT_S = 600.0  # a started service that is not ready by then (model load, warm-up) fails the run
+
+
+def _spawn_planner_server(path: Path, vlm, max_batch: int) -> subprocess.Popen:
+    """Spawn ``planner-server --service-file path``; its stderr is read from the start (kept: the last lines)."""
     cmd = [sys.executable, "-m", "react_cosim.cli", "planner-server", "--service-file", str(path),
            "--model", vlm.model, "--dtype", vlm.dtype, "--attn", vlm.attn, "--device", vlm.device,
            "--threads", str(vlm.threads), "--max-new-tokens", str(vlm.max_new_tokens), "--max-batch", str(max_batch),
            "--parent-pid", str(os.getpid())]
     proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    for line in proc.stdout:
+    proc.last_words = collections.deque(maxlen=20)
+    threading.Thread(target=_drain, args=(proc.stderr, proc.last_words), daemon=True).start()
+    return proc
+
+
+def _wait_ready(proc: subprocess.Popen) -> str:
+    """The service's ``ready`` line (the model loaded and warmed up); PlannerServerError with its
+    last words if it exits first or is not ready within PLANNER_READY_WAIT_S."""
+    lines: queue.Queue = queue.Queue()
+
+    def read() -> None:
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put(None)
+
+    threading.Thread(target=read, daemon=True).start()
+    deadline = time.monotonic() + PLANNER_READY_WAIT_S
+    while True:
+        try:
+            line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
+        except queue.Empty:
+            raise PlannerServerError(f"the planner service was not ready within {PLANNER_READY_WAIT_S:.0f} s") from None
+        if line is None:
+            proc.wait()
+            words = [w for w in proc.last_words if w.strip()]
+            raise PlannerServerError(f"the planner service did not start (exit {proc.returncode}): "
+                                     f"{words[-1].strip() if words else 'no message'}")
         if line.startswith("ready "):
-            for stream in (proc.stdout, proc.stderr):
-                threading.Thread(target=_drain, args=(stream,), daemon=True).start()
-            return proc, line.strip()
-    err = (proc.stderr.read() or "").strip().splitlines()
-    proc.wait()
-    raise PlannerServerError(f"the planner service did not start (exit {proc.returncode}): "
-                             f"{err[-1] if err else 'no message'}")
+            return line.strip()
 
 
-def _drain(stream) -> None:
-    """Read a started service's output stream to its end (so that it never blocks on a full pipe)."""
+def _drain(stream, keep: "collections.deque") -> None:
+    """Read a started service's stderr to its end (so that it never blocks on a full pipe), keeping the last lines."""
     with contextlib.suppress(Exception):
-        for _ in stream:
-            pass
+        for line in stream:
+            keep.append(line)
 
 
 def _stop(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:

@@ -174,7 +174,11 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
               outputs=outputs, dump_every=args.dump_every)
     try:
         choice = planner_cmd.service_choice(args) if role == "run" else None
-        vlm = runner.first_vlm(runner.resolve_planners(sc, args.planner, args.planner_latency_s, kw["vlm"]))
+        wanted = runner.vlm_settings(runner.resolve_planners(sc, args.planner, args.planner_latency_s, kw["vlm"]))
+        vlm = runner.service_vlm(wanted)
+        if choice == "start" and wanted and vlm is None and not args.quiet:
+            print("note: no planner service (int8, or egos with different VLM settings): each ego runs its own "
+                  "model", file=sys.stderr)
     except ValueError as exc:
         lock.release()
         _tidy_default_folder(args, out)

@@ -115,9 +115,14 @@ def cmd_planner_server(args: argparse.Namespace) -> int:
         return service.main(opts, info, args.max_batch, args.max_wait_ms, args.allow_remote,
                             Path(args.stats_file) if args.stats_file else None,
                             announce=lambda line: print(line, flush=True), stop=stop, workers=args.workers)
-    except (SessionError, ValueError) as exc:
+    except (SessionError, ValueError, ModelError) as exc:
         print(f"error: planner-server: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except RuntimeError as exc:  # torch refusing the device or the model (e.g. out of memory)
+        print(f"error: planner-server: {' '.join(str(exc).split())[:400]}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
 
 
 def _watch_parent(pid: int, stop: threading.Event) -> None:

@@ -144,6 +144,10 @@ def cmd_study(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), st.name)
     if scheduler is not None:
+        if args.planner_server:
+            print("error: --planner-server applies to local studies; with --scheduler every worker runs its own "
+                  "model", file=sys.stderr)
+            return 2
         service = None  # workers on other hosts run their own model
     jobs = args.jobs
     if jobs is None:

@@ -81,15 +81,18 @@ def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, qu
 
 
 def _study_vlm(study: spec.Study):
-    """The VLM settings of the study's first task with the vlm planner (None when there is none)."""
+    """The VLM settings one service can serve for every VLM task of the study (``runner.service_vlm``;
+    None when there is no VLM task or the tasks need different models or settings)."""
     from react_cosim import runner  # noqa: PLC0415
     from react_cosim.scenario import load  # noqa: PLC0415
 
+    wanted, seen = [], set()
     for t in spec.tasks(study):
-        if t.planner == "vlm":
+        if t.planner == "vlm" and (t.scenario, t.variant.name) not in seen:
+            seen.add((t.scenario, t.variant.name))
             sc = load(t.scenario, t.variant.set_args())
-            return runner.first_vlm(runner.resolve_planners(sc, t.planner, None, None))
-    return None
+            wanted += runner.vlm_settings(runner.resolve_planners(sc, t.planner, None, None))
+    return runner.service_vlm(wanted)
 
 
 def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, executor: str,

@@ -113,7 +113,7 @@ def decode_query(payload: bytes, secret: bytes, service_id: str, guards: dict) -
     auth.verify(secret, service_id, ROLE, client, header, "up")
     shape = header.get("bev_shape")
     if (not isinstance(shape, list) or len(shape) != 4 or not all(isinstance(v, int) and 0 < v <= 4096 for v in shape)
-            or shape[0] != 2 or shape[3] != 3 or shape[1] * shape[2] * 6 > MAX_BEV_BYTES):
+            or shape[0] != 2 or shape[3] != 3 or shape[1] != shape[2] or shape[1] * shape[2] * 6 > MAX_BEV_BYTES):
         raise WireError("bev_shape is not (2, S, S, 3)")
     if len(body) != shape[0] * shape[1] * shape[2] * shape[3] or hashlib.sha256(body).hexdigest() != header.get("bev_sha256"):
         raise WireError("BEV bytes do not match their shape and hash")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import queue
 import socket
+import threading
 from typing import Iterable
 
 import zenoh
@@ -145,24 +146,31 @@ def close_all(session: "zenoh.Session", parts: Iterable) -> None:
 
 
 class Queryable:
-    """Answer queries on one key later, from any thread: each query's payload and a ``Pending``
-    reply land in a bounded queue (overflow: the query is dropped unanswered and counted)."""
+    """Answer queries on one key later, from any thread. ``accept(payload bytes)`` runs on Zenoh's
+    thread as each query arrives (None: drop it at once, unanswered), so that only what it accepts
+    (authentic queries) is queued: a flood of others cannot fill the queue. The queue holds
+    ``(accepted item, Pending reply)``; overflow drops the query unanswered and counts it."""
 
-    def __init__(self, session: "zenoh.Session", key: str, maxsize: int = 4096):
+    def __init__(self, session: "zenoh.Session", key: str, accept, maxsize: int = 1024):
         self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
         self.dropped = 0
+        self._accept = accept
         self._q = session.declare_queryable(key, self._on_query)
 
     def _on_query(self, query: "zenoh.Query") -> None:
         payload = query.payload.to_bytes() if query.payload is not None else b""
+        item = self._accept(payload)
+        if item is None:
+            query.drop()
+            return
         try:
-            self.queue.put_nowait((payload, Pending(query)))
+            self.queue.put_nowait((item, Pending(query)))
         except queue.Full:
             self.dropped += 1
             query.drop()
 
-    def get(self, timeout_s: float | None) -> tuple[bytes, "Pending"] | None:
-        """The oldest (payload, pending reply), waiting up to ``timeout_s`` (s); None when none came."""
+    def get(self, timeout_s: float | None) -> tuple[object, "Pending"] | None:
+        """The oldest (item, pending reply), waiting up to ``timeout_s`` (s); None when none came."""
         try:
             return self.queue.get(timeout=timeout_s)
         except queue.Empty:
@@ -198,15 +206,37 @@ class Pending:
             q.drop()
 
 
-def ask(session: "zenoh.Session", key: str, payload: bytes, timeout_s: float) -> list[bytes]:
-    """Every reply payload to one query on ``key`` within ``timeout_s`` (s): all queryables are
-    asked and no reply is merged away, so a rogue queryable cannot hide the genuine answer."""
-    replies = session.get(key, payload=payload, timeout=timeout_s, target=zenoh.QueryTarget.ALL,
-                          consolidation=zenoh.ConsolidationMode.NONE)
-    out = []
-    for reply in replies:
+class Asking:
+    """One query on ``key`` to every queryable, no reply merged away (so a rogue queryable cannot
+    hide the genuine answer): replies are queued as they come; ``finished`` is set once every
+    queryable has finished answering (or after ``timeout_s``)."""
+
+    def __init__(self, session: "zenoh.Session", key: str, payload: bytes, timeout_s: float):
+        self.replies: queue.Queue = queue.Queue()
+        self.finished = threading.Event()
+        session.get(key, zenoh.handlers.Callback(self._on_reply, self.finished.set), payload=payload,
+                    timeout=timeout_s, target=zenoh.QueryTarget.ALL, consolidation=zenoh.ConsolidationMode.NONE)
+
+    def _on_reply(self, reply: "zenoh.Reply") -> None:
         if reply.ok is not None:
-            out.append(reply.ok.payload.to_bytes())
+            self.replies.put(reply.ok.payload.to_bytes())
+
+    def next(self, timeout_s: float) -> bytes | None:
+        """The next reply payload, waiting up to ``timeout_s`` (s); None when none came by then."""
+        try:
+            return self.replies.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+
+
+def ask(session: "zenoh.Session", key: str, payload: bytes, timeout_s: float) -> list[bytes]:
+    """Every reply payload to one query on ``key``, once all queryables have finished (or after
+    ``timeout_s``)."""
+    a = Asking(session, key, payload, timeout_s)
+    a.finished.wait(timeout_s + 5.0)
+    out = []
+    while (r := a.next(0)) is not None:
+        out.append(r)
     return out
 
 

@@ -139,7 +139,8 @@ def test_episodes_with_the_service_are_byte_identical_to_the_in_ego_model(tmp_pa
 
     sc = scenario.load(ROOT / "scenarios" / f"{SCENARIO}.yaml")
     runner.run(sc, range(0, 2), tmp_path / "own", planner="vlm", in_process=True, quiet=True)
-    with runner.planner_service("start", runner.first_vlm(runner.resolve_planners(sc, "vlm", None, None)), 8, True) as line:
+    vlm = runner.service_vlm(runner.vlm_settings(runner.resolve_planners(sc, "vlm", None, None)))
+    with runner.planner_service("start", vlm, 8, True) as line:
         assert line.startswith("ready ")
         runner.run(sc, range(0, 2), tmp_path / "served", planner="vlm", in_process=True, quiet=True)
     own, served = ((tmp_path / d / "episodes.csv").read_bytes() for d in ("own", "served"))

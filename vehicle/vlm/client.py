@@ -24,8 +24,10 @@ from pathlib import Path
 from react_cosim.wire import auth, keys, planner_wire, zsession
 
 ENV_VAR = "REACT_COSIM_PLANNER_SERVICE"
-READY_WAIT_S = 600.0   # how long a client waits for a service that is starting (model load, warm-up)
-ANSWER_WAIT_S = 30.0   # one ask; a live service that has not answered is asked again
+READY_WAIT_S = 600.0      # how long a client waits for a service that is starting (model load, warm-up)
+QUERY_LIFETIME_S = 86400.0  # one query stays open this long: a live service is waited for, however slow
+LIVENESS_EVERY_S = 10.0   # while waiting, look at the service's liveliness token this often
+RE_ASKS = 3               # a query dropped unanswered by every queryable is asked again at most this often
 
 
 class PlannerServiceError(RuntimeError):
@@ -112,13 +114,26 @@ class ServiceClient:
             time.sleep(0.2)
 
     def generate(self, prompt: str, bev_pair) -> tuple[str, int, float]:
-        """(answer text, generated tokens, wall ms) for one query, from the service."""
+        """(answer text, generated tokens, wall ms) for one query, from the service. Waits as long
+        as the service is alive; asks again (a new ``seq``) only when every queryable has finished
+        without an authentic answer, at most ``RE_ASKS`` times in a row."""
         t0 = time.perf_counter()
-        while True:
+        for _ in range(RE_ASKS + 1):
             self.seq += 1
             payload = planner_wire.encode_query(self.info.secret, self.info.service_id, self.client_id, self.epoch,
                                                 self.seq, prompt, bev_pair, self.want)
-            for raw in zsession.ask(self.session, self._key, payload, ANSWER_WAIT_S):
+            asking = zsession.Asking(self.session, self._key, payload, QUERY_LIFETIME_S)
+            quiet_s = 0.0
+            while True:
+                raw = asking.next(1.0)
+                if raw is None:
+                    if asking.finished.is_set() and asking.replies.empty():
+                        break  # every queryable is done and none answered authentically
+                    quiet_s += 1.0
+                    if quiet_s >= LIVENESS_EVERY_S:
+                        quiet_s = 0.0
+                        self._check_alive()
+                    continue
                 try:
                     ans = planner_wire.decode_answer(raw, self.info.secret, self.info.service_id, self.client_id,
                                                      self.epoch, self.seq)
@@ -129,8 +144,16 @@ class ServiceClient:
                     raise PlannerServiceError(f"planner service {self.info.service_id}: {ans.error}")
                 self.served_by = ans.served_by
                 return ans.text, ans.n_tokens, (time.perf_counter() - t0) * 1e3
-            if not zsession.is_alive(self.session, self._alive_key):
-                raise PlannerServiceError(f"planner service {self.info.service_id} at {self.info.endpoint} is gone")
+            self._check_alive()
+        raise PlannerServiceError(f"planner service {self.info.service_id} at {self.info.endpoint} dropped the query "
+                                  f"{RE_ASKS + 1} times without an answer")
+
+    def _check_alive(self) -> None:
+        """PlannerServiceError when the service's liveliness token is gone (three looks in a row)."""
+        for _ in range(3):
+            if zsession.is_alive(self.session, self._alive_key, timeout_s=5.0):
+                return
+        raise PlannerServiceError(f"planner service {self.info.service_id} at {self.info.endpoint} is gone")
 
     def close(self) -> None:
         """Close the session."""

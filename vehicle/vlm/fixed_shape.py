@@ -10,12 +10,15 @@ query is computed at shapes that depend on the query alone, never on its batch c
 * the KV cache of every sequence has a fixed length ``cache_len`` (the prompt bucket plus the most
   tokens an answer may take, rounded up to a bucket) and every attention reduces over all of it
   with a mask, whatever the number of tokens written so far;
-* every decode pass feeds exactly ``feed_width`` tokens per sequence (jump-forward grammar text
-  fills more than one slot; the unused slots are padding whose keys are overwritten before any
-  query can see them);
+* a decode pass feeds every sequence of the batch the same number of slots, 2 to ``feed_width``
+  (what the batch has to feed; jump-forward grammar text fills several, longer text takes more
+  passes); unused slots are padding whose keys are overwritten before any query can see them. A
+  row's arithmetic does not depend on that width as long as it is at least 2 (attention over one
+  query takes another kernel);
 * every projection runs on at least ``MIN_ROWS`` rows (fewer are padded with zeros): on this CPU a
   product of 1 to 15 rows takes a kernel that rounds differently, while 16 to 4,096 rows agree bit
-  for bit; attention runs per (row, head) over the fixed key length, the vision encoder per image.
+  for bit; attention runs per (row, head) over the fixed key length; the vision encoder sees every
+  image of the batch at once, and its rows are independent of each other.
 
 ``tests/vehicle/test_batch_invariance.py`` checks the whole on the machine it runs on: 2,000
 recorded queries, one at a time and in random batches, give identical answers and identical bytes
@@ -28,6 +31,8 @@ Shapes: B sequences, W fed tokens, D hidden size, H query heads, G key/value hea
 L cache length, V vocabulary.
 """
 from __future__ import annotations
+
+import copy
 
 import torch
 from torch.nn.functional import scaled_dot_product_attention as sdpa
@@ -70,14 +75,20 @@ class FixedShapeDecoder:
         self.dtype = self.embed.dtype
         self.device = self.embed.device
         theta = _rope_theta(cfg)
-        self._inv_freq = 1.0 / (theta ** (torch.arange(0, self.head_dim, 2, dtype=torch.float32,
-                                                        device=self.device) / self.head_dim))
+        inv_freq = 1.0 / (theta ** (torch.arange(0, self.head_dim, 2, dtype=torch.float32, device=self.device)
+                                    / self.head_dim))
         # the rotary table for every position the model has (built once: read-only afterwards,
         # so several threads may decode at once)
         self.max_positions = int(getattr(cfg, "max_position_embeddings", 2048))
-        freqs = torch.arange(self.max_positions, dtype=torch.float32, device=self.device)[:, None] * self._inv_freq[None, :]
+        freqs = torch.arange(self.max_positions, dtype=torch.float32, device=self.device)[:, None] * inv_freq[None, :]
         emb = torch.cat((freqs, freqs), dim=-1)
         self._cos, self._sin = emb.cos().to(self.dtype), emb.sin().to(self.dtype)
+
+    def with_limits(self, max_new_tokens: int) -> "FixedShapeDecoder":
+        """The same decoder (the same weights, not copied) for another generation budget."""
+        other = copy.copy(self)
+        other.max_new_tokens = int(max_new_tokens)
+        return other
 
     def cache_len(self, prompt_bucket: int) -> int:
         """Cache length (tokens) for a prompt bucket: room for the answer and one pass of padding;

@@ -134,7 +134,9 @@ from vehicle.vlm.paths import ModelError, resolve_model_dir, shipped_model_dir  
 class VlmRunner:
     """A model + tokenizer + image processor and the answer grammar, ready to query."""
 
-    def __init__(self, model, tokenizer, opts: VlmSettings, m_residuals: int = 6, model_dir: Path | None = None):
+    def __init__(self, model, tokenizer, opts: VlmSettings, m_residuals: int = 6, model_dir: Path | None = None,
+                 shared: "VlmRunner | None" = None):
+        """``shared``: a runner of the same model whose decoder weights (the fused copies) this one reuses."""
         self.dir = model_dir
         self.opts = opts
         self.tokenizer = tokenizer
@@ -144,12 +146,13 @@ class VlmRunner:
         self.seq_len = chat.image_seq_len(self.image_px, int(cfg.vision_config.patch_size), int(cfg.scale_factor))
         self.processor = image_processor(self.image_px)
         self.table = token_table(self.tokenizer, m_residuals)
-        self._reason_mask = torch.full((len(self.table.token_strings),), float("-inf"))
+        self._reason_mask = torch.full((len(self.table.token_strings),), float("-inf"), device=opts.device)
         self._reason_mask[self.table.reason_ids + self.table.newline_ids] = 0.0
         self._allowed: dict = {}
         self.pad_id = int(tokenizer.pad_token_id)
         self.image_id = int(tokenizer.convert_tokens_to_ids(chat.IMAGE))
-        self.decoder = fixed_shape.FixedShapeDecoder(model, opts.max_new_tokens, FEED_WIDTH)
+        self.decoder = (shared.decoder.with_limits(opts.max_new_tokens) if shared is not None
+                        else fixed_shape.FixedShapeDecoder(model, opts.max_new_tokens, FEED_WIDTH))
 
     @classmethod
     def load(cls, model_dir: Path, opts: VlmSettings, m_residuals: int = 6) -> "VlmRunner":
@@ -170,10 +173,6 @@ class VlmRunner:
         if opts.dtype == "int8":
             model = torch.ao.quantization.quantize_dynamic(model, {torch.nn.Linear}, dtype=torch.qint8)
         return cls(model, tokenizer, opts, m_residuals, model_dir)
-
-    def pixels(self, bev_pair: np.ndarray) -> dict:
-        """(2, H, W, 3) uint8 BEV pair -> processor tensors ``pixel_values`` (1, 2, 3, S, S)."""
-        return pixel_inputs(self.processor, [bev_pair], self.model.dtype, self.opts.device)
 
     def image_features(self, bev_pairs: list) -> torch.Tensor:
         """The connector's image tokens (B * 2, seq_len, D) of B BEV pairs (each (2, H, W, 3) uint8)."""
@@ -205,7 +204,7 @@ class VlmRunner:
     def _allowed_tensor(self, state) -> torch.Tensor:
         t = self._allowed.get(state)
         if t is None:
-            t = torch.tensor(self.table.allowed(state), dtype=torch.long)
+            t = torch.tensor(self.table.allowed(state), dtype=torch.long, device=self.opts.device)
             self._allowed[state] = t
         return t
 

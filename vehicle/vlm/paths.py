@@ -1,6 +1,7 @@
 """Where VLM model directories are found. Pure: never downloads (the machines are offline)."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import re
 from pathlib import Path
@@ -28,13 +29,23 @@ def resolve_model_dir(name: str) -> Path:
     raise ModelError(f"model directory '{path}' does not exist")
 
 
+WEIGHT_FILES = ("*.safetensors", "*.bin", "*.pt")
+
+
 def weights_sha256(model_dir: Path) -> str:
-    """SHA-256 of each ``*.safetensors`` file of a model directory, in name order, joined by commas."""
-    out = []
-    for path in sorted(Path(model_dir).glob("*.safetensors")):
-        h = hashlib.sha256()
-        with open(path, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                h.update(chunk)
-        out.append(h.hexdigest())
-    return ",".join(out)
+    """SHA-256 of each weights file of a model directory (``*.safetensors``, ``*.bin``, ``*.pt``),
+    in name order, joined by commas; computed once per file version (path, size, mtime)."""
+    files = sorted({p for pattern in WEIGHT_FILES for p in Path(model_dir).glob(pattern)})
+    if not files:
+        raise ModelError(f"{model_dir}: no weights file ({', '.join(WEIGHT_FILES)})")
+    return ",".join(_file_sha256(str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in files)
+
+
+@functools.lru_cache(maxsize=64)
+def _file_sha256(path: str, size: int, mtime_ns: int) -> str:
+    """SHA-256 of a file (``size`` and ``mtime_ns`` key the cache)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()

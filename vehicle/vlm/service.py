@@ -30,6 +30,7 @@ from vehicle.vlm.paths import resolve_model_dir, weights_sha256
 
 DEFAULT_MAX_BATCH = 16
 DEFAULT_MAX_WAIT_MS = 5.0
+MAX_VARIANTS = 8  # distinct decoding limits (generation budget, reasoning words, residuals) served at once
 
 
 class PlannerService:
@@ -76,8 +77,11 @@ class PlannerService:
         with self._lock:
             runner = self._runners.get(limits)
             if runner is None:
+                if len(self._runners) >= MAX_VARIANTS:
+                    raise ValueError(f"this service serves at most {MAX_VARIANTS} sets of decoding limits at once")
                 opts = dataclasses.replace(self.opts, max_new_tokens=limits[0], max_reason_tokens=limits[1])
-                runner = vm.VlmRunner(self.base.model, self.base.tokenizer, opts, limits[2], self.model_dir)
+                runner = vm.VlmRunner(self.base.model, self.base.tokenizer, opts, limits[2], self.model_dir,
+                                      shared=self.base)
                 self._runners[limits] = runner
         return runner
 
@@ -100,7 +104,13 @@ class PlannerService:
             except ValueError as exc:
                 out[i] = ("", 0, str(exc))
         for runner, members in groups.values():
-            answers = runner.generate_many([(queries[i].prompt, queries[i].bev_pair) for i in members])
+            try:
+                answers = runner.generate_many([(queries[i].prompt, queries[i].bev_pair) for i in members])
+            except Exception as exc:  # a query the model cannot take (too long, bad image): refuse the batch
+                reason = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+                for i in members:
+                    out[i] = ("", 0, f"the model could not answer: {reason}")
+                continue
             for i, a in zip(members, answers):
                 out[i] = (a.text, a.n_tokens, "")
         return out
@@ -108,12 +118,13 @@ class PlannerService:
     def serve(self, session, info: ServiceInfo, stop: threading.Event, on_ready=None) -> None:
         """Answer queries on ``info``'s key until ``stop`` is set. The liveliness token is declared
         once the queryable is, then ``on_ready()`` is called."""
-        qa = zsession.Queryable(session, keys.planner_query(info.service_id))
+        guards: dict = {}
+        qa = zsession.Queryable(session, keys.planner_query(info.service_id),
+                                accept=lambda payload: self._accept(payload, info, guards))
         token = zsession.declare_token(session, keys.planner_alive(info.service_id))
         if on_ready is not None:
             on_ready()
-        guards: dict = {}
-        threads = [threading.Thread(target=self._batch_loop, args=(qa, info, guards, stop, i), daemon=True,
+        threads = [threading.Thread(target=self._batch_loop, args=(qa, info, stop, i), daemon=True,
                                     name=f"batcher-{i}") for i in range(self.workers)]
         try:
             for t in threads:
@@ -128,7 +139,20 @@ class PlannerService:
             qa.close()
             self.stats["queue_overflow"] = qa.dropped
 
-    def _batch_loop(self, qa, info: ServiceInfo, guards: dict, stop: threading.Event, index: int) -> None:
+    def _accept(self, payload: bytes, info: ServiceInfo, guards: dict):
+        """A query checked on Zenoh's thread as it arrives: the decoded query, or None (dropped and
+        counted) when it is malformed, forged or replayed."""
+        try:
+            return planner_wire.decode_query(payload, info.secret, info.service_id, guards)
+        except (planner_wire.WireError, auth.AuthError) as exc:
+            with self._lock:
+                self.stats["dropped_" + auth.drop_reason(exc)] += 1
+            return None
+        finally:
+            if len(guards) > 100_000:  # a bounded memory of clients: forget them all; a query replayed
+                guards.clear()         # after that is answered once more (costs CPU; signed for its client)
+
+    def _batch_loop(self, qa, info: ServiceInfo, stop: threading.Event, index: int) -> None:
         """One batching worker: the oldest query, then whatever else comes within the wait, up to
         the max batch; answered together. Several workers decode in parallel (torch releases the
         GIL), each with the same intra-op thread count, so their answers are the same. Workers
@@ -148,29 +172,22 @@ class PlannerService:
                 if item is None:
                     break
                 batch.append(item)
-            self._answer_batch(batch, info, guards)
+            self._answer_batch(batch, info)
 
-    def _answer_batch(self, batch: list, info: ServiceInfo, guards: dict) -> None:
-        good, pending = [], []
-        for payload, reply in batch:
-            try:
-                good.append(planner_wire.decode_query(payload, info.secret, info.service_id, guards))
-                pending.append(reply)
-            except (planner_wire.WireError, auth.AuthError) as exc:
-                with self._lock:
-                    self.stats["dropped_" + auth.drop_reason(exc)] += 1
-                reply.drop()
-        if len(guards) > 100_000:  # a bounded memory of clients: forget all of them; a query replayed after
-            guards.clear()          # that is answered once more (costs CPU; the answer is signed for its client)
-        if not good:
-            return
+    def _answer_batch(self, batch: list, info: ServiceInfo) -> None:
+        good = [q for q, _ in batch]
+        pending = [reply for _, reply in batch]
         answers = self.answer(good)
         with self._lock:
             self.batch_sizes[len(good)] += 1
             for _, _, error in answers:
                 self.stats["answered" if not error else "refused"] += 1
         for q, reply, (text, n, error) in zip(good, pending, answers):
-            reply.reply(planner_wire.encode_answer(info.secret, info.service_id, q, text, n, self.served_by, error))
+            try:
+                reply.reply(planner_wire.encode_answer(info.secret, info.service_id, q, text, n, self.served_by, error))
+            except Exception:  # the client went away meanwhile: nothing to answer
+                with self._lock:
+                    self.stats["reply_failed"] += 1
 
     def summary(self) -> dict:
         """Counts: answered, refused, dropped (by reason), batches by size."""

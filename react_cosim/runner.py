@@ -260,6 +260,8 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
     summary.update({"resumed_seeds": len(kept.seeds), **{k: v for k, v in ident.items() if k != "resolved"},
                     "resolved_scenario": ident["resolved"]["scenario"],
                     "messages_dropped": dict(sorted(getattr(link, "dropped", {}).items()))})
+    if ACTIVE_SERVICE and vlm_settings(planners):
+        summary["planner_service"] = ACTIVE_SERVICE[-1]  # which service answered (model hash, device, threads)
     writer.close(summary)
     if outputs is not None and outputs.trace:
         plots.episode_plots({planner_name: Path(out_dir)}, {planner_name: _csv_rows(Path(out_dir) / "episodes.csv")},
@@ -387,6 +389,7 @@ def planner_service(choice, vlm, max_batch: int = 16, quiet: bool = False):
     that one service cannot serve: see ``service_vlm``). Yields a line saying which ('' for none)."""
     old = os.environ.get(planner_client.ENV_VAR)
     folder = proc = None
+    appended = False
     try:
         if choice is None or (choice == "start" and vlm is None):
             os.environ.pop(planner_client.ENV_VAR, None)
@@ -405,18 +408,26 @@ def planner_service(choice, vlm, max_batch: int = 16, quiet: bool = False):
             planner_client.write_service_file(path, choice)
             line = f"using {choice.endpoint} ({choice.service_id})"
         os.environ[planner_client.ENV_VAR] = str(path)
+        ACTIVE_SERVICE.append(line)
+        appended = True
         yield line
     finally:
+        if appended:
+            ACTIVE_SERVICE.pop()
         if old is None:
             os.environ.pop(planner_client.ENV_VAR, None)
         else:
             os.environ[planner_client.ENV_VAR] = old
         if proc is not None:
             _stop(proc)
+            counts = [w.strip() for w in proc.last_words if w.startswith("planner service: answered")]
+            if counts and not quiet:
+                print(counts[-1], file=sys.stderr)
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
 
 
+ACTIVE_SERVICE: list[str] = []  # the ready line of the service in use in this process (innermost last)
 PLANNER_READY_WAIT_S = 600.0  # a started service that is not ready by then (model load, warm-up) fails the run
 
 

@@ -76,8 +76,12 @@ def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, qu
 
     spec.check_variants(study)
     vlm = _study_vlm(study) if planner_service is not None and scheduler is None else None
-    with runner.planner_service(planner_service, vlm, planner_max_batch, quiet):
-        return _run(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor, scheduler=scheduler)
+    with runner.planner_service(planner_service, vlm, planner_max_batch, quiet) as line:
+        summary = _run(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor, scheduler=scheduler)
+    if line:
+        summary["planner_service"] = line  # which service answered the VLM episodes (model hash, device, threads)
+        (Path(out) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
 
 
 def _study_vlm(study: spec.Study):

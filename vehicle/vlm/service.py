@@ -15,6 +15,7 @@ batch) before the liveliness token is declared; the token is the service's liven
 from __future__ import annotations
 
 import dataclasses
+import sys
 import threading
 import time
 from collections import Counter
@@ -220,6 +221,12 @@ def main(opts: VlmSettings, info: ServiceInfo, max_batch: int, max_wait_ms: floa
         pass
     finally:
         zsession.close_all(session, [])
+        summary = service.summary()
+        dropped = {k[len("dropped_"):]: v for k, v in summary.items() if k.startswith("dropped_")}
+        n_batches = summary["batches"]
+        print(f"planner service: answered {summary.get('answered', 0)} in {n_batches} batch(es) (mean "
+              f"{summary.get('answered', 0) / max(1, n_batches):.1f}), refused {summary.get('refused', 0)}, dropped "
+              f"{sum(dropped.values())} {dropped if dropped else ''}".rstrip(), file=sys.stderr, flush=True)
         if stats_file is not None:
             Path(stats_file).write_text(json.dumps(service.summary(), indent=2) + "\n", encoding="utf-8")
     return 0

@@ -77,11 +77,10 @@ def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, qu
     spec.check_variants(study)
     vlm = _study_vlm(study) if planner_service is not None and scheduler is None else None
     with runner.planner_service(planner_service, vlm, planner_max_batch, quiet) as line:
-        summary = _run(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor, scheduler=scheduler)
-    if line:
-        summary["planner_service"] = line  # which service answered the VLM episodes (model hash, device, threads)
-        (Path(out) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    return summary
+        # which service answered the VLM episodes (model hash, device, threads)
+        extra = {"planner_service": line} if line else {}
+        return _run(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor, scheduler=scheduler,
+                    extra=extra)
 
 
 def _study_vlm(study: spec.Study):
@@ -100,7 +99,8 @@ def _study_vlm(study: spec.Study):
 
 
 def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, executor: str,
-         scheduler: cluster.Scheduler | None) -> dict:
+         scheduler: cluster.Scheduler | None, extra: dict) -> dict:
+    """The study's work behind ``run``; ``extra``: fields added to the summary before it is written."""
     # the executor before the folder: a scheduler that cannot be reached leaves nothing behind
     pool = cluster.open_pool(jobs, executor, scheduler) if executor != "local" or scheduler else None
     try:
@@ -119,6 +119,7 @@ def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, 
             lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants))
             summary = summarize(db, study)
             summary["not_run"] = len(lost)
+            summary.update(extra)
         finally:
             db.close()
     finally:

@@ -75,6 +75,22 @@ def open_session(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_
         raise SessionError(f"cannot open a Zenoh session (listen {list(listen)}, connect {list(connect)}): {reason}") from None
 
 
+def _take(q: queue.Queue, timeout_s: float | None):
+    """The oldest item of ``q``, waiting up to ``timeout_s`` (s; None waits forever); None when none came."""
+    try:
+        return q.get(timeout=timeout_s)
+    except queue.Empty:
+        return None
+
+
+def _undeclare(entity) -> None:
+    """Undeclare a Zenoh subscriber, publisher or queryable, ignoring any error (it may be gone)."""
+    try:
+        entity.undeclare()
+    except Exception:
+        pass
+
+
 class Inbox:
     """Subscribe to one key; what ``accept(payload bytes)`` returns (None: drop) lands in a bounded
     queue (oldest kept). By default the raw bytes are queued.
@@ -102,17 +118,11 @@ class Inbox:
 
     def get(self, timeout_s: float | None) -> bytes | None:
         """The oldest queued payload, waiting up to ``timeout_s`` (s; None waits forever); None when none came."""
-        try:
-            return self.queue.get(timeout=timeout_s)
-        except queue.Empty:
-            return None
+        return _take(self.queue, timeout_s)
 
     def close(self) -> None:
         """Undeclare the subscriber, ignoring any error."""
-        try:
-            self._sub.undeclare()
-        except Exception:
-            pass
+        _undeclare(self._sub)
 
 
 class Outbox:
@@ -128,10 +138,7 @@ class Outbox:
 
     def close(self) -> None:
         """Undeclare the publisher, ignoring any error."""
-        try:
-            self._pub.undeclare()
-        except Exception:
-            pass
+        _undeclare(self._pub)
 
 
 def close_all(session: "zenoh.Session", parts: Iterable) -> None:
@@ -142,7 +149,6 @@ def close_all(session: "zenoh.Session", parts: Iterable) -> None:
         session.close()
     except Exception:
         pass
-
 
 
 class Queryable:
@@ -171,17 +177,11 @@ class Queryable:
 
     def get(self, timeout_s: float | None) -> tuple[object, "Pending"] | None:
         """The oldest (item, pending reply), waiting up to ``timeout_s`` (s); None when none came."""
-        try:
-            return self.queue.get(timeout=timeout_s)
-        except queue.Empty:
-            return None
+        return _take(self.queue, timeout_s)
 
     def close(self) -> None:
         """Undeclare the queryable, ignoring any error."""
-        try:
-            self._q.undeclare()
-        except Exception:
-            pass
+        _undeclare(self._q)
 
 
 class Pending:
@@ -223,10 +223,7 @@ class Asking:
 
     def next(self, timeout_s: float) -> bytes | None:
         """The next reply payload, waiting up to ``timeout_s`` (s); None when none came by then."""
-        try:
-            return self.replies.get(timeout=timeout_s)
-        except queue.Empty:
-            return None
+        return _take(self.replies, timeout_s)
 
 
 def ask(session: "zenoh.Session", key: str, payload: bytes, timeout_s: float) -> list[bytes]:

@@ -26,7 +26,7 @@ import numpy as np
 from react_cosim.scenario.settings import VlmSettings
 from react_cosim.wire import auth, keys, planner_wire, zsession
 from vehicle.vlm import model as vm
-from vehicle.vlm.client import ServiceInfo
+from vehicle.vlm.client import ServiceInfo, want_of
 from vehicle.vlm.paths import resolve_model_dir, weights_sha256
 
 DEFAULT_MAX_BATCH = 16
@@ -88,9 +88,7 @@ class PlannerService:
 
     def warm_up(self, bev_px: int = 64) -> None:
         """One query alone and one full batch (allocations, kernel choice) before readiness."""
-        runner = self.runner_for({"model_sha256": self.model_sha256, "dtype": self.opts.dtype, "attn": self.opts.attn,
-                                  "max_new_tokens": self.opts.max_new_tokens,
-                                  "max_reason_tokens": self.opts.max_reason_tokens, "m_residuals": 6})
+        runner = self.runner_for(want_of(self.opts, 6, self.model_sha256))
         pair = np.zeros((2, bev_px, bev_px, 3), dtype=np.uint8)
         runner.generate_many([("warm up", pair)])
         runner.generate_many([("warm up", pair)] * self.max_batch)
@@ -169,7 +167,7 @@ class PlannerService:
             batch = [first]
             deadline = time.monotonic() + self.max_wait_s
             while len(batch) < self.max_batch:
-                item = qa.get(max(0.0, deadline - time.monotonic())) if qa.queue.empty() else qa.get(0)
+                item = qa.get(max(0.0, deadline - time.monotonic()))
                 if item is None:
                     break
                 batch.append(item)
@@ -228,5 +226,5 @@ def main(opts: VlmSettings, info: ServiceInfo, max_batch: int, max_wait_ms: floa
               f"{summary.get('answered', 0) / max(1, n_batches):.1f}), refused {summary.get('refused', 0)}, dropped "
               f"{sum(dropped.values())} {dropped if dropped else ''}".rstrip(), file=sys.stderr, flush=True)
         if stats_file is not None:
-            Path(stats_file).write_text(json.dumps(service.summary(), indent=2) + "\n", encoding="utf-8")
+            Path(stats_file).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return 0

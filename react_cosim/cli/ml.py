@@ -52,7 +52,8 @@ def add_parsers(sub) -> None:
                        description="Run scenarios on seeds with a reference planner and record every few REACT "
                                    "queries: prompt, BEV pair, reasoning line and residual answer (docs/dataset.md).")
     p.add_argument("--scenarios", nargs="+", required=True, help="scenario YAML files")
-    p.add_argument("--seeds", required=True, help="half-open seed range A:B; use seeds apart from your evaluation seeds")
+    p.add_argument("--seeds", required=True, help="half-open seed range A:B; a training set needs seeds 100000 and above (train refuses "
+                        "lower ones: they are evaluation seeds)")
     p.add_argument("--out", required=True, help="new or empty output folder")
     p.add_argument("--every-steps", type=int, default=3, help="record every N-th REACT query (default 3)")
     p.add_argument("--val-every", type=int, default=5, help="seeds with seed %% N == 0 go to val.jsonl (default 5)")
@@ -102,12 +103,16 @@ def add_parsers(sub) -> None:
 def cmd_dataset(args: argparse.Namespace, load) -> int:
     """``dataset``: check the options, then record a training set from the closed loop into ``--out``."""
     from react_cosim.learn import dataset  # noqa: PLC0415
-    from react_cosim.world.seeds import parse_seed_range  # noqa: PLC0415
+    from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds, parse_seed_range  # noqa: PLC0415
 
     try:
         seeds = parse_seed_range(args.seeds)
     except ValueError as exc:
         return _fail(f"--seeds: {exc}")
+    low = evaluation_seeds(seeds[:1])
+    if low and not args.quiet:
+        print(f"note: seeds below {TRAINING_SEED_MIN} are evaluation seeds; this set can be evaluated on "
+              f"(eval-model, fixtures) but react-cosim train refuses it", file=sys.stderr)
     if args.every_steps < 1 or args.val_every < 0:
         return _fail("--every-steps must be >= 1 and --val-every >= 0")
     out = Path(args.out)

@@ -14,6 +14,8 @@ really visits, with the reference's answers (DAgger-style data aggregation). The
     runs/<scenario>/ the runs' episodes.csv and summary.json
 
 The split is by seed: ``val_every``-th seeds (seed % val_every == 0) go to validation.
+Only seeds of ``TRAINING_SEED_MIN`` (100000) and above may be trained on: ``training_provenance``
+refuses a set with any lower seed (those are the evaluation seeds).
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ import shutil
 from pathlib import Path
 
 from react_cosim.scenario.settings import RecordSettings
+from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds, parse_seed_range
 
 FORMAT_VERSION = 1
 
@@ -98,3 +101,46 @@ def load_samples(data_dir: Path, split: str) -> list[dict]:
                 raise ValueError(f"{path}:{i}: sample lacks '{key}'")
         out.append(rec)
     return out
+
+
+def _network_name(path: str) -> str:
+    """A network file as the model card names it: relative to the project's ``sumo_networks/``
+    when it lies there (``downtown/downtown.net.xml``), else the path as recorded."""
+    parts = Path(path).parts
+    return "/".join(parts[parts.index("sumo_networks") + 1:]) if "sumo_networks" in parts else str(path)
+
+
+def training_provenance(data_dir: Path) -> dict:
+    """What a model trained on the set ``data_dir`` was trained on: its scenarios, their networks
+    (from ``runs/<scenario>/run.json``), seeds, validation seeds, the driving and reference planners
+    and the sample counts. Raises ValueError naming the file and field when the set holds an
+    evaluation seed (below ``TRAINING_SEED_MIN``), in its manifest or in any sample."""
+    data_dir = Path(data_dir)
+    man_path = data_dir / "dataset.json"
+    if not man_path.is_file():
+        raise FileNotFoundError(f"{data_dir}: not a data set (no dataset.json); build one with react-cosim dataset")
+    man = json.loads(man_path.read_text(encoding="utf-8"))
+    try:
+        seeds = parse_seed_range(str(man.get("seeds", "")))
+    except ValueError as exc:
+        raise ValueError(f"{man_path}: field 'seeds': {exc}") from None
+    sample_seeds = {int(rec["seed"]) for split in ("train", "val") for rec in load_samples(data_dir, split)}
+    low = evaluation_seeds(list(seeds[:1]) + sorted(sample_seeds))
+    if low:
+        raise ValueError(f"{man_path}: field 'seeds' is {man.get('seeds')} and the samples hold seeds "
+                         f"{', '.join(map(str, low[:5]))}{' ...' if len(low) > 5 else ''}: seeds below "
+                         f"{TRAINING_SEED_MIN} are evaluation seeds; expected a set built with --seeds "
+                         f"{TRAINING_SEED_MIN}:... or higher (react-cosim dataset)")
+    networks = {}
+    for name in man.get("scenarios", []):
+        run_json = data_dir / "runs" / name / "run.json"
+        try:
+            net = json.loads(run_json.read_text(encoding="utf-8"))["resolved"]["scenario"]["network"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ValueError(f"{run_json}: missing or without 'resolved.scenario.network' (the set is incomplete)") from None
+        networks[name] = _network_name(net)
+    return {"data": str(data_dir), "scenarios": list(man.get("scenarios", [])), "networks": networks,
+            "seeds": man["seeds"], "val_seeds": man.get("val_seeds", []),
+            "driving_planner": man.get("driving_planner"), "reference_planner": man.get("reference_planner"),
+            **({"driving_vlm": man["driving_vlm"]} if man.get("driving_vlm") else {}),
+            "samples": man.get("samples", {})}

@@ -4,8 +4,12 @@ and image tokens are masked with -100), AdamW with warm-up and cosine decay, see
 
 ``out`` receives the model folder (``config.json``, ``model.safetensors``, tokenizer files,
 ``preprocessor_config.json``), ``train_config.json``, ``train_log.jsonl`` (loss, validation loss and
-minADE per evaluation) and ``checkpoint/`` (model + optimizer + step, rewritten every
+minADE per evaluation), ``training_data.json`` (the scenarios, networks and seeds of every data
+set, for the model card) and ``checkpoint/`` (model + optimizer + step, rewritten every
 ``save_every`` steps; ``--resume`` continues from it with the same data order).
+
+A data set holding any seed below 100000 (an evaluation seed) is refused before anything is
+written.
 """
 from __future__ import annotations
 
@@ -148,6 +152,7 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
 
     dirs = [Path(d) for d in data_dir] if isinstance(data_dir, (list, tuple)) else [Path(data_dir)]
     out = Path(out)
+    provenance = [dataset.training_provenance(d) for d in dirs]  # refuses evaluation seeds first
     train_s = load_split(dirs, "train")
     val_s = load_split(dirs, "val")
     if not train_s:
@@ -219,6 +224,8 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
     (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": [str(d) for d in dirs],
                                                        "train_samples": len(train_s), "val_samples": len(val_s)},
                                                       indent=2) + "\n", encoding="utf-8")
+    (out / "training_data.json").write_text(json.dumps(_training_data(provenance, cfg), indent=2) + "\n",
+                                            encoding="utf-8")
     t_start = time.perf_counter()
     bar = tqdm(total=cfg.steps, initial=step, disable=quiet, desc="train", unit="step", file=sys.stderr)
     loss_avg = None
@@ -270,6 +277,20 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
               "log": log[-1] if log else None, "parameters": int(sum(p.numel() for p in final.parameters()))}
     (out / "train_result.json").write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     return result
+
+
+def _training_data(provenance: list[dict], cfg: TrainConfig) -> dict:
+    """The record a model card quotes: every data set's scenarios, networks and seeds, the union of
+    them, and the base model's own record when it was fine-tuned from one of ours."""
+    rec = {"data_sets": provenance,
+           "scenarios": sorted({s for p in provenance for s in p["scenarios"]}),
+           "networks": sorted({n for p in provenance for n in p["networks"].values()}),
+           "seeds": [p["seeds"] for p in provenance]}
+    if cfg.base:
+        base_rec = vm.resolve_model_dir(cfg.base) / "training_data.json"
+        rec["base"] = {"model": cfg.base, **({"training_data": json.loads(base_rec.read_text(encoding="utf-8"))}
+                                             if base_rec.is_file() else {"training_data": "unknown (no training_data.json)"})}
+    return rec
 
 
 def _validate(model, tokenizer, val_pick, val_pairs, cfg: TrainConfig, seq_len: int, processor) -> dict:

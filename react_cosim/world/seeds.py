@@ -7,6 +7,7 @@ import numpy as np
 
 MAX_SEED = 2**31 - 1  # SUMO's --seed is a 32-bit signed integer
 MAX_SEEDS = 1_000_000
+TRAINING_SEED_MIN = 100_000  # seeds below this are evaluation seeds: never train on them
 
 
 def parse_seed_range(text: str) -> range:
@@ -37,3 +38,9 @@ def parse_seed_range(text: str) -> range:
 def rng_for(seed: int, purpose: str) -> np.random.Generator:
     """A numpy Generator for one purpose of one episode; independent streams per purpose."""
     return np.random.default_rng([int(seed), zlib.crc32(purpose.encode("utf-8"))])
+
+
+def evaluation_seeds(seeds) -> list[int]:
+    """The seeds of ``seeds`` (any iterable of ints) that are evaluation seeds (below
+    ``TRAINING_SEED_MIN``), sorted and without repeats; training must not use any of them."""
+    return sorted({int(s) for s in seeds if int(s) < TRAINING_SEED_MIN})

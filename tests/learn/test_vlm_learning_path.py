@@ -26,11 +26,11 @@ def test_micro_model_learning_path(tmp_path):
     from vehicle.vlm import model as vm
 
     data = tmp_path / "data"
-    man = dataset.build([load(SCEN)], range(0, 2), data, every_steps=4, val_every=2, quiet=True)
+    man = dataset.build([load(SCEN)], range(100000, 100002), data, every_steps=4, val_every=2, quiet=True)
     assert man["samples"]["train"] > 5 and man["samples"]["val"] > 5
-    assert json.loads((data / "dataset.json").read_text())["val_seeds"] == [0]
+    assert json.loads((data / "dataset.json").read_text())["val_seeds"] == [100000]
     train_ids = {json.loads(ln)["seed"] for ln in (data / "train.jsonl").read_text().splitlines()}
-    assert train_ids == {1}  # split by seed
+    assert train_ids == {100001}  # split by seed
 
     out = tmp_path / "model"
     res = train([data], out, TrainConfig(preset="micro", steps=6, batch_size=4, eval_every=3, eval_samples=4, save_every=3,
@@ -38,6 +38,9 @@ def test_micro_model_learning_path(tmp_path):
     assert res["steps"] == 6 and (out / "model.safetensors").is_file() and (out / "checkpoint" / "state.pt").is_file()
     log = [json.loads(ln) for ln in (out / "train_log.jsonl").read_text().splitlines()]
     assert [e["step"] for e in log] == [3, 6] and all(e["val_minADE_1s_m"] is not None for e in log)
+    rec = json.loads((out / "training_data.json").read_text())
+    assert rec["seeds"] == ["100000:100002"] and rec["scenarios"] == [SCEN.stem]
+    assert rec["networks"] == ["highway/highway.net.xml"]
 
     model = AutoModelForImageTextToText.from_pretrained(str(out))
     assert model.config.model_type == "smolvlm"
@@ -55,6 +58,8 @@ def test_micro_model_learning_path(tmp_path):
     res3 = train(data, tmp_path / "ft", TrainConfig(steps=2, batch_size=4, eval_every=100, eval_samples=4, save_every=100,
                                                     warmup_steps=1, threads=1, base=str(out)), quiet=True)
     assert res3["parameters"] == res["parameters"]
+    ft = json.loads((tmp_path / "ft" / "training_data.json").read_text())
+    assert ft["base"]["training_data"]["seeds"] == ["100000:100002"]
 
 
 @pytest.mark.slow

@@ -1,0 +1,64 @@
+"""Training only on seeds 100000 and above: ``train`` refuses a data set holding an evaluation seed
+(in its manifest or in any sample), records what it trained on, and the shipped model's record
+and card agree with the rule."""
+import json
+
+import pytest
+from conftest import ROOT, run_cli
+
+from react_cosim.learn import dataset
+from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds
+
+
+def _fake_set(root, seeds: str, sample_seeds: list[int], name: str = "sc_a",
+              network: str = "/x/sumo_networks/highway/highway.net.xml"):
+    """A data set folder as ``react-cosim dataset`` leaves it, without BEV files (not read here)."""
+    root.mkdir(parents=True)
+    (root / "dataset.json").write_text(json.dumps({
+        "format_version": dataset.FORMAT_VERSION, "reference_planner": "rule", "driving_planner": "rule",
+        "scenarios": [name], "seeds": seeds, "val_every": 0, "val_seeds": [], "every_steps": 2,
+        "samples": {"train": len(sample_seeds), "val": 0}}))
+    rows = [{"id": f"{name}_{s}_{i}", "seed": s, "prompt_compact": "p", "prompt_full": "p", "target": "t",
+             "residuals": [], "bev": ["a.png", "b.png"]} for i, s in enumerate(sample_seeds)]
+    (root / "train.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (root / "val.jsonl").write_text("")
+    (root / "runs" / name).mkdir(parents=True)
+    (root / "runs" / name / "run.json").write_text(json.dumps({"resolved": {"scenario": {"network": network}}}))
+    return root
+
+
+def test_evaluation_seeds_are_those_below_the_training_minimum():
+    assert TRAINING_SEED_MIN == 100000
+    assert evaluation_seeds([99999, 100000, 5, 5, 1000]) == [5, 1000, 99999]
+    assert evaluation_seeds(range(100000, 100010)) == []
+
+
+def test_provenance_of_a_training_set(tmp_path):
+    rec = dataset.training_provenance(_fake_set(tmp_path / "ok", "100000:100002", [100000, 100001]))
+    assert rec["seeds"] == "100000:100002" and rec["scenarios"] == ["sc_a"]
+    assert rec["networks"] == {"sc_a": "highway/highway.net.xml"}
+
+
+@pytest.mark.parametrize("seeds, sample_seeds", [("0:2", [0, 1]), ("1000:1020", [1000]),
+                                                 ("100000:100002", [100001, 7])])
+def test_evaluation_seeds_in_manifest_or_samples_are_refused(tmp_path, seeds, sample_seeds):
+    d = _fake_set(tmp_path / "bad", seeds, sample_seeds)
+    with pytest.raises(ValueError, match=r"dataset\.json: field 'seeds'.*below 100000 are evaluation seeds"):
+        dataset.training_provenance(d)
+
+
+def test_train_cli_refuses_an_evaluation_set_and_writes_nothing(tmp_path):
+    d = _fake_set(tmp_path / "bad", "0:3", [1, 2])
+    out = tmp_path / "model"
+    r = run_cli("train", "--data", d, "--out", out, "--steps", "2", "--quiet", timeout=120)
+    assert r.returncode != 0
+    assert "dataset.json: field 'seeds' is 0:3" in r.stderr and "evaluation seeds" in r.stderr
+    assert "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_dataset_cli_notes_evaluation_seeds(tmp_path):
+    r = run_cli("dataset", "--scenarios", ROOT / "scenarios" / "no_such.yaml", "--seeds", "0:2", "--out", tmp_path / "d",
+                timeout=60)
+    assert r.returncode != 0  # the scenario is missing; the note about the seeds comes first
+    assert "evaluation seeds" in r.stderr and "train refuses" in r.stderr

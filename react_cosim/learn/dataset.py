@@ -52,8 +52,15 @@ def build(scenarios: list, seeds: range, out: Path, *, every_steps: int = 3, val
         runs[sc.name] = {"episodes": summary["episodes"], "ego_collisions": summary["ego_collisions"],
                          "planner_calls": summary["planner_calls"]}
     counts = merge(out, val_every)
+    driver = {}
+    if planner == "vlm":  # the driving model's own training record, so a card can show the whole lineage
+        from vehicle.vlm.paths import resolve_model_dir  # noqa: PLC0415
+        model_dir = resolve_model_dir((vlm or {}).get("model", ""))
+        rec = model_dir / "training_data.json"
+        driver = {"driving_vlm": {**(vlm or {}), "model_dir": str(model_dir), "training_data": json.loads(rec.read_text(encoding="utf-8"))
+                                  if rec.is_file() else "unknown (no training_data.json)"}}
     manifest = {"format_version": FORMAT_VERSION, "reference_planner": label, "driving_planner": planner,
-                **({"driving_vlm": vlm} if planner == "vlm" and vlm else {}), "scenarios": [s.name for s in scenarios],
+                **driver, "scenarios": [s.name for s in scenarios],
                 "seeds": f"{seeds.start}:{seeds.stop}", "val_every": val_every,
                 "val_seeds": [s for s in seeds if split_of(s, val_every) == "val"], "every_steps": every_steps,
                 "samples": counts, "runs": runs}

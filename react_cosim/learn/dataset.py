@@ -103,11 +103,32 @@ def load_samples(data_dir: Path, split: str) -> list[dict]:
             rec = json.loads(line)
         except json.JSONDecodeError as exc:
             raise ValueError(f"{path}:{i}: not JSON ({exc.msg})") from None
-        for key in ("id", "prompt_compact", "prompt_full", "target", "residuals", "bev"):
+        for key in ("id", "seed", "prompt_compact", "prompt_full", "target", "residuals", "bev"):
             if key not in rec:
                 raise ValueError(f"{path}:{i}: sample lacks '{key}'")
         out.append(rec)
     return out
+
+
+def evaluation_lineage(record: dict) -> list[str]:
+    """The seed ranges below ``TRAINING_SEED_MIN`` anywhere in a ``training_data.json`` record: its
+    data sets, the records of the models that drove them and of a base model, recursively."""
+    bad = []
+    for ds in record.get("data_sets", []):
+        try:
+            seeds = parse_seed_range(str(ds.get("seeds", "")))
+        except ValueError:
+            bad.append(str(ds.get("seeds")))
+            continue
+        if evaluation_seeds(seeds[:1]):
+            bad.append(ds["seeds"])
+        driver = (ds.get("driving_vlm") or {}).get("training_data")
+        if isinstance(driver, dict):
+            bad += evaluation_lineage(driver)
+    base = (record.get("base") or {}).get("training_data")
+    if isinstance(base, dict):
+        bad += evaluation_lineage(base)
+    return bad
 
 
 def _network_name(path: str) -> str:
@@ -138,6 +159,12 @@ def training_provenance(data_dir: Path) -> dict:
                          f"{', '.join(map(str, low[:5]))}{' ...' if len(low) > 5 else ''}: seeds below "
                          f"{TRAINING_SEED_MIN} are evaluation seeds; expected a set built with --seeds "
                          f"{TRAINING_SEED_MIN}:... or higher (react-cosim dataset)")
+    driver_rec = (man.get("driving_vlm") or {}).get("training_data")
+    bad = evaluation_lineage(driver_rec) if isinstance(driver_rec, dict) else []
+    if bad:
+        raise ValueError(f"{man_path}: field 'driving_vlm.training_data': the model that drove this set was trained "
+                         f"on seeds {', '.join(bad)}, below {TRAINING_SEED_MIN} (evaluation seeds); expected a "
+                         f"driving model trained on seeds {TRAINING_SEED_MIN} and above")
     networks = {}
     for name in man.get("scenarios", []):
         run_json = data_dir / "runs" / name / "run.json"

@@ -26,6 +26,7 @@ import torch
 
 from react_cosim.learn import dataset
 from react_cosim.scenario.settings import VlmSettings
+from react_cosim.world.seeds import TRAINING_SEED_MIN
 from vehicle.vlm import chat
 from vehicle.vlm import model as vm
 
@@ -152,7 +153,8 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
 
     dirs = [Path(d) for d in data_dir] if isinstance(data_dir, (list, tuple)) else [Path(data_dir)]
     out = Path(out)
-    provenance = [dataset.training_provenance(d) for d in dirs]  # refuses evaluation seeds first
+    # refuses evaluation seeds (data sets, their driving models, the base) before anything is written
+    training_data = _training_data([dataset.training_provenance(d) for d in dirs], cfg)
     train_s = load_split(dirs, "train")
     val_s = load_split(dirs, "val")
     if not train_s:
@@ -224,7 +226,7 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
     (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": [str(d) for d in dirs],
                                                        "train_samples": len(train_s), "val_samples": len(val_s)},
                                                       indent=2) + "\n", encoding="utf-8")
-    (out / "training_data.json").write_text(json.dumps(_training_data(provenance, cfg), indent=2) + "\n",
+    (out / "training_data.json").write_text(json.dumps(training_data, indent=2) + "\n",
                                             encoding="utf-8")
     t_start = time.perf_counter()
     bar = tqdm(total=cfg.steps, initial=step, disable=quiet, desc="train", unit="step", file=sys.stderr)
@@ -290,6 +292,11 @@ def _training_data(provenance: list[dict], cfg: TrainConfig) -> dict:
         base_rec = vm.resolve_model_dir(cfg.base) / "training_data.json"
         rec["base"] = {"model": cfg.base, **({"training_data": json.loads(base_rec.read_text(encoding="utf-8"))}
                                              if base_rec.is_file() else {"training_data": "unknown (no training_data.json)"})}
+        bad = dataset.evaluation_lineage(rec["base"]["training_data"]) if base_rec.is_file() else []
+        if bad:
+            raise ValueError(f"{base_rec}: the base model was trained on seeds {', '.join(bad)}, below "
+                             f"{TRAINING_SEED_MIN} (evaluation seeds); expected a base trained on seeds "
+                             f"{TRAINING_SEED_MIN} and above")
     return rec
 
 

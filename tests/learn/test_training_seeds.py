@@ -11,10 +11,12 @@ from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds
 
 
 def _fake_set(root, seeds: str, sample_seeds: list[int], name: str = "sc_a",
-              network: str = "/x/sumo_networks/highway/highway.net.xml"):
-    """A data set folder as ``react-cosim dataset`` leaves it, without BEV files (not read here)."""
+              network: str = "/x/sumo_networks/highway/highway.net.xml", driver: dict | None = None):
+    """A data set folder as ``react-cosim dataset`` leaves it, without BEV files (not read here);
+    ``driver``: the driving model's training record (a set a VLM drove)."""
     root.mkdir(parents=True)
     (root / "dataset.json").write_text(json.dumps({
+        **({"driving_vlm": {"model": "m", "training_data": driver}} if driver else {}),
         "format_version": dataset.FORMAT_VERSION, "reference_planner": "rule", "driving_planner": "rule",
         "scenarios": [name], "seeds": seeds, "val_every": 0, "val_seeds": [], "every_steps": 2,
         "samples": {"train": len(sample_seeds), "val": 0}}))
@@ -62,3 +64,30 @@ def test_dataset_cli_notes_evaluation_seeds(tmp_path):
                 timeout=60)
     assert r.returncode != 0  # the scenario is missing; the note about the seeds comes first
     assert "evaluation seeds" in r.stderr and "train refuses" in r.stderr
+
+
+def _record(seeds: str) -> dict:
+    return {"data_sets": [{"seeds": seeds, "scenarios": ["sc_a"], "networks": {}, "val_seeds": []}]}
+
+
+def test_a_set_driven_by_a_model_trained_on_evaluation_seeds_is_refused(tmp_path):
+    ok = _fake_set(tmp_path / "ok", "100020:100030", [100021], driver=_record("100000:100020"))
+    assert dataset.training_provenance(ok)["driving_vlm"]["training_data"]["data_sets"][0]["seeds"] == "100000:100020"
+    nested = {"data_sets": [{"seeds": "100000:100020", "driving_vlm": {"training_data": _record("1000:1020")}}]}
+    for i, driver in enumerate([_record("1000:1045"), nested]):
+        bad = _fake_set(tmp_path / f"bad{i}", "100020:100030", [100021], driver=driver)
+        with pytest.raises(ValueError, match=r"field 'driving_vlm.training_data'.*seeds 1000:10"):
+            dataset.training_provenance(bad)
+
+
+def test_train_cli_refuses_a_base_model_trained_on_evaluation_seeds(tmp_path):
+    base = tmp_path / "base"
+    base.mkdir()
+    (base / "config.json").write_text("{}")
+    (base / "training_data.json").write_text(json.dumps(_record("1000:1020")))
+    d = _fake_set(tmp_path / "ok", "100000:100003", [100001, 100002])
+    out = tmp_path / "ft"
+    r = run_cli("train", "--data", d, "--base", base, "--out", out, "--steps", "2", "--quiet", timeout=120)
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert "base/training_data.json: the base model was trained on seeds 1000:1020" in r.stderr
+    assert not out.exists()

@@ -24,9 +24,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from react_cosim.learn import dataset
+from react_cosim.learn import dataset, lineage
 from react_cosim.scenario.settings import VlmSettings
-from react_cosim.world.seeds import TRAINING_SEED_MIN
 from vehicle.vlm import chat
 from vehicle.vlm import model as vm
 
@@ -154,7 +153,13 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
     dirs = [Path(d) for d in data_dir] if isinstance(data_dir, (list, tuple)) else [Path(data_dir)]
     out = Path(out)
     # refuses evaluation seeds (data sets, their driving models, the base) before anything is written
-    training_data = _training_data([dataset.training_provenance(d) for d in dirs], cfg)
+    training_data = _training_data([lineage.training_provenance(d) for d in dirs], cfg)
+    if resume and (out / "training_data.json").is_file():
+        before = lineage.read_json(out / "training_data.json")
+        if not isinstance(before, dict) or before.get("seeds") != training_data["seeds"] or \
+                [d.get("data") for d in before.get("data_sets", []) if isinstance(d, dict)] != [str(d) for d in dirs]:
+            raise ValueError(f"{out / 'training_data.json'}: --resume with other data sets than the run began with "
+                             f"({', '.join(str(d) for d in dirs)}); expected the same --data")
     train_s = load_split(dirs, "train")
     val_s = load_split(dirs, "val")
     if not train_s:
@@ -289,14 +294,10 @@ def _training_data(provenance: list[dict], cfg: TrainConfig) -> dict:
            "networks": sorted({n for p in provenance for n in p["networks"].values()}),
            "seeds": [p["seeds"] for p in provenance]}
     if cfg.base:
-        base_rec = vm.resolve_model_dir(cfg.base) / "training_data.json"
-        rec["base"] = {"model": cfg.base, **({"training_data": json.loads(base_rec.read_text(encoding="utf-8"))}
-                                             if base_rec.is_file() else {"training_data": "unknown (no training_data.json)"})}
-        bad = dataset.evaluation_lineage(rec["base"]["training_data"]) if base_rec.is_file() else []
-        if bad:
-            raise ValueError(f"{base_rec}: the base model was trained on seeds {', '.join(bad)}, below "
-                             f"{TRAINING_SEED_MIN} (evaluation seeds); expected a base trained on seeds "
-                             f"{TRAINING_SEED_MIN} and above")
+        base_dir = vm.resolve_model_dir(cfg.base)
+        base_rec = lineage.model_record(base_dir)
+        lineage.check_model(base_rec, str(base_dir / "training_data.json"), "the base model")
+        rec["base"] = {"model": cfg.base, "training_data": base_rec}
     return rec
 
 

@@ -54,6 +54,9 @@ def test_micro_model_learning_path(tmp_path):
     res2 = train(data, out, TrainConfig(preset="micro", steps=8, batch_size=4, eval_every=100, eval_samples=4,
                                         save_every=100, warmup_steps=2, threads=1), resume=True, quiet=True)
     assert res2["steps"] == 8
+    with pytest.raises(ValueError, match="--resume with other data sets than the run began with"):
+        train([data, data], out, TrainConfig(preset="micro", steps=9, batch_size=4, warmup_steps=2, threads=1),
+              resume=True, quiet=True)
     # fine-tuning an existing model directory (--base) keeps its tokenizer and architecture
     res3 = train(data, tmp_path / "ft", TrainConfig(steps=2, batch_size=4, eval_every=100, eval_samples=4, save_every=100,
                                                     warmup_steps=1, threads=1, base=str(out)), quiet=True)

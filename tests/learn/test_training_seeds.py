@@ -2,12 +2,15 @@
 (in its manifest or in any sample), records what it trained on, and the shipped model's record
 and card agree with the rule."""
 import json
+import re
 
 import pytest
 from conftest import ROOT, run_cli
 
 from react_cosim.learn import dataset, lineage
 from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds
+
+SHIPPED = ROOT / "vehicle" / "vlm" / "models" / "react-tiny"
 
 
 def _fake_set(root, seeds: str, sample_seeds: list[int], name: str = "sc_a",
@@ -138,3 +141,25 @@ def test_train_cli_refuses_a_base_model_trained_on_evaluation_seeds(tmp_path):
     assert r.returncode != 0 and "Traceback" not in r.stderr
     assert "the base model has no training_data.json although react-cosim train made it" in r.stderr
     assert not out.exists()
+
+
+def test_shipped_model_was_trained_on_training_seeds_only_and_its_card_says_so():
+    rec = json.loads((SHIPPED / "training_data.json").read_text())
+    card = (SHIPPED / "README.md").read_text()
+    assert rec["data_sets"], "no data sets recorded"
+    for ds in rec["data_sets"]:
+        lo, hi = (int(x) for x in ds["seeds"].split(":"))
+        assert lo >= TRAINING_SEED_MIN and hi > lo, ds["seeds"]
+        assert ds["seeds"] in card, f"the card does not state the seeds {ds['seeds']}"
+        assert not evaluation_seeds(ds["val_seeds"])
+        if ds["driving_planner"] == "vlm":  # a model drove: its own record is kept and clean too
+            assert isinstance(ds["driving_vlm"]["training_data"], dict)
+    assert lineage.evaluation_lineage(rec, "shipped") == []
+    for name in rec["scenarios"]:
+        assert name in card, f"the card does not name the scenario {name}"
+    for net in rec["networks"]:
+        assert net in card, f"the card does not name the network {net}"
+    # every command of "How it was made" builds its set on training seeds
+    made = card.split("## How it was made", 1)[1].split("\n## ", 1)[0]
+    starts = [int(m) for m in re.findall(r"--seeds (\d+):", made)]
+    assert starts and min(starts) >= TRAINING_SEED_MIN, starts

@@ -103,14 +103,13 @@ def add_parsers(sub) -> None:
 def cmd_dataset(args: argparse.Namespace, load) -> int:
     """``dataset``: check the options, then record a training set from the closed loop into ``--out``."""
     from react_cosim.learn import dataset  # noqa: PLC0415
-    from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds, parse_seed_range  # noqa: PLC0415
+    from react_cosim.world.seeds import TRAINING_SEED_MIN, parse_seed_range  # noqa: PLC0415
 
     try:
         seeds = parse_seed_range(args.seeds)
     except ValueError as exc:
         return _fail(f"--seeds: {exc}")
-    low = evaluation_seeds(seeds[:1])
-    if low and not args.quiet:
+    if seeds.start < TRAINING_SEED_MIN and not args.quiet:
         print(f"note: seeds below {TRAINING_SEED_MIN} are evaluation seeds; this set can be evaluated on "
               f"(eval-model, fixtures) but react-cosim train refuses it", file=sys.stderr)
     if args.every_steps < 1 or args.val_every < 0:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds, parse_seed_range
+from react_cosim.world.seeds import TRAINING_SEED_MIN, parse_seed_range
 
 UNRECORDED = "unknown: trained by react-cosim train before seeds were recorded (no training_data.json)"
 FOREIGN = "none of this project's data: not trained by react-cosim train (no train_config.json)"
@@ -63,7 +63,7 @@ def evaluation_lineage(record: object, where: str) -> list[str]:
             seeds = parse_seed_range(ds["seeds"])
         except ValueError as exc:
             raise ValueError(f"{where}: field 'data_sets[{i}].seeds': {exc}") from None
-        if evaluation_seeds(seeds[:1]):
+        if seeds.start < TRAINING_SEED_MIN:
             bad.append(ds["seeds"])
         driver = ds.get("driving_vlm")
         if isinstance(driver, dict) and "training_data" in driver:
@@ -130,7 +130,7 @@ def training_provenance(data_dir: Path) -> dict:
         seeds = parse_seed_range(str(man.get("seeds", "")))
     except ValueError as exc:
         raise ValueError(f"{man_path}: field 'seeds': {exc}") from None
-    if evaluation_seeds(seeds[:1]):
+    if seeds.start < TRAINING_SEED_MIN:
         raise ValueError(f"{man_path}: field 'seeds' is {man['seeds']}: seeds below {TRAINING_SEED_MIN} are "
                          f"evaluation seeds; expected a set built with --seeds {TRAINING_SEED_MIN}:... or higher")
     low = _sample_seeds(data_dir)

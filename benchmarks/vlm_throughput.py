@@ -8,12 +8,19 @@
    seen by the clients.
 3. **VLM episodes per minute of a small study** (``benchmarks/studies/vlm_throughput_small.yaml``):
    * sequential in-ego VLM runs of an older commit (default ``8e009ba``, checked out beside this
-     one with ``git worktree``): ``react-cosim run FILE --planner vlm --in-process`` per scenario;
+     one with ``git worktree``): ``react-cosim run FILE --planner vlm --in-process`` per scenario,
+     once with that commit's own shipped model and once with this checkout's model
+     (``--vlm-model``). A model that asks fewer queries makes episodes faster by itself, so only
+     the second row compares the code alone;
    * the same with this checkout (the model in the ego, one episode at a time);
    * ``react-cosim study`` with the planner service (many episodes in flight, two worker cores).
 
+   Every row also gives its VLM queries (the episodes' ``planner_calls``), and the benchmark checks
+   that the rows run with the same model agree episode by episode (``collided``,
+   ``planner_calls``, ``min_clearance_m``).
+
     python benchmarks/vlm_throughput.py [--data DIR] [--queries 256] [--clients 1 8 16]
-        [--baseline-commit 8e009ba] [--skip-episodes]
+        [--baseline-commit 8e009ba] [--study FILE] [--skip-own-model-baseline] [--skip-episodes]
 """
 from __future__ import annotations
 
@@ -122,59 +129,94 @@ def service(queries: list, clients: list[int]) -> None:
                   f"   (wall {wall:.1f} s incl. client start-up)")
 
 
-def _study_scenarios() -> tuple[list[Path], str]:
+def _study_scenarios(study: Path) -> tuple[list[Path], str]:
     from react_cosim.study import spec  # noqa: PLC0415
 
-    st = spec.load(STUDY)
+    st = spec.load(study)
     return list(st.scenarios), f"{st.seeds.start}:{st.seeds.stop}"
 
 
-def sequential(src: Path, scenarios: list[Path], seeds: str, tmp: Path, label: str) -> tuple[int, float]:
-    """(episodes, wall s) of ``react-cosim run FILE --planner vlm --in-process`` per scenario, code from ``src``."""
+AGREE = ("collided", "planner_calls", "min_clearance_m")  # compared between rows run with the same model
+
+
+def _outcomes(rows) -> tuple[int, dict]:
+    """(VLM queries, {(scenario, seed): the ``AGREE`` fields}) of episode rows."""
+    out = {}
+    for r in rows:
+        out[(r["scenario"], int(r["seed"]))] = (int(float(r["collided"])), int(float(r["planner_calls"])),
+                                                round(float(r["min_clearance_m"]), 3))
+    return sum(v[1] for v in out.values()), out
+
+
+def sequential(src: Path, scenarios: list[Path], seeds: str, tmp: Path, label: str,
+               model: Path | None = None) -> tuple[int, float, int, dict]:
+    """(episodes, wall s, VLM queries, outcomes) of ``react-cosim run FILE --planner vlm
+    --in-process`` per scenario, code from ``src``, with ``model`` (``--vlm-model``) or the shipped one."""
     env = {**os.environ, "PYTHONPATH": str(src), "HF_HUB_OFFLINE": "1"}
     env.pop("REACT_COSIM_PLANNER_SERVICE", None)
-    n, t0 = 0, time.perf_counter()
+    rows, t0 = [], time.perf_counter()
     for sc in scenarios:
         out = tmp / f"{label}_{sc.stem}"
         cmd = [sys.executable, "-m", "react_cosim.cli", "run", str(src / "scenarios" / sc.name), "--seeds", seeds,
                "--planner", "vlm", "--in-process", "--quiet", "--out", str(out)]
+        if model is not None:
+            cmd += ["--vlm-model", str(model)]
         if src == ROOT:
             cmd.append("--no-planner-server")
         subprocess.run(cmd, check=True, cwd=src, env=env, stdout=subprocess.DEVNULL)
         with open(out / "episodes.csv", newline="") as f:
-            n += sum(1 for _ in csv.DictReader(f))
-    return n, time.perf_counter() - t0
+            rows += list(csv.DictReader(f))
+    wall = time.perf_counter() - t0
+    return (len(rows), wall, *_outcomes(rows))
 
 
-def episodes(baseline_commit: str, tmp: Path) -> None:
-    scenarios, seeds = _study_scenarios()
-    print(f"\n3. VLM episodes per minute: {len(scenarios)} scenarios x seeds {seeds} ({STUDY.name}); load average before: "
+def _agreement(a: dict, b: dict) -> str:
+    same = sum(1 for k in a if b.get(k) == a[k])
+    return f"{same} of {len(a)} episodes agree" + ("" if same == len(a) == len(b) else " (DIFFERENT)")
+
+
+def episodes(baseline_commit: str, tmp: Path, own_model_baseline: bool = True, study: Path = STUDY) -> None:
+    from vehicle.vlm.paths import shipped_model_dir  # noqa: PLC0415
+
+    scenarios, seeds = _study_scenarios(study)
+    model = shipped_model_dir()
+    print(f"\n3. VLM episodes per minute: {len(scenarios)} scenarios x seeds {seeds} ({study.name}); load average before: "
           f"{os.getloadavg()[0]:.2f}")
+    print(f"   this checkout's model: {model}")
     rows = []
     wt = tmp / f"wt_{baseline_commit}"
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "-f", "--detach", str(wt), baseline_commit], check=True,
                    capture_output=True)
     try:
-        n, wall = sequential(wt, scenarios, seeds, tmp, "old")
-        rows.append((f"sequential in-ego, commit {baseline_commit}", n, wall))
+        if own_model_baseline:
+            rows.append((f"sequential in-ego, commit {baseline_commit}, its own model",
+                         *sequential(wt, scenarios, seeds, tmp, "old_own")))
+        rows.append((f"sequential in-ego, commit {baseline_commit}, this checkout's model",
+                     *sequential(wt, scenarios, seeds, tmp, "old_same", model)))
     finally:
         subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)], capture_output=True)
-    n, wall = sequential(ROOT, scenarios, seeds, tmp, "new")
-    rows.append(("sequential in-ego, this checkout", n, wall))
+    rows.append(("sequential in-ego, this checkout", *sequential(ROOT, scenarios, seeds, tmp, "new")))
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "react_cosim.cli", "study", str(STUDY), "--out", str(tmp / "served"),
+    subprocess.run([sys.executable, "-m", "react_cosim.cli", "study", str(study), "--out", str(tmp / "served"),
                     "--quiet"], check=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
     wall = time.perf_counter() - t0
     from react_cosim.study.db import ResultsDB  # noqa: PLC0415
 
     db = ResultsDB(tmp / "served", [])
-    n = len(db.rows())
+    served = db.rows()
     db.close()
-    rows.append((f"study with the planner service ({os.cpu_count()} cores, default jobs)", n, wall))
-    base = rows[0][1] / rows[0][2]
-    print(f"   {'how':<58} {'episodes':>8} {'wall s':>8} {'per min':>8} {'x ' + baseline_commit:>10}")
-    for how, n, wall in rows:
-        print(f"   {how:<58} {n:>8} {wall:>8.1f} {n / wall * 60:>8.2f} {n / wall / base:>10.2f}")
+    rows.append((f"study with the planner service ({os.cpu_count()} cores, default jobs)", len(served), wall,
+                 *_outcomes(served)))
+    bases = [(r[0].split(", ", 1)[1], r[1] / r[2]) for r in rows if r[0].startswith("sequential in-ego, commit")]
+    head = "".join(f" {'x ' + ('own' if 'own' in name else 'same'):>8}" for name, _ in bases)
+    print(f"   {'how':<62} {'episodes':>8} {'queries':>8} {'wall s':>8} {'per min':>8}{head}")
+    for how, n, wall, queries, _ in rows:
+        ratios = "".join(f" {n / wall / rate:>8.2f}" for _, rate in bases)
+        print(f"   {how:<62} {n:>8} {queries:>8} {wall:>8.1f} {n / wall * 60:>8.2f}{ratios}")
+    print("   x own: against the older commit with its own model; x same: against it with this checkout's model")
+    same_model = rows[-3:]
+    for how, _, _, _, out in same_model[1:]:
+        print(f"   {how}: {_agreement(same_model[0][4], out)} with the older commit on this checkout's model")
     print(f"   load average after: {os.getloadavg()[0]:.2f}")
 
 
@@ -184,6 +226,10 @@ def main() -> int:
     ap.add_argument("--queries", type=int, default=256, help="queries for parts 1 and 2 (default 256)")
     ap.add_argument("--clients", type=int, nargs="+", default=[1, 8, 16], help="client processes for part 2")
     ap.add_argument("--baseline-commit", default="8e009ba", help="the commit of the sequential baseline")
+    ap.add_argument("--study", type=Path, default=STUDY,
+                    help=f"the study of part 3 (default {STUDY.relative_to(ROOT)}; VLM planner only)")
+    ap.add_argument("--skip-own-model-baseline", action="store_true",
+                    help="part 3 without the older commit's run on its own model (the slowest row)")
     ap.add_argument("--skip-episodes", action="store_true", help="parts 1 and 2 only")
     args = ap.parse_args()
     import torch  # noqa: PLC0415
@@ -197,7 +243,7 @@ def main() -> int:
         batched(queries)
         service(queries, args.clients)
         if not args.skip_episodes:
-            episodes(args.baseline_commit, tmp)
+            episodes(args.baseline_commit, tmp, not args.skip_own_model_baseline, args.study)
     return 0
 
 

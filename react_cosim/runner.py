@@ -241,6 +241,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
     ident = provenance.identity(scenario, planners, incidents, model_hashes(planners))
     creds = setup.credentials(scenario, run_id)
     session = link = procs = None
+    drops_before = planner_client.drop_counts()
     try:
         session, link, procs = _connect(scenario, creds, in_process, endpoint, spawn_egos, quiet, allow_remote, secrets_dir,
                                         tls)
@@ -260,6 +261,8 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
     summary.update({"resumed_seeds": len(kept.seeds), **{k: v for k, v in ident.items() if k != "resolved"},
                     "resolved_scenario": ident["resolved"]["scenario"],
                     "messages_dropped": dict(sorted(getattr(link, "dropped", {}).items()))})
+    if in_process and vlm_settings(planners):  # over Zenoh the ego processes hold the clients and print theirs
+        summary["planner_answers_dropped"] = planner_client.drops_since(drops_before)
     if ACTIVE_SERVICE and vlm_settings(planners):
         summary["planner_service"] = ACTIVE_SERVICE[-1]  # which service answered (model hash, device, threads)
     writer.close(summary)

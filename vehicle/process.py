@@ -1,14 +1,23 @@
 """The ego role's process (``react-cosim vehicle``): an ``EgoAgent`` behind the shared participant loop."""
 from __future__ import annotations
 
+import sys
+
 from react_cosim.wire.auth import Credentials
 from react_cosim.wire.participant import serve as serve_participant
 from vehicle.agent import EgoAgent
+from vehicle.vlm import client as planner_client
 
 
 def serve(creds: Credentials, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,
           allow_remote: bool = False, tls=None) -> int:
-    """Run the ego role until shutdown. Returns a process exit code."""
-    return serve_participant(creds, connect, episode_type="episode", step_type="sensor", make_agent=EgoAgent,
+    """Run the ego role until shutdown. Returns a process exit code. At exit it prints the planner
+    service's answers it dropped (forged, malformed, replayed, a rogue queryable's), if any."""
+    code = serve_participant(creds, connect, episode_type="episode", step_type="sensor", make_agent=EgoAgent,
                              reply=EgoAgent.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s, allow_remote=allow_remote,
                              tls=tls)
+    drops = planner_client.drops_since()
+    if drops:
+        print(f"{creds.role} {creds.pid}: dropped {sum(drops.values())} planner service answer(s): "
+              + ", ".join(f"{k} {v}" for k, v in drops.items()), file=sys.stderr)
+    return code

@@ -6,6 +6,7 @@ from __future__ import annotations
 import functools
 import json
 import sys
+from collections import Counter
 from pathlib import Path
 
 import react_cosim
@@ -116,9 +117,12 @@ def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, 
                       f"{f'on the workers of {scheduler.address}' if scheduler else f'with {jobs} job(s)'}",
                       file=sys.stderr)
             pool = pool or cluster.open_pool(jobs, executor)  # a local pool starts its processes when used
-            lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants))
+            drops: Counter = Counter()
+            lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants), drops)
             summary = summarize(db, study)
             summary["not_run"] = len(lost)
+            if any(t.planner == "vlm" for t in todo):  # counted over this invocation's episodes
+                summary["planner_answers_dropped"] = dict(sorted(drops.items()))
             summary.update(extra)
         finally:
             db.close()
@@ -147,9 +151,11 @@ def _scenario_facts(path: Path) -> tuple[float, str]:
     return sc.duration_s, sc.family
 
 
-def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str) -> list[spec.Task]:
+def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
+             drops: Counter | None = None) -> list[spec.Task]:
     """Run the tasks on ``pool``; return those that did not come back (a worker died or raised).
-    ``label``: the variant name as shown in the progress bar."""
+    ``label``: the variant name as shown in the progress bar; ``drops``: gets the planner service
+    answers the episodes' clients dropped, by reason (forged, malformed, replayed, a rogue's)."""
     from tqdm import tqdm  # noqa: PLC0415
 
     lost: list[spec.Task] = []
@@ -173,6 +179,12 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str)
                 if "error" in res:
                     raise spec.StudyError(f"{t.scenario.name} variant {t.variant.name}: {res['error']}")
                 db.commit(t.scenario.stem, t.variant, "baseline" if t.baseline else "planner", res)
+                dropped = res.get("planner_answers_dropped") or {}
+                if dropped:
+                    bar.write(f"planner service answers dropped: {t.scenario.stem} [{t.variant.name}] seed {t.seed}: "
+                              + ", ".join(f"{k} {v}" for k, v in sorted(dropped.items())))
+                    if drops is not None:
+                        drops.update(dropped)
                 for row in res["rows"]:
                     if row["status"] != "ok":
                         bar.write(f"failed: {t.scenario.stem} [{t.variant.name}] {t.planner} seed {t.seed}: {row['message']}")

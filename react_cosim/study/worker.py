@@ -69,9 +69,12 @@ def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, 
         planners = runner.resolve_planners(sc, planner, None, None)
     except (ScenarioError, SettingsError) as exc:
         return {"error": str(exc)}
+    from vehicle.vlm import client as planner_client  # noqa: PLC0415
+
     link = runner.InProcessLink(setup.credentials(sc, "study"))
+    drops_before = planner_client.drop_counts()
     result = Episode(sc, seed, link, planners=planners).run()
     rows = [{k: "" if v is None else str(v) for k, v in r.items()} for r in episode_rows(result)]
     ident = provenance.identity(sc, planners, True, {})
     return {"rows": rows, "wall_s": time.perf_counter() - t0, "resolved": ident["resolved"]["scenario"],
-            "config_hash": ident["config_hash"]}
+            "config_hash": ident["config_hash"], "planner_answers_dropped": planner_client.drops_since(drops_before)}

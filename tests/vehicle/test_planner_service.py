@@ -3,6 +3,7 @@ malformed and replayed messages are dropped and counted on both sides; a rogue q
 answer; a query for another model is refused with a clear error; and VLM episodes run with the
 service give byte-identical episodes.csv files and study rows to episodes with the in-ego model."""
 import csv
+import json
 import threading
 import time
 
@@ -48,7 +49,7 @@ def _want(sha: str | None = None) -> dict:
     return client.want_of(VlmSettings(), 6, sha or weights_sha256(shipped_model_dir()))
 
 
-def test_answers_are_the_in_ego_models_and_forgeries_are_dropped(service):
+def test_answers_are_the_in_ego_models_and_forgeries_are_dropped(service, monkeypatch):
     from vehicle.vlm import model as vm
 
     svc, info = service
@@ -67,7 +68,9 @@ def test_answers_are_the_in_ego_models_and_forgeries_are_dropped(service):
         query.reply(query.key_expr, planner_wire.encode_answer(fake_secret, info.service_id, q, "dW: stop", 3, {}))
 
     rq = rogue.declare_queryable(keys.planner_query(info.service_id), rogue_reply)
+    before = client.drop_counts()
     c = ask["client"] = client.ServiceClient(info, _want(), ready_wait_s=30, connect=[info.endpoint, rogue_at])
+    monkeypatch.setitem(client._CLIENTS, ("rogue test", ""), c)  # as get_client keeps it: runs report its drops
     time.sleep(0.5)  # the rogue's queryable is known to the client's session
     try:
         for prompt, bev in _queries(5):
@@ -78,6 +81,8 @@ def test_answers_are_the_in_ego_models_and_forgeries_are_dropped(service):
         rq.undeclare()
         zsession.close_all(rogue, [])
     assert c.dropped["malformed"] >= 5 and c.dropped["unauthenticated"] >= 5
+    reported = client.drops_since(before)  # what a run's or a study's summary.json gets
+    assert reported == dict(sorted(c.dropped.items())) and list(reported) == ["malformed", "unauthenticated"]
     assert c.served_by["model_sha256"] == weights_sha256(shipped_model_dir()) and c.served_by["device"].startswith("cpu")
     # queries: forged (another secret), malformed, and a replay of an answered one get no answer
     probe = zsession.open_session(connect=[info.endpoint])
@@ -145,6 +150,7 @@ def test_episodes_with_the_service_are_byte_identical_to_the_in_ego_model(tmp_pa
         runner.run(sc, range(0, 2), tmp_path / "served", planner="vlm", in_process=True, quiet=True)
     own, served = ((tmp_path / d / "episodes.csv").read_bytes() for d in ("own", "served"))
     assert own == served
+    assert json.loads((tmp_path / "served" / "summary.json").read_text())["planner_answers_dropped"] == {}
     assert len(list(csv.DictReader(own.decode().splitlines()))) == 2
     st_file = tmp_path / "study.yaml"
     st_file.write_text(f'version: 1\nname: served\nscenarios: [{SCENARIO}]\nseeds: "0:4"\nplanners: [vlm]\n')
@@ -157,6 +163,7 @@ def test_episodes_with_the_service_are_byte_identical_to_the_in_ego_model(tmp_pa
         rows.append(db.rows())
         db.close()
     assert rows[0] == rows[1] and len(rows[0]) == 4
+    assert json.loads((tmp_path / "s_served" / "summary.json").read_text())["planner_answers_dropped"] == {}
     want = list(csv.DictReader(own.decode().splitlines()))
     got = [r for r in rows[0] if r["seed"] in (0, 1, "0", "1")]
     assert [{k: str(r[k]) for k in want[0]} for r in got] == want

@@ -171,6 +171,21 @@ def get_client(info: ServiceInfo, want: dict) -> ServiceClient:
     return _CLIENTS[key]
 
 
+def drop_counts() -> Counter:
+    """Answers dropped by every planner-service client of this process so far, by reason (forged,
+    malformed, stale or replayed answers; a rogue queryable's): counts only, never fatal."""
+    total: Counter = Counter()
+    for c in _CLIENTS.values():
+        total.update(c.dropped)
+    return total
+
+
+def drops_since(before: Counter | None = None) -> dict[str, int]:
+    """``{reason: answers dropped}`` by this process's clients since ``before`` (an earlier
+    ``drop_counts()``; default: since the process started), sorted by reason."""
+    return dict(sorted((drop_counts() - (before or Counter())).items()))
+
+
 def want_of(opts, m_residuals: int, model_sha256: str) -> dict:
     """What a query expects the service to run: the model's weights hash and the decoding settings
     that shape an answer (``opts``: ``VlmSettings``)."""

@@ -173,7 +173,7 @@ def get_client(info: ServiceInfo, want: dict) -> ServiceClient:
 
 def drop_counts() -> Counter:
     """Answers dropped by every planner-service client of this process so far, by reason (forged,
-    malformed, stale or replayed answers; a rogue queryable's): counts only, never fatal."""
+    malformed or replayed answers; a rogue queryable's): counts only, never fatal."""
     total: Counter = Counter()
     for c in _CLIENTS.values():
         total.update(c.dropped)

@@ -136,15 +136,19 @@ def _study_scenarios(study: Path) -> tuple[list[Path], str]:
     return list(st.scenarios), f"{st.seeds.start}:{st.seeds.stop}"
 
 
-AGREE = ("collided", "planner_calls", "min_clearance_m")  # compared between rows run with the same model
+def _number(value) -> float | None:
+    """A CSV or database field as a number (None when empty: no vehicle came within range)."""
+    return None if value in ("", None) else float(value)
 
 
 def _outcomes(rows) -> tuple[int, dict]:
-    """(VLM queries, {(scenario, seed): the ``AGREE`` fields}) of episode rows."""
+    """(VLM queries, {(scenario, seed): (collided, planner_calls, min_clearance_m to the mm)}) of
+    episode rows: what rows run with the same model must agree on."""
     out = {}
     for r in rows:
-        out[(r["scenario"], int(r["seed"]))] = (int(float(r["collided"])), int(float(r["planner_calls"])),
-                                                round(float(r["min_clearance_m"]), 3))
+        clearance = _number(r["min_clearance_m"])
+        out[(r["scenario"], int(r["seed"]))] = (int(_number(r["collided"])), int(_number(r["planner_calls"])),
+                                                None if clearance is None else round(clearance, 3))
     return sum(v[1] for v in out.values()), out
 
 

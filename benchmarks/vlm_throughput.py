@@ -217,7 +217,8 @@ def episodes(baseline_commit: str, tmp: Path, own_model_baseline: bool = True, s
     for how, n, wall, queries, _ in rows:
         ratios = "".join(f" {n / wall / rate:>8.2f}" for _, rate in bases)
         print(f"   {how:<62} {n:>8} {queries:>8} {wall:>8.1f} {n / wall * 60:>8.2f}{ratios}")
-    print("   x own: against the older commit with its own model; x same: against it with this checkout's model")
+    print("   " + "; ".join(("x own: against the older commit with its own model" if "own" in name else
+                              "x same: against the older commit with this checkout's model") for name, _ in bases))
     same_model = rows[-3:]
     for how, _, _, _, out in same_model[1:]:
         print(f"   {how}: {_agreement(same_model[0][4], out)} with the older commit on this checkout's model")

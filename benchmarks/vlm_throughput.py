@@ -9,15 +9,18 @@
 3. **VLM episodes per minute of a small study** (``benchmarks/studies/vlm_throughput_small.yaml``):
    * sequential in-ego VLM runs of an older commit (default ``8e009ba``, checked out beside this
      one with ``git worktree``): ``react-cosim run FILE --planner vlm --in-process`` per scenario,
-     once with that commit's own shipped model and once with this checkout's model
-     (``--vlm-model``). A model that asks fewer queries makes episodes faster by itself, so only
-     the second row compares the code alone;
+     once with that commit's own shipped model (``x own``; left out with
+     ``--skip-own-model-baseline``) and once with this checkout's model (``--vlm-model``,
+     ``x same``). A model that asks fewer queries makes episodes faster by itself, so only
+     ``x same`` compares the code alone;
    * the same with this checkout (the model in the ego, one episode at a time);
    * ``react-cosim study`` with the planner service (many episodes in flight, two worker cores).
 
-   Every row also gives its VLM queries (the episodes' ``planner_calls``), and the benchmark checks
-   that the rows run with the same model agree episode by episode (``collided``,
-   ``planner_calls``, ``min_clearance_m``).
+   Every row also gives its VLM queries (the episodes' ``planner_calls``). The rows on this
+   checkout's model are compared episode by episode (``status``, ``collided``, ``planner_calls``,
+   ``min_clearance_m``): served against in-ego episodes of this checkout must agree (exit 1 if
+   not); against the older commit the agreement is reported. A ``--study`` must be VLM-only, on
+   packaged scenarios, without variants or a baseline.
 
     python benchmarks/vlm_throughput.py [--data DIR] [--queries 256] [--clients 1 8 16]
         [--baseline-commit 8e009ba] [--study FILE] [--skip-own-model-baseline] [--skip-episodes]
@@ -130,26 +133,45 @@ def service(queries: list, clients: list[int]) -> None:
 
 
 def _study_scenarios(study: Path) -> tuple[list[Path], str]:
+    """(packaged scenario files, seeds "A:B") of a part-3 study; SystemExit naming the problem when
+    the sequential rows could not run the same episodes (they run ``scenarios/<name>`` with the VLM
+    planner, no variants and no baseline)."""
     from react_cosim.study import spec  # noqa: PLC0415
 
     st = spec.load(study)
+    problems = []
+    if list(st.planners) != ["vlm"] or st.baseline:
+        problems.append("'planners: [vlm]' and no 'baseline'")
+    if len(st.variants) != 1 or st.variants[0].overrides:
+        problems.append("no 'grid' or 'variants'")
+    foreign = [str(sc) for sc in st.scenarios if sc.resolve() != (ROOT / "scenarios" / sc.name).resolve()]
+    if foreign:
+        problems.append(f"packaged scenarios only (scenarios/*.yaml), not {', '.join(foreign)}")
+    if problems:
+        raise SystemExit(f"error: {study}: part 3 needs a study with " + "; ".join(problems))
     return list(st.scenarios), f"{st.seeds.start}:{st.seeds.stop}"
 
 
-def _number(value) -> float | None:
-    """A CSV or database field as a number (None when empty: no vehicle came within range)."""
-    return None if value in ("", None) else float(value)
+def _text(value) -> str:
+    """A CSV or database field as text ('' when empty); numbers as the CSV writes them."""
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(round(value, 3))
+    return str(value)
 
 
 def _outcomes(rows) -> tuple[int, dict]:
-    """(VLM queries, {(scenario, seed): (collided, planner_calls, min_clearance_m to the mm)}) of
-    episode rows: what rows run with the same model must agree on."""
-    out = {}
+    """(VLM queries, {(scenario, seed, ego): (status, collided, planner_calls, min_clearance_m to
+    the mm)}) of episode rows: what rows run with the same model must agree on. A failed episode
+    has empty fields; it counts no queries and differs from an ``ok`` one."""
+    out, queries = {}, 0
     for r in rows:
-        clearance = _number(r["min_clearance_m"])
-        out[(r["scenario"], int(r["seed"]))] = (int(_number(r["collided"])), int(_number(r["planner_calls"])),
-                                                None if clearance is None else round(clearance, 3))
-    return sum(v[1] for v in out.values()), out
+        clearance = "" if r["min_clearance_m"] in ("", None) else repr(round(float(r["min_clearance_m"]), 3))
+        calls = _text(r["planner_calls"])
+        out[(r["scenario"], int(r["seed"]), str(r["ego_id"]))] = (r["status"], _text(r["collided"]), calls, clearance)
+        queries += int(calls) if calls else 0
+    return queries, out
 
 
 def sequential(src: Path, scenarios: list[Path], seeds: str, tmp: Path, label: str,
@@ -174,12 +196,16 @@ def sequential(src: Path, scenarios: list[Path], seeds: str, tmp: Path, label: s
     return (len(rows), wall, *_outcomes(rows))
 
 
-def _agreement(a: dict, b: dict) -> str:
+def _agree(a: dict, b: dict) -> tuple[bool, str]:
+    """(whether episode outcomes ``a`` and ``b`` are the same, in words)."""
     same = sum(1 for k in a if b.get(k) == a[k])
-    return f"{same} of {len(a)} episodes agree" + ("" if same == len(a) == len(b) else " (DIFFERENT)")
+    ok = same == len(a) == len(b)
+    return ok, f"{same} of {len(a)} episodes agree" + ("" if ok else f" (DIFFERENT; {len(b)} against {len(a)})")
 
 
-def episodes(baseline_commit: str, tmp: Path, own_model_baseline: bool = True, study: Path = STUDY) -> None:
+def episodes(baseline_commit: str, tmp: Path, own_model_baseline: bool = True, study: Path = STUDY) -> bool:
+    """Part 3; False when this checkout's in-ego and served episodes differ (same code, same model:
+    they must not)."""
     from vehicle.vlm.paths import shipped_model_dir  # noqa: PLC0415
 
     scenarios, seeds = _study_scenarios(study)
@@ -187,19 +213,19 @@ def episodes(baseline_commit: str, tmp: Path, own_model_baseline: bool = True, s
     print(f"\n3. VLM episodes per minute: {len(scenarios)} scenarios x seeds {seeds} ({study.name}); load average before: "
           f"{os.getloadavg()[0]:.2f}")
     print(f"   this checkout's model: {model}")
-    rows = []
+    rows = {}  # tag: (label, episodes, wall s, queries, outcomes)
     wt = tmp / f"wt_{baseline_commit}"
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "-f", "--detach", str(wt), baseline_commit], check=True,
                    capture_output=True)
     try:
         if own_model_baseline:
-            rows.append((f"sequential in-ego, commit {baseline_commit}, its own model",
-                         *sequential(wt, scenarios, seeds, tmp, "old_own")))
-        rows.append((f"sequential in-ego, commit {baseline_commit}, this checkout's model",
-                     *sequential(wt, scenarios, seeds, tmp, "old_same", model)))
+            rows["own"] = (f"sequential in-ego, commit {baseline_commit}, its own model",
+                           *sequential(wt, scenarios, seeds, tmp, "old_own"))
+        rows["same"] = (f"sequential in-ego, commit {baseline_commit}, this checkout's model",
+                        *sequential(wt, scenarios, seeds, tmp, "old_same", model))
     finally:
         subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)], capture_output=True)
-    rows.append(("sequential in-ego, this checkout", *sequential(ROOT, scenarios, seeds, tmp, "new")))
+    rows["new"] = ("sequential in-ego, this checkout", *sequential(ROOT, scenarios, seeds, tmp, "new"))
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "react_cosim.cli", "study", str(study), "--out", str(tmp / "served"),
                     "--quiet"], check=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -209,20 +235,24 @@ def episodes(baseline_commit: str, tmp: Path, own_model_baseline: bool = True, s
     db = ResultsDB(tmp / "served", [])
     served = db.rows()
     db.close()
-    rows.append((f"study with the planner service ({os.cpu_count()} cores, default jobs)", len(served), wall,
-                 *_outcomes(served)))
-    bases = [(r[0].split(", ", 1)[1], r[1] / r[2]) for r in rows if r[0].startswith("sequential in-ego, commit")]
-    head = "".join(f" {'x ' + ('own' if 'own' in name else 'same'):>8}" for name, _ in bases)
+    rows["served"] = (f"study with the planner service ({os.cpu_count()} cores, default jobs)", len(served), wall,
+                      *_outcomes(served))
+    bases = [(tag, rows[tag][1] / rows[tag][2]) for tag in ("own", "same") if tag in rows]
+    head = "".join(f" {'x ' + tag:>8}" for tag, _ in bases)
     print(f"   {'how':<62} {'episodes':>8} {'queries':>8} {'wall s':>8} {'per min':>8}{head}")
-    for how, n, wall, queries, _ in rows:
+    for how, n, wall, queries, _ in rows.values():
         ratios = "".join(f" {n / wall / rate:>8.2f}" for _, rate in bases)
         print(f"   {how:<62} {n:>8} {queries:>8} {wall:>8.1f} {n / wall * 60:>8.2f}{ratios}")
-    print("   " + "; ".join(("x own: against the older commit with its own model" if "own" in name else
-                              "x same: against the older commit with this checkout's model") for name, _ in bases))
-    same_model = rows[-3:]
-    for how, _, _, _, out in same_model[1:]:
-        print(f"   {how}: {_agreement(same_model[0][4], out)} with the older commit on this checkout's model")
+    legend = {"own": "x own: against the older commit with its own model",
+              "same": "x same: against the older commit with this checkout's model"}
+    print("   " + "; ".join(legend[tag] for tag, _ in bases))
+    print("   outcomes (status, collided, planner_calls, min_clearance_m) of the rows on this checkout's model:")
+    identical, words = _agree(rows["new"][4], rows["served"][4])
+    print(f"     served against in-ego, this checkout (must agree): {words}")
+    for tag in ("new", "served"):
+        print(f"     {rows[tag][0]} against commit {baseline_commit}: {_agree(rows['same'][4], rows[tag][4])[1]}")
     print(f"   load average after: {os.getloadavg()[0]:.2f}")
+    return identical
 
 
 def main() -> int:
@@ -237,6 +267,8 @@ def main() -> int:
                     help="part 3 without the older commit's run on its own model (the slowest row)")
     ap.add_argument("--skip-episodes", action="store_true", help="parts 1 and 2 only")
     args = ap.parse_args()
+    if not args.skip_episodes:
+        _study_scenarios(args.study)  # a study part 3 cannot run is refused before parts 1 and 2
     import torch  # noqa: PLC0415
 
     torch.set_num_threads(1)
@@ -247,8 +279,10 @@ def main() -> int:
         queries = load_queries(data, args.queries)
         batched(queries)
         service(queries, args.clients)
-        if not args.skip_episodes:
-            episodes(args.baseline_commit, tmp, not args.skip_own_model_baseline, args.study)
+        if not args.skip_episodes and not episodes(args.baseline_commit, tmp, not args.skip_own_model_baseline,
+                                                   args.study):
+            print("error: served and in-ego episodes of this checkout differ", file=sys.stderr)
+            return 1
     return 0
 
 

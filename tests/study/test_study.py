@@ -233,3 +233,41 @@ def test_report_renders_in_headless_chromium(reported):
     assert len(tables) == 3 and all(n > 1 and h > 0 for n, h in tables), tables
     assert len(images) >= 5 and all(ok and w > 0 and h > 0 for _, ok, w, h in images), images
     assert errors == []
+
+
+def test_planner_answers_dropped_by_the_episodes_are_summed_and_reported(tmp_path, capsys):
+    """What each episode's clients dropped (forged, malformed, replayed answers) reaches the study:
+    summed by reason, and a line per episode that dropped any (a pool whose tasks return canned results)."""
+    from collections import Counter
+    from concurrent.futures import Future
+
+    st = spec.load(_study(tmp_path, STUDY.replace("planners: [rule]\nbaseline: nominal\n", "planners: [vlm]\n")))
+    todo = spec.tasks(st)
+    canned = iter([{"malformed": 2}, {}, {"malformed": 1, "unauthenticated": 4}])
+
+    class Pool:
+        def submit(self, fn, *args):
+            f = Future()
+            f.set_result({"rows": [{"status": "ok"}], "planner_answers_dropped": next(canned)})
+            return f
+
+        def wait(self, pending):
+            return set(pending), set()
+
+        def shutdown(self, wait=True, cancel_futures=False):
+            pass
+
+    class DB:
+        committed = []
+
+        def commit(self, scenario_file, variant, role, result):
+            self.committed.append(result)
+
+    drops = Counter()
+    assert len(todo) == 2
+    lost = study_run._execute(DB(), todo, Pool(), quiet=True, drops=drops)
+    assert lost == [] and len(DB.committed) == 2
+    assert drops == Counter(malformed=2)  # the two tasks' canned results, in submission order
+    said = capsys.readouterr()
+    lines = [ln for ln in (said.out + said.err).splitlines() if "planner service answers dropped" in ln]
+    assert len(lines) == 1 and lines[0].endswith("seed 0: malformed 2"), lines  # none for the task without drops

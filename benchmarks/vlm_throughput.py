@@ -167,7 +167,7 @@ def _outcomes(rows) -> tuple[int, dict]:
     has empty fields; it counts no queries and differs from an ``ok`` one."""
     out, queries = {}, 0
     for r in rows:
-        clearance = "" if r["min_clearance_m"] in ("", None) else repr(round(float(r["min_clearance_m"]), 3))
+        clearance = _text(None if r["min_clearance_m"] in ("", None) else float(r["min_clearance_m"]))
         calls = _text(r["planner_calls"])
         out[(r["scenario"], int(r["seed"]), str(r["ego_id"]))] = (r["status"], _text(r["collided"]), calls, clearance)
         queries += int(calls) if calls else 0

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from react_cosim.wire.auth import Credentials
+from react_cosim.wire.auth import Credentials, describe_drops
 from react_cosim.wire.participant import serve as serve_participant
 from vehicle.agent import EgoAgent
 from vehicle.vlm import client as planner_client
@@ -19,5 +19,5 @@ def serve(creds: Credentials, connect: list[str], parent_pid: int | None = None,
     drops = planner_client.drops_since()
     if drops:
         print(f"{creds.role} {creds.pid}: dropped {sum(drops.values())} planner service answer(s): "
-              + ", ".join(f"{k} {v}" for k, v in drops.items()), file=sys.stderr)
+              + describe_drops(drops), file=sys.stderr)
     return code

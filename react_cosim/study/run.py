@@ -14,6 +14,7 @@ from react_cosim.report import metrics, provenance, stats
 from react_cosim.study import cluster, spec
 from react_cosim.study.db import DB_FILE, ResultsDB
 from react_cosim.study.worker import inputs_digest, run_task
+from react_cosim.wire import auth
 
 
 class StudyRunError(RuntimeError):
@@ -182,7 +183,7 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
                 dropped = res.get("planner_answers_dropped") or {}
                 if dropped:
                     bar.write(f"planner service answers dropped: {t.scenario.stem} [{t.variant.name}] seed {t.seed}: "
-                              + ", ".join(f"{k} {v}" for k, v in sorted(dropped.items())))
+                              + auth.describe_drops(dropped))
                     if drops is not None:
                         drops.update(dropped)
                 for row in res["rows"]:

@@ -130,6 +130,11 @@ def open_envelope(creds: "Credentials", msg: dict, direction: str, guard: "Seque
     guard.accept(msg.get("epoch"), msg.get("seq"))
 
 
+def describe_drops(counts: dict) -> str:
+    """Dropped-message counts by reason in words: ``malformed 2, unauthenticated 4`` (sorted by reason)."""
+    return ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+
+
 def drop_reason(exc: Exception) -> str:
     """How a dropped message is counted: ``replayed``, ``unauthenticated`` or ``malformed``."""
     if isinstance(exc, AuthError):

@@ -84,7 +84,7 @@ def serve(creds: auth.Credentials, connect: list[str], *, episode_type: str, ste
         ch.close(session)
     if ch.dropped:
         print(f"{creds.role} {creds.pid}: dropped {sum(ch.dropped.values())} message(s): "
-              + ", ".join(f"{k} {v}" for k, v in sorted(ch.dropped.items())), file=sys.stderr)
+              + auth.describe_drops(ch.dropped), file=sys.stderr)
     return 0
 
 

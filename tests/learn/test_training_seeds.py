@@ -8,7 +8,7 @@ import pytest
 from conftest import ROOT, run_cli
 
 from react_cosim.learn import dataset, lineage
-from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds
+from react_cosim.world.seeds import TRAINING_SEED_MIN, evaluation_seeds, parse_seed_range
 
 SHIPPED = ROOT / "vehicle" / "vlm" / "models" / "react-tiny"
 
@@ -148,8 +148,8 @@ def test_shipped_model_was_trained_on_training_seeds_only_and_its_card_says_so()
     card = (SHIPPED / "README.md").read_text()
     assert rec["data_sets"], "no data sets recorded"
     for ds in rec["data_sets"]:
-        lo, hi = (int(x) for x in ds["seeds"].split(":"))
-        assert lo >= TRAINING_SEED_MIN and hi > lo, ds["seeds"]
+        seeds = parse_seed_range(ds["seeds"])
+        assert seeds.start >= TRAINING_SEED_MIN and len(seeds) > 0, ds["seeds"]
         assert ds["seeds"] in card, f"the card does not state the seeds {ds['seeds']}"
         assert not evaluation_seeds(ds["val_seeds"])
         if ds["driving_planner"] == "vlm":  # a model drove: its own record is kept and clean too

@@ -9,6 +9,9 @@ same seeds, it runs, back to back on this machine:
 * **in-process**: the co-simulation with the planners called in this process;
 * **Zenoh**: the lockstep with one process per ego and RSU (spawned, loopback).
 
+It also prices the two ways of reading every vehicle's position, angle and speed after each plain
+step: libsumo's getters and variable subscriptions (the snapshot uses the getters with libsumo).
+
 It prints every rate as sim seconds per wall second and as a ratio of plain libsumo's, the wall
 time of each stage of one in-process step (ms), and the cost of encoding, signing, decoding and
 verifying one sensor message.
@@ -38,18 +41,35 @@ DEFAULTS = [ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml",
             ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml"]
 
 
-def plain_libsumo(sc, seed: int, steps: int, tmp: Path) -> tuple[float, float]:
+def plain_libsumo(sc, seed: int, steps: int, tmp: Path, read: str = "") -> tuple[float, float]:
     """Wall seconds of ``steps`` plain SUMO steps on the episode's network and route file:
-    (the steps alone, the whole run with loading the network and closing)."""
+    (the steps alone, the whole run with loading the network and closing).
+
+    ``read``: "" (no TraCI call), "getters" (position, angle and speed of every vehicle through the
+    getters after each step) or "subscriptions" (the same through variable subscriptions), to
+    price the two ways of reading what the snapshot needs."""
     import libsumo
 
     t_start = time.perf_counter()
     routes = tmp / f"plain_{seed}.rou.xml"
     routes.write_text(setup.routes_xml(sc, seed, conditions.get(sc.conditions)), encoding="utf-8")
     libsumo.start(["sumo", *sumo_options(sc.network, sc.step_length_s, seed, None, routes)])
+    veh, c = libsumo.vehicle, libsumo.constants
+    wanted = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED)
+    subscribed: set = set()
     t0 = time.perf_counter()
     for _ in range(steps):
         libsumo.simulationStep()
+        if read == "getters":
+            for v in veh.getIDList():
+                veh.getPosition(v), veh.getAngle(v), veh.getSpeed(v)
+        elif read == "subscriptions":
+            results = veh.getAllSubscriptionResults()
+            for v in veh.getIDList():
+                if v not in subscribed:
+                    subscribed.add(v)
+                    veh.subscribe(v, wanted)
+                results.get(v)
     wall = time.perf_counter() - t0
     libsumo.close()
     return wall, time.perf_counter() - t_start
@@ -111,12 +131,18 @@ def main() -> int:
             per_seed_steps = steps // len(seeds)
             plain = [plain_libsumo(sc, s, per_seed_steps, Path(tmp)) for s in seeds]
             wall_plain, wall_plain_run = sum(p[0] for p in plain), sum(p[1] for p in plain)
+            reads = {how: sum(plain_libsumo(sc, s, per_seed_steps, Path(tmp), how)[0] for s in seeds)
+                     for how in ("getters", "subscriptions")}
             z = runner.run(sc, seeds, Path(tmp) / f"z_{sc.name}", incidents=args.incidents, quiet=True, run_id="bench")
             rates = {"plain libsumo": sim_s / wall_plain, "plain + start": sim_s / wall_plain_run,
                      "in-process": sim_s / wall_ip, "Zenoh lockstep": z["sim_time_s"] / z["wall_time_s"]}
             print(f"\n{sc.name}: seeds {args.seeds}, incidents {args.incidents}, {sim_s:.0f} sim s, {steps} steps")
             for name, rate in rates.items():
                 print(f"  {name:>15}: {rate:7.1f}x real time = {rate / rates['plain libsumo']:.3f} of plain libsumo")
+            print("  plain steps and reading every vehicle's position, angle and speed (ms per step):")
+            print(f"    {'no reading':<45} {wall_plain / steps * 1e3:7.3f}")
+            for how, wall in reads.items():
+                print(f"    {'with ' + how:<45} {wall / steps * 1e3:7.3f}")
             print("  in-process step breakdown (ms per step):")
             for name, s in sorted(stages.items(), key=lambda kv: -kv[1]):
                 print(f"    {name:<45} {s / steps * 1e3:7.3f}")

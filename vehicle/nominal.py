@@ -82,20 +82,22 @@ def idm_accel(v: float, v0: float, gap_m: float | None, v_lead: float, cfg: Stac
     return cfg.max_accel_mps2 * (free - (s_star / max(gap_m, 0.1)) ** 2)
 
 
-def find_leader(sensor: dict, path: np.ndarray) -> tuple[float, float, str] | None:
+def find_leader(sensor: dict, path: np.ndarray, cum_m: np.ndarray | None = None) -> tuple[float, float, str] | None:
     """Nearest visible road user on the ego's path: ``(gap_m, speed_along_path_mps, id)`` or None.
 
     ``path`` starts at the ego's front bumper; a road user counts when its box centre lies within
     half the two widths (+0.3 m) of the path. Its speed is projected on the path direction.
+    ``cum_m``: ``geometry.polyline_lengths(path)`` when the caller has it already.
     """
     vis = sensor["visible"]
     if not vis or len(path) < 2:
         return None
     ego = sensor["ego"]
     arr = np.asarray(rows.columns(vis), dtype=float)  # cx, cy, yaw, L, W, speed
-    s, lat = geometry.polyline_project(path, arr[:, :2])
+    cum = geometry.polyline_lengths(path) if cum_m is None else cum_m
+    s, lat = geometry.polyline_project(path, arr[:, :2], cum)
     half = 0.5 * (ego["width_m"] + arr[:, 4]) + 0.3
-    total = geometry.polyline_lengths(path)[-1]
+    total = cum[-1]
     rear = s - 0.5 * arr[:, 3]
     on_path = (np.abs(lat) < half) & (s + 0.5 * arr[:, 3] > 0.0) & (rear < total)
     if not on_path.any():
@@ -103,7 +105,7 @@ def find_leader(sensor: dict, path: np.ndarray) -> tuple[float, float, str] | No
     idx = np.nonzero(on_path)[0]
     j = idx[np.argmin(rear[idx])]
     # path direction at the leader, to project its velocity
-    p0, p1 = geometry.polyline_point_at(path, [max(0.0, s[j] - 1.0), s[j] + 1.0])
+    p0, p1 = geometry.polyline_point_at(path, [max(0.0, s[j] - 1.0), s[j] + 1.0], cum)
     d = p1 - p0
     heading = math.atan2(d[1], d[0])
     v_along = arr[j, 5] * math.cos(arr[j, 2] - heading)
@@ -150,6 +152,11 @@ def crossing_traffic(sensor: dict, x_m: float, y_m: float) -> bool:
     return False
 
 
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``float(np.clip(x, lo, hi))`` for a scalar (the same value, NaN included), without numpy's overhead."""
+    return float(min(max(x, lo), hi))
+
+
 class NominalStack:
     """One ego's nominal planner for one episode. ``plan(sensor)`` -> waypoints rows."""
 
@@ -162,15 +169,16 @@ class NominalStack:
         self._rng = np.random.default_rng([cfg.seed, 7919])
         self._halted_at: set[tuple[float, float]] = set()  # stop lines (junction middles, m) already halted at
 
-    def desired_accel(self, sensor: dict, path: np.ndarray) -> float:
-        """Acceleration command (m/s^2) from what is seen now, before delay and clipping."""
+    def desired_accel(self, sensor: dict, path: np.ndarray, cum_m: np.ndarray | None = None) -> float:
+        """Acceleration command (m/s^2) from what is seen now, before delay and clipping.
+        ``cum_m``: ``geometry.polyline_lengths(path)`` when the caller has it already."""
         cfg = self.cfg
         ego = sensor["ego"]
         v = float(ego["speed_mps"])
         limit = float(ego["speed_limit_mps"])
         target = min(cfg.desired_speed_mps or limit, limit)
         v0 = 1.15 * target  # IDM approaches v0 only asymptotically; the cap below holds the target
-        leader = find_leader(sensor, path)
+        leader = find_leader(sensor, path, cum_m)
         if leader is None:
             acc = idm_accel(v, v0, None, 0.0, cfg)
         else:
@@ -212,12 +220,15 @@ class NominalStack:
         dt = cfg.step_length_s
         ego = sensor["ego"]
         path = np.asarray(sensor["path"], dtype=float).reshape(-1, 2)
-        a_des = self.desired_accel(sensor, path)
+        cum = geometry.polyline_lengths(path)
+        a_des = self.desired_accel(sensor, path, cum)
         self._pending.append(a_des)
         a_now = self._pending.popleft()
         if cfg.accel_noise_std_mps2 > 0:
             a_now += float(self._rng.normal(0.0, cfg.accel_noise_std_mps2))
-        a_now = float(np.clip(a_now, -cfg.brake_limit_mps2, cfg.max_accel_mps2))
+        lo, hi = -cfg.brake_limit_mps2, cfg.max_accel_mps2
+        a_now = _clip(a_now, lo, hi)
+        a_held = _clip(a_des, lo, hi)
         # roll out: queued commands first, then hold the newest command
         accels = [a_now, *self._pending]
         t0 = float(sensor["t_s"])
@@ -226,7 +237,7 @@ class NominalStack:
         times, speeds, dists = [], [], []
         n_steps = int(round(cfg.horizon_s / dt))
         for k in range(n_steps):
-            a = accels[k] if k < len(accels) else float(np.clip(a_des, -cfg.brake_limit_mps2, cfg.max_accel_mps2))
+            a = accels[k] if k < len(accels) else a_held
             v_next = max(0.0, v + a * dt)
             s += v_next * dt
             v = v_next
@@ -237,7 +248,7 @@ class NominalStack:
         keep = [0] + [k for k in range(1, n_steps) if (k + 1) % stride == 0 or k == n_steps - 1]
         half_len = 0.5 * float(ego["length_m"])
         if len(path) >= 2:
-            pts = geometry.polyline_point_at(path, np.asarray([dists[k] for k in keep]) - half_len)
+            pts = geometry.polyline_point_at(path, np.asarray([dists[k] for k in keep]) - half_len, cum)
         else:
             yaw = float(ego["yaw_rad"])
             pts = np.asarray([[ego["x_m"] + dists[k] * math.cos(yaw), ego["y_m"] + dists[k] * math.sin(yaw)] for k in keep])

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.sim.modes import SpeedCheck
-from react_cosim.world import geometry, network
+from react_cosim.world import network
 from react_cosim.world.network import Link, TrafficLight
 
 INVALID_DOUBLE = -1073741824.0  # libsumo's INVALID_DOUBLE_VALUE
@@ -107,6 +107,7 @@ class SumoSim:
         self._pos, self._angle, self._speed = c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED
         self._snapshot_vars = (self._pos, self._angle, self._speed)
         self._subscribed: set[str] = set()
+        self.subscribe_snapshot = gui  # see snapshot()
         self._closed = False
 
     # ------------------------------------------------------------------ world queries
@@ -124,32 +125,42 @@ class SumoSim:
         return {v: float(self._veh.getWaitingTime(v)) for v in self._veh.getIDList()}
 
     def snapshot(self) -> Snapshot:
-        """Every vehicle's box and speed now (SUMO's front-bumper position turned into the centre).
+        """Every vehicle's box and speed now (SUMO's front-bumper position turned into the centre),
+        in ``getIDList`` order.
 
-        Read from TraCI variable subscriptions (position, angle, speed; one result set per step)
-        in ``getIDList`` order; a vehicle seen for the first time is subscribed then."""
+        With libsumo the getters are called directly: a subscription there costs more inside
+        ``simulationStep`` than it saves (``benchmarks/lockstep_rtf.py`` measures both). Through
+        TraCI (``gui``), where every getter is a round trip, the values come from variable
+        subscriptions (position, angle, speed; one result set per step), and a vehicle seen for the
+        first time is subscribed then. Both give the same values."""
         veh = self._veh
         ids = list(veh.getIDList())
-        results = veh.getAllSubscriptionResults()
-        pos_key, angle_key, speed_key = self._pos, self._angle, self._speed
-        dims, to_yaw, cos, sin = self._dims, geometry.sumo_angle_to_yaw, math.cos, math.sin
+        get_pos, get_angle, get_speed = veh.getPosition, veh.getAngle, veh.getSpeed
+        dims, cos, sin, radians = self._dims, math.cos, math.sin, math.radians
         rows, speeds = [], []
-        for vid in ids:
-            r = results.get(vid)
-            if not r:  # first seen, or removed during this step: the getters (and a subscription, once)
-                r = {pos_key: veh.getPosition(vid), angle_key: veh.getAngle(vid), speed_key: veh.getSpeed(vid)}
-                if vid not in self._subscribed:
-                    self._subscribed.add(vid)
-                    veh.subscribe(vid, self._snapshot_vars)
+        if self.subscribe_snapshot:
+            results = veh.getAllSubscriptionResults()
+            pos_key, angle_key, speed_key = self._pos, self._angle, self._speed
+            reads = []
+            for vid in ids:
+                r = results.get(vid)
+                if not r:  # first seen, or removed during this step: the getters (and a subscription, once)
+                    r = {pos_key: get_pos(vid), angle_key: get_angle(vid), speed_key: get_speed(vid)}
+                    if vid not in self._subscribed:
+                        self._subscribed.add(vid)
+                        veh.subscribe(vid, self._snapshot_vars)
+                reads.append((r[pos_key], r[angle_key], r[speed_key]))
+        else:
+            reads = [(get_pos(vid), get_angle(vid), get_speed(vid)) for vid in ids]
+        for vid, ((x, y), angle_deg, speed) in zip(ids, reads):
             dim = dims.get(vid)
             if dim is None:
                 dim = dims[vid] = (veh.getLength(vid), veh.getWidth(vid))
             length, width = dim
-            x, y = r[pos_key]
-            yaw = to_yaw(r[angle_key])
+            yaw = radians(90.0 - angle_deg)  # geometry.sumo_angle_to_yaw, inlined
             half = 0.5 * length  # the box centre lies half a length behind the front bumper (geometry.front_to_center)
             rows.append((x - half * cos(yaw), y - half * sin(yaw), yaw, length, width))
-            speeds.append(r[speed_key])
+            speeds.append(speed)
         boxes = np.array(rows, dtype=float).reshape(-1, 5)
         speeds = np.array(speeds, dtype=float)
         return Snapshot(ids, boxes, speeds)

@@ -55,7 +55,7 @@ def clearance(rec: EgoRecord, i: int, boxes: np.ndarray) -> None:
     The running minimum only falls, so the exact gap is computed only for vehicles whose lower
     bound (centre distance less both half diagonals) could lower it; the result is the same as
     computing every gap."""
-    d = np.linalg.norm(boxes[:, :2] - boxes[i, :2], axis=1)
+    d = geometry.row_norms(boxes[:, :2] - boxes[i, :2])
     half_diag = 0.5 * np.hypot(boxes[:, 3], boxes[:, 4])
     lower = d - half_diag - half_diag[i]
     near = (d <= CLEARANCE_RADIUS_M) & (lower <= rec.min_clearance_m + BOUND_SLACK_M)

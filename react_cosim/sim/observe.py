@@ -67,7 +67,7 @@ class Observer:
         """Road users within sensing range and line of sight of the ego's eye point, in snapshot order."""
         box, boxes = snap.boxes[i], snap.boxes
         eye = box[:2] + 0.3 * box[3] * np.array([math.cos(box[2]), math.sin(box[2])])
-        near = np.nonzero(np.linalg.norm(boxes[:, :2] - eye, axis=1) <= self.range_m + 20.0)[0]
+        near = np.nonzero(geometry.row_norms(boxes[:, :2] - eye) <= self.range_m + 20.0)[0]
         near = near[near != i]
         if not len(near):
             return []

@@ -143,6 +143,9 @@ def check_waypoints(wps: list) -> None:
         if not isinstance(row, list) or len(row) != 4:
             raise MessageError("each waypoint must be [t_s, x_m, y_m, speed_mps]")
         for v in row:
+            t = type(v)
+            if (t is float or t is int) and math.isfinite(v):
+                continue  # the common case (bool and subclasses go on below)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise MessageError("waypoint values must be finite numbers")
         if row[0] <= last_t:

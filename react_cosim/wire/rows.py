@@ -72,6 +72,9 @@ def check_rows(rows: Any, fields: dict[str, tuple], where: str) -> None:
             raise RowError(f"{where}[{i}]: missing {missing}, unknown {extra}")
         for key, types in fields.items():
             v = row[key]
+            t = type(v)
+            if t in types and (t is not float or math.isfinite(v)):
+                continue  # the common case, decided by the exact type (bool and subclasses go on below)
             if isinstance(v, bool) or not isinstance(v, types):
                 raise RowError(f"{where}[{i}].{key} has type {type(v).__name__}")
             if isinstance(v, float) and not math.isfinite(v):

@@ -12,6 +12,12 @@ import numpy as np
 from react_cosim.world.spatial import SegmentGrid
 
 
+def row_norms(v: np.ndarray) -> np.ndarray:
+    """Euclidean norms over the last axis: (..., D) -> (...). The same sums and square roots as
+    ``np.linalg.norm(v, axis=-1)`` (bit for bit), without its dispatch overhead."""
+    return np.sqrt(np.add.reduce(v * v, axis=-1))
+
+
 def sumo_angle_to_yaw(angle_deg: float) -> float:
     """SUMO's angle (degrees, clockwise from north) to yaw (radians, counter-clockwise from +x)."""
     return math.radians(90.0 - angle_deg)
@@ -37,9 +43,12 @@ def box_corners(boxes: np.ndarray) -> np.ndarray:
     return out
 
 
+_NEXT_CORNER = np.array([1, 2, 3, 0])
+
+
 def box_edges(corners: np.ndarray) -> np.ndarray:
     """(N, 4, 2) corners -> (N*4, 2, 2) edge segments (box i owns rows 4i..4i+3)."""
-    nxt = np.roll(corners, -1, axis=1)
+    nxt = corners[:, _NEXT_CORNER]  # np.roll(corners, -1, axis=1), without its overhead
     return np.stack([corners, nxt], axis=2).reshape(-1, 2, 2)
 
 
@@ -85,8 +94,7 @@ def visible_targets(eye_xy: np.ndarray, targets: np.ndarray, range_m: float,
     eye = np.asarray(eye_xy, dtype=float)
     corners = box_corners(targets)
     centres = targets[:, :2]
-    dist = np.min(np.linalg.norm(corners - eye, axis=2), axis=1)
-    dist = np.minimum(dist, np.linalg.norm(centres - eye, axis=1))
+    dist = np.minimum(row_norms(corners - eye).min(axis=1), row_norms(centres - eye))
     in_range = dist <= range_m
     idx = np.nonzero(in_range)[0]
     out = np.zeros(n, dtype=bool)
@@ -124,9 +132,9 @@ def _point_segment_dist(pts: np.ndarray, segs: np.ndarray) -> np.ndarray:
     ab = b - a
     ap = pts[:, None, :] - a
     denom = np.maximum((ab ** 2).sum(-1), 1e-12)
-    t = np.clip((ap * ab).sum(-1) / denom, 0.0, 1.0)
+    t = np.minimum(np.maximum((ap * ab).sum(-1) / denom, 0.0), 1.0)
     proj = a + t[..., None] * ab
-    return np.linalg.norm(pts[:, None, :] - proj, axis=-1)
+    return row_norms(pts[:, None, :] - proj)
 
 
 def _overlap(ca: np.ndarray, cbs: np.ndarray) -> np.ndarray:
@@ -171,7 +179,7 @@ def polyline_lengths(poly: np.ndarray) -> np.ndarray:
     poly = np.asarray(poly, dtype=float)
     if len(poly) < 2:
         return np.zeros(len(poly))
-    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    seg = row_norms(poly[1:] - poly[:-1])
     return np.concatenate([[0.0], np.cumsum(seg)])
 
 
@@ -183,30 +191,32 @@ def polyline_point_at(poly: np.ndarray, s_m: np.ndarray, cum_m: np.ndarray | Non
     cum = polyline_lengths(poly) if cum_m is None else cum_m
     if len(poly) < 2 or cum[-1] <= 0:
         return np.repeat(poly[:1], len(s_m), axis=0)
-    i = np.clip(np.searchsorted(cum, s_m, side="right") - 1, 0, len(poly) - 2)
+    i = np.minimum(np.maximum(np.searchsorted(cum, s_m, side="right") - 1, 0), len(poly) - 2)
     seg_len = np.maximum(cum[i + 1] - cum[i], 1e-9)
     t = (s_m - cum[i]) / seg_len
     return poly[i] + t[:, None] * (poly[i + 1] - poly[i])
 
 
-def polyline_project(poly: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Project points (K, 2) onto ``poly``: arc length s (K,) and signed lateral offset (K,), left +."""
+def polyline_project(poly: np.ndarray, pts: np.ndarray,
+                     cum_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Project points (K, 2) onto ``poly``: arc length s (K,) and signed lateral offset (K,), left +.
+    ``cum_m``: ``polyline_lengths(poly)`` when the caller has it already."""
     poly = np.asarray(poly, dtype=float)
     pts = np.asarray(pts, dtype=float).reshape(-1, 2)
     if len(poly) < 2:
-        return np.zeros(len(pts)), np.linalg.norm(pts - poly[:1], axis=1)
-    cum = polyline_lengths(poly)
+        return np.zeros(len(pts)), row_norms(pts - poly[:1])
+    cum = polyline_lengths(poly) if cum_m is None else cum_m
     a, b = poly[:-1], poly[1:]
     ab = b - a
     L2 = np.maximum((ab ** 2).sum(1), 1e-12)
     ap = pts[:, None, :] - a[None]
-    t = np.clip((ap * ab[None]).sum(-1) / L2[None], 0.0, 1.0)
-    # allow extrapolation on the first and last segment
     t_raw = (ap * ab[None]).sum(-1) / L2[None]
+    t = np.minimum(np.maximum(t_raw, 0.0), 1.0)
+    # allow extrapolation on the first and last segment
     t[:, 0] = np.minimum(t_raw[:, 0], np.maximum(t[:, 0], 0.0)) if len(a) > 1 else t_raw[:, 0]
     t[:, -1] = np.maximum(t_raw[:, -1], t[:, -1])
     proj = a[None] + t[..., None] * ab[None]
-    d = np.linalg.norm(pts[:, None, :] - proj, axis=-1)
+    d = row_norms(pts[:, None, :] - proj)
     j = np.argmin(d, axis=1)
     k = np.arange(len(pts))
     s = cum[j] + t[k, j] * np.sqrt(L2[j])

@@ -63,3 +63,30 @@ def test_fake_and_sumo_agree_on_a_tiny_road(tiny_net):
     assert any(r["collisions"] for r in got_real[:-1])  # the car ran into the standing one
     assert ("car", "lead") in got_fake[-2]["collisions"] and got_fake[-1] == ["car"]
     assert any(r["routes"].get("car", (0, 0, 0))[2] != 0.0 for r in got_real[:-1])  # the car accelerated
+
+
+def test_snapshot_from_getters_equals_snapshot_from_subscriptions(tiny_net):
+    """libsumo's snapshot reads the getters (cheaper there), the TraCI one subscriptions: the same
+    script gives the same boxes and speeds, bit for bit, either way."""
+    runs = {}
+    for subscribe in (False, True):
+        sim = SumoSim(sumo_options(tiny_net, 0.1, 0), dims=DIMS)
+        sim.subscribe_snapshot = subscribe
+        try:
+            snaps = []
+            sim.add_vehicle("lead", ["e0"], vtype="DEFAULT_VEHTYPE", lane=0, pos_m=120.0, speed_mps=0.0)
+            sim.add_vehicle("car", ["e0"], vtype="DEFAULT_VEHTYPE", lane=1, pos_m=20.0, speed_mps=10.0)
+            for k in range(60):
+                if k == 20:
+                    sim.add_vehicle("late", ["e0"], vtype="DEFAULT_VEHTYPE", lane=0, pos_m=5.0, speed_mps=8.0)
+                if k == 40:
+                    sim.remove("lead")
+                sim.step()
+                s = sim.snapshot()
+                snaps.append((list(s.ids), s.boxes.tobytes(), s.speeds_mps.tobytes()))
+        finally:
+            sim.close()
+        runs[subscribe] = snaps
+    assert runs[False] == runs[True]
+    assert {"lead", "car", "late"} <= {v for ids, _, _ in runs[True] for v in ids}
+    assert any(len(ids) == 3 for ids, _, _ in runs[True]) and runs[True][-1][0] == ["car", "late"]

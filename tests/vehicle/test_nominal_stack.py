@@ -113,3 +113,11 @@ def test_plan_stopped_leader_ahead_slows_down():
     assert arr[0, 3] == pytest.approx(10.0 - CFG.brake_limit_mps2 * CFG.step_length_s)  # clipped to the limit
     assert arr[-1, 3] < 1.0 and np.all(arr[:, 3] < free[:, 3])
     assert arr[-1, 1] + EGO_LEN / 2 < EGO_LEN / 2 + 15.0  # the planned front bumper stays short of the leader
+
+
+def test_scalar_clip_is_numpys_clip():
+    from vehicle.nominal import _clip
+
+    for x in (-9.0, -3.0, -0.0, 0.0, 0.4, 2.0, 5.5, math.inf, -math.inf, np.float64(1.25), 3):
+        assert repr(_clip(x, -3.0, 2.0)) == repr(float(np.clip(x, -3.0, 2.0)))
+    assert math.isnan(_clip(math.nan, -3.0, 2.0)) and math.isnan(float(np.clip(math.nan, -3.0, 2.0)))

@@ -60,3 +60,13 @@ def test_first_crossing():
     b = np.array([[10.0, -10.0], [10.0, 10.0]])
     assert g.first_crossing(a, b) == pytest.approx((10.0, 10.0))
     assert g.first_crossing(a, b + [0, 50]) is None
+
+
+def test_row_norms_are_numpys_norms_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for shape in [(0, 2), (1, 2), (7, 2), (3, 4, 2), (5, 3)]:
+        for scale in (1e-6, 1.0, 1e6):
+            v = rng.normal(0.0, scale, shape)
+            assert g.row_norms(v).tobytes() == np.linalg.norm(v, axis=-1).tobytes()
+    assert g.row_norms(np.array([[np.inf, 0.0], [np.nan, 1.0]])).tolist()[0] == math.inf
+    assert math.isnan(g.row_norms(np.array([[np.nan, 1.0]]))[0])

@@ -21,6 +21,7 @@ verifying one sensor message.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 import time
@@ -131,8 +132,11 @@ def main() -> int:
             per_seed_steps = steps // len(seeds)
             plain = [plain_libsumo(sc, s, per_seed_steps, Path(tmp)) for s in seeds]
             wall_plain, wall_plain_run = sum(p[0] for p in plain), sum(p[1] for p in plain)
-            reads = {how: sum(plain_libsumo(sc, s, per_seed_steps, Path(tmp), how)[0] for s in seeds)
-                     for how in ("getters", "subscriptions")}
+            # each way twice, alternating, the faster of the two kept; the subscriptions' first reading
+            # of a new vehicle through the getters (as the snapshot does) is left out, which favours them
+            reads = {"getters": math.inf, "subscriptions": math.inf}
+            for how in ("getters", "subscriptions", "getters", "subscriptions"):
+                reads[how] = min(reads[how], sum(plain_libsumo(sc, s, per_seed_steps, Path(tmp), how)[0] for s in seeds))
             z = runner.run(sc, seeds, Path(tmp) / f"z_{sc.name}", incidents=args.incidents, quiet=True, run_id="bench")
             rates = {"plain libsumo": sim_s / wall_plain, "plain + start": sim_s / wall_plain_run,
                      "in-process": sim_s / wall_ip, "Zenoh lockstep": z["sim_time_s"] / z["wall_time_s"]}

@@ -107,7 +107,7 @@ class SumoSim:
         self._pos, self._angle, self._speed = c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED
         self._snapshot_vars = (self._pos, self._angle, self._speed)
         self._subscribed: set[str] = set()
-        self.subscribe_snapshot = gui  # see snapshot()
+        self.subscribe_snapshot = gui  # see snapshot(); set it before the first snapshot
         self._closed = False
 
     # ------------------------------------------------------------------ world queries
@@ -295,9 +295,11 @@ class SumoSim:
                       departPos=f"{max(0.0, pos_m):.2f}", departSpeed=f"{speed_mps:.2f}")
 
     def remove(self, vid: str) -> None:
-        """Take a vehicle off the road (its snapshot subscription first: SUMO would look it up after the removal)."""
+        """Take a vehicle off the road (its snapshot subscription first, on the TraCI path: SUMO would
+        look it up after the removal; a vehicle later added under the same id is subscribed again)."""
         if vid in self._subscribed:
             self._veh.unsubscribe(vid)
+            self._subscribed.discard(vid)
         self._veh.remove(vid)
 
     def set_speed(self, vid: str, speed_mps: float) -> None:

@@ -12,10 +12,11 @@ import numpy as np
 from react_cosim.world.spatial import SegmentGrid
 
 
-def row_norms(v: np.ndarray) -> np.ndarray:
-    """Euclidean norms over the last axis: (..., D) -> (...). The same sums and square roots as
-    ``np.linalg.norm(v, axis=-1)`` (bit for bit), without its dispatch overhead."""
-    return np.sqrt(np.add.reduce(v * v, axis=-1))
+def row_norms(v: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Euclidean norms over ``axis`` of a real floating array: (..., D) -> (...). The same sums and
+    square roots as ``np.linalg.norm(v, axis=axis)`` (bit for bit), without its dispatch overhead
+    (an integer array would be squared in its own type: convert it first)."""
+    return np.sqrt(np.add.reduce(v * v, axis=axis))
 
 
 def sumo_angle_to_yaw(angle_deg: float) -> float:
@@ -43,7 +44,7 @@ def box_corners(boxes: np.ndarray) -> np.ndarray:
     return out
 
 
-_NEXT_CORNER = np.array([1, 2, 3, 0])
+_NEXT_CORNER = (1, 2, 3, 0)
 
 
 def box_edges(corners: np.ndarray) -> np.ndarray:
@@ -179,7 +180,7 @@ def polyline_lengths(poly: np.ndarray) -> np.ndarray:
     poly = np.asarray(poly, dtype=float)
     if len(poly) < 2:
         return np.zeros(len(poly))
-    seg = row_norms(poly[1:] - poly[:-1])
+    seg = row_norms(poly[1:] - poly[:-1], axis=1)  # a 1-D poly is refused (AxisError), as before
     return np.concatenate([[0.0], np.cumsum(seg)])
 
 

@@ -79,8 +79,10 @@ def test_snapshot_from_getters_equals_snapshot_from_subscriptions(tiny_net):
             for k in range(60):
                 if k == 20:
                     sim.add_vehicle("late", ["e0"], vtype="DEFAULT_VEHTYPE", lane=0, pos_m=5.0, speed_mps=8.0)
-                if k == 40:
+                if k == 40:  # the host's order: a removal, then the snapshot, then the step
                     sim.remove("lead")
+                    s = sim.snapshot()
+                    snaps.append((list(s.ids), s.boxes.tobytes(), s.speeds_mps.tobytes()))
                 sim.step()
                 s = sim.snapshot()
                 snaps.append((list(s.ids), s.boxes.tobytes(), s.speeds_mps.tobytes()))

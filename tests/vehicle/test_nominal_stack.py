@@ -121,3 +121,5 @@ def test_scalar_clip_is_numpys_clip():
     for x in (-9.0, -3.0, -0.0, 0.0, 0.4, 2.0, 5.5, math.inf, -math.inf, np.float64(1.25), 3):
         assert repr(_clip(x, -3.0, 2.0)) == repr(float(np.clip(x, -3.0, 2.0)))
     assert math.isnan(_clip(math.nan, -3.0, 2.0)) and math.isnan(float(np.clip(math.nan, -3.0, 2.0)))
+    for x in (-1.0, -0.0, 0.0, 1.0):  # a brake limit of 0 gives the bound -0.0
+        assert repr(_clip(x, -0.0, 0.0)) == repr(float(np.clip(x, -0.0, 0.0)))

@@ -70,3 +70,5 @@ def test_row_norms_are_numpys_norms_bit_for_bit():
             assert g.row_norms(v).tobytes() == np.linalg.norm(v, axis=-1).tobytes()
     assert g.row_norms(np.array([[np.inf, 0.0], [np.nan, 1.0]])).tolist()[0] == math.inf
     assert math.isnan(g.row_norms(np.array([[np.nan, 1.0]]))[0])
+    with pytest.raises(np.exceptions.AxisError):  # a 1-D "polyline" is refused, as by np.linalg.norm(axis=1)
+        g.polyline_lengths(np.array([0.0, 3.0, 7.0]))

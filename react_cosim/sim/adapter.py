@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.sim.modes import SpeedCheck
-from react_cosim.world import network
+from react_cosim.world import geometry, network
 from react_cosim.world.network import Link, TrafficLight
 
 INVALID_DOUBLE = -1073741824.0  # libsumo's INVALID_DOUBLE_VALUE
@@ -136,7 +136,7 @@ class SumoSim:
         veh = self._veh
         ids = list(veh.getIDList())
         get_pos, get_angle, get_speed = veh.getPosition, veh.getAngle, veh.getSpeed
-        dims, cos, sin, radians = self._dims, math.cos, math.sin, math.radians
+        dims, to_yaw, cos, sin = self._dims, geometry.sumo_angle_to_yaw, math.cos, math.sin
         rows, speeds = [], []
         if self.subscribe_snapshot:
             results = veh.getAllSubscriptionResults()
@@ -157,7 +157,7 @@ class SumoSim:
             if dim is None:
                 dim = dims[vid] = (veh.getLength(vid), veh.getWidth(vid))
             length, width = dim
-            yaw = radians(90.0 - angle_deg)  # geometry.sumo_angle_to_yaw, inlined
+            yaw = to_yaw(angle_deg)
             half = 0.5 * length  # the box centre lies half a length behind the front bumper (geometry.front_to_center)
             rows.append((x - half * cos(yaw), y - half * sin(yaw), yaw, length, width))
             speeds.append(speed)

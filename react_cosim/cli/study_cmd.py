@@ -222,10 +222,14 @@ def add_place_parser(sub) -> None:
         description="Read a placement study (a study file with rsu_candidates: every_m along edges, junctions, or a "
                     "list; and rsu: the candidates' settings). Step k runs every remaining candidate added to the k - 1 "
                     "chosen, in closed loop over the seeds against the baseline, and keeps the one with the highest "
-                    "CRR; the coverage-only rule (most road within communication range) is run on the same seeds. "
-                    "Writes OUT/place.json, place.md and place.html (tables, CRR against K with intervals, a map); each "
-                    "step is a study folder (OUT/step1, ..., OUT/coverage) that 'react-cosim report' reads. "
-                    "Rerunning with the same --out resumes.")
+                    "CRR (ties: lead time, then clearance; a choice without evidence is marked); the coverage-only "
+                    "rule (most road within communication range) is run on the same seeds. A nominal baseline runs "
+                    "once per seed, without RSUs (OUT/baseline); placement is refused when it never collides and "
+                    "warned about when it collides fewer than 5 times. Writes OUT/place.json, place.md and place.html "
+                    "(tables, CRR against K with intervals, a map); each step is a study folder (OUT/step1, ..., "
+                    "OUT/coverage1, ...) that 'react-cosim report' reads. Rerunning with the same --out resumes, and "
+                    "a larger --budget reuses every episode of a smaller one; other seeds, planner, scenarios or "
+                    "candidates on the same --out are refused before anything runs.")
     p.add_argument("study", help="a placement study YAML file")
     p.add_argument("--budget", type=int, required=True, help="how many RSUs to place (K)")
     p.add_argument("--planner", default=None, help="the planner judged (default: the study's first; rule or vlm)")
@@ -259,7 +263,7 @@ def cmd_place(args: argparse.Namespace) -> int:
             return study_run.run(step, folder, jobs=args.jobs, quiet=args.quiet, resume=(folder / DB_FILE).exists())
 
         result = place.run(st, out, budget=args.budget, planner=planner, jobs=args.jobs, quiet=args.quiet,
-                           run_study=run_study)
+                           run_study=run_study, warn=lambda line: print(line, file=sys.stderr))
         md, page = place_report.write(out, result)
     except (spec.StudyError, study_run.StudyRunError, study_run.cluster.ClusterError, ScenarioError, ValueError,
             OSError) as exc:
@@ -270,7 +274,7 @@ def cmd_place(args: argparse.Namespace) -> int:
         return 130
     for r in result["greedy"]:
         print(f"greedy   K={r['k']}: +{r['added']} ({r['edge']} @ {r['pos_m']} m)  CRR {r['crr']} {r['crr_ci95']}  "
-              f"marginal {r['marginal_crr']}")
+              f"marginal {r['marginal_crr']}" + (f"  ({r['evidence_note']})" if r.get("evidence_note") else ""))
     for r in result["coverage"]:
         print(f"coverage K={r['k']}: +{r['added']} ({r['edge']} @ {r['pos_m']} m, {r['covered_road_km']} km covered)  "
               f"CRR {r['crr']} {r['crr_ci95']}")

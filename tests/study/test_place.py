@@ -142,34 +142,151 @@ def test_map_colours_every_candidate_highlights_the_route_and_no_labels_overlap(
     assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
 
 
-@pytest.mark.sumo
-def test_place_runs_greedy_and_coverage_on_the_same_seeds(tmp_path):
-    study = tmp_path / "p.yaml"
-    study.write_text(f"""version: 1
+def test_a_folder_is_reused_only_with_the_same_manifest(tmp_path):
+    cands = place.candidates(SCENARIO, {"list": [{"edge": "c2t", "pos_m": 100}]}, None, NET, ["c2t"])
+    study = spec.Study(path=tmp_path / "s.yaml", name="s", description="", scenarios=(SCENARIO,), seeds=range(0, 2),
+                       planners=("rule",), baseline="nominal", variants=())
+    want = place.manifest(study, "rule", cands)
+    out = tmp_path / "out"
+    place.claim_folder(out, want)
+    place.claim_folder(out, want)  # the same study: resumed, or extended to a larger budget
+    other = place.manifest(spec.Study(**{**study.__dict__, "seeds": range(0, 3)}), "vlm", cands)
+    with pytest.raises(spec.StudyError, match="other planner, seeds"):
+        place.claim_folder(out, other)
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "coverage").mkdir()  # a folder of an earlier place, or anything else
+    with pytest.raises(spec.StudyError, match="is not a folder of 'place'"):
+        place.claim_folder(tmp_path / "old", want)
+    assert not (tmp_path / "old" / place.MANIFEST).exists()
+
+
+STUDY = """version: 1
 name: tiny_place
-scenarios: [{SCENARIO}]
+scenarios: [{scenario}]
 seeds: "0:2"
 planners: [rule]
 baseline: nominal
 rsu_candidates:
   list: [{{edge: c2t, pos_m: 100}}, {{edge: t2e, pos_m: 10}}, {{edge: c2t, pos_m: 400}}]
 rsu: {{sensing_radius_m: 150, comm_range_m: 600}}
-""")
-    out = tmp_path / "out"
-    p = subprocess.run([sys.executable, "-m", "react_cosim.cli", "place", str(study), "--budget", "2", "--jobs", "2",
-                        "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=600,
-                       env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert p.returncode == 0, p.stderr
+"""
+
+
+def _place(study, out, *args):
+    return subprocess.run([sys.executable, "-m", "react_cosim.cli", "place", str(study), "--jobs", "2", "--out", str(out),
+                           *args], capture_output=True, text=True, timeout=600, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def _row_counts(out) -> dict[str, int]:
+    return {d.name: len(place.read_rows(d)) for d in sorted(out.iterdir()) if (d / "results.duckdb").is_file()}
+
+
+@pytest.fixture(scope="module")
+def placed(tmp_path_factory):
+    """A budget-1 placement, then budget 2 on the same folder: (study file, folder, both runs)."""
+    d = tmp_path_factory.mktemp("place")
+    study = d / "p.yaml"
+    study.write_text(STUDY.format(scenario=SCENARIO))
+    one = _place(study, d / "out", "--budget", "1", "--quiet")
+    counts_one = _row_counts(d / "out") if one.returncode == 0 else {}
+    two = _place(study, d / "out", "--budget", "2")
+    return study, d / "out", one, counts_one, two
+
+
+@pytest.mark.sumo
+def test_place_runs_greedy_and_coverage_on_the_same_seeds(placed):
+    study, out, one, _, two = placed
+    assert one.returncode == 0 and two.returncode == 0, one.stderr + two.stderr
     result = json.loads((out / "place.json").read_text())
     assert [r["k"] for r in result["greedy"]] == [1, 2] and [r["k"] for r in result["coverage"]] == [1, 2]
     assert result["greedy"][0]["added"] == "c01"  # the RSU at the junction exit sees the crash
     assert result["greedy"][0]["crr"] == 1.0 and result["greedy"][1]["marginal_crr"] == 0.0
+    assert result["greedy"][0]["decided_by"] == "CRR" and result["greedy"][0]["evidence_note"] == ""
     assert len(result["greedy"][1]["set"]) == 2 and result["greedy"][1]["set"][0] == "c01"
-    assert (out / "step1" / "results.duckdb").is_file() and (out / "coverage" / "results.duckdb").is_file()
+    assert (out / "step1" / "results.duckdb").is_file() and (out / "coverage2" / "results.duckdb").is_file()
+    # the baseline collided in both seeds: fewer than 5, so a warning at the start, and the page says so
+    assert "warning: the baseline nominal collided in 2 of 2 episodes" in one.stderr
     page = (out / "place.html").read_text()
-    assert page.count("<table>") == 2 and page.count("data:image/png;base64,") == 2
-    again = subprocess.run([sys.executable, "-m", "react_cosim.cli", "place", str(study), "--budget", "2", "--out",
-                            str(out)], capture_output=True, text=True, timeout=600,
-                           env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert again.returncode == 0 and "running 0 with" in again.stderr  # resumed: nothing ran again
+    assert page.count("<table>") == 3 and page.count("data:image/png;base64,") == 2
+    assert "collided in 2 of its 2 episodes" in page
+    again = _place(study, out, "--budget", "2")
+    assert again.returncode == 0 and again.stderr.count("running 0 with") == 5  # resumed: nothing ran again
     assert json.loads((out / "place.json").read_text()) == result
+
+
+@pytest.mark.sumo
+def test_the_nominal_baseline_runs_once_per_seed_and_a_larger_budget_reuses_every_episode(placed):
+    _, out, one, counts_one, two = placed
+    assert one.returncode == 0 and two.returncode == 0, one.stderr + two.stderr
+    # 3 candidates, 2 seeds: the baseline once per seed (2), not beside each of the 3 + 1 sets (8)
+    assert counts_one == {"baseline": 2, "coverage1": 2, "step1": 3 * 2}
+    assert _row_counts(out) == {"baseline": 2, "coverage1": 2, "coverage2": 2, "step1": 3 * 2, "step2": 2 * 2}
+    for folder in ("baseline", "step1", "coverage1"):  # budget 2 ran nothing again of budget 1's
+        assert f"study tiny_place_{folder}: " in two.stderr
+    assert two.stderr.count("running 0 with") == 3 and "step2: 4 episodes, 0 committed before; running 4" in two.stderr
+    assert {r["role"] for r in place.read_rows(out / "step1")} == {"planner"}
+
+
+RSU_FREE = ("alerts_sent", "alerts_delivered", "alerts_lost", "alerts_out_of_range", "alerts_accepted",
+            "alerts_rejected", "rejected_by_reason", "first_valid_alert_s", "alert_lead_time_s", "message")
+
+
+@pytest.mark.sumo
+def test_shared_baseline_gives_the_figures_of_a_baseline_beside_every_set(placed, tmp_path):
+    # the old path: step 1 as one study with the nominal baseline beside every candidate set
+    from react_cosim.study import run as study_run
+
+    study_file, out, one, _, _ = placed
+    assert one.returncode == 0, one.stderr
+    st = spec.load(str(study_file))
+    result = json.loads((out / "place.json").read_text())
+    cands = place.candidates(st.path, st.placement["rsu_candidates"], st.placement["rsu"], NET, ["c2t"],
+                             place.rsu_template(st.scenarios[0]))
+    variants = [place.variant_for([c]) for c in cands]
+    old = spec.Study(path=st.path, name="old", description="", scenarios=st.scenarios, seeds=st.seeds,
+                     planners=("rule",), baseline="nominal", variants=tuple(variants))
+    figures = place._outcomes(study_run.run(old, tmp_path / "old", jobs=2, quiet=True))
+    for c in result["candidates"]:
+        o = figures[c["name"]]
+        assert (c["alone_crr"], c["alone_mean_lead_time_s"], c["alone_mean_min_clearance_m"]) == \
+            (o["crr"], o["mean_lead_time_s"], o["mean_min_clearance_m"])
+    g = result["greedy"][0]
+    assert (g["crr_ci95"], g["collision_rate"]) == (figures[g["added"]]["crr_ci95"], figures[g["added"]]["collision_rate"])
+    # the baseline's rows beside every set equal the shared ones, but for what the RSUs sent
+    shared = [{k: v for k, v in r.items() if k not in RSU_FREE + ("variant",) and not k.startswith("set:")}
+              for r in place.read_rows(out / "baseline")]
+    beside = [r for r in place.read_rows(tmp_path / "old") if r["role"] == "baseline"]
+    assert len(beside) == 3 * len(shared) == 6
+    for v in variants:
+        rows = [{k: val for k, val in r.items() if k not in RSU_FREE + ("variant",) and not k.startswith("set:")}
+                for r in beside if r["variant"] == v.name]
+        assert rows == shared
+    assert any(r["collided"] not in ("", "0", 0, False) for r in beside)
+
+
+@pytest.mark.sumo
+def test_place_refuses_other_seeds_on_the_same_folder_before_running_anything(placed):
+    study, out, one, _, two = placed
+    assert one.returncode == 0 and two.returncode == 0
+    before = _row_counts(out)
+    p = _place(study, out, "--budget", "2", "--seeds", "0:3")
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.startswith("error: ") and len(p.stderr.strip().splitlines()) == 1
+    assert "other seeds" in p.stderr and "use another --out" in p.stderr and "study tiny_place" not in p.stderr
+    assert _row_counts(out) == before
+
+
+@pytest.mark.sumo
+def test_place_refuses_a_baseline_that_never_collides(tmp_path):
+    # the issue's case: a baseline that never collides made every CRR undefined, and greedy ranked noise
+    text = SCENARIO.read_text().replace("duration_s: 70", "duration_s: 8").replace(
+        "../sumo_networks/", str(ROOT / "sumo_networks") + "/")
+    scenario = tmp_path / "short_scene.yaml"
+    scenario.write_text(text)
+    study = tmp_path / "p.yaml"
+    study.write_text(STUDY.format(scenario=scenario))
+    p = _place(study, tmp_path / "out", "--budget", "1", "--quiet")
+    assert p.returncode == 2 and "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert "the baseline nominal collided in none of its 2 episodes" in p.stderr and "rank noise" in p.stderr
+    assert _row_counts(tmp_path / "out") == {"baseline": 2}  # nothing but the baseline ran
+    assert not (tmp_path / "out" / "place.json").exists()

@@ -290,8 +290,10 @@ def claim_folder(out: Path, wanted: dict) -> None:
             have = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             raise spec.StudyError(f"{path}: unreadable ({exc}); use another --out") from None
-        if have != wanted:
-            differ = _differences(have, wanted)
+        differ = _differences(have, wanted) if have != wanted else []
+        if differ == ["seeds"] and _only_baseline_ran(out):
+            write_json(path, wanted)  # refused for want of baseline collisions: more seeds reuse the baseline's
+        elif differ:
             raise spec.StudyError(f"{out}: made by 'place' with other {', '.join(differ)} (only --budget may change "
                                   "on the same --out, and a larger one reuses its episodes); use another --out")
         return
@@ -299,6 +301,12 @@ def claim_folder(out: Path, wanted: dict) -> None:
         raise spec.StudyError(f"{out}: exists and is not a folder of 'place' (no {MANIFEST}); use another --out")
     out.mkdir(parents=True, exist_ok=True)
     write_json(path, wanted)
+
+
+def _only_baseline_ran(out: Path) -> bool:
+    """Whether ``out`` holds nothing but its record and the shared baseline's folder (a placement
+    refused for want of baseline collisions)."""
+    return all(p.name in (MANIFEST, "baseline") for p in Path(out).iterdir())
 
 
 def _differences(have: dict, wanted: dict) -> list[str]:
@@ -342,6 +350,10 @@ class _Steps:
         self.baseline_rows: list[dict] = []
         self.baseline_summary: dict | None = None
 
+    def _ours(self, row: dict) -> bool:
+        """Whether a database row belongs to this placement's seeds."""
+        return int(row["seed"]) in self.study.seeds
+
     def run_baseline(self) -> dict | None:
         """Run the shared baseline once per scenario and seed (no RSU) into ``baseline/``; its summary
         (None when the baseline is not shared)."""
@@ -351,7 +363,7 @@ class _Steps:
         folder = self.out / "baseline"
         self.baseline_summary = self.run_study(
             _step_study(self.study, f"{self.study.name}_baseline", (), self.study.baseline, [none]), folder)
-        self.baseline_rows = [r for r in self.rows_of(folder) if r["role"] == "baseline"]
+        self.baseline_rows = [r for r in self.rows_of(folder) if r["role"] == "baseline" and self._ours(r)]
         return self.baseline_summary
 
     def outcomes(self, name: str, folder: str, variants: list[spec.Variant]) -> dict[str, dict]:
@@ -363,7 +375,7 @@ class _Steps:
             return _outcomes(self.run_study(paired, self.out / folder))
         step = _step_study(self.study, f"{self.study.name}_{name}", (self.planner,), None, variants)
         self.run_study(step, self.out / folder)
-        rows = [r for r in self.rows_of(self.out / folder) if r["role"] == "planner"]
+        rows = [r for r in self.rows_of(self.out / folder) if r["role"] == "planner" and self._ours(r)]
         return _outcomes(summarize(_Joined(self.baseline_rows, rows, variants), paired))
 
 
@@ -384,6 +396,9 @@ def _check_evidence(study: spec.Study, out: Path, evidence: tuple[int, int] | No
         return
     hits, n = evidence
     seeds = f"seeds {study.seeds.start}:{study.seeds.stop}"
+    if n == 0:
+        raise spec.StudyError(f"{study.path}: no episode of the baseline {study.baseline} finished ({seeds}); see "
+                              f"{out / 'baseline'}")
     if hits == 0:
         raise spec.StudyError(f"{study.path}: the baseline {study.baseline} collided in none of its {n} episodes "
                               f"({seeds}, {out / 'baseline'}): CRR is undefined for every candidate set and a "

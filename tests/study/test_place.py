@@ -290,3 +290,6 @@ def test_place_refuses_a_baseline_that_never_collides(tmp_path):
     assert "the baseline nominal collided in none of its 2 episodes" in p.stderr and "rank noise" in p.stderr
     assert _row_counts(tmp_path / "out") == {"baseline": 2}  # nothing but the baseline ran
     assert not (tmp_path / "out" / "place.json").exists()
+    more = _place(study, tmp_path / "out", "--budget", "1", "--seeds", "0:3")  # as the error says: more seeds
+    assert more.returncode == 2 and "collided in none of its 3 episodes" in more.stderr, more.stderr
+    assert "2 committed before; running 1 " in more.stderr and _row_counts(tmp_path / "out") == {"baseline": 3}

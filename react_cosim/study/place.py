@@ -171,6 +171,7 @@ def variant_for(chosen: list[Candidate]) -> spec.Variant:
 
 TIE_BREAKS = ("CRR", "mean alert lead time", "mean minimum clearance", "list order")
 """What decides a greedy step, in order; a step decided by the list order alone carries no evidence."""
+ONLY_ONE = "only candidate left"
 
 
 def _rank_key(row: dict) -> tuple[float, float, float]:
@@ -184,16 +185,16 @@ def _rank_key(row: dict) -> tuple[float, float, float]:
 def pick(results: list[dict], names: dict[str, list[str]]) -> tuple[str, dict, str] | None:
     """The best variant of one greedy step from its summary rows: highest CRR, then the longest mean
     alert lead time, then the largest mean minimum clearance, then the first listed;
-    ``(variant name, row, what decided it)``, the last one of ``TIE_BREAKS``: the first key on
-    which the best row beats every other (``list order`` when they tie on all of them, or when
-    there is only one)."""
+    ``(variant name, row, what decided it)``, what decided it being one of ``TIE_BREAKS``: the first key on
+    which the best row beats every other (``list order`` when they tie on all of them;
+    ``ONLY_ONE`` when there was nothing to choose from)."""
     rows = [r for r in results if r.get("role") == "planner" and r["variant"] in names]
     if not rows:
         return None
     order = {n: i for i, n in enumerate(names)}
     ranked = sorted(rows, key=lambda r: (_rank_key(r), order[r["variant"]]))
     best = ranked[0]
-    decided = TIE_BREAKS[-1]
+    decided = ONLY_ONE if len(ranked) == 1 else TIE_BREAKS[-1]
     if len(ranked) > 1:
         a, b = _rank_key(best), _rank_key(ranked[1])
         decided = next((TIE_BREAKS[i] for i in range(3) if a[i] != b[i] and a[i] != math.inf), TIE_BREAKS[-1])
@@ -203,11 +204,14 @@ def pick(results: list[dict], names: dict[str, list[str]]) -> tuple[str, dict, s
 def evidence_note(decided_by: str, crr) -> str:
     """Why a greedy step's choice does or does not carry evidence (for the page and ``place.json``);
     empty when its CRR decided it."""
-    how = ("the first listed was kept" if decided_by == TIE_BREAKS[-1] else f"decided by the {decided_by}")
+    how = {TIE_BREAKS[-1]: "the first listed was kept", ONLY_ONE: "the only candidate left"}.get(
+        decided_by, f"decided by the {decided_by}")
     if crr is None:
         return f"no evidence on safety: CRR undefined (no baseline collision on these seeds); {how}"
     if decided_by == TIE_BREAKS[-1]:
         return f"no evidence: the candidates tied on CRR, lead time and clearance; {how}"
+    if decided_by == ONLY_ONE:
+        return how
     if decided_by != TIE_BREAKS[0]:
         return f"the candidates tied on CRR; {how}"
     return ""

@@ -166,8 +166,8 @@ def _verdict(result: dict) -> str:
     weak = [r for r in result["greedy"] if r.get("evidence_note", "").startswith("no evidence")]
     if weak:
         ks = ", ".join(str(r["k"]) for r in weak)
-        return (base + f"The greedy choice carries no evidence at K = {ks} ({weak[0]['evidence_note']}): it is not a "
-                "ranking, and whether it beats the coverage-only choice cannot be told from these seeds.")
+        return (base + f"The greedy choice carries no evidence at K = {ks} ({weak[0]['evidence_note']}): there it is "
+                "not a ranking, and whether it beats the coverage-only choice cannot be told from these seeds.")
     same = ("The greedy and the coverage-only rule chose the same RSUs."
             if result["same_choice"] else "The greedy choice differs from the coverage-only one.")
     return base + same

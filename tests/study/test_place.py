@@ -55,6 +55,8 @@ def test_greedy_pick_prefers_crr_then_lead_time_then_clearance_then_order():
     assert place.evidence_note("list order", 0.5).startswith("no evidence")
     rows[0]["crr"] = 0.6
     assert place.pick(rows, names)[::2] == ("x", "CRR") and place.evidence_note("CRR", 0.6) == ""
+    assert place.pick(rows[2:], names)[::2] == ("z", place.ONLY_ONE)  # nothing to choose from: not a tie
+    assert place.evidence_note(place.ONLY_ONE, 0.5) == "the only candidate left"
 
 
 def test_undefined_crr_is_ranked_by_lead_time_and_clearance_and_says_no_evidence():
@@ -209,6 +211,10 @@ def test_place_runs_greedy_and_coverage_on_the_same_seeds(placed):
     page = (out / "place.html").read_text()
     assert page.count("<table>") == 3 and page.count("data:image/png;base64,") == 2
     assert "collided in 2 of its 2 episodes" in page
+    for folder in ("baseline", "step2", "coverage2"):  # each folder is a study that 'report' reads
+        rep = subprocess.run([sys.executable, "-m", "react_cosim.cli", "report", str(out / folder)], capture_output=True,
+                             text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        assert rep.returncode == 0 and (out / folder / "report.html").is_file(), rep.stderr
     again = _place(study, out, "--budget", "2")
     assert again.returncode == 0 and again.stderr.count("running 0 with") == 5  # resumed: nothing ran again
     assert json.loads((out / "place.json").read_text()) == result

@@ -25,7 +25,8 @@ A nominal baseline ignores alerts, so it does not depend on where the RSUs stand
 scenario and seed, without RSUs, into ``baseline/``, and is paired with every candidate set (the
 same rows as running it beside each set, at a fraction of the episodes). ``place`` refuses to rank
 when that baseline never collides (every CRR undefined) and warns when it collides fewer than
-``stats.FEW_BASELINE_COLLISIONS`` times. Another baseline runs beside every set, as in a study.
+``stats.FEW_BASELINE_COLLISIONS`` times. Another baseline runs beside every set, as in a study;
+when it collided beside none of step 1's sets, ``place`` stops there.
 
 Each step is an ordinary study folder (``step1/``, ..., ``coverage1/``, ...) with its results
 database, so ``react-cosim report`` reads it (with a shared baseline, the pairing and CRR are in
@@ -475,6 +476,11 @@ def _greedy(runner: _Steps, cands: list[Candidate], budget: int) -> tuple[list[d
         outcomes = runner.outcomes(f"step{k}", f"step{k}", variants)
         if k == 1:
             first_step = {v.name: outcomes.get(v.name, {}) for v in variants}
+            if not runner.shared and outcomes and all(o.get("crr") is None for o in outcomes.values()):
+                raise spec.StudyError(f"{runner.study.path}: the baseline {runner.study.baseline} collided beside no "
+                                      f"candidate set of step 1 ({runner.out / 'step1'}): CRR is undefined for every "
+                                      "set and a placement would rank noise; use more seeds or a scene whose "
+                                      "baseline collides")
         names = {v.name: [c.name for c in chosen] + [c.name] for v, c in zip(variants, left)}
         rows = [{"variant": n, "role": "planner", "crr": outcomes[n]["crr"],
                  "mean_alert_lead_time_s": outcomes[n]["mean_lead_time_s"],

@@ -162,6 +162,32 @@ def test_a_folder_is_reused_only_with_the_same_manifest(tmp_path):
     assert not (tmp_path / "old" / place.MANIFEST).exists()
 
 
+def _fake_summary(step: spec.Study, crr) -> dict:
+    """What study.run would return for a step whose every candidate set got ``crr``."""
+    res = [{"scenario": "s", "variant": v.name, "planner": p, "role": "planner", "episodes": 2, "collision_rate": 0.0,
+            "mean_alert_lead_time_s": None, "mean_min_clearance_m": 1.0} for v in step.variants for p in step.planners]
+    pooled = [{"family": "all", "variant": v.name, "planner": step.planners[0], "crr": crr, "crr_ci95": None}
+              for v in step.variants]
+    return {"results": res, "pooled": pooled}
+
+
+def test_a_baseline_beside_every_set_that_never_collides_stops_after_step_1(tmp_path):
+    # a baseline that reads alerts (here alert_brake) runs beside every set; when it collided beside
+    # none, the placement stops after step 1 rather than rank noise through the other steps
+    ran = []
+
+    def run_study(step, folder):
+        ran.append((folder.name, step.baseline, len(spec.tasks(step))))
+        return _fake_summary(step, None)
+
+    study = spec.Study(path=tmp_path / "s.yaml", name="s", description="", scenarios=(SCENARIO,), seeds=range(0, 2),
+                       planners=("rule",), baseline="alert_brake", variants=(),
+                       placement={"rsu_candidates": {"list": [{"edge": "c2t", "pos_m": 100}, {"edge": "t2e", "pos_m": 10}]}})
+    with pytest.raises(spec.StudyError, match="collided beside no candidate set of step 1"):
+        place.run(study, tmp_path / "out", budget=2, planner="rule", jobs=1, quiet=True, run_study=run_study)
+    assert ran == [("step1", "alert_brake", 2 * (2 + 2))]  # the baseline beside each set; nothing after step 1
+
+
 STUDY = """version: 1
 name: tiny_place
 scenarios: [{scenario}]

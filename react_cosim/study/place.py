@@ -353,23 +353,21 @@ class _Steps:
         self.run_study, self.rows_of = run_study, rows_of
         self.shared = study.baseline in SHARED_BASELINES
         self.baseline_rows: list[dict] = []
-        self.baseline_summary: dict | None = None
 
     def _ours(self, row: dict) -> bool:
         """Whether a database row belongs to this placement's seeds."""
         return int(row["seed"]) in self.study.seeds
 
-    def run_baseline(self) -> dict | None:
-        """Run the shared baseline once per scenario and seed (no RSU) into ``baseline/``; its summary
-        (None when the baseline is not shared)."""
+    def run_baseline(self) -> list[dict] | None:
+        """Run the shared baseline once per scenario and seed (no RSU) into ``baseline/``; its rows on
+        the placement's seeds (None when the baseline is not shared)."""
         if not self.shared:
             return None
         none = spec.Variant("none", (("rsus", []),))
         folder = self.out / "baseline"
-        self.baseline_summary = self.run_study(
-            _step_study(self.study, f"{self.study.name}_baseline", (), self.study.baseline, [none]), folder)
+        self.run_study(_step_study(self.study, f"{self.study.name}_baseline", (), self.study.baseline, [none]), folder)
         self.baseline_rows = [r for r in self.rows_of(folder) if r["role"] == "baseline" and self._ours(r)]
-        return self.baseline_summary
+        return self.baseline_rows
 
     def outcomes(self, name: str, folder: str, variants: list[spec.Variant]) -> dict[str, dict]:
         """Run these candidate sets into ``out/folder``; ``_outcomes`` of their summary."""
@@ -384,12 +382,13 @@ class _Steps:
         return _outcomes(summarize(_Joined(self.baseline_rows, rows, variants), paired))
 
 
-def baseline_evidence(summary: dict | None) -> tuple[int, int] | None:
-    """(baseline collisions, baseline episodes x egos) of the shared baseline's summary; None without one."""
-    if summary is None:
+def baseline_evidence(rows: list[dict] | None) -> tuple[int, int] | None:
+    """(collisions, episodes x egos) over the shared baseline's finished rows on the placement's
+    seeds; None without a shared baseline."""
+    if rows is None:
         return None
-    rows = [r for r in summary["results"] if r.get("role") == "baseline"]
-    return (sum(round((r["collision_rate"] or 0.0) * r["episodes"]) for r in rows), sum(r["episodes"] for r in rows))
+    ok = [r for r in rows if r["status"] == "ok"]
+    return sum(str(r["collided"]).strip().lower() in ("1", "true") for r in ok), len(ok)
 
 
 def _check_evidence(study: spec.Study, out: Path, evidence: tuple[int, int] | None, warn) -> None:

@@ -92,7 +92,8 @@ def _lead_plot(rows: list[dict]) -> bytes | None:
 def _axis_plots(results: list[dict], variants: dict[str, dict]) -> list[tuple[str, bytes]]:
     """CRR against each grid axis's value, one line per scenario and planner; a heat map for two axes."""
     plt = _plt()
-    axes = sorted({k for o in variants.values() for k, v in o.items() if not isinstance(v, (list, dict))})
+    unplottable = {k for o in variants.values() for k, v in o.items() if isinstance(v, (list, dict))}  # place's rsus
+    axes = sorted({k for o in variants.values() for k in o} - unplottable)
     out = []
     for axis in axes:
         fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)

@@ -59,7 +59,8 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
     p.add_argument("scenario", nargs="?" if role == "run" else None, default=str(DEFAULT_SCENARIO) if role == "run" else None,
                    help="scenario: a YAML file, or the name of a packaged scenario (see 'react-cosim list')"
                         + (f" (default: {DEFAULT_SCENARIO})" if role == "run" else ""))
-    p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded); default: the scenario's")
+    p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded), or one seed N "
+                                                 "(the same as N:N+1); default: the scenario's")
     p.add_argument("--planner", default=None, choices=PLANNERS,
                    help="ego planner: nominal (no REACT), alert_brake (stop on any valid alert), rule (transparent "
                         "REACT planner), vlm (the vision-language model); default: the scenario's (nominal)")

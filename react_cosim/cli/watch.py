@@ -22,9 +22,11 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
                    help="trace.csv.gz: per step and ego, position, speed, gap to the leader, distance to the "
                         "hazard, alert state, REACT activity, residuals applied and the speed commanded; and "
                         "speed.png (speed and gap against time; with --baseline both planners overlaid)")
-    g.add_argument("--video", nargs="?", const="mp4", default=None, choices=VIDEO_FORMATS,
-                   help="<ego>.mp4 (or .gif with '--video gif'): the annotated BEV pair of every step with a "
+    g.add_argument("--video", action="store_true",
+                   help="<ego>.mp4 (or .gif, see --video-format): the annotated BEV pair of every step with a "
                         "caption strip (time, speed, alert state, REACT active, collision)")
+    g.add_argument("--video-format", default=None, choices=VIDEO_FORMATS,
+                   help="with --video: the file format (default mp4)")
     g.add_argument("--dump-every", type=int, default=5, metavar="N",
                    help="with --dump-bev: dump every N-th step (default 5)")
 
@@ -37,7 +39,10 @@ def outputs_from_args(args: argparse.Namespace) -> tuple[OutputOptions | None, s
         return None, str(exc)
     if args.dump_every < 1:
         return None, f"--dump-every {args.dump_every}: expected a whole number of steps >= 1"
-    return OutputOptions(sumo=sumo, keep_replay=args.keep_replay, trace=args.trace, video=args.video), None
+    if args.video_format and not args.video:
+        return None, f"--video-format {args.video_format}: only with --video"
+    video = (args.video_format or VIDEO_FORMATS[0]) if args.video else None
+    return OutputOptions(sumo=sumo, keep_replay=args.keep_replay, trace=args.trace, video=video), None
 
 
 def add_replay_parser(sub) -> None:

@@ -74,10 +74,12 @@ def resolve_planners(scenario: Scenario, planner: str | None, latency_s: float |
 
 
 class Progress:
-    """One status line per episode on stderr; a live step counter when stderr is a terminal."""
+    """One status line per episode on stderr, naming the planner (``[1/10] planner rule, seed 0: ...``);
+    a live step counter when stderr is a terminal."""
 
-    def __init__(self, total: int, quiet: bool = False):
+    def __init__(self, total: int, quiet: bool = False, planner: str = ""):
         self.total, self.done, self.quiet = total, 0, quiet
+        self.who = f"planner {planner}, " if planner else ""
         self.tty = sys.stderr.isatty()
         self.t0 = time.monotonic()
 
@@ -88,7 +90,7 @@ class Progress:
 
         def cb(k: int, n: int) -> None:
             if k % 50 == 0:
-                print(f"\r[{self.done}/{self.total}] seed {seed}: step {k}/{n}", end="", file=sys.stderr, flush=True)
+                print(f"\r[{self.done}/{self.total}] {self.who}seed {seed}: step {k}/{n}", end="", file=sys.stderr, flush=True)
         return cb
 
     def episode(self, result: EpisodeResult) -> None:
@@ -99,7 +101,7 @@ class Progress:
         outcome = "; ".join(f"{e.ego_id} {'COLLIDED at %.1f s' % e.collision_time_s if e.collided else 'no collision'}"
                             for e in result.egos) if result.status == "ok" else f"FAILED: {result.message}"
         eta = (time.monotonic() - self.t0) / self.done * (self.total - self.done)
-        print(f"\r[{self.done}/{self.total}] seed {result.seed}: {outcome} "
+        print(f"\r[{self.done}/{self.total}] {self.who}seed {result.seed}: {outcome} "
               f"({result.sim_time_s:.0f} s sim in {result.wall_time_s:.1f} s; ETA {eta:.0f} s)", file=sys.stderr, flush=True)
 
 
@@ -251,7 +253,7 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
                    dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None, dump_every=dump_every,
                    outputs=outputs or OutputOptions())
         _episodes(scenario, [s for s in seeds if s not in kept.seeds], link, procs, writer, planner_name,
-                  Progress(len(seeds) - len(kept.seeds), quiet), Path(out_dir) / ".tmp", ctx)
+                  Progress(len(seeds) - len(kept.seeds), quiet, planner_name), Path(out_dir) / ".tmp", ctx)
     finally:
         _disconnect(session, link, procs)
         shutil.rmtree(Path(out_dir) / ".tmp", ignore_errors=True)

@@ -52,7 +52,8 @@ def _load(path: str, overrides: list[str] | None = None):
     try:
         return load(packaged.resolve(path), overrides), None
     except ScenarioError as exc:
-        return None, str(exc)
+        hint = packaged.name_hint(path) if exc.problems == ["file not found"] else None
+        return None, f"{exc}; {hint}" if hint else str(exc)
 
 
 def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:

@@ -6,6 +6,7 @@ Pure: the standard library only.
 """
 from __future__ import annotations
 
+import difflib
 import importlib.resources
 from pathlib import Path
 
@@ -48,3 +49,20 @@ def resolve(name_or_path: str | Path) -> Path:
         if packaged.is_file():
             return packaged
     return p
+
+
+def name_hint(name_or_path: str | Path, max_names: int = 3) -> str | None:
+    """For a scenario name that is neither a file nor a packaged scenario: a hint naming up to
+    ``max_names`` packaged names closest to it and ``react-cosim list``; None for a path that exists
+    or for one with folders in it (a path typed by hand is reported as it is)."""
+    p = Path(name_or_path)
+    if p.exists() or p.parent != Path(".") or p.is_absolute():
+        return None
+    stem = p.name[:-5] if p.name.endswith(".yaml") else p.name
+    names = [q.stem for q in scenario_paths()]
+    close = difflib.get_close_matches(stem, names, n=max_names, cutoff=0.5)
+    close += [n for n in names if stem and stem in n and n not in close][:max(0, max_names - len(close))]
+    listing = "'react-cosim list' shows the packaged scenarios"
+    if not close:
+        return f"no packaged scenario of that name; {listing}"
+    return f"did you mean {' or '.join(close)}? ({listing})"

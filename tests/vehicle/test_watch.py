@@ -94,3 +94,34 @@ def test_bev_draw_hazard_is_off_by_default_and_changes_nothing_then():
     drawn = bev.render_pair((ego, agents), (ego, agents), bev.BevConfig(draw_hazard=True), hazards=hazard)
     magenta = (drawn == bev.HAZARD_RGB).all(axis=-1)
     assert magenta[0].any() and magenta[1].any() and not (plain == bev.HAZARD_RGB).all(axis=-1).any()
+
+
+def test_annotated_view_draws_the_ego_over_a_hazard_and_only_outlines_the_hazard():
+    """The alert's hazard right on the ego (a crash the ego is in): the ego's pixels stay ego red,
+    and the hazard box's inside keeps what lies under it (an outline, no cross)."""
+    cfg = bev.BevConfig()
+    ego = np.array([0.0, 0.0, 0.0, 4.5, 1.8])
+    pair = bev.render_pair((ego, np.zeros((0, 5))), (ego, np.zeros((0, 5))), cfg)
+    ov = annotate.Overlay(hazards_xy=np.array([[0.0, 0.0], [25.0, 0.0]]), nominal_xy=np.array([[-5.0, 0.0], [10.0, 0.0]]))
+    img = annotate.annotated(pair, cfg, (0.0, 0.0, 0.0), 1.0, ov, [])
+    s = annotate.SCALE
+    big = np.kron(pair[0], np.ones((s, s, 1), dtype=np.uint8))
+    ego_px = (big == bev.EGO_RGB).all(axis=2)
+    assert ego_px.sum() > 20
+    assert (img[: big.shape[0], : big.shape[1]][ego_px] == bev.EGO_RGB).all()
+    m = bev.map_to_bev((0.0, 0.0), 0.0, cfg)
+    u, v = ((m[:2, :2] @ np.array([25.0, 0.0]) + m[:2, 2]) * s + (s - 1) / 2).astype(int)
+    inside = img[v - 3:v + 4, u - 2:u + 3].reshape(-1, 3)  # the middle of the box 25 m ahead
+    assert not (inside == annotate.HAZARD_RGB).all(axis=1).any()
+
+
+def test_answer_text_wraps_between_numbers_never_inside_one():
+    answer = "dW: (-0.48,0.00) (-2.05,0.00) (-4.77,0.00) (-8.64,0.00) (-13.70,0.00) (-19.92,0.00)"
+    pieces = annotate.wrap_px(answer, 288)
+    assert len(pieces) >= 2 and " ".join(pieces) == answer
+    words = set(answer.split(" "))
+    assert all(w in words for p in pieces for w in p.split(" "))  # every piece is whole words
+    assert all(annotate._fits(p, 288) for p in pieces)
+    long_word = "(" + ",".join(f"{k}.25" for k in range(40)) + ")"  # no space to break at: cut after commas
+    cut = annotate.wrap_px(long_word, 100)
+    assert "".join(cut) == long_word and all(p.endswith(",") for p in cut[:-1]) and all(annotate._fits(p, 100) for p in cut)

@@ -3,7 +3,7 @@ Pure (numpy + opencv-python-headless).
 
 The model's input stays as it is; beside it (or in a video frame) the same two panels are drawn
 enlarged, each labelled with its time, with a legend, metric ticks in metres, the hazard of the
-accepted alerts as a marked box, the nominal plan and the fused plan as polylines, and lines of
+accepted alerts as an outlined box (the ego drawn over everything), the nominal plan and the fused plan as polylines, and lines of
 text (the model's answer, or the video's caption strip). Images are RGB uint8 (H, W, 3).
 """
 from __future__ import annotations
@@ -43,18 +43,19 @@ def _to_px(m: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 
 def _panel(img: np.ndarray, m: np.ndarray, ov: Overlay, ego_yaw: float, label: str) -> np.ndarray:
+    """One enlarged panel: the hazards outlined (never filled or crossed, so what lies under them
+    stays visible), the plans, then the ego's pixels of ``img`` drawn again on top of all of it."""
     big = np.kron(img, np.ones((SCALE, SCALE, 1), dtype=np.uint8))
+    ego = (big == np.array(EGO_RGB, dtype=np.uint8)).all(axis=2)
     for hx, hy in np.asarray(ov.hazards_xy, dtype=float).reshape(-1, 2):
         c, s = np.cos(ego_yaw), np.sin(ego_yaw)
         hl, hw = HAZARD_BOX_M[0] / 2, HAZARD_BOX_M[1] / 2
         corners = np.array([[hx + c * a - s * b, hy + s * a + c * b] for a, b in ((hl, hw), (hl, -hw), (-hl, -hw), (-hl, hw))])
-        px = _to_px(m, corners)
-        cv2.polylines(big, [px], True, HAZARD_RGB, 2)
-        cv2.line(big, tuple(px[0]), tuple(px[2]), HAZARD_RGB, 1)
-        cv2.line(big, tuple(px[1]), tuple(px[3]), HAZARD_RGB, 1)
+        cv2.polylines(big, [_to_px(m, corners)], True, HAZARD_RGB, 2)
     for xy, rgb in ((ov.nominal_xy, NOMINAL_RGB), (ov.fused_xy, FUSED_RGB)):
         if xy is not None and len(xy) >= 2:
             cv2.polylines(big, [_to_px(m, xy)], False, rgb, 2)
+    big[ego] = EGO_RGB  # the ego last: no overlay hides it
     cv2.rectangle(big, (0, 0), (big.shape[1] - 1, 18), (0, 0, 0), -1)
     cv2.putText(big, label, (4, 13), FONT, 0.42, (255, 255, 255), 1, cv2.LINE_AA)
     return big
@@ -72,6 +73,37 @@ def _ticks(panel: np.ndarray, cfg: BevConfig) -> None:
         k += 1
 
 
+TEXT_SCALE = 0.38  # font scale of the text column
+
+
+def _fits(text: str, width_px: int) -> bool:
+    return cv2.getTextSize(text, FONT, TEXT_SCALE, 1)[0][0] <= width_px
+
+
+def wrap_px(line: str, width_px: int) -> list[str]:
+    """``line`` broken into pieces no wider than ``width_px`` pixels in the text column's font:
+    between words (at spaces), never inside one; a word wider than the column by itself is cut
+    after a comma, or as a last resort where it must. Joined with spaces they give ``line`` back."""
+    out: list[str] = []
+    for word in line.split(" "):
+        if out and _fits(f"{out[-1]} {word}", width_px):
+            out[-1] = f"{out[-1]} {word}"
+            continue
+        while not _fits(word, width_px) and len(word) > 1:
+            cut = _cut(word, width_px)
+            out.append(word[:cut])
+            word = word[cut:]
+        out.append(word)
+    return out or [""]
+
+
+def _cut(word: str, width_px: int) -> int:
+    """Where to cut an over-wide word: after its last comma that fits, else after the last character that does."""
+    n = max(1, max(k for k in range(1, len(word) + 1) if k == 1 or _fits(word[:k], width_px)))
+    comma = word.rfind(",", 0, n)
+    return comma + 1 if comma > 0 else n
+
+
 def _text_column(lines: list[str], height: int, width: int, title: str | None = None) -> np.ndarray:
     col = np.full((height, width, 3), PAPER_RGB, dtype=np.uint8)
     y = 16
@@ -79,10 +111,10 @@ def _text_column(lines: list[str], height: int, width: int, title: str | None = 
         cv2.putText(col, title, (6, y), FONT, 0.45, TEXT_RGB, 1, cv2.LINE_AA)
         y += 20
     for line in lines:
-        for chunk in [line[i:i + max(8, width // 7)] for i in range(0, max(len(line), 1), max(8, width // 7))]:
+        for chunk in wrap_px(line, width - 12):
             if y > height - 4:
                 return col
-            cv2.putText(col, chunk, (6, y), FONT, 0.38, TEXT_RGB, 1, cv2.LINE_AA)
+            cv2.putText(col, chunk, (6, y), FONT, TEXT_SCALE, TEXT_RGB, 1, cv2.LINE_AA)
             y += 15
     return col
 

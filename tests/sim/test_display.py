@@ -99,4 +99,4 @@ def test_gui_on_a_socket_that_is_no_x_server_gives_up_after_bounded_retries(tmp_
     assert p.returncode == 2 and len(errors) == 1 and "sumo-gui did not start" in errors[0]
     assert "Traceback" not in p.stderr
     # TraCI starts sumo-gui again after each early exit, at most retries + 1 times (its default: 61)
-    assert 1 <= gui_starts <= GUI_CONNECT_RETRIES + 1
+    assert 1 <= gui_starts <= GUI_CONNECT_RETRIES + 1 and GUI_CONNECT_RETRIES <= 10  # not TraCI's 60

@@ -1,8 +1,10 @@
 """Ed25519 keys and signatures for hazard alerts (``cryptography`` package).
 
-Ed25519 signatures are deterministic, so signed alerts are byte-identical across runs. Keys are
-derived deterministically from a run label (scenario name + station id) unless a PEM key file is
-given. Verification never raises: it returns False for any bad key or signature.
+An RSU's signing key is 32 random bytes drawn for each run (``react_cosim.sim.setup.rsu_key_seed``)
+unless the scenario gives a PEM ``key_file``; results never depend on the key, only on which alerts
+verify. ``derive_private_seed`` makes a key from a label, for the sim's own rogue transmitters
+(attackers) and for tests and benchmarks, never for a real RSU. Verification never raises: it
+returns False for any bad key or signature.
 """
 from __future__ import annotations
 
@@ -16,7 +18,8 @@ from react_cosim.scenario.keyfile import load_private_key_file  # noqa: F401 - r
 
 
 def derive_private_seed(label: str) -> bytes:
-    """32-byte private key seed from a label (deterministic test keys for a simulation run)."""
+    """32-byte private key seed from a label: reproducible keys for attackers, tests and benchmarks
+    (an RSU's default key is random per run, see the module docstring)."""
     return hashlib.sha256(("react-cosim rsu key:" + label).encode("utf-8")).digest()
 
 

@@ -63,3 +63,17 @@ def test_progress_lines_name_the_planner_of_each_block(tmp_path):
     assert p.returncode == 0, p.stderr
     lines = [ln.strip("\r") for ln in p.stderr.splitlines() if "seed 0:" in ln]
     assert [ln.split(":")[0] for ln in lines] == ["[1/1] planner nominal, seed 0", "[1/1] planner rule, seed 0"]
+
+
+def test_rsu_keys_are_random_per_run_and_the_docs_say_so():
+    from react_cosim import scenario
+    from react_cosim.sim import setup
+    from react_cosim.wire import signing
+
+    sc = scenario.load(ROOT / "scenarios" / f"{NAME}.yaml")
+    rsu = sc.rsus[0]
+    assert rsu.key_file is None and setup.rsu_key_seed(rsu) != setup.rsu_key_seed(rsu)  # fresh per run
+    doc = (ROOT / "docs" / "scenario.md").read_text(encoding="utf-8")
+    key_line = next(ln for ln in doc.splitlines() if ln.strip().startswith("key_file:"))
+    assert "random key per run" in key_line and "derived" not in key_line
+    assert "scenario name" not in signing.__doc__ and "random bytes drawn for each run" in " ".join(signing.__doc__.split())

@@ -13,8 +13,9 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
     """Per-episode outputs under OUT/episodes/<seed>/ (all off by default)."""
     g = p.add_argument_group("per-episode outputs (under OUT/episodes/<seed>/; all off by default)")
     g.add_argument("--sumo-output", default=None, metavar="LIST",
-                   help=f"SUMO's own outputs, comma-separated: {', '.join(SUMO_OUTPUTS)} (fcd, tripinfo and "
-                        "collisions as CSV; ssm as XML with TTC, PET and DRAC of the egos)")
+                   help=f"SUMO's own outputs, comma-separated: {', '.join(SUMO_OUTPUTS)} (fcd as SUMO's fcd.xml, "
+                        "fcd-csv adds fcd.csv beside it; tripinfo and collisions as CSV; ssm as XML with TTC, PET "
+                        "and DRAC of the egos)")
     g.add_argument("--keep-replay", action="store_true",
                    help="keep what 'react-cosim replay' needs: the route file, the egos' commands and a "
                         "replay.sumocfg for sumo-gui")

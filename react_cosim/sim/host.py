@@ -27,7 +27,7 @@ from react_cosim.sim.crash_engine import CrashEngine
 from react_cosim.sim.demand import VTYPE_PARAMS
 from react_cosim.sim.modes import LC_EGO, LC_NONE, SPEED_NO_CHECKS
 from react_cosim.sim.observe import Observer
-from react_cosim.sim.outputs import CommandLog, OutputOptions, TraceWriter, sumo_output_options
+from react_cosim.sim.outputs import CommandLog, OutputOptions, TraceWriter, finish_sumo_outputs, sumo_output_options
 from react_cosim.sim.records import EgoRecord, EpisodeResult, ParticipantLink, RoleFailure
 from react_cosim.sim.setup import episode_message, route_offsets, routes_xml, rsu_episode_message, trusted_rsu_names
 from react_cosim.world import geometry, network
@@ -402,6 +402,10 @@ class Episode:
                 log.write(self.folder / name)
             except OSError as exc:
                 print(f"could not write {self.folder / name}: {exc.strerror or exc}", file=sys.stderr)
+        try:
+            finish_sumo_outputs(self.folder, self.outputs.sumo)  # fcd.csv beside SUMO's fcd.xml
+        except (OSError, ValueError) as exc:
+            print(f"could not write {self.folder}/fcd.csv: {exc}", file=sys.stderr)
 
     # ------------------------------------------------------------------ collisions
 

@@ -1,8 +1,10 @@
 """What an episode can leave in its folder ``DIR/episodes/<seed>/`` on request (sim process).
 
-* SUMO's own outputs (``--sumo-output``): ``fcd.csv``, ``tripinfo.csv`` and ``collisions.csv``
-  (SUMO writes CSV natively when the file name ends in ``.csv``), and ``ssm.xml`` (surrogate
-  safety measures of the egos: time to collision and post-encroachment time; XML only);
+* SUMO's own outputs (``--sumo-output``): ``fcd.xml`` (SUMO's floating car data, as SUMO's tools
+  and every SUMO user expect it; with ``fcd-csv`` also ``fcd.csv`` beside it, converted from it,
+  comma-separated), ``tripinfo.csv`` and ``collisions.csv`` (SUMO writes CSV natively when the file
+  name ends in ``.csv``, ``;``-separated), and ``ssm.xml`` (surrogate safety measures of the egos:
+  time to collision and post-encroachment time; XML only);
 * replay files (``--keep-replay``): the route file SUMO ran (``episode.rou.xml``), the commands
   the sim gave each ego (``commands.csv``) and a ``replay.sumocfg`` for looking at the traffic in
   sumo-gui (``react-cosim replay`` reruns the episode itself, wrecks and egos included);
@@ -17,10 +19,11 @@ import csv
 import gzip
 import io
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-SUMO_OUTPUTS = ("fcd", "ssm", "tripinfo", "collisions")
+SUMO_OUTPUTS = ("fcd", "fcd-csv", "ssm", "tripinfo", "collisions")
 VIDEO_FORMATS = ("mp4", "gif")
 SSM_MEASURES = "TTC PET DRAC"
 COMMAND_FIELDS = ("step", "ego_id", "command", "arg0", "arg1")
@@ -52,6 +55,8 @@ def parse_sumo_outputs(text: str) -> tuple[str, ...]:
     bad = [n for n in names if n not in SUMO_OUTPUTS]
     if bad or not names:
         raise ValueError(f"--sumo-output {text!r}: expected a comma-separated list of {', '.join(SUMO_OUTPUTS)}")
+    if "fcd-csv" in names:  # the CSV is converted from SUMO's fcd.xml
+        names.append("fcd")
     return tuple(n for n in SUMO_OUTPUTS if n in names)
 
 
@@ -64,7 +69,7 @@ def sumo_output_options(folder: Path, names: tuple[str, ...], ego_ids: list[str]
     """SUMO command-line options writing the requested outputs into ``folder``."""
     opts: list[str] = []
     if "fcd" in names:
-        opts += ["--fcd-output", str(folder / "fcd.csv")]
+        opts += ["--fcd-output", str(folder / "fcd.xml")]
     if "tripinfo" in names:
         opts += ["--tripinfo-output", str(folder / "tripinfo.csv"), "--tripinfo-output.write-unfinished", "true"]
     if "collisions" in names:
@@ -73,6 +78,48 @@ def sumo_output_options(folder: Path, names: tuple[str, ...], ego_ids: list[str]
         opts += ["--device.ssm.explicit", ",".join(ego_ids), "--device.ssm.measures", SSM_MEASURES,
                  "--device.ssm.file", str(folder / "ssm.xml")]
     return opts
+
+
+FCD_ELEMENTS = ("vehicle", "person", "container")
+
+
+def finish_sumo_outputs(folder: Path, names: tuple[str, ...]) -> None:
+    """After SUMO has closed its files: with ``fcd-csv``, ``fcd.csv`` beside ``fcd.xml`` (OSError,
+    or ValueError for an ``fcd.xml`` that does not parse)."""
+    if "fcd-csv" in names and (Path(folder) / "fcd.xml").is_file():
+        try:
+            fcd_xml_to_csv(Path(folder) / "fcd.xml", Path(folder) / "fcd.csv")
+        except ET.ParseError as exc:
+            raise ValueError(f"{Path(folder) / 'fcd.xml'}: {exc}") from None
+
+
+def fcd_xml_to_csv(xml_path: Path, csv_path: Path) -> int:
+    """SUMO's ``fcd.xml`` as a comma-separated CSV, one row per road user and time step; columns
+    named as SUMO's ``xml2csv.py`` names them (``timestep_time``, ``vehicle_id``, ``vehicle_x``,
+    ``vehicle_speed``, ... and ``person_*`` for persons), in order of first appearance; written
+    through a temporary file. Returns the number of rows."""
+    columns: dict[str, None] = {"timestep_time": None}
+    for _, el in ET.iterparse(xml_path):  # first pass: the columns
+        if el.tag in FCD_ELEMENTS:
+            columns.update((f"{el.tag}_{k}", None) for k in el.attrib)
+        if el.tag == "timestep":
+            el.clear()
+    tmp = csv_path.with_name(csv_path.name + ".tmp")
+    rows = 0
+    with open(tmp, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(columns), restval="")
+        w.writeheader()
+        for _, el in ET.iterparse(xml_path, events=("end",)):
+            if el.tag != "timestep":
+                continue
+            t = el.get("time", "")
+            for child in el:
+                if child.tag in FCD_ELEMENTS:
+                    w.writerow({"timestep_time": t, **{f"{child.tag}_{k}": v for k, v in child.attrib.items()}})
+                    rows += 1
+            el.clear()
+    tmp.replace(csv_path)
+    return rows
 
 
 class CommandLog:

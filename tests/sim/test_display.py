@@ -5,9 +5,9 @@ not TraCI's default of 60). No test here times itself: at load 10 any wall-time 
 sumo-gui's starts are counted through ``GUISIM_BINARY``, a wrapper that logs each start."""
 import os
 import socket
+import stat
 import subprocess
 import sys
-import stat
 import threading
 
 import pytest

@@ -16,7 +16,7 @@ from react_cosim.sim import replay
 from react_cosim.sim.outputs import TRACE_FIELDS, OutputOptions, ReplayError, parse_sumo_outputs, read_commands
 
 HIGHWAY = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
-ALL = OutputOptions(sumo=("fcd", "ssm", "tripinfo", "collisions"), keep_replay=True, trace=True)
+ALL = OutputOptions(sumo=("fcd", "fcd-csv", "ssm", "tripinfo", "collisions"), keep_replay=True, trace=True)
 
 
 def _cli(*args, timeout=300):
@@ -46,10 +46,14 @@ def test_outputs_leave_episodes_csv_byte_identical(runs):
 @pytest.mark.sumo
 def test_sumo_files_open_in_standard_readers(runs):
     ep = runs[1] / "episodes" / "0"
-    with open(ep / "fcd.csv", newline="") as f:
-        fcd = list(csv.DictReader(f, delimiter=";"))
+    root = ET.parse(ep / "fcd.xml").getroot()  # SUMO's own floating car data, as SUMO users expect it
+    assert root.tag == "fcd-export"
+    xml_rows = [(t.get("time"), v.get("id"), v.get("x"), v.get("speed")) for t in root.iter("timestep") for v in t]
+    assert any(vid == "ego0" for _, vid, _, _ in xml_rows)
+    with open(ep / "fcd.csv", newline="") as f:  # fcd-csv: the same rows beside it, comma-separated
+        fcd = list(csv.DictReader(f))
     assert {"timestep_time", "vehicle_id", "vehicle_x", "vehicle_speed"} <= set(fcd[0])
-    assert any(r["vehicle_id"] == "ego0" for r in fcd)
+    assert [(r["timestep_time"], r["vehicle_id"], r["vehicle_x"], r["vehicle_speed"]) for r in fcd] == xml_rows
     with open(ep / "collisions.csv", newline="") as f:
         cols = list(csv.DictReader(f, delimiter=";"))
     assert any("ego0" in (r["collision_collider"], r["collision_victim"]) for r in cols)
@@ -111,6 +115,7 @@ def test_replay_cli_bad_inputs(runs, tmp_path):
 
 def test_parse_and_read_errors(tmp_path):
     assert parse_sumo_outputs("tripinfo, fcd") == ("fcd", "tripinfo")
+    assert parse_sumo_outputs("fcd-csv") == ("fcd", "fcd-csv")  # the CSV comes from SUMO's fcd.xml
     with pytest.raises(ValueError, match="expected a comma-separated list"):
         parse_sumo_outputs("")
     bad = tmp_path / "commands.csv"
@@ -184,3 +189,18 @@ def test_replay_refuses_a_failed_episode(runs, tmp_path):
     (copy / "episodes.csv").write_text(text)
     with pytest.raises(ReplayError, match="did not finish"):
         replay.replay(copy, 0)
+
+
+def test_fcd_xml_to_csv_keeps_every_road_user_and_step(tmp_path):
+    from react_cosim.sim.outputs import fcd_xml_to_csv
+
+    xml = tmp_path / "fcd.xml"
+    xml.write_text('<fcd-export><timestep time="0.00"><vehicle id="a" x="1.5" speed="2"/></timestep>'
+                   '<timestep time="0.10"><vehicle id="a" x="1.7" speed="2" lane="e_0"/><person id="p" x="9"/>'
+                   '</timestep><timestep time="0.20"/></fcd-export>')
+    assert fcd_xml_to_csv(xml, tmp_path / "fcd.csv") == 3
+    with open(tmp_path / "fcd.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["timestep_time", "vehicle_id", "vehicle_x", "vehicle_speed", "vehicle_lane", "person_id", "person_x"]
+    assert rows[1:] == [["0.00", "a", "1.5", "2", "", "", ""], ["0.10", "a", "1.7", "2", "e_0", "", ""],
+                        ["0.10", "", "", "", "", "p", "9"]]

@@ -80,7 +80,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
         return 130
     for ego in sorted(set(r.recorded) | set(r.replayed)):
         rec, rep = r.recorded.get(ego), r.replayed.get(ego)
-        print(f"{ego}: recorded {_outcome(rec)}; replayed {_outcome(rep)}; {'same' if rec == rep else 'DIFFERENT'}")
+        left = (f" (it left the recorded commands at step {r.diverged[ego]}: the commands or the run do not fit "
+                "together)") if ego in r.diverged else ""
+        print(f"{ego}: recorded {_outcome(rec)}; replayed {_outcome(rep)}; "
+              f"{'same' if rec == rep and not left else 'DIFFERENT'}{left}")
     return 0 if r.matches() else 1
 
 

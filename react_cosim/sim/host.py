@@ -40,6 +40,18 @@ TRACE_LEADER_LOOKAHEAD_M = 200.0
 STUCK_WAIT_S = 60.0  # a background vehicle standing this long at the end of an episode counts as stuck
 
 
+def episode_routes(sc: Scenario, seed: int, tmp_dir: Path) -> str:
+    """The route file of one episode (flows, actors, egos and, with ``demand.random_trips``, the
+    trips drawn for the seed, made in ``tmp_dir``): the same text for the same scenario and seed."""
+    trips = []
+    if sc.random_trips is not None:
+        rt = sc.random_trips
+        trips = sumotools.random_trips(Path(sc.network), tmp_dir, seed=int(rng_for(seed, "random_trips").integers(2**31 - 1)),
+                                       vehicles_per_hour=rt.vehicles_per_hour, begin_s=rt.begin_s, end_s=rt.end_s,
+                                       min_distance_m=rt.min_distance_m, fringe_factor=rt.fringe_factor, prefix="rt.")
+    return routes_xml(sc, seed, conditions_mod.get(sc.conditions), trips)
+
+
 class Episode:
     """One scenario x seed run. ``planners`` holds each ego's resolved planner settings (by ego
     id); ``make_sim(options, gui, dims)`` builds the adapter (``SumoSim`` by default). ``run()``
@@ -99,13 +111,7 @@ class Episode:
             routes = self.routes_file
         else:
             routes = (self.folder if self.outputs.keep_replay else tmp_dir) / "episode.rou.xml"
-            trips = []
-            if sc.random_trips is not None:
-                rt = sc.random_trips
-                trips = sumotools.random_trips(Path(sc.network), tmp_dir, seed=int(rng_for(self.seed, "random_trips").integers(2**31 - 1)),
-                                               vehicles_per_hour=rt.vehicles_per_hour, begin_s=rt.begin_s, end_s=rt.end_s,
-                                               min_distance_m=rt.min_distance_m, fringe_factor=rt.fringe_factor, prefix="rt.")
-            routes.write_text(routes_xml(sc, self.seed, self.cond, trips), encoding="utf-8")
+            routes.write_text(episode_routes(sc, self.seed, tmp_dir), encoding="utf-8")
         if self.outputs.keep_replay:  # the run's own SUMO options, without its output files
             save_configuration(sumo_options(Path(sc.network).resolve(), sc.step_length_s, self.seed,
                                             [Path(sc.buildings).resolve()] if sc.buildings else None, routes.resolve()),
@@ -195,7 +201,7 @@ class Episode:
                     sim.set_lane_change_mode(a, LC_NONE)
             if outgoing and self.replay is not None:
                 self._ego_metrics(t_s, snap, index, outgoing)
-                self._replay_commands(step)
+                self._replay_commands(step, {e for role, e in outgoing if role == "ego"})
             elif outgoing:
                 replies = self.link.exchange(outgoing, self.seed, step, sc.sim.step_budget_s,
                                              lambda: self._ego_metrics(t_s, snap, index, outgoing))
@@ -341,9 +347,10 @@ class Episode:
 
     # ------------------------------------------------------------------ replay, trace, outputs
 
-    def _replay_commands(self, step: int) -> None:
-        """Give the egos the commands recorded for this step, in their order (replay mode)."""
-        for ego_id, command, args in self.replay.get(step, ()):
+    def _replay_commands(self, step: int, driven: set[str]) -> None:
+        """Give the egos on the road (``driven``) the commands recorded for this step, in their order
+        (replay mode; ``outputs.RecordedCommands`` refuses a step that does not fit)."""
+        for ego_id, command, args in self.replay.for_step(step, driven):
             if command == "set_speed":
                 self.sim.set_speed(ego_id, args[0])
             elif command == "change_lane":

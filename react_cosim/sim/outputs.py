@@ -19,6 +19,8 @@ import csv
 import gzip
 import io
 import math
+import os
+import stat
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +30,8 @@ VIDEO_FORMATS = ("mp4", "gif")
 SSM_MEASURES = "TTC PET DRAC"
 COMMAND_FIELDS = ("step", "ego_id", "command", "arg0", "arg1")
 COMMANDS = ("set_speed", "change_lane")
+MAX_COMMAND_SPEED_MPS = 100.0  # above any road vehicle's (the egos' vType: 50 m/s); SUMO loses a faster one
+MAX_REPLAY_FILE_BYTES = 1 << 30  # a kept file larger than this is no file a run wrote
 TRACE_FIELDS = ("t_s", "ego_id", "x_m", "y_m", "speed_mps", "accel_mps2", "lane_id", "route_pos_m",
                 "leader_id", "leader_gap_m", "hazard_id", "hazard_ahead_m", "hazard_clearance_m",
                 "alerts_received", "alerts_accepted_total", "alerts_rejected_new", "hazards_known",
@@ -147,13 +151,42 @@ class ReplayError(ValueError):
     """A replay file is missing or does not parse (the message names the file and the line)."""
 
 
+def open_regular(path: Path, hint: str = "", max_bytes: int = MAX_REPLAY_FILE_BYTES):
+    """``path`` opened for reading as bytes, if it is a regular file of at most ``max_bytes``; else
+    ReplayError naming it (a FIFO or a device is refused without blocking on it or reading it)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise ReplayError(f"{path}: {exc.strerror or exc}{hint}") from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        raise ReplayError(f"{path}: not a regular file (a replay reads only the files a run wrote)")
+    if st.st_size > max_bytes:
+        os.close(fd)
+        raise ReplayError(f"{path}: {st.st_size} bytes, more than the {max_bytes} a run's file can have")
+    return os.fdopen(fd, "rb")
+
+
+def read_text(path: Path, hint: str = "") -> str:
+    """A kept file's text (regular files only, UTF-8): ReplayError naming the file otherwise."""
+    with open_regular(path, hint) as f:
+        data = f.read()
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ReplayError(f"{path}: not a UTF-8 text file") from None
+
+
 def read_commands(path: Path, ego_ids: set[str] | None = None) -> dict[int, list[tuple]]:
     """``commands.csv`` -> per step the ``(ego_id, command, args)`` in the order they were given.
-    Every value is checked (steps >= 0, the scenario's egos, finite speeds >= 0, lane indices
-    >= 0, durations > 0): ReplayError names the file and the line."""
+    Every value is checked (steps >= 0, the scenario's egos, finite speeds from 0 to
+    MAX_COMMAND_SPEED_MPS, lane indices >= 0, durations > 0), and the file must be a regular file:
+    ReplayError names the file and the line."""
     out: dict[int, list[tuple]] = {}
     try:
-        with open(path, newline="", encoding="utf-8") as f:
+        with open_regular(path, " (was the run made with --keep-replay?)") as raw, \
+                io.TextIOWrapper(raw, encoding="utf-8", newline="") as f:
             reader = csv.DictReader(f)
             if tuple(reader.fieldnames or ()) != COMMAND_FIELDS:
                 raise ReplayError(f"{path}: expected the columns {','.join(COMMAND_FIELDS)}")
@@ -176,8 +209,8 @@ def _command(row: dict, ego_ids: set[str] | None, where: str) -> tuple[int, str,
             raise ValueError(f"ego {ego!r} is not an ego of the scenario")
         if cmd == "set_speed":
             v = float(row["arg0"])
-            if not math.isfinite(v) or v < 0:
-                raise ValueError(f"speed {row['arg0']!r}: expected a finite number >= 0")
+            if not math.isfinite(v) or not 0 <= v <= MAX_COMMAND_SPEED_MPS:
+                raise ValueError(f"speed {row['arg0']!r}: expected a finite number from 0 to {MAX_COMMAND_SPEED_MPS:g} m/s")
             return step, ego, (v,)
         if cmd == "change_lane":
             lane, dur = int(row["arg0"]), float(row["arg1"])
@@ -187,6 +220,66 @@ def _command(row: dict, ego_ids: set[str] | None, where: str) -> tuple[int, str,
         raise ValueError(f"command {cmd!r}: expected one of {', '.join(COMMANDS)}")
     except (TypeError, ValueError, KeyError) as exc:
         raise ReplayError(f"{where}: {exc}") from None
+
+
+class RecordedCommands:
+    """A kept ``commands.csv`` handed out step by step in a replay, checked against what the replay
+    drives.
+
+    The run gave every ego on the road exactly one speed command each step, from its departure to
+    its end (and a lane change only beside one), so the log must hold, per ego, one ``set_speed``
+    at every step of one unbroken span: ReplayError (naming the file and step) otherwise, and for
+    an ego the replay drives that the log never names. Where the replay drives an ego outside its
+    span, or not at a step of it, the replay has left the run's course: ``diverged`` records the
+    first such step per ego, and the replay then cannot match the record."""
+
+    def __init__(self, by_step: dict[int, list[tuple]], path: Path):
+        self.by_step, self.path = by_step, Path(path)
+        self.spans = self._spans()
+        self.seen: dict[str, set[int]] = {}
+        self.diverged: dict[str, int] = {}
+
+    def _spans(self) -> dict[str, range]:
+        speeds: dict[str, list[int]] = {}
+        for step in sorted(self.by_step):
+            for ego, cmd, _ in self.by_step[step]:
+                if cmd == "set_speed":
+                    speeds.setdefault(ego, []).append(step)
+        spans = {e: range(steps[0], steps[-1] + 1) for e, steps in speeds.items()}
+        for e, steps in speeds.items():
+            if steps != list(spans[e]):
+                a = next(a for a, b in zip(steps, steps[1:]) if b != a + 1)
+                k, what = (a, "a second") if a in steps[steps.index(a) + 1:] else (a + 1, "no")
+                raise ReplayError(f"{self.path}: step {k} has {what} speed command for {e}, where the run gave exactly one "
+                                  "each step: the log is incomplete or was edited")
+        for step, cmds in self.by_step.items():
+            for ego, cmd, _ in cmds:
+                if cmd != "set_speed" and step not in spans.get(ego, ()):
+                    raise ReplayError(f"{self.path}: step {step} has a {cmd} for {ego} without its speed command: "
+                                      "the log was edited")
+        return spans
+
+    def for_step(self, step: int, driven: set[str]) -> list[tuple]:
+        """The ``(ego_id, command, args)`` of ``step`` for the egos the replay drives at it (``driven``)."""
+        for e in sorted(driven):
+            if e not in self.spans:
+                raise ReplayError(f"{self.path}: holds no command for {e}, which the run drove from step {step} on "
+                                  "(the run gave it one every step): the log is incomplete or was edited")
+            if step not in self.spans[e]:
+                self.diverged.setdefault(e, step)
+            self.seen.setdefault(e, set()).add(step)
+        for e, span in self.spans.items():
+            if step in span and e not in driven:
+                self.diverged.setdefault(e, step)
+        return [c for c in self.by_step.get(step, []) if c[0] in driven]
+
+    def finish(self) -> dict[str, int]:
+        """After the replay: ``diverged``, with the egos whose span the replay did not reach to its end."""
+        for e, span in self.spans.items():
+            missed = [k for k in span if k not in self.seen.get(e, ())]
+            if missed:
+                self.diverged.setdefault(e, missed[0])
+        return self.diverged
 
 
 class TraceWriter:

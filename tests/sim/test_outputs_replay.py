@@ -204,3 +204,124 @@ def test_fcd_xml_to_csv_keeps_every_road_user_and_step(tmp_path):
     assert rows[0] == ["timestep_time", "vehicle_id", "vehicle_x", "vehicle_speed", "vehicle_lane", "person_id", "person_x"]
     assert rows[1:] == [["0.00", "a", "1.5", "2", "", "", ""], ["0.10", "a", "1.7", "2", "e_0", "", ""],
                         ["0.10", "", "", "", "", "p", "9"]]
+
+
+INTERSECTION = ROOT / "scenarios" / "intersection_crash_just_past_t_junction_exit.yaml"
+
+
+def _cli_in(cwd, *args, timeout=300):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "react_cosim.cli", *map(str, args)], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, env=env)
+
+
+@pytest.fixture(scope="module")
+def own_run(tmp_path_factory):
+    """A run of a scenario file given by a relative path (the user's own ``my.yaml``), with --keep-replay."""
+    a = tmp_path_factory.mktemp("a")
+    text = INTERSECTION.read_text().replace("../sumo_networks/", f"{ROOT}/sumo_networks/")
+    (a / "my.yaml").write_text(text)
+    p = _cli_in(a, "run", "my.yaml", "--seeds", "0", "--keep-replay", "--in-process", "--quiet", "--out", "run")
+    assert p.returncode == 0, p.stderr
+    return a / "run"
+
+
+@pytest.mark.sumo
+def test_replay_of_a_run_made_in_another_folder_uses_its_recorded_scenario(own_run, tmp_path):
+    (own_run.parent / "my.yaml").write_text((own_run.parent / "my.yaml").read_text().replace("duration_s: 70", "duration_s: 12"))
+    p = _cli_in(tmp_path, "replay", own_run, "--seed", 0)  # my.yaml is not found from here, and was edited
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "ego0: recorded collision at" in p.stdout and p.stdout.strip().endswith("same")
+
+
+def _copy(run_dir, tmp_path):
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    return copy, copy / "episodes" / "0"
+
+
+@pytest.mark.sumo
+def test_replay_refuses_a_run_record_that_was_edited(own_run, tmp_path):
+    import json
+
+    copy, _ = _copy(own_run, tmp_path)
+    ident = json.loads((copy / "run.json").read_text())
+    ident["resolved"]["scenario"]["duration_s"] = 12.0
+    (copy / "run.json").write_text(json.dumps(ident))
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0)
+    assert p.returncode == 2 and "does not hash to its config_hash" in p.stderr and "Traceback" not in p.stderr
+    del ident["resolved"]["scenario"]["egos"][0]["route"]
+    (copy / "run.json").write_text(json.dumps(ident))
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0)
+    assert p.returncode == 2 and "resolved.scenario.egos[0]: expected the fields" in p.stderr
+
+
+@pytest.mark.sumo
+def test_replay_of_a_header_only_command_log_is_refused(own_run, tmp_path):
+    copy, ep = _copy(own_run, tmp_path)
+    (ep / "commands.csv").write_text("step,ego_id,command,arg0,arg1\n")
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0)
+    assert p.returncode == 2 and "holds no command for ego0" in p.stderr and "same" not in p.stdout
+
+
+@pytest.mark.sumo
+def test_replay_of_a_command_log_with_a_step_cut_out_is_refused(own_run, tmp_path):
+    copy, ep = _copy(own_run, tmp_path)
+    lines = (ep / "commands.csv").read_text().splitlines()
+    del lines[len(lines) // 2]
+    (ep / "commands.csv").write_text("\n".join(lines) + "\n")
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0)
+    assert p.returncode == 2 and "speed command for ego0" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.sumo
+def test_replay_of_a_command_log_cut_short_differs(own_run, tmp_path):
+    copy, ep = _copy(own_run, tmp_path)
+    lines = (ep / "commands.csv").read_text().splitlines()
+    (ep / "commands.csv").write_text("\n".join(lines[:-3]) + "\n")  # the last steps before the crash gone
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0)
+    assert p.returncode == 1 and "DIFFERENT (it left the recorded commands at step" in p.stdout, p.stdout + p.stderr
+
+
+@pytest.mark.sumo
+def test_replay_of_a_route_file_with_an_extra_vehicle_is_refused(own_run, tmp_path):
+    copy, ep = _copy(own_run, tmp_path)
+    text = (ep / "episode.rou.xml").read_text()
+    extra = '    <vehicle id="intruder" type="passenger" depart="1.00" departLane="0"><route edges="c2t t2e"/></vehicle>\n'
+    (ep / "episode.rou.xml").write_text(text.replace("</routes>", extra + "</routes>"))
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0)
+    assert p.returncode == 2 and "episode.rou.xml, line" in p.stderr and "differs from the route file" in p.stderr
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero", "folder"])
+def test_replay_refuses_kept_files_that_are_not_regular_files(own_run, tmp_path, kind):
+    copy, ep = _copy(own_run, tmp_path)
+    target = ep / "commands.csv"
+    target.unlink()
+    if kind == "fifo":
+        os.mkfifo(target)
+    elif kind == "dev_zero":
+        target.symlink_to("/dev/zero")
+    else:
+        target.mkdir()
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0, timeout=120)  # used to hang on the first two
+    assert p.returncode == 2 and "commands.csv: not a regular file" in p.stderr and "Traceback" not in p.stderr
+    (copy / "run.json").unlink()
+    os.mkfifo(copy / "run.json")
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0, timeout=120)
+    assert p.returncode == 2 and "run.json: not a regular file" in p.stderr
+
+
+@pytest.mark.sumo
+def test_replay_of_a_speed_no_vehicle_drives_is_refused_on_its_line(own_run, tmp_path):
+    copy, ep = _copy(own_run, tmp_path)
+    lines = (ep / "commands.csv").read_text().splitlines()
+    k = next(i for i, ln in enumerate(lines) if ",set_speed," in ln)
+    lines[k] = lines[k].rsplit(",", 2)[0] + ",1e300,"
+    (ep / "commands.csv").write_text("\n".join(lines) + "\n")
+    p = _cli_in(tmp_path, "replay", copy, "--seed", 0)
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "is not known" not in p.stderr
+    assert f"commands.csv, line {k + 1}: speed '1e300': expected a finite number from 0 to 100 m/s" in p.stderr

@@ -49,9 +49,11 @@ def outputs_from_args(args: argparse.Namespace) -> tuple[OutputOptions | None, s
 def add_replay_parser(sub) -> None:
     """The ``replay`` sub-command."""
     p = sub.add_parser("replay", help="rerun one episode of a run folder (made with --keep-replay)",
-                       description="Rerun one seed of a run folder through the same staging code, driving each ego "
-                                   "with the commands the run recorded (no planner is asked), and compare its "
-                                   "collisions with episodes.csv. Exit 0 when they match, 1 when not, 2 on bad input.")
+                       description="Rerun one seed of a run folder through the same staging code, from the resolved "
+                                   "scenario its run.json records, driving each ego with the commands the run recorded "
+                                   "(no planner is asked), and compare its collisions with episodes.csv. Exit 0 when "
+                                   "they match and every ego drove the recorded commands step for step, 1 when not, 2 "
+                                   "on bad input or kept files that do not fit the record.")
     p.add_argument("run_dir", help="a run folder (the --out of 'react-cosim run ... --keep-replay')")
     p.add_argument("--seed", type=int, required=True, help="the seed to replay")
     p.add_argument("--gui", action="store_true", help="replay in sumo-gui (needs a display)")

@@ -61,7 +61,8 @@ def name_hint(name_or_path: str | Path, max_names: int = 3) -> str | None:
     stem = p.name[:-5] if p.name.endswith(".yaml") else p.name
     names = [q.stem for q in scenario_paths()]
     close = difflib.get_close_matches(stem, names, n=max_names, cutoff=0.5)
-    close += [n for n in names if stem and stem in n and n not in close][:max(0, max_names - len(close))]
+    if len(stem) >= 4:  # a part of a name ("highway"), not two letters that occur anywhere
+        close += [n for n in names if stem in n and n not in close][:max(0, max_names - len(close))]
     listing = "'react-cosim list' shows the packaged scenarios"
     if not close:
         return f"no packaged scenario of that name; {listing}"

@@ -248,7 +248,8 @@ def run(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str | None 
         session, link, procs = _connect(scenario, creds, in_process, endpoint, spawn_egos, quiet, allow_remote, secrets_dir,
                                         tls)
         kept = outdir.prepare(out_dir, mode, ident, keep_subdirs, seeds=seeds, egos=len(scenario.egos))
-        writer = ResultWriter(out_dir, kept, drawn=draw.has_drawn(scenario), random_trips=scenario.random_trips is not None)
+        writer = ResultWriter(out_dir, kept, drawn=draw.has_drawn(scenario), random_trips=scenario.random_trips is not None,
+                              vlm=planner_name == "vlm")
         ctx = dict(planners=planners, incidents=incidents, gui=gui, record=record,
                    dump_dir=str(Path(dump_bev).resolve()) if dump_bev else None, dump_every=dump_every,
                    outputs=outputs or OutputOptions())

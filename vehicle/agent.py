@@ -50,7 +50,7 @@ class EgoAgent:
         self.current = None
         self.fused = False
         self.stats = {"calls": 0, "active_steps": 0, "deadline_misses": 0, "wall_ms_sum": 0.0, "wall_ms_max": 0.0,
-                      "clipped": 0, "format_failures": 0, "wall_ms_new": [], "latency_s": self.latency_s,
+                      "clipped": 0, "format_failures": 0, "answers_without_reasoning": 0, "wall_ms_new": [], "latency_s": self.latency_s,
                       "applied_dxy": []}
         self.dump_dir = episode_msg.get("dump_dir")
         self.dump_every = max(1, int(episode_msg.get("dump_every", 5)))
@@ -154,6 +154,7 @@ class EgoAgent:
         dw = self.backend.residuals(ctx, st)
         wall_ms = (time.perf_counter() - w0) * 1e3
         self.stats["format_failures"] = int(self.backend.format_failures)
+        self.stats["answers_without_reasoning"] = int(getattr(self.backend, "answers_without_reasoning", 0))
         self.stats["wall_ms_new"] = [round(wall_ms, 3)]
         self.stats["calls"] += 1
         self.stats["wall_ms_sum"] = round(self.stats["wall_ms_sum"] + wall_ms, 3)

@@ -97,7 +97,7 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
 def _table(summary: dict, out: Path) -> None:
     keys = ["scenario", "planner", "incidents", "seeds", "episodes", "failed_episodes", "ego_collisions", "collision_rate",
             "collision_rate_ci95", "mean_min_clearance_m", "alerts_delivered", "alerts_accepted", "alerts_rejected",
-            "median_alert_lead_time_s", "planner_calls", "format_failures", "planner_latency_ms_p50",
+            "median_alert_lead_time_s", "planner_calls", "format_failures", "answers_without_reasoning", "planner_latency_ms_p50",
             "planner_latency_ms_p95", "framewise_collision_rate", "mean_mcd_m",
             "baseline_planner", "baseline_collision_rate", "crr", "crr_ci95", "crr_note", "mcnemar_p", "travel_time_cost",
             "sim_time_s", "wall_time_s", "real_time_factor"]

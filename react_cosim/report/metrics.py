@@ -100,6 +100,8 @@ def planner_summary(rows: list[dict]) -> dict:
     return {
         "planner_calls": calls,
         "format_failures": sum(int(r.get("format_failures") or 0) for r in rows),
+        **({"answers_without_reasoning": sum(int(r.get("answers_without_reasoning") or 0) for r in rows)}
+           if any("answers_without_reasoning" in r for r in rows) else {}),  # VLM runs only
         "framewise_collision_rate": round(hits / frames, 6) if frames else None,
         "mean_mcd_m": round(sum(mcd) / len(mcd), 4) if mcd else None,
         "mean_progress_m": round(sum(float(r["progress_m"]) for r in rows) / len(rows), 2) if rows else None,

@@ -21,6 +21,7 @@ EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status
                    "accident_frames", "framewise_collision_frames", "mean_mcd_m", "message"]
 DRAWN_COLUMNS = ["incident_type", "incident_edge", "incident_lane", "incident_pos_m", "incident_x_m", "incident_y_m",
                  "incident_trigger_m"]  # after EPISODE_COLUMNS when the scenario draws incidents per seed
+VLM_COLUMNS = ["answers_without_reasoning"]  # after DRAWN_COLUMNS, when the run's planner is the VLM
 DEMAND_COLUMNS = ["stuck_vehicles"]  # last, when the scenario's demand comes from randomTrips
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor", "planner_calls",
                   "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses",
@@ -44,14 +45,17 @@ def percentile(values: list[float], q: float) -> float | None:
     return v[lo] + (v[hi] - v[lo]) * (k - lo)
 
 
-def episode_columns(drawn: bool = False, random_trips: bool = False) -> list[str]:
+def episode_columns(drawn: bool = False, random_trips: bool = False, vlm: bool = False) -> list[str]:
     """The columns of ``episodes.csv``: ``EPISODE_COLUMNS``, then ``DRAWN_COLUMNS`` for a scenario
     that draws its incidents per seed (where the drawn incident was: type, edge, lane, position along
     the edge and map position in m, trigger distance in m; several drawn incidents joined by ``;``),
+    then ``VLM_COLUMNS`` for a run of the VLM planner (its answers that parsed but had no reasoning
+    line before the residuals, as the prompt asks; they are used, unlike format failures),
     then ``DEMAND_COLUMNS`` for one whose demand comes from randomTrips (background vehicles standing
     still 60 s or more at the end of the episode: a gridlock, or a queue behind a wreck that still
     blocks; an episode shorter than 60 s cannot show any)."""
-    return EPISODE_COLUMNS + (DRAWN_COLUMNS if drawn else []) + (DEMAND_COLUMNS if random_trips else [])
+    return EPISODE_COLUMNS + (DRAWN_COLUMNS if drawn else []) + (VLM_COLUMNS if vlm else []) + \
+        (DEMAND_COLUMNS if random_trips else [])
 
 
 def drawn_fields(drawn: list) -> dict[str, str]:
@@ -66,7 +70,7 @@ def drawn_fields(drawn: list) -> dict[str, str]:
 
 def episode_rows(result) -> list[dict]:
     """One dict per ego of an EpisodeResult, keyed by EPISODE_COLUMNS (and DRAWN_COLUMNS when its
-    incidents were drawn)."""
+    incidents were drawn, VLM_COLUMNS when its planner is the VLM)."""
     rows = []
     for e in result.egos:
         links = result.v2x_links.get(e.ego_id, {})
@@ -97,6 +101,7 @@ def episode_rows(result) -> list[dict]:
             "mean_mcd_m": _fmt(e.mcd_sum_m / e.mcd_n if e.mcd_n else None),
             "message": result.message if result.status != "ok" else ("" if e.departed_s is not None else "ego never departed"),
             **drawn_fields(getattr(result, "drawn", [])),
+            **({"answers_without_reasoning": e.react.get("answers_without_reasoning", 0)} if result.planner == "vlm" else {}),
             **({} if getattr(result, "stuck_vehicles", None) is None else {"stuck_vehicles": result.stuck_vehicles}),
         })
     return rows
@@ -108,11 +113,12 @@ class ResultWriter:
     ``kept`` (a resumed folder's complete seeds, ``report.outdir.Kept``) is written first; at
     ``close`` both CSV files are rewritten in seed order, so a resumed run's files equal those of a
     run that never stopped. ``drawn``: the scenario draws incidents per seed (``DRAWN_COLUMNS`` too);
-    ``random_trips``: its demand comes from randomTrips (``DEMAND_COLUMNS`` too)."""
+    ``random_trips``: its demand comes from randomTrips (``DEMAND_COLUMNS`` too); ``vlm``: the run's
+    planner is the VLM (``VLM_COLUMNS`` too)."""
 
-    def __init__(self, out_dir: Path, kept=None, drawn: bool = False, random_trips: bool = False):
+    def __init__(self, out_dir: Path, kept=None, drawn: bool = False, random_trips: bool = False, vlm: bool = False):
         self.out_dir = Path(out_dir)
-        self.columns = episode_columns(drawn, random_trips)
+        self.columns = episode_columns(drawn, random_trips, vlm)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.rows: list[dict] = []
         self.timing_rows: list[dict] = []

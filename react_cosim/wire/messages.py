@@ -23,8 +23,9 @@ from react_cosim.wire.rows import (
     check_v2x_stats,
 )
 
-SCHEMA = 3  # 2: named rows (sensor.visible, .tls, .limits, rsu_obs.vehicles), plan.fused, settings as dataclass dicts;
-# 3: plan.react.latency_s and plan.react.applied_dxy (for the per-step trace), episode.dump_every and .video
+SCHEMA = 4  # 2: named rows (sensor.visible, .tls, .limits, rsu_obs.vehicles), plan.fused, settings as dataclass dicts;
+# 3: plan.react.latency_s and plan.react.applied_dxy (for the per-step trace), episode.dump_every and .video;
+# 4: plan.react.answers_without_reasoning
 MAX_BYTES = 1 << 20  # 1 MiB: anything larger is rejected before parsing
 
 # type -> {field: python type(s)}

@@ -120,7 +120,7 @@ def check_v2x_stats(v: Any) -> None:
         _count(n, f"'plan'.v2x.rejected.{k}")
 
 
-REACT_COUNTS = ("calls", "active_steps", "deadline_misses", "clipped", "format_failures")
+REACT_COUNTS = ("calls", "active_steps", "deadline_misses", "clipped", "format_failures", "answers_without_reasoning")
 MAX_RESIDUALS = 64
 
 

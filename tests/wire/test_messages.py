@@ -8,7 +8,8 @@ from react_cosim.wire import messages as m
 
 V2X = {"accepted": 2, "terminations": 0, "rejected": {"stale": 1}, "first_valid_t_s": 12.5, "active": 1}
 REACT = {"calls": 3, "active_steps": 4, "deadline_misses": 0, "wall_ms_sum": 9.5, "wall_ms_max": 4.0, "clipped": 0,
-         "format_failures": 0, "wall_ms_new": [3.1], "latency_s": 0.1, "applied_dxy": [[0.0, -0.5], [1.25, -2.0]]}
+         "format_failures": 0, "answers_without_reasoning": 0, "wall_ms_new": [3.1], "latency_s": 0.1,
+         "applied_dxy": [[0.0, -0.5], [1.25, -2.0]]}
 
 
 def _plan(**over):
@@ -20,6 +21,7 @@ def _plan(**over):
     ("react", {**REACT, "wall_ms_new": 5}), ("react", {**REACT, "calls": -1}), ("react", {**REACT, "extra": 1}),
     ("react", {**REACT, "applied_dxy": [[1.0]]}), ("react", {**REACT, "applied_dxy": [[1.0, 1e300]]}),
     ("react", {**REACT, "applied_dxy": [[0.0, 0.0]] * 65}), ("react", {**REACT, "latency_s": -1.0}),
+    ("react", {**REACT, "answers_without_reasoning": -2}),
     ("v2x", {**V2X, "accepted": 777.5}), ("v2x", {**V2X, "rejected": {"forged_by_adversary": 5}}),
     ("v2x", {**V2X, "first_valid_t_s": -3.0}), ("fused", 1),
 ])

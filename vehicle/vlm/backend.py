@@ -4,7 +4,9 @@ It imports torch / transformers (through ``model``) only when the ego runs the m
 a planner service configured (``vehicle.vlm.client``) it asks the service instead. Per query: the
 aligned prompt (``vehicle.react.prompt``, variant from the options) and the BEV pair (2, S, S, 3) go to
 the model; its grammar-constrained answer is parsed strictly; an unusable answer falls back to the
-nominal plan (``None``) and is counted in ``format_failures``.
+nominal plan (``None``) and is counted in ``format_failures``. An answer that parses but lacks the
+reasoning line the prompt asks for (no line, or a blank one, before the residuals) is used as it
+is and counted apart, in ``answers_without_reasoning``.
 """
 from __future__ import annotations
 
@@ -33,6 +35,7 @@ class VlmPlanner:
 
             self.runner = vm.get_runner(self.opts, m_residuals)
         self.format_failures = 0
+        self.answers_without_reasoning = 0  # parsed answers with no (or a blank) reasoning line
         self.reason = ""
         self.last_text = ""
         self.last_tokens = 0
@@ -45,4 +48,6 @@ class VlmPlanner:
         self.reason = text.split("\n", 1)[0] if "\n" in text else ""
         if pairs is None:
             self.format_failures += 1
+        elif not self.reason.strip():
+            self.answers_without_reasoning += 1
         return pairs

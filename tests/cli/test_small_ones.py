@@ -4,6 +4,7 @@ is documented, and each progress line names its planner."""
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from conftest import ROOT
@@ -77,3 +78,22 @@ def test_rsu_keys_are_random_per_run_and_the_docs_say_so():
     key_line = next(ln for ln in doc.splitlines() if ln.strip().startswith("key_file:"))
     assert "random key per run" in key_line and "derived" not in key_line
     assert "scenario name" not in signing.__doc__ and "random bytes drawn for each run" in " ".join(signing.__doc__.split())
+
+
+def test_readme_says_what_an_install_takes_and_that_index_warnings_are_harmless():
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    install = readme.index("pip install -e '.[test]'")
+    note = readme[install:install + 3000]
+    assert "about a minute on a 2-core machine" in note and "1 min 2 s" in note
+    assert "is ignored: it is neither a file nor a directory" in note and "harmless" in note
+
+
+def test_no_test_asserts_an_elapsed_wall_time():
+    """At load 10 a bound on elapsed time is noise: tests assert behaviour (issue 26)."""
+    import re
+
+    timed = re.compile(r"assert[^\n]*(took_s|elapsed|time\.monotonic\(\)|time\.time\(\)|perf_counter\(\))")
+    here = Path(__file__).resolve()
+    offenders = [f"{p.relative_to(ROOT)}:{n}" for p in sorted((ROOT / "tests").rglob("*.py")) if p.resolve() != here
+                 for n, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1) if timed.search(line)]
+    assert offenders == []

@@ -110,13 +110,12 @@ def test_a_loopback_tls_scheduler_runs_the_study_with_the_same_rows(tmp_path):
         (tmp_path / "s.yaml").write_text(STUDY)
         st = spec.load(tmp_path / "s.yaml")
         scheduler = cluster.check_scheduler(address, False, pki)
-        deadline = time.monotonic() + 60
-        while True:  # the scheduler takes a few seconds to listen
+        for _ in range(1200):  # the scheduler takes a few seconds to listen (more on a loaded machine)
             try:
                 socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
                 break
             except OSError:
-                assert time.monotonic() < deadline and sched.poll() is None, (tmp_path / "scheduler.log").read_text()
+                assert sched.poll() is None, (tmp_path / "scheduler.log").read_text()  # it died: say why
                 time.sleep(0.5)
         study_run.run(st, tmp_path / "remote", quiet=True, executor="dask", scheduler=scheduler)
         study_run.run(st, tmp_path / "local", jobs=1, quiet=True)

@@ -106,9 +106,10 @@ def test_annotated_view_draws_the_ego_over_a_hazard_and_only_outlines_the_hazard
     img = annotate.annotated(pair, cfg, (0.0, 0.0, 0.0), 1.0, ov, [])
     s = annotate.SCALE
     big = np.kron(pair[0], np.ones((s, s, 1), dtype=np.uint8))
-    ego_px = (big == bev.EGO_RGB).all(axis=2)
-    assert ego_px.sum() > 20
-    assert (img[: big.shape[0], : big.shape[1]][ego_px] == bev.EGO_RGB).all()
+    rows, cols = np.nonzero((big == bev.EGO_RGB).all(axis=2))
+    assert len(rows) > 20
+    box = img[rows.min():rows.max() + 1, cols.min():cols.max() + 1]  # heading up: the ego's box, axes crossing it
+    assert (box == bev.EGO_RGB).all()  # the whole ego, over the hazard outline, the plan and the axis strokes
     m = bev.map_to_bev((0.0, 0.0), 0.0, cfg)
     u, v = ((m[:2, :2] @ np.array([25.0, 0.0]) + m[:2, 2]) * s + (s - 1) / 2).astype(int)
     inside = img[v - 3:v + 4, u - 2:u + 3].reshape(-1, 3)  # the middle of the box 25 m ahead

@@ -44,9 +44,9 @@ def _to_px(m: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 def _panel(img: np.ndarray, m: np.ndarray, ov: Overlay, ego_yaw: float, label: str) -> np.ndarray:
     """One enlarged panel: the hazards outlined (never filled or crossed, so what lies under them
-    stays visible), the plans, then the ego's pixels of ``img`` drawn again on top of all of it."""
+    stays visible), the plans, then the ego drawn again on top of all of it (``_ego_mask``)."""
     big = np.kron(img, np.ones((SCALE, SCALE, 1), dtype=np.uint8))
-    ego = (big == np.array(EGO_RGB, dtype=np.uint8)).all(axis=2)
+    ego = _ego_mask(big)
     for hx, hy in np.asarray(ov.hazards_xy, dtype=float).reshape(-1, 2):
         c, s = np.cos(ego_yaw), np.sin(ego_yaw)
         hl, hw = HAZARD_BOX_M[0] / 2, HAZARD_BOX_M[1] / 2
@@ -59,6 +59,18 @@ def _panel(img: np.ndarray, m: np.ndarray, ov: Overlay, ego_yaw: float, label: s
     cv2.rectangle(big, (0, 0), (big.shape[1] - 1, 18), (0, 0, 0), -1)
     cv2.putText(big, label, (4, 13), FONT, 0.42, (255, 255, 255), 1, cv2.LINE_AA)
     return big
+
+
+def _ego_mask(big: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the ego's pixels of a panel, with the axis strokes that cross its box (the model's
+    input draws the axes over the ego; a person should see the whole ego)."""
+    ego = (big == np.array(EGO_RGB, dtype=np.uint8)).all(axis=2)
+    if ego.any():
+        rows, cols = np.nonzero(ego)
+        box = np.zeros_like(ego)
+        box[rows.min():rows.max() + 1, cols.min():cols.max() + 1] = True
+        ego |= box & (big == np.array(AXIS_RGB, dtype=np.uint8)).all(axis=2)
+    return ego
 
 
 def _ticks(panel: np.ndarray, cfg: BevConfig) -> None:

@@ -133,11 +133,16 @@ def scenario_from_record(ident: dict, seed: int) -> Scenario:
     again = provenance.identity(sc, planners, bool(resolved["incidents"]), dict(resolved["models"]))
     if again["config_hash"] != ident["config_hash"]:
         raise ValueError("its resolved configuration does not hash to its config_hash (was it edited?)")
+    return sc
+
+
+def _check_inputs(sc: Scenario, run_dir: Path) -> None:
+    """The network, buildings and key files the record names must still be there."""
     for what, path in [("network", sc.network), ("buildings", sc.buildings),
                        *((f"rsus.{r.rsu_id}.key_file", r.key_file) for r in sc.rsus)]:
         if path is not None and not Path(path).is_file():
-            raise ValueError(f"the run's {what} {path} is missing")
-    return sc
+            raise ReplayError(f"{path}: missing (the {what} that {run_dir}/run.json records); a replay needs the "
+                              "files the run used")
 
 
 def prepare(run_dir: Path, seed: int, gui: bool = False, progress=None) -> tuple[Episode, dict]:
@@ -153,6 +158,7 @@ def prepare(run_dir: Path, seed: int, gui: bool = False, progress=None) -> tuple
         sc = scenario_from_record(ident, seed)
     except (ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:  # JSON, settings and shape errors
         raise ReplayError(f"{run_dir}/run.json: not a run record this version reads ({exc})") from None
+    _check_inputs(sc, run_dir)
     recorded = _recorded(run_dir, seed)
     folder = episode_folder(run_dir, seed)
     routes = folder / "episode.rou.xml"

@@ -52,14 +52,16 @@ def _load(path: str, overrides: list[str] | None = None):
     try:
         return load(packaged.resolve(path), overrides), None
     except ScenarioError as exc:
-        return None, str(exc)
+        hint = packaged.name_hint(path) if exc.problems == ["file not found"] else None
+        return None, f"{exc}; {hint}" if hint else str(exc)
 
 
 def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
     p.add_argument("scenario", nargs="?" if role == "run" else None, default=str(DEFAULT_SCENARIO) if role == "run" else None,
                    help="scenario: a YAML file, or the name of a packaged scenario (see 'react-cosim list')"
                         + (f" (default: {DEFAULT_SCENARIO})" if role == "run" else ""))
-    p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded); default: the scenario's")
+    p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded), or one seed N "
+                                                 "(the same as N:N+1); default: the scenario's")
     p.add_argument("--planner", default=None, choices=PLANNERS,
                    help="ego planner: nominal (no REACT), alert_brake (stop on any valid alert), rule (transparent "
                         "REACT planner), vlm (the vision-language model); default: the scenario's (nominal)")
@@ -95,7 +97,7 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
 def _table(summary: dict, out: Path) -> None:
     keys = ["scenario", "planner", "incidents", "seeds", "episodes", "failed_episodes", "ego_collisions", "collision_rate",
             "collision_rate_ci95", "mean_min_clearance_m", "alerts_delivered", "alerts_accepted", "alerts_rejected",
-            "median_alert_lead_time_s", "planner_calls", "format_failures", "planner_latency_ms_p50",
+            "median_alert_lead_time_s", "planner_calls", "format_failures", "answers_without_reasoning", "planner_latency_ms_p50",
             "planner_latency_ms_p95", "framewise_collision_rate", "mean_mcd_m",
             "baseline_planner", "baseline_collision_rate", "crr", "crr_ci95", "crr_note", "mcnemar_p", "travel_time_cost",
             "sim_time_s", "wall_time_s", "real_time_factor"]

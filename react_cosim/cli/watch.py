@@ -13,8 +13,9 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
     """Per-episode outputs under OUT/episodes/<seed>/ (all off by default)."""
     g = p.add_argument_group("per-episode outputs (under OUT/episodes/<seed>/; all off by default)")
     g.add_argument("--sumo-output", default=None, metavar="LIST",
-                   help=f"SUMO's own outputs, comma-separated: {', '.join(SUMO_OUTPUTS)} (fcd, tripinfo and "
-                        "collisions as CSV; ssm as XML with TTC, PET and DRAC of the egos)")
+                   help=f"SUMO's own outputs, comma-separated: {', '.join(SUMO_OUTPUTS)} (fcd as SUMO's fcd.xml, "
+                        "fcd-csv adds fcd.csv beside it; tripinfo and collisions as CSV; ssm as XML with TTC, PET "
+                        "and DRAC of the egos)")
     g.add_argument("--keep-replay", action="store_true",
                    help="keep what 'react-cosim replay' needs: the route file, the egos' commands and a "
                         "replay.sumocfg for sumo-gui")
@@ -22,9 +23,11 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
                    help="trace.csv.gz: per step and ego, position, speed, gap to the leader, distance to the "
                         "hazard, alert state, REACT activity, residuals applied and the speed commanded; and "
                         "speed.png (speed and gap against time; with --baseline both planners overlaid)")
-    g.add_argument("--video", nargs="?", const="mp4", default=None, choices=VIDEO_FORMATS,
-                   help="<ego>.mp4 (or .gif with '--video gif'): the annotated BEV pair of every step with a "
+    g.add_argument("--video", action="store_true",
+                   help="<ego>.mp4 (or .gif, see --video-format): the annotated BEV pair of every step with a "
                         "caption strip (time, speed, alert state, REACT active, collision)")
+    g.add_argument("--video-format", default=None, choices=VIDEO_FORMATS,
+                   help="with --video: the file format (default mp4)")
     g.add_argument("--dump-every", type=int, default=5, metavar="N",
                    help="with --dump-bev: dump every N-th step (default 5)")
 
@@ -37,15 +40,20 @@ def outputs_from_args(args: argparse.Namespace) -> tuple[OutputOptions | None, s
         return None, str(exc)
     if args.dump_every < 1:
         return None, f"--dump-every {args.dump_every}: expected a whole number of steps >= 1"
-    return OutputOptions(sumo=sumo, keep_replay=args.keep_replay, trace=args.trace, video=args.video), None
+    if args.video_format and not args.video:
+        return None, f"--video-format {args.video_format}: only with --video"
+    video = (args.video_format or VIDEO_FORMATS[0]) if args.video else None
+    return OutputOptions(sumo=sumo, keep_replay=args.keep_replay, trace=args.trace, video=video), None
 
 
 def add_replay_parser(sub) -> None:
     """The ``replay`` sub-command."""
     p = sub.add_parser("replay", help="rerun one episode of a run folder (made with --keep-replay)",
-                       description="Rerun one seed of a run folder through the same staging code, driving each ego "
-                                   "with the commands the run recorded (no planner is asked), and compare its "
-                                   "collisions with episodes.csv. Exit 0 when they match, 1 when not, 2 on bad input.")
+                       description="Rerun one seed of a run folder through the same staging code, from the resolved "
+                                   "scenario its run.json records, driving each ego with the commands the run recorded "
+                                   "(no planner is asked), and compare its collisions with episodes.csv. Exit 0 when "
+                                   "they match and every ego drove the recorded commands step for step, 1 when not, 2 "
+                                   "on bad input or kept files that do not fit the record.")
     p.add_argument("run_dir", help="a run folder (the --out of 'react-cosim run ... --keep-replay')")
     p.add_argument("--seed", type=int, required=True, help="the seed to replay")
     p.add_argument("--gui", action="store_true", help="replay in sumo-gui (needs a display)")
@@ -74,7 +82,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
         return 130
     for ego in sorted(set(r.recorded) | set(r.replayed)):
         rec, rep = r.recorded.get(ego), r.replayed.get(ego)
-        print(f"{ego}: recorded {_outcome(rec)}; replayed {_outcome(rep)}; {'same' if rec == rep else 'DIFFERENT'}")
+        left = (f" (it left the recorded commands at step {r.diverged[ego]}: the commands or the run do not fit "
+                "together)") if ego in r.diverged else ""
+        print(f"{ego}: recorded {_outcome(rec)}; replayed {_outcome(rep)}; "
+              f"{'same' if rec == rep and not left else 'DIFFERENT'}{left}")
     return 0 if r.matches() else 1
 
 

@@ -27,7 +27,7 @@ from react_cosim.sim.crash_engine import CrashEngine
 from react_cosim.sim.demand import VTYPE_PARAMS
 from react_cosim.sim.modes import LC_EGO, LC_NONE, SPEED_NO_CHECKS
 from react_cosim.sim.observe import Observer
-from react_cosim.sim.outputs import CommandLog, OutputOptions, TraceWriter, sumo_output_options
+from react_cosim.sim.outputs import CommandLog, OutputOptions, TraceWriter, finish_sumo_outputs, sumo_output_options
 from react_cosim.sim.records import EgoRecord, EpisodeResult, ParticipantLink, RoleFailure
 from react_cosim.sim.setup import episode_message, route_offsets, routes_xml, rsu_episode_message, trusted_rsu_names
 from react_cosim.world import geometry, network
@@ -38,6 +38,18 @@ LANE_CHANGE_LOOKAHEAD_S = 2.0
 LANE_CHANGE_DURATION_S = 2.0
 TRACE_LEADER_LOOKAHEAD_M = 200.0
 STUCK_WAIT_S = 60.0  # a background vehicle standing this long at the end of an episode counts as stuck
+
+
+def episode_routes(sc: Scenario, seed: int, tmp_dir: Path) -> str:
+    """The route file of one episode (flows, actors, egos and, with ``demand.random_trips``, the
+    trips drawn for the seed, made in ``tmp_dir``): the same text for the same scenario and seed."""
+    trips = []
+    if sc.random_trips is not None:
+        rt = sc.random_trips
+        trips = sumotools.random_trips(Path(sc.network), tmp_dir, seed=int(rng_for(seed, "random_trips").integers(2**31 - 1)),
+                                       vehicles_per_hour=rt.vehicles_per_hour, begin_s=rt.begin_s, end_s=rt.end_s,
+                                       min_distance_m=rt.min_distance_m, fringe_factor=rt.fringe_factor, prefix="rt.")
+    return routes_xml(sc, seed, conditions_mod.get(sc.conditions), trips)
 
 
 class Episode:
@@ -99,13 +111,7 @@ class Episode:
             routes = self.routes_file
         else:
             routes = (self.folder if self.outputs.keep_replay else tmp_dir) / "episode.rou.xml"
-            trips = []
-            if sc.random_trips is not None:
-                rt = sc.random_trips
-                trips = sumotools.random_trips(Path(sc.network), tmp_dir, seed=int(rng_for(self.seed, "random_trips").integers(2**31 - 1)),
-                                               vehicles_per_hour=rt.vehicles_per_hour, begin_s=rt.begin_s, end_s=rt.end_s,
-                                               min_distance_m=rt.min_distance_m, fringe_factor=rt.fringe_factor, prefix="rt.")
-            routes.write_text(routes_xml(sc, self.seed, self.cond, trips), encoding="utf-8")
+            routes.write_text(episode_routes(sc, self.seed, tmp_dir), encoding="utf-8")
         if self.outputs.keep_replay:  # the run's own SUMO options, without its output files
             save_configuration(sumo_options(Path(sc.network).resolve(), sc.step_length_s, self.seed,
                                             [Path(sc.buildings).resolve()] if sc.buildings else None, routes.resolve()),
@@ -195,7 +201,7 @@ class Episode:
                     sim.set_lane_change_mode(a, LC_NONE)
             if outgoing and self.replay is not None:
                 self._ego_metrics(t_s, snap, index, outgoing)
-                self._replay_commands(step)
+                self._replay_commands(step, {e for role, e in outgoing if role == "ego"})
             elif outgoing:
                 replies = self.link.exchange(outgoing, self.seed, step, sc.sim.step_budget_s,
                                              lambda: self._ego_metrics(t_s, snap, index, outgoing))
@@ -341,9 +347,10 @@ class Episode:
 
     # ------------------------------------------------------------------ replay, trace, outputs
 
-    def _replay_commands(self, step: int) -> None:
-        """Give the egos the commands recorded for this step, in their order (replay mode)."""
-        for ego_id, command, args in self.replay.get(step, ()):
+    def _replay_commands(self, step: int, driven: set[str]) -> None:
+        """Give the egos on the road (``driven``) the commands recorded for this step, in their order
+        (replay mode; ``outputs.RecordedCommands`` refuses a step that does not fit)."""
+        for ego_id, command, args in self.replay.for_step(step, driven):
             if command == "set_speed":
                 self.sim.set_speed(ego_id, args[0])
             elif command == "change_lane":
@@ -402,6 +409,10 @@ class Episode:
                 log.write(self.folder / name)
             except OSError as exc:
                 print(f"could not write {self.folder / name}: {exc.strerror or exc}", file=sys.stderr)
+        try:
+            finish_sumo_outputs(self.folder, self.outputs.sumo)  # fcd.csv beside SUMO's fcd.xml
+        except (OSError, ValueError) as exc:
+            print(f"could not write {self.folder}/fcd.csv: {exc}", file=sys.stderr)
 
     # ------------------------------------------------------------------ collisions
 

@@ -45,7 +45,32 @@ def add_parser(sub) -> None:
     g.add_argument("--tls-cert", default=None, metavar="PEM", help="this client's certificate")
     g.add_argument("--tls-key", default=None, metavar="PEM", help="this client's private key")
     p.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    _add_output_args(p)
     planner_cmd.add_client_args(p)
+
+
+def _add_output_args(p) -> None:
+    """Per-episode outputs, as 'react-cosim run' writes them, into OUT/episodes/<scenario>/<variant>/<planner>/<seed>/."""
+    from react_cosim.sim.outputs import SUMO_OUTPUTS, VIDEO_FORMATS  # noqa: PLC0415
+
+    g = p.add_argument_group("per-episode outputs (into OUT/episodes/<scenario>/<variant>/<planner>/<seed>/; "
+                             "they change no result)")
+    g.add_argument("--sumo-output", default=None, metavar="LIST",
+                   help=f"SUMO's own outputs, comma-separated: {', '.join(SUMO_OUTPUTS)}")
+    g.add_argument("--trace", action="store_true", help="a per-step trace (trace.csv.gz) and speed.png with the "
+                                                        "baseline overlaid")
+    g.add_argument("--video", action="store_true", help="each ego's BEV video")
+    g.add_argument("--video-format", default="mp4", choices=VIDEO_FORMATS, help="the video's format (default mp4)")
+    g.add_argument("--keep-replay", action="store_true", help="the route file and commands of each episode")
+
+
+def _outputs(args: argparse.Namespace) -> dict:
+    """``study.run``'s ``outputs`` from the per-episode output options (ValueError for a bad list)."""
+    from react_cosim.sim.outputs import parse_sumo_outputs  # noqa: PLC0415
+
+    sumo = parse_sumo_outputs(args.sumo_output) if args.sumo_output is not None else ()
+    return {"sumo": sumo, "trace": args.trace, "video": args.video_format if args.video else None,
+            "keep_replay": args.keep_replay}
 
 
 def add_export_parser(sub) -> None:
@@ -68,6 +93,7 @@ def add_report_parser(sub) -> None:
 def cmd_report(args: argparse.Namespace) -> int:
     """``report``: tables and plots of a finished (or running) study."""
     from react_cosim.study import report  # noqa: PLC0415
+    from react_cosim.study.db import DatabaseError  # noqa: PLC0415
     from react_cosim.study.spec import StudyError  # noqa: PLC0415
 
     folder = Path(args.study_dir)
@@ -77,28 +103,39 @@ def cmd_report(args: argparse.Namespace) -> int:
     try:
         for path in report.write(folder):
             print(path)
+    except DatabaseError as exc:  # damaged, not a study's, or held by a study still running
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     except (StudyError, KeyError) as exc:
         print(f"error: {folder}: cannot read the study it was made from ({exc})", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"error: {folder}: cannot write the report ({exc.strerror or exc})", file=sys.stderr)
         return 2
     return 0
 
 
 def cmd_export(args: argparse.Namespace) -> int:
     """``export``: the episodes table as files."""
-    from react_cosim.study.db import DB_FILE, ResultsDB  # noqa: PLC0415
+    import duckdb  # noqa: PLC0415
+
+    from react_cosim.study.db import DB_FILE, DatabaseError, ResultsDB  # noqa: PLC0415
 
     folder = Path(args.study_dir)
     if not (folder / DB_FILE).is_file():
         print(f"error: {folder}: no {DB_FILE} (is this a study folder?)", file=sys.stderr)
         return 2
     try:
-        db = ResultsDB(folder, [])
-    except Exception as exc:  # a damaged or locked database file
-        print(f"error: {folder / DB_FILE}: {' '.join(str(exc).split())[:300]}", file=sys.stderr)
+        db = ResultsDB(folder, [], read_only=True)
+    except DatabaseError as exc:  # damaged, not a study's, or held by a study still running
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     try:
         for path in db.export(folder):
             print(path)
+    except (duckdb.Error, OSError) as exc:
+        print(f"error: {folder}: cannot write the export ({' '.join(str(exc).split())[:200]})", file=sys.stderr)
+        return 2
     finally:
         db.close()
     return 0
@@ -115,6 +152,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         return 2
     try:
         service = planner_cmd.service_choice(args)
+        outputs = _outputs(args)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -159,7 +197,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     try:
         summary = study_run.run(st, out, jobs=jobs, resume=args.resume, quiet=args.quiet,
                                 executor="dask" if scheduler else args.executor, scheduler=scheduler,
-                                planner_service=service, planner_max_batch=args.planner_max_batch)
+                                planner_service=service, planner_max_batch=args.planner_max_batch, outputs=outputs)
     except (study_run.StudyRunError, spec.StudyError, study_run.cluster.ClusterError, PlannerServerError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -188,7 +226,7 @@ def _labels(summary: dict):
 
 
 def _pooled(summary: dict) -> None:
-    from react_cosim.report.stats import format_ci  # noqa: PLC0415
+    from react_cosim.report.stats import format_ci, format_p  # noqa: PLC0415
 
     if not summary.get("pooled"):
         return
@@ -198,11 +236,11 @@ def _pooled(summary: dict) -> None:
         ci_txt = format_ci(r.get("crr_ci95"))
         crr = "" if r.get("crr") is None else f"{r['crr']:.2f}"
         print(f"  {r['family']:<13} {_variant_cell(label(r['variant']))} {r['planner']:<11} pairs {r['pairs']:>4}  CRR {crr:>6} "
-              f"{ci_txt:<16} McNemar p {r['mcnemar_p']}" + (f"  ({r['crr_note']})" if r.get("crr_note") else ""))
+              f"{ci_txt:<16} McNemar p {format_p(r['mcnemar_p'])}" + (f"  ({r['crr_note']})" if r.get("crr_note") else ""))
 
 
 def _table(summary: dict) -> None:
-    from react_cosim.report.stats import format_ci  # noqa: PLC0415
+    from react_cosim.report.stats import format_ci, format_p  # noqa: PLC0415
 
     print(f"{'scenario':<48} {'variant':<30} {'planner':<11} {'n':>4} {'coll.':>6} {'CRR':>7}  95% interval     McNemar p")
     label = _labels(summary)
@@ -211,7 +249,7 @@ def _table(summary: dict) -> None:
         crr = r.get("crr")
         print(f"{r['scenario'][:48]:<48} {_variant_cell(label(r['variant']))} {r['planner']:<11} {r['episodes']:>4} "
               f"{'' if r['collision_rate'] is None else format(r['collision_rate'], '.3f'):>6} "
-              f"{'' if crr is None else f'{crr:.2f}':>7}  {ci_txt:<16} {r.get('mcnemar_p', '')}"
+              f"{'' if crr is None else f'{crr:.2f}':>7}  {ci_txt:<16} {format_p(r.get('mcnemar_p'))}"
               + (f"  ({r['crr_note']})" if r.get("crr_note") else ""))
 
 

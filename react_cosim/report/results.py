@@ -11,6 +11,7 @@ import csv
 import json
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 EPISODE_COLUMNS = ["scenario", "seed", "ego_id", "planner", "incidents", "status", "collided", "collision_time_s",
                    "collision_with", "min_clearance_m", "sim_time_s", "arrived", "travel_time_s",
@@ -25,6 +26,102 @@ DEMAND_COLUMNS = ["stuck_vehicles"]  # last, when the scenario's demand comes fr
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor", "planner_calls",
                   "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses",
                   "messages_dropped"]
+
+
+class ColumnType(NamedTuple):
+    """The type of one results column: ``kind`` is ``str``, ``int``, ``bool``, ``float`` or ``counts``
+    (reason -> count, written ``reason=n;...`` in episodes.csv); ``decimals``: a float's digits after
+    the point in episodes.csv; ``is_list``: several values joined by ``;`` there (one per drawn
+    incident). The database and its exports store the value (``sql``); ``parse`` reads the
+    episodes.csv text ('' is no value: None, or an empty map for ``counts``), ``text`` writes it back."""
+
+    kind: str
+    decimals: int = 0
+    is_list: bool = False
+
+    @property
+    def sql(self) -> str:
+        """The DuckDB type."""
+        base = {"str": "VARCHAR", "int": "BIGINT", "bool": "BOOLEAN", "float": "DOUBLE",
+                "counts": "MAP(VARCHAR, BIGINT)"}[self.kind]
+        return base + "[]" if self.is_list else base
+
+    def parse(self, text):
+        """The typed value of an episodes.csv cell (a value already typed is kept)."""
+        if not isinstance(text, str):
+            return text
+        if self.is_list:
+            return None if text == "" else [self._one(t) for t in text.split(";")]
+        return self._one(text)
+
+    def _one(self, text: str):
+        if self.kind == "str":
+            return text
+        if self.kind == "counts":
+            pairs = (item.split("=", 1) for item in text.split(";") if item)
+            return {k: int(n) for k, n in sorted(pairs)}
+        if text == "":
+            return None
+        if self.kind == "bool":
+            if text not in ("0", "1", "True", "False", "true", "false"):
+                raise ValueError(f"expected 0 or 1, got {text!r}")
+            return text in ("1", "True", "true")
+        return int(text) if self.kind == "int" else float(text)
+
+    def text(self, value) -> str:
+        """The episodes.csv cell of a typed value (the inverse of ``parse``)."""
+        if self.is_list:
+            return "" if value is None else ";".join(self._text_one(v) for v in value)
+        return self._text_one(value)
+
+    def _text_one(self, value) -> str:
+        if value is None:
+            return ""
+        if self.kind == "counts":
+            return ";".join(f"{k}={n}" for k, n in sorted(value.items()) if n)
+        if self.kind == "bool":
+            return str(int(value))
+        return _fmt(value, self.decimals) if self.kind == "float" else str(value)
+
+
+def _types(kind: str, names: str, decimals: int = 0, is_list: bool = False) -> dict[str, ColumnType]:
+    return {n: ColumnType(kind, decimals, is_list) for n in names.split()}
+
+
+COLUMN_TYPES: dict[str, ColumnType] = {
+    **_types("str", "scenario ego_id planner status collision_with message"),
+    **_types("int", "seed alerts_sent alerts_delivered alerts_lost alerts_out_of_range alerts_accepted alerts_rejected "
+                    "attack_sent attack_delivered planner_calls planner_active_steps format_failures clipped_plans "
+                    "accident_frames framewise_collision_frames stuck_vehicles"),
+    **_types("bool", "incidents collided arrived"),
+    **_types("float", "collision_time_s sim_time_s travel_time_s first_valid_alert_s closest_approach_s "
+                      "alert_lead_time_s progress_m", 1),
+    **_types("float", "min_clearance_m mean_tracking_error_m mean_mcd_m", 3),
+    **_types("counts", "rejected_by_reason"),
+    **_types("str", "incident_type incident_edge", is_list=True),
+    **_types("int", "incident_lane", is_list=True),
+    **_types("float", "incident_pos_m incident_x_m incident_y_m incident_trigger_m", 2, is_list=True),
+}
+"""The type of every column of ``episode_columns`` (the one place: the study database, its Parquet
+export and every reader take it from here; a column without a type is refused there)."""
+
+
+def column_type(name: str) -> ColumnType:
+    """The type of an episodes column; a clear error for a column that has none."""
+    try:
+        return COLUMN_TYPES[name]
+    except KeyError:
+        raise KeyError(f"episodes column {name!r} has no type in report.results.COLUMN_TYPES") from None
+
+
+def typed_row(row: dict) -> dict:
+    """An episodes.csv row (strings) with each value typed by ``COLUMN_TYPES``; a missing column is no value."""
+    return {c: column_type(c).parse(v) for c, v in row.items()}
+
+
+def text_row(row: dict, names=None) -> dict[str, str]:
+    """A typed row's ``names`` (default: all) as episodes.csv writes them (the inverse of ``typed_row``)."""
+    return {c: column_type(c).text(row[c]) for c in (row if names is None else names)}
 
 
 def _fmt(v: float | None, nd: int = 3) -> str:

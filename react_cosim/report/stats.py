@@ -22,7 +22,9 @@ collision-rate reduction ``CRR = 1 - RR`` (paper ``eq:crr``).
   scenario each stratum's nuisance estimate is rough.
 * ``mcnemar_exact``: the exact (binomial) McNemar test on the discordant pairs.
 * ``wilson``: the Wilson score interval of one proportion.
-* ``mean_ci``: a mean with its Student-t interval (minimum clearance, lead time, travel-time cost).
+* ``mean_ci``: a mean with its Student-t interval (lead time, travel-time cost), or for a bounded
+  quantity (minimum clearance, >= 0 m) its seeded percentile-bootstrap interval, inside the bound.
+* ``format_p``: a p-value as a table shows it.
 """
 from __future__ import annotations
 
@@ -153,18 +155,47 @@ def t_quantile(p: float, dof: int) -> float:
             + (79 * z ** 9 + 776 * z ** 7 + 1482 * z ** 5 - 1920 * z ** 3 - 945 * z) / (92160 * v ** 4))
 
 
-def mean_ci(values: list[float]) -> tuple[float, list[float] | None] | None:
-    """``(mean, [lo, hi])``: the mean and its 95% Student-t interval (None for fewer than 2
-    values); None without values."""
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0
+
+
+def mean_ci(values: list[float], lower: float | None = None) -> tuple[float, list[float] | None] | None:
+    """``(mean, [lo, hi])``: the mean and its 95% interval (None for fewer than 2 values); None
+    without values. The interval is Student-t, or with ``lower`` (a bound no value goes below, such
+    as 0 m for a clearance) the percentile bootstrap of the mean (``BOOTSTRAP_RESAMPLES`` resamples
+    drawn with a fixed seed, so the same values give the same interval), which stays inside the
+    values' range and so respects the bound where a t interval can cross it."""
     n = len(values)
     if n == 0:
         return None
     mean = math.fsum(values) / n
     if n < 2:
         return mean, None
+    if lower is not None:
+        return mean, _bootstrap_mean_ci(values)
     sd = math.sqrt(math.fsum((x - mean) ** 2 for x in values) / (n - 1))
     half = t_quantile(0.975, n - 1) * sd / math.sqrt(n)
     return mean, [mean - half, mean + half]
+
+
+def _bootstrap_mean_ci(values: list[float]) -> list[float]:
+    """The 2.5th and 97.5th percentiles of the means of ``BOOTSTRAP_RESAMPLES`` seeded resamples."""
+    import random  # noqa: PLC0415
+
+    rng = random.Random(BOOTSTRAP_SEED)
+    n = len(values)
+    means = sorted(math.fsum(rng.choices(values, k=n)) / n for _ in range(BOOTSTRAP_RESAMPLES))
+    lo = means[int(0.025 * (BOOTSTRAP_RESAMPLES - 1))]
+    hi = means[int(math.ceil(0.975 * (BOOTSTRAP_RESAMPLES - 1)))]
+    return [max(lo, min(values)), min(hi, max(values))]
+
+
+def format_p(p) -> str:
+    """A p-value for a table: three decimals, ``< 0.001`` below that; '' for none."""
+    if p is None or p == "":
+        return ""
+    p = float(p)
+    return "< 0.001" if p < 0.001 else f"{p:.3f}"
 
 
 def format_ci(ci) -> str:

@@ -12,10 +12,12 @@ import base64
 import html
 import io
 import json
+import re
+import textwrap
 from pathlib import Path
 
 from react_cosim.report import placement
-from react_cosim.report.stats import format_ci
+from react_cosim.report.stats import format_ci, format_p
 from react_cosim.study.db import DB_FILE, ResultsDB
 from react_cosim.study.spec import label_maker
 
@@ -43,7 +45,8 @@ def _interval_chart(points: list[tuple[str, float, float, float]], xlim: tuple[f
                     fmt: str, colour: str, zero_line: bool = False) -> bytes:
     """A horizontal chart of ``(label, value, lo, hi)`` points with their intervals, top to bottom."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 0.45 * max(len(points), 1) + 1.2), constrained_layout=True)
+    lines = sum(p[0].count("\n") + 1 for p in points)
+    fig, ax = plt.subplots(figsize=(9, 0.22 * max(lines, 2) + 0.25 * len(points) + 1.2), constrained_layout=True)
     for i, (_, v, lo, hi) in enumerate(points):
         ax.errorbar(v, i, xerr=[[v - lo], [hi - v]], fmt=fmt, color=colour, capsize=3)
     ax.set_yticks(range(len(points)), [p[0] for p in points], fontsize=7)
@@ -59,7 +62,7 @@ def _collision_plot(results: list[dict], label) -> bytes:
     points = []
     for r in results:
         ci = r.get("collision_rate_ci95") or [r["collision_rate"], r["collision_rate"]]
-        points.append((f"{r['scenario'][:28]}\n{label(r['variant'])[:36]} {r['planner']}", r["collision_rate"], ci[0], ci[1]))
+        points.append((_tick(r["scenario"], label(r["variant"]), r["planner"]), r["collision_rate"], ci[0], ci[1]))
     return _interval_chart(points, (-0.02, 1.02), "collision rate (95% Wilson interval)", "o", "C0")
 
 
@@ -70,21 +73,41 @@ def _crr_plot(pooled: list[dict], label) -> bytes:
             continue
         crr = max(-1.0, r["crr"])  # drawn clipped at -1, with its interval
         lo = -1.0 if r["crr_ci95"][0] is None else max(-1.0, min(r["crr_ci95"][0], crr))
-        points.append((f"{r['family']} {label(r['variant'])[:36]} {r['planner']}", crr, lo, max(r["crr_ci95"][1], crr)))
+        points.append((_tick(r["family"], label(r["variant"]), r["planner"]), crr, lo, max(r["crr_ci95"][1], crr)))
     return _interval_chart(points, (-1.05, 1.05), "CRR against the baseline (95% score interval; clipped at -1)", "s", "C1",
                            zero_line=True)
 
 
-def _lead_plot(rows: list[dict]) -> bytes | None:
-    plt = _plt()
-    by: dict[str, list[float]] = {}
+def _tick(*parts: str, width: int = 44) -> str:
+    """A plot label of whole names (scenario, variant, planner), wrapped at ``width`` characters
+    (at underscores too) rather than cut."""
+    text = " ".join(p for p in parts if p)
+    return "\n".join(textwrap.wrap(text.replace("_", "_\u200b"), width, break_long_words=True)).replace("\u200b", "")
+
+
+def lead_times(rows: list[dict]) -> dict[tuple[str, str, str], list[float]]:
+    """Alert lead times (s) by (scenario file, variant, planner), over the episodes that finished
+    ``ok`` with a valid alert; each scenario apart (their lead times are not one population)."""
+    by: dict[tuple, list[float]] = {}
     for r in rows:
-        if r.get("alert_lead_time_s"):
-            by.setdefault(r["planner"], []).append(float(r["alert_lead_time_s"]))
+        if r.get("status") == "ok" and r.get("alert_lead_time_s") is not None:
+            by.setdefault((r["scenario_file"], r["variant"], r["planner"]), []).append(float(r["alert_lead_time_s"]))
+    return by
+
+
+def _lead_plot(rows: list[dict], label=str) -> bytes | None:
+    """One box of alert lead times per scenario, variant and planner (``lead_times``)."""
+    plt = _plt()
+    by = lead_times(rows)
     if not by:
         return None
-    fig, ax = plt.subplots(figsize=(7, 3.2), constrained_layout=True)
-    ax.boxplot(list(by.values()), tick_labels=list(by), orientation="horizontal")
+    keys = sorted(by)
+    ticks = [_tick(sc, label(v), planner) for sc, v, planner in keys]
+    lines = sum(t.count("\n") + 1 for t in ticks)
+    fig, ax = plt.subplots(figsize=(9, 0.22 * lines + 0.3 * len(keys) + 1.2), constrained_layout=True)
+    ax.boxplot([by[k] for k in keys], tick_labels=ticks, orientation="horizontal")
+    ax.tick_params(axis="y", labelsize=7)
+    ax.invert_yaxis()
     ax.set_xlabel("alert lead time (s): first valid alert to closest approach")
     return _png(fig)
 
@@ -106,7 +129,7 @@ def _axis_plots(results: list[dict], variants: dict[str, dict]) -> list[tuple[st
             continue
         for (sc, planner), pts in sorted(series.items()):
             pts.sort()
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=f"{sc[:30]} {planner}")
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=_tick(sc, planner, width=60))
         ax.set_xlabel(axis)
         ax.set_ylabel("CRR")
         ax.legend(fontsize=7)
@@ -133,14 +156,14 @@ def _axis_plots(results: list[dict], variants: dict[str, dict]) -> list[tuple[st
 
 def _drawn_points(rows: list[dict], scenario: str) -> list[tuple[str, float, float]]:
     """The places of the incidents drawn per seed in a scenario's rows (``incident_x_m``/``_y_m``,
-    several per row joined by ``;``), each seed once, unlabelled."""
+    lists: one value per drawn incident), each seed once, unlabelled."""
     seen, out = set(), []
     for r in rows:
-        xs, ys = str(r.get("incident_x_m") or ""), str(r.get("incident_y_m") or "")
+        xs, ys = tuple(r.get("incident_x_m") or ()), tuple(r.get("incident_y_m") or ())
         if r.get("scenario") != scenario or not xs or (r["seed"], xs, ys) in seen:
             continue
         seen.add((r["seed"], xs, ys))
-        out += [("", float(x), float(y)) for x, y in zip(xs.split(";"), ys.split(";")) if x and y]
+        out += [("", float(x), float(y)) for x, y in zip(xs, ys) if x is not None and y is not None]
     return out
 
 
@@ -175,9 +198,20 @@ def _mean_cell(r: dict, name: str) -> str:
     return f"{r[name]:.2f} {format_ci(r.get(name + '_ci95'))} (n={r[name + '_n']})".replace("  ", " ")
 
 
+_MD_SPECIAL = re.compile(r"([\\`*_\[\]|#!~])")
+
+
+def md_text(value) -> str:
+    """Text for Markdown as it reads, never as markup: HTML's ``& < >`` as entities, Markdown's
+    punctuation (``\\ ` * _ [ ] | # ! ~``) backslash-escaped, line breaks as spaces."""
+    text = " ".join(str(value).split())
+    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return _MD_SPECIAL.sub(r"\\\1", text)
+
+
 def _table_md(header: list[str], rows: list[list]) -> str:
-    return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-                     + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows])
+    return "\n".join(["| " + " | ".join(md_text(h) for h in header) + " |", "|" + "---|" * len(header)]
+                     + ["| " + " | ".join(md_text(c) for c in r) + " |" for r in rows])
 
 
 def _table_html(header: list[str], rows: list[list]) -> str:
@@ -186,13 +220,68 @@ def _table_html(header: list[str], rows: list[list]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
+METHODS = ("Intervals: Wilson for rates; the Tang-Tang-Chan score interval for CRR; a percentile bootstrap (2,000 "
+           "seeded resamples) for mean clearances, which cannot go below 0 m; Student t for the other means; exact "
+           "McNemar test on the discordant pairs.")
+
+
+def _seed_text(seeds: list[int]) -> str:
+    """Seeds as ranges ``A:B`` (B excluded), comma-separated."""
+    parts, run = [], []
+    for s in sorted(set(seeds)):
+        if run and s != run[-1] + 1:
+            parts.append(f"{run[0]}:{run[-1] + 1}")
+            run = []
+        run.append(s)
+    if run:
+        parts.append(f"{run[0]}:{run[-1] + 1}")
+    return ", ".join(parts) or "none"
+
+
+def _file_study(prov: dict):
+    """The study file as it reads now (None when it is gone or no longer loads)."""
+    from react_cosim.study import spec  # noqa: PLC0415
+
+    try:
+        return spec.load(prov["study_file"]) if prov.get("study_file") else None
+    except (spec.StudyError, OSError, ValueError):
+        return None
+
+
+def _header(study, file_study, rows: list[dict]) -> list[str]:
+    """The report's opening lines: what ran (from the study as it ran and the rows committed), then
+    the study file's description, said to be the file's, with the file's own seeds, planners and
+    scenarios where the run overrode them (``--seeds``, ``--planners``, ``--scenarios``)."""
+    seeds = [r["seed"] for r in rows]
+    ok = sum(1 for r in rows if r["status"] == "ok")
+    ran = (f"Ran: {len(study.scenarios)} scenario(s) ({', '.join(p.stem for p in study.scenarios)}); planner(s) "
+           f"{', '.join(study.planners)} against the baseline {study.baseline}; seeds {study.seeds.start}:"
+           f"{study.seeds.stop} ({len(study.seeds)} seed(s)); {len(study.variants)} variant(s). Committed: "
+           f"{len(rows)} episode row(s), {ok} ok, seeds {_seed_text(seeds)}.")
+    out = [ran]
+    if study.description.strip():
+        out.append(f"The study file's description: {study.description.strip()}")
+    if file_study is not None:
+        diff = []
+        if file_study.seeds != study.seeds:
+            diff.append(f"seeds {file_study.seeds.start}:{file_study.seeds.stop}")
+        if tuple(file_study.planners) != tuple(study.planners):
+            diff.append(f"planners {', '.join(file_study.planners)}")
+        if tuple(p.stem for p in file_study.scenarios) != tuple(p.stem for p in study.scenarios):
+            diff.append(f"scenarios {', '.join(p.stem for p in file_study.scenarios)}")
+        if diff:
+            out.append(f"The study file {file_study.path.name} names {'; '.join(diff)}; this run overrode them on "
+                       "the command line, so its description may not fit what ran (the figures here are what ran).")
+    return out
+
+
 def write(folder: Path) -> tuple[Path, Path]:
     """Write ``report.md`` (with the plots as PNG files in ``report_files/``) and ``report.html``."""
     from react_cosim.study import run as study_run  # noqa: PLC0415
     from react_cosim.study import spec  # noqa: PLC0415
 
     folder = Path(folder)
-    db = ResultsDB(folder, [])
+    db = ResultsDB(folder, [], read_only=True)
     try:
         prov = db.provenance()
         # the study as it ran (its file may have changed since, and --seeds etc. are not in it)
@@ -207,19 +296,21 @@ def write(folder: Path) -> tuple[Path, Path]:
         db.close()
     res, pooled = summary["results"], summary["pooled"]
     label = label_maker(v.name for v in study.variants)
+    header = _header(study, _file_study(prov), rows)
     t1_head = ["scenario", "variant", "planner", "episodes", "collision rate", "95% CI", "CRR", "CRR 95% CI",
                "McNemar p", "mean min clearance (m)", "mean lead time (s)", "travel-time cost", "note"]
-    t1 = [[r["scenario"], r["variant"], r["planner"], r["episodes"], f"{r['collision_rate']:.3f}",
+    t1 = [[r["scenario"], r["variant"], r["planner"], r["episodes"],
+           "" if r.get("collision_rate") is None else f"{r['collision_rate']:.3f}",
            format_ci(r.get("collision_rate_ci95")), "" if r.get("crr") is None else f"{r['crr']:.2f}", format_ci(r.get("crr_ci95")),
-           r.get("mcnemar_p", ""), _mean_cell(r, "mean_min_clearance_m"), _mean_cell(r, "mean_alert_lead_time_s"),
+           format_p(r.get("mcnemar_p")), _mean_cell(r, "mean_min_clearance_m"), _mean_cell(r, "mean_alert_lead_time_s"),
            _mean_cell(r, "travel_time_cost"), r.get("crr_note", "")] for r in res]
     t2_head = ["family", "variant", "planner", "pairs", "CRR", "95% CI", "McNemar p", "note"]
     t2 = [[r["family"], r["variant"], r["planner"], r["pairs"], "" if r.get("crr") is None else f"{r['crr']:.2f}",
-           format_ci(r.get("crr_ci95")), r["mcnemar_p"], r.get("crr_note", "")] for r in pooled]
+           format_ci(r.get("crr_ci95")), format_p(r["mcnemar_p"]), r.get("crr_note", "")] for r in pooled]
     plots = [("Collision rate per scenario and planner", _collision_plot(res, label))] if res else []
     if pooled:
         plots.append(("CRR per family (pooled pairs)", _crr_plot(pooled, label)))
-    lead = _lead_plot(rows)
+    lead = _lead_plot(rows, label)
     if lead:
         plots.append(("Alert lead times", lead))
     plots += _axis_plots(res, variants)
@@ -230,11 +321,9 @@ def write(folder: Path) -> tuple[Path, Path]:
         maps, notes = _placement_maps(cands, resolved, rows)
         tables.append(("RSU placement", head, rows_ + [[n] + [""] * (len(head) - 1) for n in notes]))
         plots += maps
-    md = [f"# Study {study.name}", "", study.description.strip(), "",
-          f"Seeds {summary['seeds']}, baseline {summary['baseline']}. Intervals: Wilson for rates; the Tang-Tang-Chan "
-          "score interval for CRR; exact McNemar test on the discordant pairs.", ""]
-    body = [f"<h1>Study {html.escape(study.name)}</h1><p>{html.escape(study.description.strip())}</p>",
-            f"<p>Seeds {summary['seeds']}, baseline {html.escape(str(summary['baseline']))}.</p>"]
+    header.append(METHODS)
+    md = [f"# Study {md_text(study.name)}", ""] + [x for line in header for x in (md_text(line), "")]
+    body = [f"<h1>Study {html.escape(study.name)}</h1>"] + [f"<p>{html.escape(line)}</p>" for line in header]
     for title, head, trows in tables:
         md += [f"## {title}", ""]
         body.append(f"<h2>{html.escape(title)}</h2>")
@@ -255,7 +344,7 @@ def write_pages(folder: Path, stem: str, title: str, md: list[str], body: list[s
     md, body = list(md), list(body)
     for k, (caption, png) in enumerate(plots):
         (files / f"plot{k}.png").write_bytes(png)
-        md += [f"## {caption}", "", f"![{caption}]({stem}_files/plot{k}.png)", ""]
+        md += [f"## {md_text(caption)}", "", f"![{md_text(caption)}]({stem}_files/plot{k}.png)", ""]
         body.append(f"<h2>{html.escape(caption)}</h2><img alt=\"{html.escape(caption)}\" "
                     f"src=\"data:image/png;base64,{base64.b64encode(png).decode('ascii')}\">")
     md_path, html_path = folder / f"{stem}.md", folder / f"{stem}.html"

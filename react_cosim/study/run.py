@@ -11,8 +11,8 @@ from pathlib import Path
 
 import react_cosim
 from react_cosim.report import metrics, provenance, stats
-from react_cosim.study import cluster, spec
-from react_cosim.study.db import DB_FILE, ResultsDB
+from react_cosim.study import cluster, spec, worker
+from react_cosim.study.db import DB_FILE, DatabaseError, ResultsDB
 from react_cosim.study.worker import inputs_digest, run_task
 from react_cosim.wire import auth
 
@@ -39,8 +39,8 @@ def open_folder(study: spec.Study, out: Path, resume: bool) -> ResultsDB:
     paths = sorted({k for v in study.variants for k, _ in v.overrides})
     try:
         db = ResultsDB(out, paths)
-    except Exception as exc:  # duckdb.Error: held by another process (DuckDB locks the file), or damaged
-        raise StudyRunError(f"{out / DB_FILE}: cannot be opened ({' '.join(str(exc).split())[:200]})") from None
+    except DatabaseError as exc:  # held by another process (DuckDB locks the file), damaged, or not a study's
+        raise StudyRunError(str(exc)) from None
     before = db.provenance().get("study")
     if resume and before is not None and before != _fingerprint(study):
         db.close()
@@ -66,14 +66,16 @@ def _versions() -> dict[str, str]:
 
 def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, quiet: bool = False,
         executor: str = "local", scheduler: cluster.Scheduler | None = None, planner_service=None,
-        planner_max_batch: int = 16) -> dict:
+        planner_max_batch: int = 16, outputs: dict | None = None) -> dict:
     """Run the study's uncommitted tasks with ``jobs`` worker processes (``executor`` ``local``: a
     process pool; ``dask``: a Dask distributed local cluster on 127.0.0.1), or on the workers of a
     running Dask ``scheduler``; return the summary.
 
     ``planner_service`` (``runner.planner_service``'s choice: None, ``"start"`` or a running
     service's ``ServiceInfo``): whether the VLM episodes ask one planner service (started here for
-    the first VLM task's settings) instead of a model in every worker; results are the same."""
+    the first VLM task's settings) instead of a model in every worker; results are the same.
+    ``outputs``: ``worker.output_request``'s keywords (``sumo``, ``trace``, ``video``,
+    ``keep_replay``): what every episode writes into ``OUT/episodes/<scenario>/<variant>/<planner>/<seed>/``."""
     from react_cosim import runner  # noqa: PLC0415 - the service helpers (zenoh), only when a study runs
 
     spec.check_variants(study)
@@ -82,7 +84,7 @@ def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, qu
         # which service answered the VLM episodes (model hash, device, threads)
         extra = {"planner_service": line} if line else {}
         return _run(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor, scheduler=scheduler,
-                    extra=extra)
+                    extra=extra, outputs=outputs)
 
 
 def _study_vlm(study: spec.Study):
@@ -101,7 +103,7 @@ def _study_vlm(study: spec.Study):
 
 
 def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, executor: str,
-         scheduler: cluster.Scheduler | None, extra: dict) -> dict:
+         scheduler: cluster.Scheduler | None, extra: dict, outputs: dict | None = None) -> dict:
     """The study's work behind ``run``; ``extra``: fields added to the summary before it is written."""
     # the executor before the folder: a scheduler that cannot be reached leaves nothing behind
     pool = cluster.open_pool(jobs, executor, scheduler) if executor != "local" or scheduler else None
@@ -119,7 +121,9 @@ def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, 
                       file=sys.stderr)
             pool = pool or cluster.open_pool(jobs, executor)  # a local pool starts its processes when used
             drops: Counter = Counter()
-            lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants), drops)
+            lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants), drops, outputs)
+            if outputs and outputs.get("trace"):
+                worker.speed_plots(out, db.rows())
             summary = summarize(db, study)
             summary["not_run"] = len(lost)
             if any(t.planner == "vlm" for t in todo):  # counted over this invocation's episodes
@@ -153,7 +157,7 @@ def _scenario_facts(path: Path) -> tuple[float, str]:
 
 
 def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
-             drops: Counter | None = None) -> list[spec.Task]:
+             drops: Counter | None = None, outputs: dict | None = None) -> list[spec.Task]:
     """Run the tasks on ``pool``; return those that did not come back (a worker died or raised).
     ``label``: the variant name as shown in the progress bar; ``drops``: gets the planner service
     answers the episodes' clients dropped, by reason (forged, malformed, replayed, a rogue's)."""
@@ -163,8 +167,8 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
     bar = tqdm(total=len(todo), unit="episode", disable=quiet, file=sys.stderr, dynamic_ncols=True)
     try:
         digests = {t.scenario: inputs_digest(t.scenario) for t in todo}
-        pending = {pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed, digests[t.scenario]): t
-                   for t in todo}
+        pending = {pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed, digests[t.scenario],
+                               worker.output_request(db.path.parent, t, **(outputs or {}))): t for t in todo}
         while pending:
             finished, _ = pool.wait(pending)
             for fut in finished:
@@ -217,16 +221,17 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
     families = _families(study)
     for (sc, var, compared, planner), rs in sorted(groups.items()):
         ok = [r for r in rs if r["status"] == "ok"]
-        k = sum(1 for r in ok if r["collided"] == "1")
+        k = sum(1 for r in ok if r["collided"])
         item = {"scenario": sc, "variant": var, "planner": planner, "role": "planner" if compared else "baseline",
                 "episodes": len(ok), "failed": len(rs) - len(ok),
                 "collision_rate": round(k / len(ok), 6) if ok else None,
                 "collision_rate_ci95": [round(x, 4) for x in stats.wilson(k, len(ok))] if ok else None}
-        item.update(_mean_item("mean_min_clearance_m", [float(r["min_clearance_m"]) for r in ok if r["min_clearance_m"]]))
+        item.update(_mean_item("mean_min_clearance_m", [r["min_clearance_m"] for r in ok if r["min_clearance_m"] is not None],
+                               lower=0.0))
         item.update(_mean_item("mean_alert_lead_time_s",
-                               [float(r["alert_lead_time_s"]) for r in ok if r["alert_lead_time_s"]]))
+                               [r["alert_lead_time_s"] for r in ok if r["alert_lead_time_s"] is not None]))
         matched = [(r, base[key]) for r in ok if compared and (key := (sc, var, r["seed"], r["ego_id"])) in base]
-        pairs = [(r["collided"] == "1", b["collided"] == "1") for r, b in matched]
+        pairs = [(bool(r["collided"]), bool(b["collided"])) for r, b in matched]
         if pairs:
             counts = stats.PairedCounts.from_outcomes(pairs)
             item["baseline"] = study.baseline
@@ -246,9 +251,10 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
                              "scenarios); McNemar's exact test on the summed discordant pairs"}
 
 
-def _mean_item(name: str, values: list[float]) -> dict:
-    """``{name: mean, name_ci95: [lo, hi], name_n: count}`` (rounded), or ``{name_n: 0}``."""
-    m = stats.mean_ci(values)
+def _mean_item(name: str, values: list[float], lower: float | None = None) -> dict:
+    """``{name: mean, name_ci95: [lo, hi], name_n: count}`` (rounded), or ``{name_n: 0}``; ``lower``:
+    a bound of the values that the interval respects (``stats.mean_ci``)."""
+    m = stats.mean_ci(values, lower)
     if m is None:
         return {f"{name}_n": 0}
     return {name: round(m[0], 4), f"{name}_ci95": None if m[1] is None else [round(x, 4) for x in m[1]],

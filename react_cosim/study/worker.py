@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
+import shutil
 import time
 from pathlib import Path
 
@@ -42,13 +44,46 @@ def _scenario_here(scenario_file: str, digest: str | None) -> str | None:
     return None
 
 
-def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, digest: str | None = None) -> dict:
+EPISODES_DIR = "episodes"
+_UNSAFE = re.compile(r"[^A-Za-z0-9._=+-]")
+
+
+def _part(name: str) -> str:
+    """One folder name for a scenario, variant or planner: its characters outside ``A-Z a-z 0-9 . _
+    = + -`` replaced by ``_`` (and a short hash of the name added then, or when it is longer than 80
+    characters, so two names never share a folder)."""
+    safe = _UNSAFE.sub("_", name).lstrip(".") or "_"
+    if safe != name or len(safe) > 80:
+        safe = f"{safe[:60]}-{hashlib.sha256(name.encode()).hexdigest()[:8]}"
+    return safe
+
+
+def episode_dir(out: Path, scenario_stem: str, variant: str, planner: str, seed: int) -> Path:
+    """The folder of one study episode's outputs: ``OUT/episodes/<scenario>/<variant>/<planner>/<seed>``."""
+    return Path(out) / EPISODES_DIR / _part(scenario_stem) / _part(variant) / _part(planner) / str(int(seed))
+
+
+def output_request(out: Path, task, sumo: tuple[str, ...] = (), trace: bool = False, video: str | None = None,
+                   keep_replay: bool = False) -> dict | None:
+    """What ``run_task`` writes per episode (plain data, sent to the worker): ``{"folder", "sumo",
+    "trace", "video", "keep_replay"}``, or None when nothing is asked for. ``task``: a ``spec.Task``."""
+    if not (sumo or trace or video or keep_replay):
+        return None
+    folder = episode_dir(out, task.scenario.stem, task.variant.name, task.planner, task.seed)
+    return {"folder": str(Path(folder).resolve()), "sumo": list(sumo), "trace": bool(trace), "video": video,
+            "keep_replay": bool(keep_replay)}
+
+
+def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, digest: str | None = None,
+             outputs: dict | None = None) -> dict:
     """Run one episode and return ``{"rows": episodes.csv rows (dicts of strings), "wall_s": s,
     "resolved": the resolved scenario}``; a scenario or settings problem comes back as ``error``.
 
     ``digest``: the coordinator's ``inputs_digest``; a worker whose version of the project or copy of
     the scenario, network or buildings differs (another host) refuses the task rather than run
-    another scenario."""
+    another scenario. ``outputs`` (``output_request``): the episode's SUMO outputs, trace, video
+    and replay files, written into its folder (started afresh; on another host, at the same path
+    there); they change no row."""
     init_worker()  # a worker of someone else's cluster has not run our initializer
     from react_cosim import runner  # noqa: PLC0415 - the worker's heavy imports, after spawn
     from react_cosim.report import provenance  # noqa: PLC0415
@@ -73,8 +108,48 @@ def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, 
 
     link = runner.InProcessLink(setup.credentials(sc, "study"))
     drops_before = planner_client.drop_counts()
-    result = Episode(sc, seed, link, planners=planners).run()
+    result = Episode(sc, seed, link, planners=planners, **_output_args(outputs)).run()
     rows = [{k: "" if v is None else str(v) for k, v in r.items()} for r in episode_rows(result)]
     ident = provenance.identity(sc, planners, True, {})
     return {"rows": rows, "wall_s": time.perf_counter() - t0, "resolved": ident["resolved"]["scenario"],
             "config_hash": ident["config_hash"], "planner_answers_dropped": planner_client.drops_since(drops_before)}
+
+
+def _output_args(outputs: dict | None) -> dict:
+    """``Episode`` keywords for an ``output_request`` (none without one); the folder starts afresh
+    (a rerun task's old files go)."""
+    if not outputs:
+        return {}
+    from react_cosim.sim.outputs import OutputOptions  # noqa: PLC0415
+
+    folder = Path(outputs["folder"])
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True)
+    opts = OutputOptions(sumo=tuple(outputs["sumo"]), keep_replay=outputs["keep_replay"], trace=outputs["trace"],
+                         video=outputs["video"])
+    return {"outputs": opts, "folder": folder}
+
+
+def speed_plots(out: Path, rows: list[dict]) -> list[Path]:
+    """``speed.png`` in each traced study episode's folder (``report.plots``): its planner's speed and
+    gap to the leader, with the baseline's of the same scenario, variant and seed overlaid. ``rows``:
+    the study database's (typed) rows. Coordinating process."""
+    from react_cosim.report import plots  # noqa: PLC0415
+
+    by: dict[tuple, dict[str, dict]] = {}
+    for r in rows:
+        key = (r["scenario_file"], r["variant"], r["seed"])
+        entry = by.setdefault(key, {}).setdefault(r["planner"], {"role": r["role"], "hits": {}, "scenario": r["scenario"]})
+        entry["hits"][r["ego_id"]] = r["collision_time_s"] if r["collided"] else None
+    written = []
+    for (sc, variant, seed), planners in sorted(by.items()):
+        traces = {p: episode_dir(out, sc, variant, p, seed) / plots.TRACE_FILE for p in planners}
+        base = [p for p, e in planners.items() if e["role"] == "baseline" and traces[p].is_file()]
+        for p, e in sorted(planners.items()):
+            if not traces[p].is_file():
+                continue
+            labels = ([] if e["role"] == "baseline" else base) + [p]
+            runs = {q: (plots.read_trace(traces[q]), planners[q]["hits"]) for q in labels}
+            written.append(plots.speed_plot(runs, traces[p].parent / plots.PLOT_FILE,
+                                            f"{e['scenario']} [{variant}], seed {seed}: {' vs '.join(runs)}"))
+    return written

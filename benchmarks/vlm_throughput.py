@@ -156,6 +156,8 @@ def _text(value) -> str:
     """A CSV or database field as text ('' when empty); numbers as the CSV writes them."""
     if value is None:
         return ""
+    if isinstance(value, bool):  # the database's booleans as the CSV writes them
+        return str(int(value))
     if isinstance(value, float):
         return repr(round(value, 3))
     return str(value)

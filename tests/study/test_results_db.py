@@ -15,8 +15,7 @@ from conftest import ROOT
 
 from react_cosim.cli import main
 from react_cosim.report import stats
-from react_cosim.report.results import (COLUMN_TYPES, DEMAND_COLUMNS, DRAWN_COLUMNS, EPISODE_COLUMNS,
-                                        column_type, text_row, typed_row)
+from react_cosim.report.results import COLUMN_TYPES, DEMAND_COLUMNS, DRAWN_COLUMNS, EPISODE_COLUMNS, column_type, text_row, typed_row
 from react_cosim.study import report, spec
 from react_cosim.study import run as study_run
 from react_cosim.study.db import DB_FILE, ResultsDB

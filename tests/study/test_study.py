@@ -9,6 +9,7 @@ import pytest
 from conftest import ROOT
 
 from react_cosim import runner, scenario
+from react_cosim.report.results import text_row
 from react_cosim.study import run as study_run
 from react_cosim.study import spec
 from react_cosim.study.db import ResultsDB
@@ -91,13 +92,13 @@ def test_rows_equal_react_cosim_run_whatever_the_job_count(tmp_path):
         with open(tmp_path / f"run_{planner}" / "episodes.csv", newline="") as f:
             want = list(csv.DictReader(f))
         got = [r for r in rows["j1"] if r["planner"] == planner]
-        assert [{k: str(r[k]) for k in want[0]} for r in got] == want
+        assert [text_row(r, want[0]) for r in got] == want
     # one study row against the Zenoh topology (sim, ego and RSU processes over loopback)
     runner.run(sc, range(1, 2), tmp_path / "zenoh_rule", planner="rule", quiet=True)
     with open(tmp_path / "zenoh_rule" / "episodes.csv", newline="") as f:
         (want,) = list(csv.DictReader(f))
     (got,) = [r for r in rows["j1"] if r["planner"] == "rule" and r["seed"] == 1]
-    assert {k: str(got[k]) for k in want} == want and want["status"] == "ok"
+    assert text_row(got, want) == want and want["status"] == "ok"
 
 
 @pytest.mark.sumo
@@ -140,6 +141,44 @@ def test_resume_runs_only_what_is_missing(tmp_path):
     assert duckdb.sql(f"SELECT count(*) FROM '{full / 'episodes.parquet'}'").fetchall()[0][0] == n
     with open(full / "episodes.csv", newline="") as f:
         assert len(list(csv.DictReader(f))) == n
+
+
+@pytest.mark.sumo
+def test_study_writes_per_episode_outputs_that_change_no_row(tmp_path):
+    from react_cosim.study import worker
+
+    st = spec.load(_study(tmp_path, STUDY.replace('"0:2"', '"0:1"')))
+    study_run.run(st, tmp_path / "plain", jobs=1, quiet=True)
+    study_run.run(st, tmp_path / "out", jobs=1, quiet=True,
+                  outputs={"sumo": ("fcd", "collisions"), "trace": True, "video": None, "keep_replay": True})
+    a, b = ResultsDB(tmp_path / "plain", []), ResultsDB(tmp_path / "out", [])
+    try:
+        assert a.rows() == b.rows() and len(a.rows()) == 2
+    finally:
+        a.close()
+        b.close()
+    assert not (tmp_path / "plain" / worker.EPISODES_DIR).exists()
+    for planner in ("nominal", "rule"):
+        folder = worker.episode_dir(tmp_path / "out", SCENARIO, "base", planner, 0)
+        names = {p.name for p in folder.iterdir()}
+        assert {"trace.csv.gz", "commands.csv", "episode.rou.xml"} <= names, names
+        assert any(n.startswith("fcd.") for n in names) and any(n.startswith("collisions.") for n in names), names
+    assert (worker.episode_dir(tmp_path / "out", SCENARIO, "base", "rule", 0) / "speed.png").stat().st_size > 1000
+    p = subprocess.run([sys.executable, "-m", "react_cosim.cli", "study", str(_study(tmp_path)), "--sumo-output", "fcd,gps",
+                        "--out", str(tmp_path / "bad"), "--quiet"], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 2 and "--sumo-output 'fcd,gps': expected" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "bad").exists()
+
+
+def test_episode_folders_of_odd_variant_names_stay_inside_and_apart(tmp_path):
+    from react_cosim.study import worker
+
+    a = worker.episode_dir(tmp_path, SCENARIO, "rsus.0.at={edge: e/1, pos_m: 5}", "rule", 3)
+    b = worker.episode_dir(tmp_path, SCENARIO, "rsus.0.at={edge: e_1, pos_m: 5}", "rule", 3)
+    assert a != b and a.parent.parent.parent.parent == tmp_path / worker.EPISODES_DIR
+    assert worker.episode_dir(tmp_path, SCENARIO, "..", "rule", 0).resolve().is_relative_to(tmp_path / "episodes")
+    assert worker.episode_dir(tmp_path, SCENARIO, "base", "rule", 0) == tmp_path / "episodes" / SCENARIO / "base" / "rule" / "0"
 
 
 def test_workers_do_not_load_pyarrow_or_duckdb():

@@ -138,6 +138,7 @@ def test_planner_server_bad_input_is_one_line(tmp_path):
 @pytest.mark.slow
 def test_episodes_with_the_service_are_byte_identical_to_the_in_ego_model(tmp_path):
     """In-process episodes (run) and a study with many episodes in flight (so that batches fill)."""
+    from react_cosim.report.results import text_row
     from react_cosim.study import run as study_run
     from react_cosim.study import spec
     from react_cosim.study.db import ResultsDB
@@ -166,4 +167,4 @@ def test_episodes_with_the_service_are_byte_identical_to_the_in_ego_model(tmp_pa
     assert json.loads((tmp_path / "s_served" / "summary.json").read_text())["planner_answers_dropped"] == {}
     want = list(csv.DictReader(own.decode().splitlines()))
     got = [r for r in rows[0] if r["seed"] in (0, 1, "0", "1")]
-    assert [{k: str(r[k]) for k in want[0]} for r in got] == want
+    assert [text_row(r, want[0]) for r in got] == want

@@ -22,8 +22,8 @@ collision-rate reduction ``CRR = 1 - RR`` (paper ``eq:crr``).
   scenario each stratum's nuisance estimate is rough.
 * ``mcnemar_exact``: the exact (binomial) McNemar test on the discordant pairs.
 * ``wilson``: the Wilson score interval of one proportion.
-* ``mean_ci``: a mean with its Student-t interval (lead time, travel-time cost), or for a bounded
-  quantity (minimum clearance, >= 0 m) its seeded percentile-bootstrap interval, inside the bound.
+* ``mean_ci``: a mean with its Student-t interval (travel-time cost), or for a bounded quantity
+  (minimum clearance, alert lead time: >= 0) its seeded percentile-bootstrap interval, inside the bound.
 * ``format_p``: a p-value as a table shows it.
 """
 from __future__ import annotations

@@ -221,8 +221,8 @@ def _table_html(header: list[str], rows: list[list]) -> str:
 
 
 METHODS = ("Intervals: Wilson for rates; the Tang-Tang-Chan score interval for CRR; a percentile bootstrap (2,000 "
-           "seeded resamples) for mean clearances, which cannot go below 0 m; Student t for the other means; exact "
-           "McNemar test on the discordant pairs.")
+           "seeded resamples) for mean clearances and lead times, which like the values cannot go below 0; Student t "
+           "for the travel-time cost; exact McNemar test on the discordant pairs.")
 
 
 def _seed_text(seeds: list[int]) -> str:

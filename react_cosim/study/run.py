@@ -205,7 +205,8 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
 
 def summarize(db: ResultsDB, study: spec.Study) -> dict:
     """Per scenario file, variant and planner (the baseline's row first, ``role`` baseline): collision
-    rate (Wilson), mean minimum clearance and alert lead time (t intervals; over the episodes that
+    rate (Wilson), mean minimum clearance and alert lead time (seeded bootstrap intervals, which
+    stay at or above 0 like the values; over the episodes that
     have one: no vehicle within range, or no valid alert, leaves the value empty, and ``_n`` counts
     those included) and, for the planners
     against the baseline on the same seeds and egos, CRR with its score interval, the McNemar test
@@ -229,7 +230,7 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
         item.update(_mean_item("mean_min_clearance_m", [r["min_clearance_m"] for r in ok if r["min_clearance_m"] is not None],
                                lower=0.0))
         item.update(_mean_item("mean_alert_lead_time_s",
-                               [r["alert_lead_time_s"] for r in ok if r["alert_lead_time_s"] is not None]))
+                               [r["alert_lead_time_s"] for r in ok if r["alert_lead_time_s"] is not None], lower=0.0))
         matched = [(r, base[key]) for r in ok if compared and (key := (sc, var, r["seed"], r["ego_id"])) in base]
         pairs = [(bool(r["collided"]), bool(b["collided"])) for r, b in matched]
         if pairs:

@@ -198,15 +198,17 @@ def _mean_cell(r: dict, name: str) -> str:
     return f"{r[name]:.2f} {format_ci(r.get(name + '_ci95'))} (n={r[name + '_n']})".replace("  ", " ")
 
 
-_MD_SPECIAL = re.compile(r"([\\`*_\[\]|#!~])")
+_MD_SPECIAL = re.compile(r"([\\`*|~#])|(?<![A-Za-z0-9])_|_(?![A-Za-z0-9])|\](?=[(\[:])")
 
 
 def md_text(value) -> str:
-    """Text for Markdown as it reads, never as markup: HTML's ``& < >`` as entities, Markdown's
-    punctuation (``\\ ` * _ [ ] | # ! ~``) backslash-escaped, line breaks as spaces."""
+    """Text for Markdown as it reads, never as markup: HTML's ``& < >`` as entities; backslash-escaped
+    ``\\ ` * | ~ #``, an ``_`` that could start or end emphasis (not one inside a word such as
+    ``pos_m``) and a ``]`` that could close a link or image (before ``(``, ``[`` or ``:``); line
+    breaks as spaces."""
     text = " ".join(str(value).split())
     text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-    return _MD_SPECIAL.sub(r"\\\1", text)
+    return _MD_SPECIAL.sub(lambda m: "\\" + m.group(0), text)
 
 
 def _table_md(header: list[str], rows: list[list]) -> str:

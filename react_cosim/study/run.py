@@ -168,7 +168,8 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
     try:
         digests = {t.scenario: inputs_digest(t.scenario) for t in todo}
         pending = {pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed, digests[t.scenario],
-                               worker.output_request(db.path.parent, t, **(outputs or {}))): t for t in todo}
+                               worker.output_request(db.path.parent, t, **outputs) if outputs else None): t
+                   for t in todo}
         while pending:
             finished, _ = pool.wait(pending)
             for fut in finished:

@@ -266,9 +266,9 @@ def test_the_report_says_what_ran_formats_p_bounds_clearance_and_escapes_markdow
     md = (out / "report.md").read_text()
     page = (out / "report.html").read_text()
     assert "seeds 0:20 (20 seed(s))" in md and "planner(s) rule against the baseline nominal" in md
-    assert "names seeds 0:50; planners rule, alert\\_brake; this run overrode them" in md
+    assert "names seeds 0:50; planners rule, alert_brake; this run overrode them" in md
     assert "The study file's description: \\*\\*50 evaluation seeds\\*\\*" in md
-    assert "<script>" not in md and "&lt;script&gt;" in md and "\\[link\\](http" in md and "<b>" not in md
+    assert "<script>" not in md and "&lt;script&gt;" in md and "[link\\](http" in md and "<b>" not in md
     assert "\\| cell" in md and "<script>" not in page
     assert "e-0" not in md and "| < 0.001 |" in md.replace("&lt;", "<")  # McNemar p of 20 discordant pairs
     db = ResultsDB(out, [], read_only=True)
@@ -299,7 +299,8 @@ def test_plot_labels_keep_whole_names_and_lead_times_are_per_scenario():
 
 
 def test_md_text_escapes_markup():
-    assert report.md_text("a_b *c* <i>|[x](y)") == "a\\_b \\*c\\* &lt;i&gt;\\|\\[x\\](y)"
+    assert report.md_text("pos_m=5 _a_ *c* <i>|[x](y) ![i][r] `c` [0.1, 0.2]") == (
+        "pos_m=5 \\_a\\_ \\*c\\* &lt;i&gt;\\|[x\\](y) ![i\\][r] \\`c\\` [0.1, 0.2]")
 
 
 def test_report_of_a_study_folder_without_a_database_is_one_line(tmp_path):

@@ -220,17 +220,19 @@ def test_report_on_a_damaged_database_in_its_own_process_prints_no_traceback(tmp
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
 
 
-def test_report_and_export_while_a_study_holds_the_database_say_so_in_one_line(tmp_path):
-    out, _ = _typed_folder(tmp_path)
+def test_report_export_and_resume_while_a_study_holds_the_database_say_so_in_one_line(tmp_path):
+    out, st = _typed_folder(tmp_path)
     holder = subprocess.Popen([sys.executable, "-c", "import duckdb, sys; c = duckdb.connect(sys.argv[1]); "
                                "print('holding', flush=True); sys.stdin.read()", str(out / DB_FILE)],
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "holding"
-        for cmd in ("report", "export"):
-            code, _, err = _cli(cmd, out)
+        before = (out / DB_FILE).read_bytes()
+        for args in (("report", out), ("export", out), ("study", st.path, "--out", out, "--resume", "--quiet")):
+            code, _, err = _cli(*args)
             assert code == 2 and len(err.strip().splitlines()) == 1, err
             assert f"in use by another process (PID {holder.pid})" in err and "still running" in err, err
+        assert (out / DB_FILE).read_bytes() == before
     finally:
         holder.stdin.close()
         holder.wait(timeout=60)

@@ -13,7 +13,6 @@ import html
 import io
 import json
 import re
-import textwrap
 from pathlib import Path
 
 from react_cosim.report import placement
@@ -79,10 +78,24 @@ def _crr_plot(pooled: list[dict], label) -> bytes:
 
 
 def _tick(*parts: str, width: int = 44) -> str:
-    """A plot label of whole names (scenario, variant, planner), wrapped at ``width`` characters
-    (at underscores too) rather than cut."""
-    text = " ".join(p for p in parts if p)
-    return "\n".join(textwrap.wrap(text.replace("_", "_\u200b"), width, break_long_words=True)).replace("\u200b", "")
+    """A plot label of whole names (scenario, variant, planner) joined by spaces, wrapped at
+    ``width`` characters after an underscore or at a space rather than cut (a piece longer than
+    ``width`` is split where it must)."""
+    pieces = re.findall(r"[^_ ]*_|[^_ ]+| ", " ".join(p for p in parts if p))
+    lines, line = [], ""
+    for piece in pieces:
+        while len(piece) > width:
+            piece, rest = piece[width:], piece[:width]
+            lines += [line.rstrip()] if line.strip() else []
+            lines.append(rest)
+            line = ""
+        if len(line) + len(piece) > width and line.strip():
+            lines.append(line.rstrip())
+            line = ""
+        line += piece if line or piece != " " else ""
+    if line.strip():
+        lines.append(line.rstrip())
+    return "\n".join(lines)
 
 
 def lead_times(rows: list[dict]) -> dict[tuple[str, str, str], list[float]]:

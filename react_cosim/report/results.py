@@ -24,6 +24,8 @@ DRAWN_COLUMNS = ["incident_type", "incident_edge", "incident_lane", "incident_po
                  "incident_trigger_m"]  # after EPISODE_COLUMNS when the scenario draws incidents per seed
 VLM_COLUMNS = ["answers_without_reasoning"]  # after DRAWN_COLUMNS, when the run's planner is the VLM
 DEMAND_COLUMNS = ["stuck_vehicles"]  # last, when the scenario's demand comes from randomTrips
+STUDY_COLUMNS = EPISODE_COLUMNS + DRAWN_COLUMNS + VLM_COLUMNS + DEMAND_COLUMNS
+"""Every column of a study's episodes table (a row that lacks some of them leaves them NULL)."""
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor", "planner_calls",
                   "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses",
                   "messages_dropped"]
@@ -93,7 +95,7 @@ COLUMN_TYPES: dict[str, ColumnType] = {
     **_types("str", "scenario ego_id planner status collision_with message"),
     **_types("int", "seed alerts_sent alerts_delivered alerts_lost alerts_out_of_range alerts_accepted alerts_rejected "
                     "attack_sent attack_delivered planner_calls planner_active_steps format_failures clipped_plans "
-                    "accident_frames framewise_collision_frames stuck_vehicles"),
+                    "accident_frames framewise_collision_frames stuck_vehicles answers_without_reasoning"),
     **_types("bool", "incidents collided arrived"),
     **_types("float", "collision_time_s sim_time_s travel_time_s first_valid_alert_s closest_approach_s "
                       "alert_lead_time_s progress_m", 1),

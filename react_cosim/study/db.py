@@ -27,7 +27,7 @@ from pathlib import Path
 
 import duckdb
 
-from react_cosim.report.results import DEMAND_COLUMNS, DRAWN_COLUMNS, EPISODE_COLUMNS, column_type
+from react_cosim.report.results import STUDY_COLUMNS, column_type
 
 DB_FILE = "results.duckdb"
 KEY_COLUMNS = ("scenario_file", "variant", "planner", "seed")
@@ -88,13 +88,13 @@ def _check(con, path: Path, need_all: bool) -> None:
 def _legacy(types: dict[str, str]) -> bool:
     """Whether an episodes table holds a column of the schema under another type (written before
     the columns were typed)."""
-    return any(c in types and column_type(c).sql != types[c] for c in EPISODE_COLUMNS + DRAWN_COLUMNS + DEMAND_COLUMNS)
+    return any(c in types and column_type(c).sql != types[c] for c in STUDY_COLUMNS)
 
 
 def _typed_copy(src, dst, target: str, path: Path) -> None:
     """Create table ``target`` on connection ``dst`` with the rows of ``src``'s episodes table, each
     schema column converted from its text to its type; other columns (overrides) kept as text."""
-    every = EPISODE_COLUMNS + DRAWN_COLUMNS + DEMAND_COLUMNS
+    every = STUDY_COLUMNS
     old = _column_types(src)
     extra = [c for c in old if c not in every and c not in ROW_COLUMNS]
     cols = list(ROW_COLUMNS) + every + extra
@@ -124,7 +124,7 @@ class ResultsDB:
     def __init__(self, folder: Path, override_paths: list[str], read_only: bool = False):
         self.path = Path(folder) / DB_FILE
         self.override_paths = list(override_paths)
-        self.columns = EPISODE_COLUMNS + DRAWN_COLUMNS + DEMAND_COLUMNS
+        self.columns = STUDY_COLUMNS
         if read_only:
             self.con = self._open_read_only()
             return

@@ -15,13 +15,13 @@ from conftest import ROOT
 
 from react_cosim.cli import main
 from react_cosim.report import stats
-from react_cosim.report.results import COLUMN_TYPES, DEMAND_COLUMNS, DRAWN_COLUMNS, EPISODE_COLUMNS, column_type, text_row, typed_row
+from react_cosim.report.results import COLUMN_TYPES, EPISODE_COLUMNS, STUDY_COLUMNS, column_type, text_row, typed_row
 from react_cosim.study import report, spec
 from react_cosim.study import run as study_run
 from react_cosim.study.db import DB_FILE, ResultsDB
 
 SCENARIO = "intersection_crash_just_past_t_junction_exit"
-EVERY = EPISODE_COLUMNS + DRAWN_COLUMNS + DEMAND_COLUMNS
+EVERY = STUDY_COLUMNS
 
 
 def _row(seed: int, planner: str, collided: bool, clearance: str = "1.250", lead: str = "3.5", **extra) -> dict:

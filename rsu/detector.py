@@ -8,7 +8,10 @@ Rules (units in names; the roles are in docs/architecture.md):
   explained by a red/amber stop line or a give-way/stop line (within ``RED_LIGHT_EXPLAINS_M``),
   by waiting inside a junction, or by queueing behind another road user just ahead (gap < ``QUEUE_GAP_M``, lateral
   offset < ``QUEUE_LATERAL_M``) raises a *stationary vehicle* event (94);
-* an event ends when none of its vehicles has been sensed for ``GONE_S``;
+* an event ends when none of its vehicles has been sensed for ``GONE_S``; a stationary-vehicle
+  event that no crash joined also ends once every one of its sensed vehicles drives again (speed
+  >= ``MOVING_AGAIN_MPS``): the stop was a false alert, so it is terminated instead of following
+  the vehicle down the road;
 * optionally (``conflict_ttc_s`` > 0) two moving vehicles on crossing paths whose closest
   approach is under ``CONFLICT_MISS_M`` within ``conflict_ttc_s`` raise a *collision risk* event
   (97) with ``t_h_s`` > 0; it becomes an accident if they do collide. A vehicle approaching a red
@@ -37,6 +40,7 @@ RED_LIGHT_EXPLAINS_M = 8.0  # stopped at the stop line; those queued behind are 
 QUEUE_GAP_M = 15.0
 QUEUE_LATERAL_M = 1.6
 GONE_S = 1.0
+MOVING_AGAIN_MPS = 1.0  # a stationary-vehicle event ends once its vehicles drive at least this fast
 FALSE_ALARM_LIFETIME_S = 3.0
 CONFLICT_MIN_SPEED_MPS = 2.0
 CONFLICT_MISS_M = 2.5
@@ -136,6 +140,9 @@ class Detector:
                 continue
             seen = [rows[v] for v in sorted(ev.vehicles) if v in rows]
             if seen:
+                if self._moving_again(ev, seen):
+                    ev.ended = True  # no crash followed the stop: a false alert, cancelled
+                    continue
                 ev.last_seen_s = t_s
                 self._place(ev, seen)
                 if ev.cause == denm.CAUSE_COLLISION_RISK:
@@ -146,6 +153,13 @@ class Detector:
             limit = FALSE_ALARM_LIFETIME_S if ev.false_alarm else GONE_S
             if t_s - (ev.detection_time_s if ev.false_alarm else ev.last_seen_s) > limit:
                 ev.ended = True
+
+    @staticmethod
+    def _moving_again(ev: Event, seen: list) -> bool:
+        """A stationary-vehicle event (not a false alarm, which expires by itself) whose sensed
+        vehicles all drive at ``MOVING_AGAIN_MPS`` or faster: the stop is over, no crash joined it."""
+        return (ev.cause == denm.CAUSE_STATIONARY_VEHICLE and not ev.false_alarm
+                and all(r["speed_mps"] >= MOVING_AGAIN_MPS for r in seen))
 
     @staticmethod
     def _place(ev: Event, seen: list) -> None:

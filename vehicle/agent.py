@@ -95,8 +95,9 @@ class EgoAgent:
         ego = sensor["ego"]
         path = np.asarray(sensor["path"], dtype=float).reshape(-1, 2)
         route_pos, route_index = float(sensor["route_pos_m"]), int(sensor["route_index"])
+        box = (ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["length_m"], ego["width_m"])
         for payload in sensor["alerts"]:
-            self.alerts.ingest(payload, t, (ego["x_m"], ego["y_m"]), route_pos, route_index, path)
+            self.alerts.ingest(payload, t, (ego["x_m"], ego["y_m"]), route_pos, route_index, path, box)
         self.alerts.expire(t)
         self.history.add(t, ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["speed_mps"])
         if self.needs_bev:

@@ -11,7 +11,10 @@ Checks, in order (the first that fails names the reason the alert is dropped and
    ``not_ahead``: the event does not lie on the ego's remaining route within ``lookahead_m``
    (measured along the route, not along a straight axis; an event on an edge off the route, such
    as inside a junction, counts when it lies within ``PATH_MATCH_M`` of the path ahead); ``outdated``: ``|t_h - t_now| >=
-   delta_t_s`` with ``t_h`` the absolute hazard time (reference time + ``t_h_s``).
+   delta_t_s`` with ``t_h`` the absolute hazard time (reference time + ``t_h_s``);
+7. ``own_vehicle`` (checked before 6): a stationary-vehicle alert placed on the ego's own
+   footprint (within ``OWN_MARGIN_M``) reports the ego itself, stopped; braking for it would hold
+   the ego still and keep the alert alive for good.
 
 A termination that passes 1-5 removes its hazard. Accepted alerts form ``hazards`` (the paper's
 H_val), keyed by action id, and expire after their validity. ``events()`` is what the planners
@@ -32,7 +35,18 @@ from react_cosim.world import geometry
 
 PATH_MATCH_M = 8.0  # an event this close to the path ahead lies on it
 SAME_EVENT_M = 10.0  # two RSUs reporting the same cause this close together report one event
-REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated")
+OWN_MARGIN_M = 1.0  # a stationary-vehicle event this close around the ego's footprint reports the ego
+REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated",
+           "own_vehicle")
+
+
+def on_footprint(point_xy: tuple[float, float], box: tuple, margin_m: float = OWN_MARGIN_M) -> bool:
+    """Whether a map point (m) lies on the box ``(x_m, y_m, yaw_rad, length_m, width_m)`` (centre,
+    map frame) grown by ``margin_m`` (m) on every side."""
+    x, y, yaw, length_m, width_m = (float(v) for v in box)
+    dx, dy = float(point_xy[0]) - x, float(point_xy[1]) - y
+    c, s = math.cos(yaw), math.sin(yaw)
+    return abs(dx * c + dy * s) <= 0.5 * length_m + margin_m and abs(-dx * s + dy * c) <= 0.5 * width_m + margin_m
 
 
 class RoutePosition:
@@ -72,17 +86,19 @@ class AlertValidator:
         self.first_valid_t_s: float | None = None
 
     def ingest(self, payload, t_now_s: float, ego_xy: tuple[float, float], ego_route_pos_m: float,
-               route_index: int, path_xy: np.ndarray | None = None) -> str:
+               route_index: int, path_xy: np.ndarray | None = None, ego_box: tuple | None = None) -> str:
         """Process one received payload; return ``accepted``, ``terminated`` or the rejection reason.
 
         ``path_xy`` (P, 2), the ego's path ahead from its front bumper, places events whose edge
-        is not on the route (inside a junction, say) by their map position instead."""
-        reason = self._check(payload, t_now_s, ego_xy, ego_route_pos_m, route_index, path_xy)
+        is not on the route (inside a junction, say) by their map position instead. ``ego_box``
+        ``(x_m, y_m, yaw_rad, length_m, width_m)``, the ego's footprint (centre, map frame),
+        recognises alerts about the ego itself (``own_vehicle``)."""
+        reason = self._check(payload, t_now_s, ego_xy, ego_route_pos_m, route_index, path_xy, ego_box)
         if reason in REASONS:
             self.rejected[reason] += 1
         return reason
 
-    def _check(self, payload, t_now, ego_xy, ego_pos, route_index, path_xy) -> str:
+    def _check(self, payload, t_now, ego_xy, ego_pos, route_index, path_xy, ego_box=None) -> str:
         try:
             body, sig = denm.decode(payload)
         except denm.DenmError:
@@ -107,6 +123,9 @@ class AlertValidator:
             self.terminations += 1
             self.hazards.pop(action, None)
             return "terminated"
+        if (ego_box is not None and body["cause"] == denm.CAUSE_STATIONARY_VEHICLE
+                and on_footprint((body["event_x_m"], body["event_y_m"]), ego_box)):
+            return "own_vehicle"
         ahead = self.ahead_m(body, ego_pos, route_index, path_xy)
         if ahead is None:
             return "not_ahead"

@@ -90,7 +90,8 @@ def columns(rows: list[dict], keys: tuple[str, ...] = BOX_SPEED_KEYS) -> list[li
     return [[row[k] for k in keys] for row in rows]
 
 
-ALERT_REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated")
+ALERT_REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated",
+                 "own_vehicle")
 """Why an ego drops an alert (``vehicle.v2x``); the only keys of ``plan.v2x.rejected``."""
 MAX_COUNT = 10**9
 

@@ -72,7 +72,7 @@ def test_each_rejection_reason():
     assert ingest(v, signed(body(reference_time_s=10.5, termination=True))) == "terminated"
     assert not v.hazards
     assert v.rejected == {"malformed": 1, "stale": 1, "out_of_area": 1, "unknown_key": 1, "bad_signature": 1,
-                          "replay": 1, "not_ahead": 2, "outdated": 1}
+                          "replay": 1, "not_ahead": 2, "outdated": 1, "own_vehicle": 0}
 
 
 def test_event_off_route_matched_by_path():
@@ -224,3 +224,79 @@ def test_two_rsus_reporting_one_event_are_one_hazard():
     assert ingest(v, signed(body(station_id=1001, signer="rsu1", sequence=4, event_x_m=130.0), key_b)) == "accepted"
     kept = [(b["station_id"], b["sequence"]) for b in v.events()]
     assert kept == [(1000, 1), (1001, 2), (1000, 3), (1001, 4)]
+
+
+def _stop_then_drive(det, vid="car", stop_s=1.0, drive_s=1.0, dt=0.1):
+    """Feed ``det`` one vehicle standing for ``stop_s`` then driving at 5 m/s for ``drive_s``;
+    return [(t_s, [(sequence, termination), ...])] of what was due each step."""
+    sent, x = [], 100.0
+    for k in range(int(round((stop_s + drive_s) / dt)) + 1):
+        t = round(k * dt, 6)
+        speed = 0.0 if t < stop_s - 1e-9 else 5.0
+        x += speed * dt
+        det.update(t, [_row(vid, x, speed)], [])
+        sent.append((t, [(e.sequence, term) for e, term in det.due(t, 0.5)]))
+    return sent
+
+
+def test_a_stop_that_no_crash_follows_is_terminated_once_the_vehicle_drives_again():
+    """Issue 26: a vehicle that stood unexplained raised a stationary-vehicle alert that followed it
+    down the road, repeated for as long as the RSU sensed it. Once it drives again the event ends,
+    one termination goes out and nothing is repeated after it."""
+    det = Detector(DetectionSettings(stationary_delay_s=0.3), np.random.default_rng(0), 0.1)
+    sent = _stop_then_drive(det, stop_s=1.0, drive_s=2.0)
+    first = [t for t, out in sent if (0, False) in out]
+    assert first and first[0] == pytest.approx(0.3)  # reported while it stands
+    terms = [t for t, out in sent if (0, True) in out]
+    assert terms == [pytest.approx(1.0)]  # terminated the step it drives off
+    assert all(not out for t, out in sent if t > 1.0 + 1e-9)  # no repetition after the termination
+    assert det.events[0].ended and [e.cause for e in det.events] == [denm.CAUSE_STATIONARY_VEHICLE]
+
+
+def test_a_crash_and_a_stalled_vehicle_are_not_ended_by_the_rule_for_moving_again():
+    """A wreck (accident) keeps its event whatever speed SUMO reports for a vehicle that joins it,
+    and a stalled vehicle that keeps standing is repeated for as long as it stands."""
+    det = Detector(DetectionSettings(stationary_delay_s=0.3), np.random.default_rng(0), 0.1)
+    det.update(0.0, [_row("a", 50, 3.0), _row("b", 45, 3.0)], [["a", "b"]])  # struck while still rolling
+    det.update(0.1, [_row("a", 50.3, 3.0), _row("b", 45.3, 3.0)], [])
+    assert not det.events[0].ended and det.events[0].cause == denm.CAUSE_ACCIDENT
+    stall = Detector(DetectionSettings(stationary_delay_s=0.3), np.random.default_rng(0), 0.1)
+    reports = 0
+    for k in range(101):
+        stall.update(k * 0.1, [_row("s", 100, 0.0)], [])
+        reports += sum(1 for _, term in stall.due(k * 0.1, 0.5) if not term)
+    assert not stall.events[0].ended and reports == 20  # every 0.5 s from 0.3 s to 10 s
+
+
+def test_the_ego_drops_a_stationary_vehicle_alert_about_itself():
+    """Issue 26: the RSU reported the stopped ego as a stationary vehicle; the ego accepted it (the
+    event's upstream end lies within the behind margin), braked for it, stayed still, and so kept
+    the alert alive for good. An alert placed on the ego's own footprint is dropped as
+    ``own_vehicle``; the same alert one car length ahead, or an accident there, is not."""
+    v = validator()
+    ego_box = (20.0, 0.0, 0.0, 4.6, 1.8)  # centre at x = 20, front bumper at 22.3 (route position 22.3)
+    own = body(cause=denm.CAUSE_STATIONARY_VEHICLE, edge="e0", lane_pos_m=17.7, event_x_m=20.0, event_y_m=0.3)
+    assert v.ingest(signed(own), 10.2, (20.0, 0.0), 22.3, 0, None, ego_box) == "own_vehicle"
+    assert v.ingest(signed(dict(own, reference_time_s=10.1)), 10.2, (20.0, 0.0), 22.3, 0) == "accepted"  # the old path
+    v2 = validator()
+    ahead = body(cause=denm.CAUSE_STATIONARY_VEHICLE, edge="e0", lane_pos_m=23.5, event_x_m=25.8, event_y_m=0.0)
+    assert v2.ingest(signed(ahead), 10.2, (20.0, 0.0), 22.3, 0, None, ego_box) == "accepted"
+    crash = body(sequence=2, edge="e0", lane_pos_m=17.7, event_x_m=20.0, event_y_m=0.0)
+    assert v2.ingest(signed(crash), 10.2, (20.0, 0.0), 22.3, 0, None, ego_box) == "accepted"
+    assert v.rejected["own_vehicle"] == 1 and v2.rejected["own_vehicle"] == 0
+
+
+def test_an_ended_alert_stops_acting_in_the_ego():
+    """The hazard the planners see goes with the RSU's termination, or, when the termination is
+    lost, once its validity has run out after the last report."""
+    v = validator()
+    assert ingest(v, signed(body(cause=denm.CAUSE_STATIONARY_VEHICLE))) == "accepted" and v.events()
+    assert ingest(v, signed(body(cause=denm.CAUSE_STATIONARY_VEHICLE, reference_time_s=10.5, generation_time_s=10.5,
+                                 termination=True)), t=10.6) == "terminated"
+    assert v.events() == []
+    lost = validator()
+    assert ingest(lost, signed(body(cause=denm.CAUSE_STATIONARY_VEHICLE))) == "accepted"
+    lost.expire(19.9)
+    assert lost.events()
+    lost.expire(20.1)  # reference time 10 s + validity 10 s
+    assert lost.events() == []

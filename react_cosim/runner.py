@@ -180,7 +180,8 @@ def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str 
     """Run the baseline planner and then the REACT planner on the same seeds; the baseline's files go
     to ``out_dir/baseline_<name>/``, the planner's to ``out_dir``, whose summary.json gains the
     paired comparison (``baseline_planner``, ``baseline_collision_rate``, ``crr``, ``crr_ci95``,
-    ``travel_time_cost``). ``planner`` None means the scenario's."""
+    ``travel_time_cost`` over ``travel_time_pairs`` pairs: ``metrics.TRAVEL_TIME_COST_DEFINITION``).
+    ``planner`` None means the scenario's."""
     base_dir = Path(out_dir) / f"baseline_{baseline}"
     base = run(scenario, seeds, base_dir, planner=baseline, mode=mode, **kw)
     summary = run(scenario, seeds, out_dir, planner=planner, mode=mode, keep_subdirs=(base_dir.name,), **kw)
@@ -194,7 +195,8 @@ def run_paired(scenario: Scenario, seeds: range, out_dir: Path, *, planner: str 
                     "crr": pair.get("crr"), "crr_ci95": pair.get("crr_ci95"), "mcnemar_p": pair.get("mcnemar_p"),
                     "discordant_pairs": pair.get("discordant_pairs"),
                     **({"crr_note": pair["crr_note"]} if "crr_note" in pair else {}),
-                    "travel_time_cost": pair.get("travel_time_cost"), "paired_episodes": pair.get("paired_episodes"),
+                    "travel_time_cost": pair.get("travel_time_cost"), "travel_time_pairs": pair.get("travel_time_pairs"),
+                    "paired_episodes": pair.get("paired_episodes"),
                     "baseline_summary": f"{base_dir.name}/summary.json",
                     "baseline_median_alert_lead_time_s": base.get("median_alert_lead_time_s")})
     path = Path(out_dir) / "summary.json"

@@ -29,7 +29,7 @@ from pathlib import Path
 from react_cosim.cli import ml as cli_ml
 from react_cosim.cli import netimport_cmd, planner_cmd, study_cmd
 from react_cosim.cli import watch as cli_watch
-from react_cosim.report import outdir
+from react_cosim.report import metrics, outdir
 from react_cosim.scenario import packaged
 from react_cosim.scenario.settings import PLANNERS
 from react_cosim.sim.adapter import GuiError
@@ -101,7 +101,10 @@ def _table(summary: dict, out: Path) -> None:
             "sim_time_s", "wall_time_s", "real_time_factor"]
     width = max(len(k) for k in keys)
     for k in keys:
-        if k in summary:
+        if k == "travel_time_cost" and k in summary:  # its unit and the pairs it covers, in words
+            text = metrics.travel_time_cost_text(summary[k], summary.get("travel_time_pairs"), summary.get("paired_episodes"))
+            print(f"{k:<{width}}  {text}")
+        elif k in summary:
             print(f"{k:<{width}}  {summary.get(k)}")
     print(f"{'results':<{width}}  {out}/episodes.csv, {out}/summary.json")
 

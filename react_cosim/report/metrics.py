@@ -111,6 +111,20 @@ def crr(c_base: float, c_react: float) -> float | None:
     return None if c_base == 0 else (c_base - c_react) / c_base
 
 
+TRAVEL_TIME_COST_DEFINITION = (
+    "a fraction (0.10 = 10% longer than the baseline), the mean over the paired episodes (same seed and ego) "
+    "where neither collided and the planner moved: planner travel time / baseline travel time - 1 where both "
+    "arrived, else baseline progress / planner progress - 1 over the same episode length")
+"""What ``travel_time_cost`` means, in words: printed beside it in the run table and the study report."""
+
+
+def travel_time_cost_text(cost: float | None, pairs: int | None, paired: int | None) -> str:
+    """One line stating the travel-time cost with its unit and the pairs it covers, e.g. ``0.9 over
+    9 of 10 paired episodes; a fraction (...)``; ``cost`` None (no pair qualified) reads ``none``."""
+    value = "none" if cost is None else f"{cost:g}"
+    return f"{value} over {pairs or 0} of {paired or 0} paired episodes; {TRAVEL_TIME_COST_DEFINITION}"
+
+
 def travel_time_costs(pairs: list[tuple[dict, dict]]) -> list[float]:
     """Per ``(planner row, baseline row)`` pair where neither collided: the travel-time ratio - 1
     when both arrived, else baseline progress / planner progress - 1 (same episode length). A

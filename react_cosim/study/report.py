@@ -14,7 +14,7 @@ import io
 import json
 from pathlib import Path
 
-from react_cosim.report import placement
+from react_cosim.report import metrics, placement
 from react_cosim.report.stats import format_ci
 from react_cosim.study.db import DB_FILE, ResultsDB
 from react_cosim.study.spec import label_maker
@@ -208,7 +208,7 @@ def write(folder: Path) -> tuple[Path, Path]:
     res, pooled = summary["results"], summary["pooled"]
     label = label_maker(v.name for v in study.variants)
     t1_head = ["scenario", "variant", "planner", "episodes", "collision rate", "95% CI", "CRR", "CRR 95% CI",
-               "McNemar p", "mean min clearance (m)", "mean lead time (s)", "travel-time cost", "note"]
+               "McNemar p", "mean min clearance (m)", "mean lead time (s)", "travel-time cost (fraction)", "note"]
     t1 = [[r["scenario"], r["variant"], r["planner"], r["episodes"], f"{r['collision_rate']:.3f}",
            format_ci(r.get("collision_rate_ci95")), "" if r.get("crr") is None else f"{r['crr']:.2f}", format_ci(r.get("crr_ci95")),
            r.get("mcnemar_p", ""), _mean_cell(r, "mean_min_clearance_m"), _mean_cell(r, "mean_alert_lead_time_s"),
@@ -235,6 +235,8 @@ def write(folder: Path) -> tuple[Path, Path]:
           "score interval for CRR; exact McNemar test on the discordant pairs.", ""]
     body = [f"<h1>Study {html.escape(study.name)}</h1><p>{html.escape(study.description.strip())}</p>",
             f"<p>Seeds {summary['seeds']}, baseline {html.escape(str(summary['baseline']))}.</p>"]
+    md += [f"Travel-time cost: {metrics.TRAVEL_TIME_COST_DEFINITION}.", ""]
+    body.append(f"<p>Travel-time cost: {html.escape(metrics.TRAVEL_TIME_COST_DEFINITION)}.</p>")
     for title, head, trows in tables:
         md += [f"## {title}", ""]
         body.append(f"<h2>{html.escape(title)}</h2>")

@@ -1,5 +1,13 @@
-"""Results pinned to the code before the layout redesign (commit 8e009ba): episodes.csv of five
-scenario/planner pairs, seeds 0:3, in-process, recorded there and byte-identical here."""
+"""Pinned results: episodes.csv of five scenario/planner pairs, seeds 0:3, in-process.
+
+``golden_8e009ba`` holds them as recorded before the layout redesign (commit 8e009ba);
+``golden_issue26`` re-pins them after issue 26 (an ego drops a stationary-vehicle alert about
+itself, ``own_vehicle``; a stop that no crash follows is terminated once the vehicle drives again).
+Two files changed, only in alert counts: in highway_truck_hides_rear_end_on_curve (rule) and
+highway_rogue_station_attacks_alerts (rule), seeds 0 and 1, the alerts about the ego standing
+behind the wreck moved from ``alerts_accepted`` to ``alerts_rejected`` (``own_vehicle=31`` and
+``=41``); collisions, clearances and every other column are unchanged. The other three files
+are byte-identical in both sets."""
 import os
 import subprocess
 import sys
@@ -8,7 +16,10 @@ from pathlib import Path
 import pytest
 from conftest import ROOT
 
-GOLDEN = Path(__file__).resolve().parent.parent / "data" / "golden_8e009ba"
+DATA = Path(__file__).resolve().parent.parent / "data"
+GOLDEN = DATA / "golden_issue26"
+UNCHANGED_SINCE_8E009BA = ("downtown_red_light_runner_behind_building_corner.rule",
+                           "highway_truck_hides_rear_end_on_curve.nominal", "intersection_left_turner_cuts_across_ego_lane.rule")
 CASES = sorted(p.name.split(".")[:2] for p in GOLDEN.glob("*.episodes.csv"))
 
 
@@ -26,3 +37,22 @@ def test_episodes_equal_the_recorded_ones(tmp_path, name, planner):
 
 def test_there_are_golden_cases():
     assert len(CASES) == 5
+    assert sorted(p.name for p in (DATA / "golden_8e009ba").glob("*.episodes.csv")) == sorted(
+        p.name for p in GOLDEN.glob("*.episodes.csv"))
+
+
+def test_the_re_pinned_set_differs_from_the_old_one_only_where_listed():
+    """Issue 26 changed two files, in the alert columns only (see the module docstring)."""
+    import csv
+
+    changed_cols = {"alerts_accepted", "alerts_rejected", "rejected_by_reason"}
+    for p in sorted(GOLDEN.glob("*.episodes.csv")):
+        old = (DATA / "golden_8e009ba" / p.name).read_bytes()
+        if p.name.removesuffix(".episodes.csv") in UNCHANGED_SINCE_8E009BA:
+            assert p.read_bytes() == old, p.name
+            continue
+        new_rows = list(csv.DictReader(p.read_text().splitlines()))
+        old_rows = list(csv.DictReader(old.decode().splitlines()))
+        assert len(new_rows) == len(old_rows) == 3
+        for a, b in zip(old_rows, new_rows):
+            assert {k for k in a if a[k] != b[k]} <= changed_cols, p.name

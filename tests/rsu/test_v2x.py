@@ -300,3 +300,53 @@ def test_an_ended_alert_stops_acting_in_the_ego():
     assert lost.events()
     lost.expire(20.1)  # reference time 10 s + validity 10 s
     assert lost.events() == []
+
+
+def _station(**detection):
+    from react_cosim.scenario import fields
+    from react_cosim.wire.auth import Credentials
+    from rsu.station import Station
+
+    msg = {"rsu_id": "rsu0", "station_id": 1000, "x_m": 100.0, "y_m": 8.0, "z_m": 6.0, "heading_rad": 0.0,
+           "repeat_interval_s": 0.5, "validity_s": 10.0, "relevance_distance_m": 500.0, "seed": 0, "step_length_s": 0.1,
+           "detection": fields.to_wire(DetectionSettings(**detection))}
+    creds = Credentials("run", "rsu", "rsu0", "00" * 32, key_seed_hex=signing.derive_private_seed("test:rsu0").hex())
+    return Station(msg, creds)
+
+
+def test_station_to_ego_a_false_stationary_alert_ends_and_the_hazard_goes():
+    """End to end with hand-placed states: a car ahead of the ego stands 1 s (the RSU reports it),
+    then drives away at 5 m/s. The station sends a signed termination; the ego's hazard goes at
+    once and later steps bring no new report of it. Before the fix the alert followed the car and
+    the ego kept a hazard for as long as the RSU sensed the car."""
+    st, v = _station(stationary_delay_s=0.3), validator()
+    x, kinds = 100.0, []
+    for k in range(31):
+        t = round(k * 0.1, 6)
+        speed = 0.0 if t < 1.0 else 5.0
+        x += speed * 0.1
+        for payload in st.step({"t_s": t, "vehicles": [_row("car", x, speed)], "collisions": []}):
+            kinds.append(v.ingest(payload.encode(), t, (20.0, 0.0), 20.0, 0, None, (20.0, 0.0, 0.0, 4.6, 1.8)))
+        if t >= 1.0:
+            assert v.events() == [], t
+    assert kinds == ["accepted", "accepted", "terminated"]  # at 0.3 s, 0.8 s, then the termination at 1.0 s
+
+
+def test_station_a_predicted_conflict_that_no_crash_follows_is_terminated():
+    """A collision risk (cause 97) between two crossing cars that then pass each other ends 2 s past
+    its predicted time: one termination, then silence."""
+    st = _station(conflict_ttc_s=3.0)
+    sent = []
+    for k in range(60):
+        t = round(k * 0.1, 6)
+        east = make_row(RSU_VEHICLE_FIELDS, ("e", 80.0 + 10.0 * t, 0.0, 0.0, 4.6, 1.8, 10.0, "w2c", 0, 10.0 * t, None, None,
+                                             "w2c_0", None, None, 100.0))
+        north = make_row(RSU_VEHICLE_FIELDS, ("n", 100.0, -20.0 + 10.0 * t, np.pi / 2, 4.6, 1.8, 10.0, "s2c", 0, 10.0 * t,
+                                              None, None, "s2c_0", None, None, 100.0))
+        for payload in st.step({"t_s": t, "vehicles": [east, north], "collisions": []}):
+            b, _ = denm.decode(payload.encode())
+            sent.append((t, b["cause"], b["termination"]))
+    assert sent[0][1:] == (denm.CAUSE_COLLISION_RISK, False)
+    terms = [t for t, _, term in sent if term]
+    assert len(terms) == 1 and sent[-1][2] is True  # nothing after the termination
+    assert terms[0] == pytest.approx(sent[0][0] + 2.0 + 2.0, abs=0.15)  # t_h = 2 s, plus the 2 s grace

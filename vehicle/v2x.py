@@ -6,7 +6,8 @@ Checks, in order (the first that fails names the reason the alert is dropped and
 2. ``stale``: generation time more than ``max_age_s`` away from now (old or from the future);
 3. ``out_of_area``: the ego is farther than the alert's relevance distance from the event;
 4. ``unknown_key``: the signer is not a trusted RSU; ``bad_signature``: it does not verify;
-5. ``replay``: this action id with this reference time was seen before;
+5. ``replay``: this action id with this reference time was seen before, or it is an update of an
+   action whose termination (with a later reference time) was received already;
 6. the paper's validity rule (``eq:valid1``) generalised to curved roads and junctions:
    ``not_ahead``: the event does not lie on the ego's remaining route within ``lookahead_m``
    (measured along the route, not along a straight axis; an event on an edge off the route, such
@@ -78,6 +79,7 @@ class AlertValidator:
         self.route = route
         self.s = settings
         self._seen: OrderedDict = OrderedDict()
+        self._ended: OrderedDict = OrderedDict()  # action id -> reference time (s) of its termination
         self._cache = replay_cache
         self.hazards: dict[tuple[int, int], dict] = {}
         self.accepted = 0
@@ -113,15 +115,18 @@ class AlertValidator:
         if not signing.verify(key, sig, denm.canonical(body)):
             return "bad_signature"
         rid = (body["station_id"], body["sequence"], body["reference_time_s"], body["termination"])
-        if rid in self._seen:
-            return "replay"
+        action = (body["station_id"], body["sequence"])
+        if rid in self._seen or (not body["termination"] and body["reference_time_s"] <= self._ended.get(action, -1.0)):
+            return "replay"  # seen before, or an update older than the termination already received
         self._seen[rid] = True
         if len(self._seen) > self._cache:
             self._seen.popitem(last=False)
-        action = (body["station_id"], body["sequence"])
         if body["termination"]:
             self.terminations += 1
             self.hazards.pop(action, None)
+            self._ended[action] = max(body["reference_time_s"], self._ended.pop(action, -1.0))
+            if len(self._ended) > self._cache:
+                self._ended.popitem(last=False)
             return "terminated"
         if (ego_box is not None and body["cause"] == denm.CAUSE_STATIONARY_VEHICLE
                 and on_footprint((body["event_x_m"], body["event_y_m"]), ego_box)):

@@ -350,3 +350,14 @@ def test_station_a_predicted_conflict_that_no_crash_follows_is_terminated():
     terms = [t for t, _, term in sent if term]
     assert len(terms) == 1 and sent[-1][2] is True  # nothing after the termination
     assert terms[0] == pytest.approx(sent[0][0] + 2.0 + 2.0, abs=0.15)  # t_h = 2 s, plus the 2 s grace
+
+
+def test_an_update_that_arrives_after_its_termination_does_not_bring_the_hazard_back():
+    """With a large jitter a repetition sent before the termination can arrive after it; it is
+    dropped (``replay``) instead of reviving the ended hazard until its validity runs out. A later
+    report under the same action id (the 16-bit sequence wrapped) is a new event and counts."""
+    v = validator()
+    assert ingest(v, signed(body(cause=94))) == "accepted"
+    assert ingest(v, signed(body(cause=94, reference_time_s=10.5, termination=True))) == "terminated"
+    assert ingest(v, signed(body(cause=94, reference_time_s=10.4))) == "replay" and v.events() == []
+    assert ingest(v, signed(body(cause=94, reference_time_s=10.6, generation_time_s=10.6)), t=10.7) == "accepted"

@@ -15,7 +15,7 @@ import json
 import re
 from pathlib import Path
 
-from react_cosim.report import placement
+from react_cosim.report import metrics, placement
 from react_cosim.report.stats import format_ci, format_p
 from react_cosim.study.db import DB_FILE, ResultsDB
 from react_cosim.study.spec import label_maker
@@ -314,7 +314,7 @@ def write(folder: Path) -> tuple[Path, Path]:
     label = label_maker(v.name for v in study.variants)
     header = _header(study, _file_study(prov), rows)
     t1_head = ["scenario", "variant", "planner", "episodes", "collision rate", "95% CI", "CRR", "CRR 95% CI",
-               "McNemar p", "mean min clearance (m)", "mean lead time (s)", "travel-time cost", "note"]
+               "McNemar p", "mean min clearance (m)", "mean lead time (s)", "travel-time cost (fraction)", "note"]
     t1 = [[r["scenario"], r["variant"], r["planner"], r["episodes"],
            "" if r.get("collision_rate") is None else f"{r['collision_rate']:.3f}",
            format_ci(r.get("collision_rate_ci95")), "" if r.get("crr") is None else f"{r['crr']:.2f}", format_ci(r.get("crr_ci95")),
@@ -337,6 +337,7 @@ def write(folder: Path) -> tuple[Path, Path]:
         maps, notes = _placement_maps(cands, resolved, rows)
         tables.append(("RSU placement", head, rows_ + [[n] + [""] * (len(head) - 1) for n in notes]))
         plots += maps
+    header.append(f"Travel-time cost: {metrics.TRAVEL_TIME_COST_DEFINITION}.")
     header.append(METHODS)
     md = [f"# Study {md_text(study.name)}", ""] + [x for line in header for x in (md_text(line), "")]
     body = [f"<h1>Study {html.escape(study.name)}</h1>"] + [f"<p>{html.escape(line)}</p>" for line in header]

@@ -8,6 +8,8 @@ from pathlib import Path
 
 from react_cosim.cli import planner_cmd
 
+MAX_JOBS = 256  # = study.cluster.MAX_JOBS (not imported here: the parser stays light)
+
 
 def add_parser(sub) -> None:
     """The ``study`` sub-command."""
@@ -21,9 +23,10 @@ def add_parser(sub) -> None:
                                    "OUT/summary.json.")
     p.add_argument("study", help="a study YAML file")
     p.add_argument("--jobs", type=int, default=None,
-                   help=f"worker processes (default: the number of cores, here {os.cpu_count() or 1}; with VLM "
-                        "episodes and the planner service, twice the service's max batch: many episodes in "
-                        "flight fill its batches, and a worker waiting for an answer costs no CPU)")
+                   help=f"worker processes, 1 to {MAX_JOBS} (default: the number of cores, here "
+                        f"{os.cpu_count() or 1}; with VLM episodes and the planner service, twice the service's max "
+                        "batch: many episodes in flight fill its batches, and a worker waiting for an answer costs "
+                        "no CPU)")
     p.add_argument("--out", default=None, help="study folder (default: ./results/<study name>/<date-time>/, with "
                                                "./results/<study name>/latest pointing at it)")
     p.add_argument("--resume", action="store_true", help="finish the study in --out (same study; seeds may grow)")
@@ -110,8 +113,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     from react_cosim.study import run as study_run  # noqa: PLC0415
     from react_cosim.study import spec  # noqa: PLC0415
 
-    if args.jobs is not None and args.jobs < 1:
-        print(f"error: --jobs {args.jobs}: expected at least 1", file=sys.stderr)
+    if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
+        print(f"error: --jobs {args.jobs}: expected 1 to {MAX_JOBS} worker processes", file=sys.stderr)
         return 2
     try:
         service = planner_cmd.service_choice(args)
@@ -154,6 +157,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         jobs = os.cpu_count() or 1
         if service is not None and "vlm" in st.planners:
             jobs = max(jobs, 2 * args.planner_max_batch)
+        jobs = min(jobs, MAX_JOBS)
     from react_cosim.runner import PlannerServerError  # noqa: PLC0415
 
     try:
@@ -163,10 +167,11 @@ def cmd_study(args: argparse.Namespace) -> int:
     except (study_run.StudyRunError, spec.StudyError, study_run.cluster.ClusterError, PlannerServerError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"interrupted; the finished episodes are committed in {out}/results.duckdb (finish with --resume)",
-              file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        what = "terminated (SIGTERM)" if isinstance(exc, study_run.Terminated) else "interrupted"
+        print(f"{what}; the workers are stopped and the finished episodes are committed in {out}/results.duckdb "
+              "(finish with --resume)", file=sys.stderr)
+        return 143 if isinstance(exc, study_run.Terminated) else 130
     if not args.out:
         outdir.point_latest(out)  # results/<study name>/latest, as for runs
     if not args.quiet:

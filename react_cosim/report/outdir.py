@@ -85,10 +85,17 @@ def holds_results(folder: Path) -> bool:
     return any((folder / f).exists() for f in RESULT_FILES) or any(folder.glob("baseline_*"))
 
 
+STUDY_DB = "results.duckdb"  # a study's folder (study.db.DB_FILE): never a run's, even with --overwrite
+
+
 def check_mode(folder: Path, mode: str) -> None:
-    """Refuse a folder with results in mode ``new``; raise OutputError naming the options."""
+    """Refuse a study's folder in any mode and a folder with results in mode ``new``; raise
+    OutputError naming the options."""
     if mode not in MODES:
         raise ValueError(f"mode {mode}: expected one of {MODES}")
+    if (Path(folder) / STUDY_DB).exists():
+        raise OutputError(f"{folder}: holds a study's results ({STUDY_DB}), which a run would replace; "
+                          "choose another --out")
     if mode == "new" and holds_results(folder):
         raise OutputError(f"{folder}: holds the results of an earlier run; pass --overwrite to start over, "
                           "--resume to finish it, or another --out")

@@ -9,7 +9,13 @@ encryption required).
 """
 from __future__ import annotations
 
+import ctypes
 import ipaddress
+import os
+import signal
+import sys
+import threading
+import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -20,6 +26,40 @@ from react_cosim.wire.endpoints import TlsFiles
 
 SCHEMES = ("tcp", "tls")
 CONNECT_TIMEOUT_S = 30
+MAX_JOBS = 256  # worker processes of one study (each holds a simulation, about 170 MB)
+PARENT_POLL_S = 1.0  # how often a local worker checks that the study process is still there
+STOP_GRACE_S = 5.0  # how long stopped workers get to exit after SIGTERM before SIGKILL
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def check_jobs(jobs: int) -> None:
+    """ClusterError unless ``1 <= jobs <= MAX_JOBS``."""
+    if not 1 <= jobs <= MAX_JOBS:
+        raise ClusterError(f"--jobs {jobs}: expected 1 to {MAX_JOBS} worker processes")
+
+
+def init_local_worker(parent_pid: int) -> None:
+    """Initializer of a local pool's worker: one thread for torch and BLAS (``init_worker``); Ctrl-C
+    left to the study process (which stops its workers); and the worker ends by itself when the
+    study process that started it is gone (SIGKILL, OOM killer): the kernel's parent-death signal on
+    Linux, and everywhere a thread that checks the parent's pid every ``PARENT_POLL_S``."""
+    init_worker()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # the thread below still ends the worker
+    if os.getppid() != parent_pid:  # the parent died before the signal was asked for
+        os._exit(1)
+    threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), name="parent-watch", daemon=True).start()
+
+
+def _exit_when_orphaned(parent_pid: int) -> None:
+    """Exit the process at once when its parent is no longer ``parent_pid``."""
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
 
 
 class ClusterError(RuntimeError):
@@ -82,7 +122,7 @@ def open_pool(jobs: int, executor: str, scheduler: Scheduler | None = None):
     its dashboard off (``dask``), or a client of ``scheduler`` (its workers are the cluster's)."""
     if executor == "local" and scheduler is None:
         return _LocalPool(ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=get_context("spawn"),
-                                              initializer=init_worker))
+                                              initializer=init_local_worker, initargs=(os.getpid(),)))
     if executor not in ("local", "dask"):
         raise ClusterError(f"executor {executor!r}: expected local or dask")
     try:
@@ -122,6 +162,21 @@ class _LocalPool:
     def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:  # noqa: A002 (concurrent.futures' name)
         self.pool.shutdown(wait=wait, cancel_futures=cancel_futures)
 
+    def stop(self) -> None:
+        """Cancel what has not started and end the workers now, the running episodes with them
+        (SIGTERM, then SIGKILL after ``STOP_GRACE_S``): an interrupted study leaves no process."""
+        procs = list((getattr(self.pool, "_processes", None) or {}).values())
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        deadline = time.monotonic() + STOP_GRACE_S
+        for p in procs:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join(STOP_GRACE_S)
+
 
 class _DaskPool:
     """The same calls over a Dask client; the local cluster, when it is ours, closes with it."""
@@ -142,6 +197,10 @@ class _DaskPool:
         for fut in finished:
             self.unfinished.pop(fut.key, None)
         return finished, rest
+
+    def stop(self) -> None:
+        """Cancel the unfinished tasks and close the client (and our local cluster with its workers)."""
+        self.shutdown(wait=False, cancel_futures=True)
 
     def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:  # noqa: A002
         if self.client is None:

@@ -3,14 +3,18 @@ executor of ``study.cluster`` (a spawned local process pool by default), each re
 the DuckDB file as it arrives; then the paired summary per scenario, variant and planner."""
 from __future__ import annotations
 
+import contextlib
 import functools
+import itertools
 import json
+import signal
 import sys
+import threading
 from collections import Counter
 from pathlib import Path
 
 import react_cosim
-from react_cosim.report import metrics, provenance, stats
+from react_cosim.report import metrics, outdir, provenance, stats
 from react_cosim.study import cluster, spec
 from react_cosim.study.db import DB_FILE, ResultsDB
 from react_cosim.study.worker import inputs_digest, run_task
@@ -21,35 +25,178 @@ class StudyRunError(RuntimeError):
     """The study folder cannot be used (the message says why)."""
 
 
+class Terminated(KeyboardInterrupt):
+    """The study process got SIGTERM (what SLURM and other schedulers send at a time limit): it
+    ends as after Ctrl-C, its workers stopped and every finished episode committed."""
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """While inside: SIGTERM raises ``Terminated`` in the main thread (elsewhere: no change)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated(f"signal {signum}")
+
+    before = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM wait while inside (one episode's commit is never cut in half); one that
+    came meanwhile acts when the block ends, as it would have."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    before = {s: signal.signal(s, lambda signum, frame: got.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in before.items():
+            signal.signal(s, h)
+        if got:
+            h = before[got[0]]
+            if callable(h):
+                h(got[0], None)
+            elif h == signal.SIG_DFL:
+                signal.raise_signal(got[0])
+
+
 def _fingerprint(study: spec.Study) -> str:
     """What must not change for --resume: scenarios, planners, baseline, variants (seeds may)."""
     return json.dumps({"scenarios": [str(p) for p in study.scenarios], "planners": list(study.planners),
                        "baseline": study.baseline, "variants": [v.name for v in study.variants]}, sort_keys=True)
 
 
-def open_folder(study: spec.Study, out: Path, resume: bool) -> ResultsDB:
-    """The study's database in ``out`` (new, or resumed with the same study)."""
+def check_out(out: Path, resume: bool) -> None:
+    """Refuse a study folder that cannot be used, before anything is created or written: a file, a
+    path under a file, the folder of a run (``react-cosim run``: results are never replaced), a
+    folder with a study unless ``resume``, or ``resume`` without one."""
     out = Path(out)
+    for parent in reversed(out.parents):
+        if parent.exists() and not parent.is_dir():
+            raise StudyRunError(f"--out {out}: {parent} is a file, not a folder")
+    if out.exists() and not out.is_dir():
+        raise StudyRunError(f"--out {out}: is a file, not a folder")
     exists = (out / DB_FILE).exists()
+    if not exists and outdir.holds_results(out):
+        raise StudyRunError(f"--out {out}: holds the results of a run ('react-cosim run'), which a study would "
+                            "replace; choose another --out")
     if exists and not resume:
         raise StudyRunError(f"{out}: holds a study already (use --resume to finish it, or another --out)")
     if resume and not exists:
         raise StudyRunError(f"{out}: no {DB_FILE} to resume")
+
+
+def lock_folder(out: Path) -> outdir.Lock:
+    """The study folder, created and locked for this process (as a run's: one writer at a time)."""
+    try:
+        return outdir.Lock(out)
+    except outdir.OutputError as exc:
+        raise StudyRunError(f"--out {exc}") from None
+
+
+def open_folder(study: spec.Study, out: Path, resume: bool) -> ResultsDB:
+    """The study's database in ``out`` (new, or resumed with the same study and the same inputs:
+    scenarios after each variant's overrides, networks, buildings and models). Call it with the
+    folder checked (``check_out``) and locked."""
+    out = Path(out)
+    check_out(out, resume)
     out.mkdir(parents=True, exist_ok=True)
     paths = sorted({k for v in study.variants for k, _ in v.overrides})
     try:
         db = ResultsDB(out, paths)
     except Exception as exc:  # duckdb.Error: held by another process (DuckDB locks the file), or damaged
         raise StudyRunError(f"{out / DB_FILE}: cannot be opened ({' '.join(str(exc).split())[:200]})") from None
-    before = db.provenance().get("study")
-    if resume and before is not None and before != _fingerprint(study):
+    try:
+        recorded = db.provenance()
+        before = recorded.get("study")
+        if resume and before is not None and before != _fingerprint(study):
+            raise StudyRunError(f"{out}: --resume needs the same scenarios, planners, baseline and variants as the "
+                                "study that made it (seeds may grow)")
+        now = study_inputs(study)
+        if resume:
+            _check_same_inputs(out, db, recorded, now)
+        db.set_provenance({"study": _fingerprint(study), "study_file": str(study.path),
+                           "study_as_run": spec.to_record(study), "inputs": json.dumps(now, sort_keys=True),
+                           "version": react_cosim.__version__, "commit": provenance.git_commit() or "",
+                           "packages": json.dumps(_versions(), sort_keys=True)})
+    except BaseException:
         db.close()
-        raise StudyRunError(f"{out}: --resume needs the same scenarios, planners, baseline and variants as the study "
-                            "that made it (seeds may grow)")
-    db.set_provenance({"study": _fingerprint(study), "study_file": str(study.path),
-                       "study_as_run": spec.to_record(study), "version": react_cosim.__version__,
-                       "commit": provenance.git_commit() or "", "packages": json.dumps(_versions(), sort_keys=True)})
+        raise
     return db
+
+
+INPUT_NAMES = {"scenario": "scenario (after the variant's overrides)", "network": "network file",
+               "buildings": "buildings file", "models": "VLM model weights"}
+
+
+def study_inputs(study: spec.Study) -> dict[str, dict[str, str]]:
+    """Per ``"<scenario file stem> [<variant>]"``: SHA-256 of what its episodes depend on besides
+    seed and planner: the resolved scenario (after the variant's overrides, as the ``variants``
+    table records it), the bytes of its network and buildings files, and the weights of the VLM
+    models its planners use ("" where there is none)."""
+    from react_cosim.scenario import load  # noqa: PLC0415
+
+    out = {}
+    for path in study.scenarios:
+        for v in study.variants:
+            sc = load(path, v.set_args())
+            out[f"{path.stem} [{v.name}]"] = {
+                "scenario": _sha(_resolved_json(sc)),
+                "network": provenance.file_sha256(str(sc.network)),
+                "buildings": provenance.file_sha256(str(sc.buildings)) if sc.buildings else "",
+                "models": _models_digest(sc, (*study.planners, study.baseline))}
+    return out
+
+
+def _sha(text: str) -> str:
+    import hashlib  # noqa: PLC0415
+
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _resolved_json(sc) -> str:
+    """The resolved scenario as the worker records it in the ``variants`` table (JSON, sorted keys)."""
+    resolved = provenance.identity(sc, {}, True, {})["resolved"]["scenario"]
+    return json.dumps(resolved, sort_keys=True, default=str)
+
+
+def _models_digest(sc, planners) -> str:
+    """SHA-256 over the model weights of the VLM planners among ``planners`` ("" without one)."""
+    if "vlm" not in planners:
+        return ""
+    from react_cosim import runner  # noqa: PLC0415
+
+    try:
+        hashes = runner.model_hashes(runner.resolve_planners(sc, "vlm", None, None))
+    except Exception as exc:  # a model that cannot be found: its episodes report it; compare what was said
+        hashes = {"unavailable": type(exc).__name__}
+    return _sha(json.dumps(hashes, sort_keys=True))
+
+
+def _check_same_inputs(out: Path, db: ResultsDB, recorded: dict[str, str], now: dict[str, dict[str, str]]) -> None:
+    """StudyRunError when a scenario, network, buildings file or model changed since the recorded
+    episodes ran (a resumed study must not mix two configurations in one table). A database
+    written before inputs were recorded is compared on its resolved scenarios."""
+    if "inputs" in recorded:
+        before = json.loads(recorded["inputs"])
+    else:
+        before = {f"{sc} [{var}]": {"scenario": _sha(text)} for sc, var, text in
+                  db.con.execute("SELECT scenario_file, variant, resolved FROM variants").fetchall() if text}
+    for key, was in sorted(before.items()):
+        for field, digest in sorted(was.items()):
+            if key in now and now[key].get(field, digest) != digest:
+                raise StudyRunError(f"{out}: --resume: {key}: its {INPUT_NAMES.get(field, field)} changed since the "
+                                    f"study's episodes ran ({digest[:12]} -> {now[key][field][:12]}); one study holds "
+                                    "one configuration: restore it, or run the study into another --out")
 
 
 def _versions() -> dict[str, str]:
@@ -73,9 +220,22 @@ def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, qu
 
     ``planner_service`` (``runner.planner_service``'s choice: None, ``"start"`` or a running
     service's ``ServiceInfo``): whether the VLM episodes ask one planner service (started here for
-    the first VLM task's settings) instead of a model in every worker; results are the same."""
+    the first VLM task's settings) instead of a model in every worker; results are the same.
+
+    SIGTERM raises ``Terminated`` (a ``KeyboardInterrupt``): the workers are stopped, the finished
+    episodes stay committed, and ``resume`` finishes the study."""
+    with sigterm_as_interrupt():
+        return _run_with_service(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor,
+                                 scheduler=scheduler, planner_service=planner_service,
+                                 planner_max_batch=planner_max_batch)
+
+
+def _run_with_service(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, executor: str,
+                      scheduler: cluster.Scheduler | None, planner_service, planner_max_batch: int) -> dict:
+    """``run`` inside its SIGTERM handler."""
     from react_cosim import runner  # noqa: PLC0415 - the service helpers (zenoh), only when a study runs
 
+    cluster.check_jobs(jobs)
     spec.check_variants(study)
     vlm = _study_vlm(study) if planner_service is not None and scheduler is None else None
     with runner.planner_service(planner_service, vlm, planner_max_batch, quiet) as line:
@@ -104,8 +264,11 @@ def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, 
          scheduler: cluster.Scheduler | None, extra: dict) -> dict:
     """The study's work behind ``run``; ``extra``: fields added to the summary before it is written."""
     # the executor before the folder: a scheduler that cannot be reached leaves nothing behind
+    check_out(out, resume)  # before a cluster starts or anything is written
     pool = cluster.open_pool(jobs, executor, scheduler) if executor != "local" or scheduler else None
+    lock = None
     try:
+        lock = lock_folder(out)
         db = open_folder(study, out, resume)
         try:
             dropped = db.drop_unfinished() if resume else 0
@@ -119,7 +282,8 @@ def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, 
                       file=sys.stderr)
             pool = pool or cluster.open_pool(jobs, executor)  # a local pool starts its processes when used
             drops: Counter = Counter()
-            lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants), drops)
+            lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants), drops,
+                            window=max(64, 4 * jobs))
             summary = summarize(db, study)
             summary["not_run"] = len(lost)
             if any(t.planner == "vlm" for t in todo):  # counted over this invocation's episodes
@@ -127,11 +291,20 @@ def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, 
             summary.update(extra)
         finally:
             db.close()
+        _write_summary(Path(out), summary)
     finally:
         if pool is not None:
             pool.shutdown(wait=True)
-    (Path(out) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        if lock is not None:
+            lock.release()
     return summary
+
+
+def _write_summary(out: Path, summary: dict) -> None:
+    """``out/summary.json``, through a temporary name (a reader never sees half a file)."""
+    tmp = out / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    tmp.replace(out / "summary.json")
 
 
 def _longest_first(todo: list[spec.Task]) -> list[spec.Task]:
@@ -153,18 +326,26 @@ def _scenario_facts(path: Path) -> tuple[float, str]:
 
 
 def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
-             drops: Counter | None = None) -> list[spec.Task]:
+             drops: Counter | None = None, window: int = 64) -> list[spec.Task]:
     """Run the tasks on ``pool``; return those that did not come back (a worker died or raised).
     ``label``: the variant name as shown in the progress bar; ``drops``: gets the planner service
-    answers the episodes' clients dropped, by reason (forged, malformed, replayed, a rogue's)."""
+    answers the episodes' clients dropped, by reason (forged, malformed, replayed, a rogue's);
+    ``window``: at most this many tasks submitted and not yet back (memory stays bounded). On any
+    exception (Ctrl-C and SIGTERM included) the workers are stopped before it goes on."""
     from tqdm import tqdm  # noqa: PLC0415
 
     lost: list[spec.Task] = []
     bar = tqdm(total=len(todo), unit="episode", disable=quiet, file=sys.stderr, dynamic_ncols=True)
     try:
-        digests = {t.scenario: inputs_digest(t.scenario) for t in todo}
-        pending = {pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed, digests[t.scenario]): t
-                   for t in todo}
+        digests = {path: inputs_digest(path) for path in {t.scenario for t in todo}}
+        queue, pending = iter(todo), {}
+
+        def top_up() -> None:
+            for t in itertools.islice(queue, max(0, window - len(pending))):
+                pending[pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed,
+                                    digests[t.scenario])] = t
+
+        top_up()
         while pending:
             finished, _ = pool.wait(pending)
             for fut in finished:
@@ -179,7 +360,8 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
                     continue
                 if "error" in res:
                     raise spec.StudyError(f"{t.scenario.name} variant {t.variant.name}: {res['error']}")
-                db.commit(t.scenario.stem, t.variant, "baseline" if t.baseline else "planner", res)
+                with _signals_held():
+                    db.commit(t.scenario.stem, t.variant, "baseline" if t.baseline else "planner", res)
                 dropped = res.get("planner_answers_dropped") or {}
                 if dropped:
                     bar.write(f"planner service answers dropped: {t.scenario.stem} [{t.variant.name}] seed {t.seed}: "
@@ -191,8 +373,9 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
                         bar.write(f"failed: {t.scenario.stem} [{t.variant.name}] {t.planner} seed {t.seed}: {row['message']}")
                 bar.set_description(f"{label(t.variant.name)[:40]} {t.planner}")
                 bar.update(1)
+            top_up()
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        pool.stop()
         raise
     finally:
         bar.close()

@@ -34,6 +34,8 @@ STUDY_VERSION = 1
 KEYS = {"version", "name", "description", "scenarios", "seeds", "planners", "baseline", "grid", "variants",
         "rsu_candidates", "rsu"}  # the last two: placement studies ('react-cosim place'; a plain study ignores them)
 MAX_VARIANTS = 1000
+MAX_EPISODES = 200_000  # scenarios x variants x (planners + baseline) x seeds, checked before anything is built
+NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")  # a folder name, as a scenario's name (scenario.loader)
 
 
 class StudyError(ValueError):
@@ -149,8 +151,9 @@ def load(path: str | Path, *, scenarios: list[str] | None = None, planners: list
     if data.get("version") != STUDY_VERSION:
         raise _fail(path, "version", f"expected {STUDY_VERSION}, got {data.get('version')!r}")
     name = data.get("name")
-    if not isinstance(name, str) or not name or any(c in name for c in "/\\\0"):
-        raise _fail(path, "name", "expected a non-empty name without slashes")
+    if not isinstance(name, str) or not NAME.fullmatch(name):
+        raise _fail(path, "name", "expected a name usable as a folder name (letters, digits, '_', '.', '-'; at most "
+                                  f"100, not starting with '.' or '-'), got {json.dumps(name)[:60]}")
     desc = data.get("description", "")
     if not isinstance(desc, str):
         raise _fail(path, "description", "expected text")
@@ -171,6 +174,8 @@ def load(path: str | Path, *, scenarios: list[str] | None = None, planners: list
     plan = [p for p in dict.fromkeys(plan) if p != base]
     if not plan:
         raise _fail(path, "planners", "every planner is the baseline; nothing to compare")
+    _check_size(path, len(files), data.get("grid"), data.get("variants"), len(plan) + (base is not None),
+                len(seed_range))
     placement = ({"rsu_candidates": data["rsu_candidates"], "rsu": data.get("rsu")}
                  if "rsu_candidates" in data else None)
     return Study(path=path, name=name, description=desc, scenarios=tuple(files), seeds=seed_range,
@@ -196,6 +201,32 @@ def _scenarios(path: Path, items) -> list[Path]:
                 raise _fail(path, "scenarios", f"{item!r}: no such scenario file or packaged scenario")
         out.extend(p.resolve() for p in found)
     return list(dict.fromkeys(out))
+
+
+def _count_variants(grid, explicit) -> int:
+    """How many variants the grid and the explicit list make (computed, not built; a malformed
+    field counts 1 here and is refused by ``_variants``)."""
+    n = 0
+    if isinstance(grid, dict) and grid:
+        n = 1
+        for values in grid.values():
+            n *= len(values) if isinstance(values, list) and values else 1
+    if isinstance(explicit, list):
+        n += len(explicit)
+    return max(n, 1)
+
+
+def _check_size(path: Path, scenarios: int, grid, explicit, planners: int, seeds: int) -> None:
+    """Refuse a study of more than ``MAX_VARIANTS`` variants or ``MAX_EPISODES`` episodes before any
+    variant or task is built (a grid of 7 axes of 10 values is 10 million variants)."""
+    variants = _count_variants(grid, explicit)
+    if variants > MAX_VARIANTS:
+        raise _fail(path, "grid", f"{variants} variants; at most {MAX_VARIANTS}")
+    episodes = scenarios * variants * planners * seeds
+    if episodes > MAX_EPISODES:
+        raise _fail(path, "seeds", f"{episodes} episodes ({scenarios} scenario(s) x {variants} variant(s) x {planners} "
+                                   f"planner(s) with the baseline x {seeds} seeds); at most {MAX_EPISODES} in one "
+                                   "study: use fewer seeds or variants, or split the study")
 
 
 def _variants(path: Path, grid, explicit) -> list[Variant]:

@@ -75,6 +75,6 @@ def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, 
     drops_before = planner_client.drop_counts()
     result = Episode(sc, seed, link, planners=planners).run()
     rows = [{k: "" if v is None else str(v) for k, v in r.items()} for r in episode_rows(result)]
-    ident = provenance.identity(sc, planners, True, {})
+    ident = provenance.identity(sc, planners, True, runner.model_hashes(planners))  # as runner.run's
     return {"rows": rows, "wall_s": time.perf_counter() - t0, "resolved": ident["resolved"]["scenario"],
             "config_hash": ident["config_hash"], "planner_answers_dropped": planner_client.drops_since(drops_before)}

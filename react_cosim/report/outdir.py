@@ -1,7 +1,9 @@
 """Result folders that are never destroyed by accident (CLI / sim process). Pure (standard library).
 
 * A folder is written by one run at a time: ``lock(folder)`` holds an ``flock`` on
-  ``<folder>/.lock``, which the kernel releases when the process ends, however it ends.
+  ``<folder>/.lock``, which the kernel releases when the process ends, however it ends; a folder
+  inside one that another process holds (a run's ``baseline_*``) is refused too, and ``prepare``
+  touches nothing while another process holds the folder or one of its ``baseline_*`` folders.
 * Without ``--out`` every run gets a new folder ``results/<scenario>/<YYYYmmdd-HHMMSS>/`` and
   ``results/<scenario>/latest`` points at the newest one.
 * A folder that holds results is refused, unless the mode is ``overwrite`` (its results are
@@ -52,31 +54,72 @@ def point_latest(folder: Path) -> None:
         pass  # a file system without symlinks: the dated folder is still there
 
 
+_HELD: dict[str, "Lock"] = {}  # the folders this process holds, by real path
+
+
 class Lock:
-    """An exclusive ``flock`` on ``<folder>/.lock`` (released on ``release()`` or process exit)."""
+    """An exclusive ``flock`` on ``<folder>/.lock`` (released on ``release()`` or process exit).
+    Refused as well inside a folder that another process holds (a run's ``baseline_*`` folder
+    while that run writes it)."""
 
     def __init__(self, folder: Path):
         self.folder = Path(folder)
+        self._fd = None
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            self._fd = os.open(self.folder / ".lock", os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+            fd = os.open(self.folder / ".lock", os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
         except OSError as exc:
             raise OutputError(f"{self.folder}: cannot use it as the output folder ({exc.strerror})") from None
         try:
-            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
-            os.close(self._fd)
+            os.close(fd)
             if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise OutputError(f"{self.folder}: another run is writing into this folder; wait for it to end "
                                   "or choose another --out") from None
             raise OutputError(f"{self.folder}: cannot lock it ({exc.strerror})") from None
+        self._fd = fd
+        for parent in self.folder.resolve().parents:
+            if busy(parent):
+                self.release()
+                raise OutputError(f"{self.folder}: lies inside {parent}, which another run is writing into; wait "
+                                  "for it to end or choose another --out")
+        _HELD[os.path.realpath(self.folder)] = self
 
     def release(self) -> None:
         """Give the folder back."""
         if self._fd is not None:
+            if _HELD.get(os.path.realpath(self.folder)) is self:
+                del _HELD[os.path.realpath(self.folder)]
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
+
+
+def busy(folder: Path) -> bool:
+    """True when another process holds ``folder``'s lock (a folder this process holds is not busy)."""
+    path = Path(folder) / ".lock"
+    if os.path.realpath(folder) in _HELD or not path.is_file():
+        return False
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as exc:
+        return exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES)
+    finally:
+        os.close(fd)  # closing the descriptor gives back a lock it got
+    return False
+
+
+def _refuse_busy(folder: Path) -> None:
+    """OutputError when another process writes into ``folder`` or one of its ``baseline_*`` folders."""
+    for f in (folder, *sorted(folder.glob("baseline_*"))):
+        if busy(f):
+            raise OutputError(f"{f}: another run is writing into this folder; wait for it to end or choose "
+                              "another --out")
 
 
 def holds_results(folder: Path) -> bool:
@@ -123,6 +166,7 @@ def prepare(folder: Path, mode: str, identity: dict, keep_subdirs: tuple[str, ..
     folder = Path(folder)
     if mode not in MODES:
         raise ValueError(f"mode {mode}: expected one of {MODES}")
+    _refuse_busy(folder)  # another run's baseline folder, or one it writes below this one: nothing touched
     if mode == "new" and any((folder / f).exists() for f in RESULT_FILES):
         check_mode(folder, mode)
     if mode == "new" and (folder / EPISODES_DIR).exists():

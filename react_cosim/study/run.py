@@ -236,6 +236,7 @@ def _run_with_service(study: spec.Study, out: Path, *, jobs: int, resume: bool, 
     from react_cosim import runner  # noqa: PLC0415 - the service helpers (zenoh), only when a study runs
 
     cluster.check_jobs(jobs)
+    check_out(out, resume)  # before a service or a cluster starts or anything is written
     spec.check_variants(study)
     vlm = _study_vlm(study) if planner_service is not None and scheduler is None else None
     with runner.planner_service(planner_service, vlm, planner_max_batch, quiet) as line:
@@ -264,7 +265,6 @@ def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, 
          scheduler: cluster.Scheduler | None, extra: dict) -> dict:
     """The study's work behind ``run``; ``extra``: fields added to the summary before it is written."""
     # the executor before the folder: a scheduler that cannot be reached leaves nothing behind
-    check_out(out, resume)  # before a cluster starts or anything is written
     pool = cluster.open_pool(jobs, executor, scheduler) if executor != "local" or scheduler else None
     lock = None
     try:

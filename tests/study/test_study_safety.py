@@ -220,6 +220,7 @@ def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     seen: list[str] = []
     reader = _progress_reader(proc, seen)
+    family: list[psutil.Process] = []
     try:
         deadline = time.monotonic() + 300
         while not re.search(r"\b[1-7]/8\b", "".join(seen)) and proc.poll() is None and time.monotonic() < deadline:
@@ -233,11 +234,12 @@ def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path,
         while _alive(family) and time.monotonic() < deadline:
             time.sleep(0.1)
         assert _alive(family) == [], [p.cmdline() for p in _alive(family)]
-    finally:
+    finally:  # whatever happened, nothing of this test is left running
         if proc.poll() is None:
+            family += _family(proc.pid)
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-        for p in _alive(_family(proc.pid) if psutil.pid_exists(proc.pid) else []):
+        for p in _alive(family):
             p.kill()
     reader.join(timeout=10)
     err = "".join(seen)

@@ -153,7 +153,7 @@ def test_run_overwrite_onto_a_study_folder_is_refused(tmp_path):
 
 # -- SIGTERM and SIGKILL: no process left, the database consistent, --resume identical -------------------
 
-SHORT = STUDY.replace('"0:2"', '"0:4"') + "variants:\n  - {duration_s: 25}\n"
+SHORT = STUDY.replace('"0:2"', '"0:6"') + "variants:\n  - {duration_s: 25}\n"
 
 
 def _rows(folder):
@@ -174,7 +174,7 @@ def uninterrupted(tmp_path_factory):
     st = spec.load(_study(d, SHORT))
     study_run.run(st, d / "out", jobs=2, quiet=True)
     rows = _rows(d / "out")
-    assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
+    assert len(rows) == 12 and all(r["status"] == "ok" for r in rows)
     return rows
 
 
@@ -223,7 +223,7 @@ def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path,
     family: list[psutil.Process] = []
     try:
         deadline = time.monotonic() + 300
-        while not re.search(r"\b[1-7]/8\b", "".join(seen)) and proc.poll() is None and time.monotonic() < deadline:
+        while not re.search(r"\b([1-9]|1[01])/12\b", "".join(seen)) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
         assert proc.poll() is None, "".join(seen)[-2000:]  # killed while episodes were still to run
         family = _family(proc.pid)
@@ -246,7 +246,7 @@ def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path,
     if sig == signal.SIGTERM:
         assert proc.returncode == 143 and "terminated (SIGTERM)" in err and "Traceback" not in err, err[-3000:]
     committed = _rows(out)  # the database opens, and holds only whole episodes
-    assert 1 <= len(committed) < 8 and all(r in uninterrupted for r in committed)
+    assert 1 <= len(committed) < 12 and all(r in uninterrupted for r in committed)
     p = _cli(tmp_path, "study", study_file, "--jobs", "2", "--out", out, "--resume", "--quiet")
     assert p.returncode == 0, p.stderr[-3000:]
     assert _rows(out) == uninterrupted

@@ -28,8 +28,11 @@ def add_parser(sub) -> None:
                         "batch: many episodes in flight fill its batches, and a worker waiting for an answer costs "
                         "no CPU)")
     p.add_argument("--out", default=None, help="study folder (default: ./results/<study name>/<date-time>/, with "
-                                               "./results/<study name>/latest pointing at it)")
-    p.add_argument("--resume", action="store_true", help="finish the study in --out (same study; seeds may grow)")
+                                               "./results/<study name>/latest pointing at it); locked while the "
+                                               "study runs; never a run's folder")
+    p.add_argument("--resume", action="store_true",
+                   help="finish the study in --out (same study; seeds may grow; refused when a scenario, network, "
+                        "buildings file or model changed since its episodes ran)")
     p.add_argument("--scenarios", nargs="+", default=None, help="override the study's scenarios")
     p.add_argument("--planners", default=None, help="override the study's planners, comma-separated")
     p.add_argument("--seeds", default=None, help="override the study's seeds (A:B)")

@@ -323,3 +323,16 @@ def test_the_worker_puts_the_model_hashes_into_its_config_hash(monkeypatch):
     planners = runner.resolve_planners(sc, "rule", None, None)
     assert got["config_hash"] == provenance.identity(sc, planners, True, {"model_dir": "weights-sha"})["config_hash"]
     assert got["config_hash"] != provenance.identity(sc, planners, True, {})["config_hash"]
+
+
+def test_a_sigterm_during_a_commit_waits_for_the_commit_to_end():
+    done, before = [], signal.getsignal(signal.SIGTERM)
+    with pytest.raises(study_run.Terminated):
+        with study_run.sigterm_as_interrupt():
+            with study_run._signals_held():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # Python runs a pending handler within a few bytecodes; it is held here
+                done.append("committed")
+            done.append("not reached")
+    assert done == ["committed"]
+    assert signal.getsignal(signal.SIGTERM) == before  # the study's handler is gone with it

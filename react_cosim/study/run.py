@@ -342,8 +342,17 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
 
         def top_up() -> None:
             for t in itertools.islice(queue, max(0, window - len(pending))):
-                pending[pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed,
-                                    digests[t.scenario])] = t
+                try:
+                    fut = pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed,
+                                      digests[t.scenario])
+                except Exception as exc:  # a broken pool (a worker died): not committed, so --resume reruns them
+                    rest = [t, *queue]
+                    bar.write(f"not run: {len(rest)} more episode(s): the workers cannot take them "
+                              f"({' '.join(str(exc).split())[:200] or type(exc).__name__})")
+                    lost.extend(rest)
+                    bar.update(len(rest))
+                    return
+                pending[fut] = t
 
         top_up()
         while pending:

@@ -211,12 +211,15 @@ def _alive(procs: list[psutil.Process]) -> list[psutil.Process]:
 
 
 @pytest.mark.sumo
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL, "worker"])
 def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path, uninterrupted, sig):
+    """SIGTERM or SIGKILL of the study process, or SIGKILL of one of its workers (the study then
+    ends by itself, the episodes it could not run reported)."""
     study_file = _study(tmp_path, SHORT)
     out = tmp_path / "out"
+    log = open(tmp_path / "stdout", "w")  # noqa: SIM115 - closed below, once the study has ended
     proc = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "study", str(study_file), "--jobs", "2",
-                             "--out", str(out)], cwd=tmp_path, env=ENV, stdout=subprocess.DEVNULL,
+                             "--out", str(out)], cwd=tmp_path, env=ENV, stdout=log,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     seen: list[str] = []
     reader = _progress_reader(proc, seen)
@@ -228,8 +231,12 @@ def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path,
         assert proc.poll() is None, "".join(seen)[-2000:]  # killed while episodes were still to run
         family = _family(proc.pid)
         assert len(family) >= 2, family  # the pool's workers (and multiprocessing's resource tracker)
-        os.kill(proc.pid, sig)
-        proc.wait(timeout=60)
+        if sig == "worker":
+            worker = next(p for p in family if "spawn_main" in " ".join(p.cmdline()))
+            worker.kill()
+        else:
+            os.kill(proc.pid, sig)
+        proc.wait(timeout=120)
         deadline = time.monotonic() + 20
         while _alive(family) and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -241,10 +248,14 @@ def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path,
             proc.wait()
         for p in _alive(family):
             p.kill()
+        log.close()
     reader.join(timeout=10)
     err = "".join(seen)
     if sig == signal.SIGTERM:
         assert proc.returncode == 143 and "terminated (SIGTERM)" in err and "Traceback" not in err, err[-3000:]
+    if sig == "worker":
+        lines = (tmp_path / "stdout").read_text()  # tqdm.write's messages go to stdout
+        assert proc.returncode == 1 and "not run: " in lines and "Traceback" not in err + lines, err[-3000:] + lines
     committed = _rows(out)  # the database opens, and holds only whole episodes
     assert 1 <= len(committed) < 12 and all(r in uninterrupted for r in committed)
     p = _cli(tmp_path, "study", study_file, "--jobs", "2", "--out", out, "--resume", "--quiet")
@@ -336,3 +347,31 @@ def test_a_sigterm_during_a_commit_waits_for_the_commit_to_end():
             done.append("not reached")
     assert done == ["committed"]
     assert signal.getsignal(signal.SIGTERM) == before  # the study's handler is gone with it
+
+
+def test_tasks_the_broken_pool_cannot_take_are_reported_not_run(tmp_path):
+    """With tasks submitted a window at a time, a pool broken by a dying worker refuses the next ones:
+    they come back as not run (``--resume`` runs them), not as a traceback."""
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    class BrokenAfterOne:
+        calls = 0
+
+        def submit(self, fn, *args):
+            self.calls += 1
+            if self.calls > 1:
+                raise BrokenProcessPool("a child process terminated abruptly")
+            fut = Future()
+            fut.set_exception(BrokenProcessPool("a child process terminated abruptly"))
+            return fut
+
+        def wait(self, pending):
+            return set(pending), set()
+
+        def stop(self):
+            raise AssertionError("nothing was raised: the study goes on to its summary")
+
+    todo = spec.tasks(spec.load(_study(tmp_path)))
+    lost = study_run._execute(None, todo, BrokenAfterOne(), quiet=True, window=1)
+    assert lost == todo

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import react_cosim
 from react_cosim.report import metrics, outdir, provenance, stats
-from react_cosim.study import cluster, spec
+from react_cosim.study import cluster, inputs, spec
 from react_cosim.study.db import DB_FILE, ResultsDB
 from react_cosim.study.worker import inputs_digest, run_task
 from react_cosim.wire import auth
@@ -121,7 +121,7 @@ def open_folder(study: spec.Study, out: Path, resume: bool) -> ResultsDB:
         if resume and before is not None and before != _fingerprint(study):
             raise StudyRunError(f"{out}: --resume needs the same scenarios, planners, baseline and variants as the "
                                 "study that made it (seeds may grow)")
-        now = study_inputs(study)
+        now = inputs.study_inputs(study)
         if resume:
             _check_same_inputs(out, db, recorded, now)
         db.set_provenance({"study": _fingerprint(study), "study_file": str(study.path),
@@ -134,54 +134,6 @@ def open_folder(study: spec.Study, out: Path, resume: bool) -> ResultsDB:
     return db
 
 
-INPUT_NAMES = {"scenario": "scenario (after the variant's overrides)", "network": "network file",
-               "buildings": "buildings file", "models": "VLM model weights"}
-
-
-def study_inputs(study: spec.Study) -> dict[str, dict[str, str]]:
-    """Per ``"<scenario file stem> [<variant>]"``: SHA-256 of what its episodes depend on besides
-    seed and planner: the resolved scenario (after the variant's overrides, as the ``variants``
-    table records it), the bytes of its network and buildings files, and the weights of the VLM
-    models its planners use ("" where there is none)."""
-    from react_cosim.scenario import load  # noqa: PLC0415
-
-    out = {}
-    for path in study.scenarios:
-        for v in study.variants:
-            sc = load(path, v.set_args())
-            out[f"{path.stem} [{v.name}]"] = {
-                "scenario": _sha(_resolved_json(sc)),
-                "network": provenance.file_sha256(str(sc.network)),
-                "buildings": provenance.file_sha256(str(sc.buildings)) if sc.buildings else "",
-                "models": _models_digest(sc, (*study.planners, study.baseline))}
-    return out
-
-
-def _sha(text: str) -> str:
-    import hashlib  # noqa: PLC0415
-
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def _resolved_json(sc) -> str:
-    """The resolved scenario as the worker records it in the ``variants`` table (JSON, sorted keys)."""
-    resolved = provenance.identity(sc, {}, True, {})["resolved"]["scenario"]
-    return json.dumps(resolved, sort_keys=True, default=str)
-
-
-def _models_digest(sc, planners) -> str:
-    """SHA-256 over the model weights of the VLM planners among ``planners`` ("" without one)."""
-    if "vlm" not in planners:
-        return ""
-    from react_cosim import runner  # noqa: PLC0415
-
-    try:
-        hashes = runner.model_hashes(runner.resolve_planners(sc, "vlm", None, None))
-    except Exception as exc:  # a model that cannot be found: its episodes report it; compare what was said
-        hashes = {"unavailable": type(exc).__name__}
-    return _sha(json.dumps(hashes, sort_keys=True))
-
-
 def _check_same_inputs(out: Path, db: ResultsDB, recorded: dict[str, str], now: dict[str, dict[str, str]]) -> None:
     """StudyRunError when a scenario, network, buildings file or model changed since the recorded
     episodes ran (a resumed study must not mix two configurations in one table). A database
@@ -189,12 +141,12 @@ def _check_same_inputs(out: Path, db: ResultsDB, recorded: dict[str, str], now: 
     if "inputs" in recorded:
         before = json.loads(recorded["inputs"])
     else:
-        before = {f"{sc} [{var}]": {"scenario": _sha(text)} for sc, var, text in
+        before = {f"{sc} [{var}]": {"scenario": inputs.sha256_text(text)} for sc, var, text in
                   db.con.execute("SELECT scenario_file, variant, resolved FROM variants").fetchall() if text}
     for key, was in sorted(before.items()):
         for field, digest in sorted(was.items()):
             if key in now and now[key].get(field, digest) != digest:
-                raise StudyRunError(f"{out}: --resume: {key}: its {INPUT_NAMES.get(field, field)} changed since the "
+                raise StudyRunError(f"{out}: --resume: {key}: its {inputs.NAMES.get(field, field)} changed since the "
                                     f"study's episodes ran ({digest[:12]} -> {now[key][field][:12]}); one study holds "
                                     "one configuration: restore it, or run the study into another --out")
 

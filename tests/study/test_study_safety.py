@@ -18,7 +18,7 @@ import psutil
 import pytest
 from conftest import ROOT
 
-from react_cosim.study import cluster, spec
+from react_cosim.study import cluster, inputs, spec
 from react_cosim.study import run as study_run
 from react_cosim.study.db import ResultsDB
 
@@ -299,16 +299,16 @@ def test_resume_after_the_scenario_was_edited_is_refused(tmp_path):
 def test_inputs_cover_the_network_bytes_and_the_vlm_weights(tmp_path, monkeypatch):
     st = spec.load(_study(tmp_path, STUDY.replace("planners: [rule]", "planners: [rule, vlm]")))
     key = f"{SCENARIO} [base]"
-    first = study_run.study_inputs(st)[key]
-    assert first["network"] and first["models"] and set(first) == set(study_run.INPUT_NAMES)
+    first = inputs.study_inputs(st)[key]
+    assert first["network"] and first["models"] and set(first) == set(inputs.NAMES)
     from react_cosim import runner
 
     monkeypatch.setattr(runner, "model_hashes", lambda planners: {"m": "other weights"})
-    assert study_run.study_inputs(st)[key]["models"] != first["models"]
-    monkeypatch.setattr(study_run.provenance, "file_sha256", lambda path: "other bytes")
-    assert study_run.study_inputs(st)[key]["network"] != first["network"]
+    assert inputs.study_inputs(st)[key]["models"] != first["models"]
+    monkeypatch.setattr(inputs.provenance, "file_sha256", lambda path: "other bytes")
+    assert inputs.study_inputs(st)[key]["network"] != first["network"]
     no_vlm = spec.load(_study(tmp_path, STUDY))
-    assert study_run.study_inputs(no_vlm)[key]["models"] == ""
+    assert inputs.study_inputs(no_vlm)[key]["models"] == ""
 
 
 def test_the_worker_puts_the_model_hashes_into_its_config_hash(monkeypatch):

@@ -211,16 +211,19 @@ def _alive(procs: list[psutil.Process]) -> list[psutil.Process]:
 
 
 @pytest.mark.sumo
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL, "worker"])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL, "worker", "ctrl-c"])
 def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path, uninterrupted, sig):
-    """SIGTERM or SIGKILL of the study process, or SIGKILL of one of its workers (the study then
-    ends by itself, the episodes it could not run reported)."""
+    """SIGTERM or SIGKILL of the study process, SIGKILL of one of its workers (the study then ends
+    by itself, the episodes it could not run reported), or Ctrl-C in a terminal (SIGINT to the whole
+    process group)."""
     study_file = _study(tmp_path, SHORT)
     out = tmp_path / "out"
     log = open(tmp_path / "stdout", "w")  # noqa: SIM115 - closed below, once the study has ended
     proc = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "study", str(study_file), "--jobs", "2",
                              "--out", str(out)], cwd=tmp_path, env=ENV, stdout=log,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            # SIGINT as in a terminal (a test runner without job control may inherit it ignored)
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     seen: list[str] = []
     reader = _progress_reader(proc, seen)
     family: list[psutil.Process] = []
@@ -234,6 +237,8 @@ def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path,
         if sig == "worker":
             worker = next(p for p in family if "spawn_main" in " ".join(p.cmdline()))
             worker.kill()
+        elif sig == "ctrl-c":
+            os.killpg(proc.pid, signal.SIGINT)
         else:
             os.kill(proc.pid, sig)
         proc.wait(timeout=120)
@@ -253,6 +258,9 @@ def test_a_killed_study_leaves_no_process_and_resumes_to_the_same_rows(tmp_path,
     err = "".join(seen)
     if sig == signal.SIGTERM:
         assert proc.returncode == 143 and "terminated (SIGTERM)" in err and "Traceback" not in err, err[-3000:]
+    if sig == "ctrl-c":
+        assert proc.returncode == 130 and "interrupted; the workers are stopped" in err and "Traceback" not in err, \
+            err[-3000:]
     if sig == "worker":
         lines = (tmp_path / "stdout").read_text()  # tqdm.write's messages go to stdout
         assert proc.returncode == 1 and "not run: " in lines and "Traceback" not in err + lines, err[-3000:] + lines

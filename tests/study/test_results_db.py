@@ -135,7 +135,11 @@ def _legacy_folder(tmp_path: Path) -> tuple[Path, spec.Study, list[dict]]:
             rec += [int(row[c]) if c == "seed" else row.get(c, "") for c in EVERY]
             con.execute(f"INSERT INTO episodes VALUES ({', '.join('?' * len(rec))})", rec)
             rows.append({c: row.get(c, "") for c in EVERY})
-    con.execute("INSERT INTO variants VALUES (?, 'base', '{}', '{}', 'h')", [SCENARIO])
+    from react_cosim.scenario import load  # noqa: PLC0415
+    from react_cosim.study import inputs  # noqa: PLC0415
+
+    resolved = inputs._resolved_json(load(st.scenarios[0]))  # as that code recorded it: resume compares it
+    con.execute("INSERT INTO variants VALUES (?, 'base', '{}', ?, 'h')", [SCENARIO, resolved])
     con.executemany("INSERT INTO provenance VALUES (?, ?)",
                     [("study", study_run._fingerprint(st)), ("study_file", str(st.path)),
                      ("study_as_run", spec.to_record(st))])
@@ -261,8 +265,9 @@ def _report_folder(tmp_path: Path, name: str, description: str, clearances: list
 
 def test_the_report_says_what_ran_formats_p_bounds_clearance_and_escapes_markdown(tmp_path):
     clear = ["0.000"] * 18 + ["9.000", "12.000"]  # a t interval of this mean goes below 0 m
-    out = _report_folder(tmp_path, "evil *name* <b>x", "**50 evaluation seeds**, both planners <script>alert(1)"
-                                                       "</script> [link](http://example.org) | cell", clear)
+    # study names are folder names (no '*' or '<'), but '_' can still start emphasis in markdown
+    out = _report_folder(tmp_path, "__evil__", "**50 evaluation seeds**, both planners <script>alert(1) <b>x"
+                                               "</script> [link](http://example.org) | cell", clear)
     code, _, err = _cli("report", out)
     assert code == 0, err
     md = (out / "report.md").read_text()
@@ -271,7 +276,7 @@ def test_the_report_says_what_ran_formats_p_bounds_clearance_and_escapes_markdow
     assert "names seeds 0:50; planners rule, alert_brake; this run overrode them" in md
     assert "The study file's description: \\*\\*50 evaluation seeds\\*\\*" in md
     assert "<script>" not in md and "&lt;script&gt;" in md and "[link\\](http" in md and "<b>" not in md
-    assert "\\| cell" in md and "<script>" not in page
+    assert "\\| cell" in md and "<script>" not in page and "# Study \\_\\_evil\\_\\_" in md
     assert "e-0" not in md and "| < 0.001 |" in md.replace("&lt;", "<")  # McNemar p of 20 discordant pairs
     db = ResultsDB(out, [], read_only=True)
     summary = study_run.summarize(db, spec.from_record(db.provenance()["study_as_run"]))

@@ -6,6 +6,7 @@ or more: a gridlocked junction; randomTrips demand only). SUMO's teleports are o
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 
@@ -52,3 +53,35 @@ def incident_free(scenario_file, seeds: int) -> CheckResult:
         if res.stuck_vehicles is not None:
             stuck[seed] = res.stuck_vehicles
     return CheckResult(seeds, collisions, not_arrived, stuck)
+
+
+@dataclass(frozen=True)
+class IncidentOutcome:
+    """One calibration episode of the nominal stack with the incident on: whether the incident
+    triggered, whether an ego collided, and the closest the egos came to the hazard (m; inf: never
+    near one)."""
+
+    triggered: bool
+    collided: bool
+    hazard_clearance_m: float
+
+
+def incident_episode(scenario_file, seed: int, cut_s: float | None = None) -> IncidentOutcome:
+    """Run ``scenario_file`` once (nominal stack, incidents on, episode seed ``seed``), in-process;
+    ``cut_s``: end the episode after this much sim time (s) when the scenario runs longer (the
+    incident is over by then: the check needs no more of it). Deterministic for a seed."""
+    from react_cosim import runner  # noqa: PLC0415 - the sim, only when a check runs
+    from react_cosim.scenario import load  # noqa: PLC0415
+    from react_cosim.sim import setup  # noqa: PLC0415
+    from react_cosim.sim.host import Episode  # noqa: PLC0415
+
+    sc = load(scenario_file)
+    if cut_s is not None and cut_s < sc.duration_s:
+        sc = dataclasses.replace(sc, duration_s=float(cut_s))
+    planners = runner.resolve_planners(sc, "nominal", None, None)
+    res = Episode(sc, seed, runner.InProcessLink(setup.credentials(sc, "check")), planners=planners).run()
+    if res.status != "ok":
+        raise RuntimeError(f"{scenario_file}: the calibration episode of seed {seed} failed: {res.message}")
+    triggered = any("triggered" in text for _, text in res.log)
+    return IncidentOutcome(triggered=triggered, collided=any(e.collided for e in res.egos),
+                           hazard_clearance_m=min((e.closest_hazard_m for e in res.egos), default=float("inf")))

@@ -27,7 +27,8 @@ from react_cosim.world import network
 from react_cosim.world import routing as routes
 
 DEPART_S = 3.0
-VAN_AHEAD_M = 20.0          # the van departs this far ahead of the ego, as in the packaged scene
+VAN_AHEAD_M = 20.0          # the van's front departs this far ahead of the ego's, as in the packaged scene
+VAN_LENGTH_M = 6.5          # the van vtype's length (react_cosim.sim.demand.VTYPE_PARAMS)
 PULL_OUT_AHEAD_M = 15.0     # the car pulls out this far in front of the van (25 m in the packaged scene)
 TRIGGER_DISTANCE_M = 60.0   # ... when the ego is this far from the incident position
 RSU_OFFSET_M = 8.0
@@ -36,6 +37,48 @@ RSU_COMM_M = 600.0
 TIME_HEADWAY_S = 0.8        # the ego follows the van closely (1.0 s in the packaged scene), so that the
                             # nominal stack cannot always stop behind it: the scene is worth studying
 MARGIN_M = 15.0             # keep the incident this far from either end of its edge
+DEPART_SPEED_CAP_MPS = 13.0  # the generated departures go no faster than this (the ego speeds up on its own)
+
+
+@dataclass(frozen=True)
+class Staging:
+    """How closely the ego follows the van and how fast both depart: what makes the hidden crash
+    hard or easy to survive for the nominal stack. ``van_gap_m``: from the ego's front bumper to the
+    van's rear at departure (m); ``time_headway_s`` and ``min_gap_m``: the ego planner's following
+    settings (s, m; None: the scenario default); ``speed_share``: the departure speed as a share
+    of the first lane's limit (capped at ``DEPART_SPEED_CAP_MPS`` unless ``at_limit``, never above
+    the limit); ``van_speed_factor``: the van's speed as a share of the limits (None: its type's,
+    the limit itself), below 1 the ego closes up to its own following gap; ``change``: what this
+    staging changes against the first one, in words."""
+
+    van_gap_m: float
+    time_headway_s: float
+    min_gap_m: float | None
+    speed_share: float
+    at_limit: bool
+    van_speed_factor: float | None
+    change: str
+
+    def depart_speed_mps(self, limit_mps: float) -> float:
+        """The ego's and the van's departure speed (m/s) on a first lane whose limit is ``limit_mps``."""
+        speed = self.speed_share * limit_mps
+        return round(min(speed if self.at_limit else min(DEPART_SPEED_CAP_MPS, speed), limit_mps), 1)
+
+    def van_depart_speed_mps(self, limit_mps: float) -> float:
+        """The van's departure speed (m/s): the ego's, or at most its own share of the limit (SUMO
+        refuses a departure faster than the vehicle may drive)."""
+        speed = self.depart_speed_mps(limit_mps)
+        if self.van_speed_factor is None:
+            return speed
+        return min(speed, math.floor(self.van_speed_factor * limit_mps * 10.0) / 10.0)
+
+
+# the generated scene first, then ever closer following at the road's limit: `new-scenario
+# --check-incident` takes the first one whose hidden crash the nominal stack fails to survive often
+# enough on the calibration seeds (react_cosim.netimport.calibrate)
+STAGINGS = (
+    Staging(VAN_AHEAD_M - VAN_LENGTH_M, TIME_HEADWAY_S, None, 0.9, False, None, "as generated"),
+)
 
 
 class GenerateError(ValueError):
@@ -92,6 +135,14 @@ def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_
                   incident_pos_m=incident_at_m, incident_at_m=incident_at_m, ego_lane=lane, speed_mps=speed)
 
 
+def _planner_fields(staging: Staging) -> str:
+    """The ego planner's following settings of ``staging``, as YAML flow-mapping items."""
+    items = [f"time_headway_s: {staging.time_headway_s}"]
+    if staging.min_gap_m is not None:
+        items.append(f"min_gap_m: {staging.min_gap_m}")
+    return ", ".join(items)
+
+
 def _q(text: str) -> str:
     """A YAML string (OSM edge ids such as -84651919 or 172093341#3, and paths, need quotes)."""
     return json.dumps(text)
@@ -103,9 +154,12 @@ def _rel(path: Path, base: Path) -> str:
 
 def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, *, name: str, family: str,
                   occluded: bool, rsu: bool, conditions: str, seed: int, vehicles_per_hour: int,
-                  random_demand: bool = False) -> str:
-    """The scenario YAML, commented."""
-    depart_speed = round(min(13.0, 0.9 * c.speed_mps), 1)
+                  random_demand: bool = False, staging: Staging = STAGINGS[0],
+                  calibration: tuple[str, ...] = ()) -> str:
+    """The scenario YAML, commented. ``staging``: how close and fast the ego follows the van;
+    ``calibration``: comment lines on how the incident check chose it (none: not checked)."""
+    depart_speed = staging.depart_speed_mps(c.speed_mps)
+    van_ahead_m = round(staging.van_gap_m + VAN_LENGTH_M, 1)
     duration = max(60, int(math.ceil(DEPART_S + c.route_length_m / max(depart_speed, 5.0) * 1.5 + 20)))
     route = "[" + ", ".join(_q(e) for e in c.route) + "]"
     base = out.parent
@@ -117,7 +171,7 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
     ]
     if occluded:
         lines += [
-            f"# Incident {c.incident_at_m:.0f} m along the route, hidden: the ego follows van0 ({VAN_AHEAD_M:.0f} m ahead);"
+            f"# Incident {c.incident_at_m:.0f} m along the route, hidden: the ego follows van0 ({van_ahead_m:.0f} m ahead);"
             f" when the ego is",
             f"# {TRIGGER_DISTANCE_M:.0f} m from the incident point a parked car pulls out {PULL_OUT_AHEAD_M:.0f} m in front of"
             " the van and stalls, the van",
@@ -143,6 +197,7 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
                   f"circle covers it, its {RSU_COMM_M:.0f} m radio reaches the ego well before."]
     else:
         lines += ["# No roadside unit (--rsu none): add one under rsus: to compare placements."]
+    lines += [f"# {line}" for line in calibration]
     lines += [
         "version: 1",
         f"name: {_q(name)}",
@@ -170,7 +225,8 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
         lines += [
             "actors:",
             f"  - {{id: van0, vtype: van, route: {route}, depart_s: {DEPART_S}, depart_lane: {c.ego_lane}, "
-            f"depart_pos_m: {VAN_AHEAD_M}, depart_speed_mps: {depart_speed}, lane_changes: false}}",
+            f"depart_pos_m: {van_ahead_m}, depart_speed_mps: {staging.van_depart_speed_mps(c.speed_mps)}, lane_changes: false"
+            + ("" if staging.van_speed_factor is None else f", speed_factor: {staging.van_speed_factor}") + "}",
         ]
     lines += [
         "egos:",
@@ -180,7 +236,7 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
         f"    depart_lane: {c.ego_lane}",
         "    depart_pos_m: 0",
         f"    depart_speed_mps: {depart_speed}",
-        f"    planner: {{time_headway_s: {TIME_HEADWAY_S}}}   # following closely: the hidden crash is hard to survive",
+        f"    planner: {{{_planner_fields(staging)}}}   # following closely: the hidden crash is hard to survive",
         "incidents:",
     ]
     if occluded:

@@ -57,6 +57,7 @@ class Actor:
     depart_pos_m: float
     depart_speed_mps: float
     lane_changes: bool
+    speed_factor: float | None = None  # its speed as a share of the lanes' limits (SUMO's speedFactor); None: its type's
 
 
 @dataclass(frozen=True)

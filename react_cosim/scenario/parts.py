@@ -126,10 +126,11 @@ def read_random_trips(v: Any, path: str, c: Ctx) -> RandomTrips | None:
 
 
 def read_actor(v: Any, path: str, c: Ctx) -> Actor | None:
-    """One ``actors`` entry: id, vehicle type, route, departure time (s), lane, position (m) and speed (m/s)."""
+    """One ``actors`` entry: id, vehicle type, route, departure time (s), lane, position (m), speed (m/s)
+    and optionally its speed factor (a share of the lanes' limits)."""
     r = c.r
     m = r.mapping(v, path, {"id", "route", "depart_s"},
-                  {"vtype", "depart_lane", "depart_pos_m", "depart_speed_mps", "lane_changes"})
+                  {"vtype", "depart_lane", "depart_pos_m", "depart_speed_mps", "lane_changes", "speed_factor"})
     if not m:
         return None
     route = c.route(m, "route", path)
@@ -138,7 +139,8 @@ def read_actor(v: Any, path: str, c: Ctx) -> Actor | None:
                  route=route, depart_s=r.num(m, "depart_s", path, 0.0, lo=0, hi=MAX_TIME_S),
                  depart_lane=c.lane(m, "depart_lane", path, first), depart_pos_m=c.pos(m, "depart_pos_m", path, first),
                  depart_speed_mps=r.num(m, "depart_speed_mps", path, 0.0, lo=0, hi=70),
-                 lane_changes=r.boolean(m, "lane_changes", path, True))
+                 lane_changes=r.boolean(m, "lane_changes", path, True),
+                 speed_factor=r.num(m, "speed_factor", path, None, lo=0.3, hi=1.5))
 
 
 

@@ -43,7 +43,8 @@ def routes_xml(scenario: Scenario, seed: int, cond, trips: list[tuple[str, float
     for a in scenario.actors:
         vehicles.append((a.depart_s, f'    <vehicle id="{a.actor_id}" type="{a.vtype}" route="route_{a.actor_id}" '
                          f'depart="{a.depart_s!r}" departLane="{a.depart_lane}" departPos="{a.depart_pos_m!r}" '
-                         f'departSpeed="{a.depart_speed_mps!r}" insertionChecks="all" color="60,60,200"/>'))
+                         f'departSpeed="{a.depart_speed_mps!r}"{_speed_factor(a.speed_factor)} insertionChecks="all" '
+                         'color="60,60,200"/>'))
     for e in scenario.egos:
         vehicles.append((e.depart_s, f'    <vehicle id="{e.ego_id}" type="ego" route="route_{e.ego_id}" '
                          f'depart="{e.depart_s!r}" departLane="{e.depart_lane}" departPos="{e.depart_pos_m!r}" '
@@ -52,6 +53,11 @@ def routes_xml(scenario: Scenario, seed: int, cond, trips: list[tuple[str, float
     rows.extend(v[1] for v in vehicles)
     rows.append("</routes>")
     return "\n".join(rows) + "\n"
+
+
+def _speed_factor(factor: float | None) -> str:
+    """A vehicle's ``speedFactor`` attribute (its speed as a share of the lanes' limits), or nothing for its type's."""
+    return "" if factor is None else f' speedFactor="{factor!r}"'
 
 
 def rsu_key_seed(rsu) -> bytes:

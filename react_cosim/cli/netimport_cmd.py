@@ -140,6 +140,12 @@ def add_new_scenario_parser(sub) -> None:
     p.add_argument("--check", type=int, default=None, metavar="N",
                    help="run the written scenario incident-free on seeds 0:N (nominal stack) and report collisions "
                         "and background vehicles stuck in a gridlock (default: 3 with --demand random, else 0)")
+    p.add_argument("--check-incident", type=int, default=None, metavar="N",
+                   help="before writing, run the nominal stack with the incident on calibration seeds 100000:100000+N "
+                        "(never evaluation seeds); when it collides in fewer than 60%% of them, stage the scene closer "
+                        "(a slower van, a shorter headway; the file says what changed) or, when no staging does, refuse "
+                        "saying why the scene is survivable. At most 5 stagings x N episodes, each cut after the "
+                        "incident (default: 10 for rear_end, 0 for stalled_vehicle; 0 skips it)")
     p.add_argument("--conditions", default="clear_noon", help="weather and light preset (default clear_noon)")
     p.add_argument("--name", default=None, help="scenario name (default: the --out file's stem)")
     p.add_argument("--out", required=True, help="the scenario file to write (.yaml)")
@@ -157,11 +163,61 @@ def _beside(net: Path) -> Path | None:
     return None
 
 
-def cmd_new_scenario(args: argparse.Namespace) -> int:
-    """Choose, write, validate; exit 2 naming the problem (nothing written)."""
+def _validated(out: Path, text: str, keep: bool = False) -> Path:
+    """Write ``text`` beside ``out`` and load it as a scenario; with ``keep`` move it onto ``out``,
+    else remove it. GenerateError when it does not validate (nothing written)."""
     from react_cosim.netimport import generate  # noqa: PLC0415
     from react_cosim.scenario import ScenarioError  # noqa: PLC0415
     from react_cosim.scenario import load as load_scenario  # noqa: PLC0415
+
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    try:
+        load_scenario(tmp)
+        if keep:
+            tmp.replace(out)
+    except ScenarioError as exc:
+        raise generate.GenerateError(f"the generated scenario does not validate (a bug; please report): "
+                                     f"{' | '.join(exc.problems[:3])}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
+
+
+def _check_incident(out: Path, text_for, choice, seeds: int, staged: bool):
+    """Calibrate the incident (``react_cosim.netimport.calibrate``) on scenario files written
+    beside ``out`` and removed after; progress on stdout. ``staged``: the rear_end scene, whose
+    stagings may change (a stalled vehicle has one)."""
+    from react_cosim.netimport import calibrate, check, generate  # noqa: PLC0415
+    from react_cosim.sim.sumotools import ToolError  # noqa: PLC0415
+
+    stagings = len(generate.STAGINGS) if staged else 1
+    cut_s = generate.check_cut_s(choice)
+    print(f"check-incident: the nominal stack on calibration seeds {calibrate.seed_range(seeds)}, at most "
+          f"{stagings} staging(s) x {seeds} episodes of at most {cut_s:.0f} s", flush=True)
+    files: dict[int, Path] = {}
+
+    def run(staging: int, seed: int):
+        if staging not in files:
+            files[staging] = out.with_name(f".{out.stem}.check{staging}.yaml")
+            files[staging].write_text(text_for(staging), encoding="utf-8")
+        return check.incident_episode(files[staging], seed, cut_s)
+
+    def progress(trial, need):
+        print(calibrate.trial_line(trial, need, generate.STAGINGS[trial.staging].change), flush=True)
+
+    try:
+        return calibrate.calibrate(run, seeds, stagings, progress)
+    except (ToolError, RuntimeError) as exc:
+        raise generate.GenerateError(f"the incident check could not run: {exc}") from None
+    finally:
+        for f in files.values():
+            f.unlink(missing_ok=True)
+
+
+def cmd_new_scenario(args: argparse.Namespace) -> int:
+    """Choose, write, validate; exit 2 naming the problem (nothing written)."""
+    from react_cosim.netimport import calibrate, generate  # noqa: PLC0415
     from react_cosim.scenario.conditions import PRESETS  # noqa: PLC0415
 
     net = Path(args.net)
@@ -185,6 +241,9 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
             raise generate.GenerateError("--vehicles-per-hour 0: --demand random needs some traffic")
         if args.check is not None and not 0 <= args.check <= 100:
             raise generate.GenerateError(f"--check {args.check}: expected 0 to 100 seeds")
+        if args.check_incident is not None and not 0 <= args.check_incident <= calibrate.MAX_SEEDS:
+            raise generate.GenerateError(f"--check-incident {args.check_incident}: expected 0 to "
+                                         f"{calibrate.MAX_SEEDS} seeds")
         if (args.route_from is None) != (args.route_to is None):
             raise generate.GenerateError("--route-from and --route-to go together")
         route = tuple(args.route) if args.route else (args.route_from, args.route_to) if args.route_from else None
@@ -199,21 +258,26 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
         if not SAFE_NAME.fullmatch(name):
             raise generate.GenerateError(f"scenario name {name!r}: expected letters, digits, '_', '.' or '-' "
                                          "(give --name)")
-        text = generate.scenario_text(net, buildings, out, choice, name=name, family=family,
-                                      occluded=args.incident == "rear_end", rsu=args.rsu == "auto",
-                                      conditions=args.conditions, seed=args.seed,
-                                      vehicles_per_hour=args.vehicles_per_hour, random_demand=args.demand == "random")
+        def text_for(staging: int, calibration: tuple[str, ...] = ()) -> str:
+            return generate.scenario_text(net, buildings, out, choice, name=name, family=family,
+                                          occluded=args.incident == "rear_end", rsu=args.rsu == "auto",
+                                          conditions=args.conditions, seed=args.seed,
+                                          vehicles_per_hour=args.vehicles_per_hour,
+                                          random_demand=args.demand == "random", staging=generate.STAGINGS[staging],
+                                          calibration=calibration)
+
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(f".{out.name}.tmp")
-        tmp.write_text(text, encoding="utf-8")
-        try:
-            load_scenario(tmp)
-            tmp.replace(out)
-        except ScenarioError as exc:
-            raise generate.GenerateError(f"the generated scenario does not validate (a bug; please report): "
-                                         f"{' | '.join(exc.problems[:3])}") from None
-        finally:
-            tmp.unlink(missing_ok=True)
+        _validated(out, text_for(0))
+        n_check = (args.check_incident if args.check_incident is not None
+                   else 10 if args.incident == "rear_end" else 0)
+        text = text_for(0)
+        if n_check:
+            cal = _check_incident(out, text_for, choice, n_check, args.incident == "rear_end")
+            if cal.chosen is None:
+                print(f"error: {out}: not written: {calibrate.refusal(cal, choice.speed_mps)}", file=sys.stderr)
+                return 1
+            text = text_for(cal.chosen, calibrate.file_comments(cal, generate.STAGINGS[cal.chosen].change))
+        _validated(out, text, keep=True)
     except (generate.GenerateError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

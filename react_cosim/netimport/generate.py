@@ -76,8 +76,18 @@ class Staging:
 # the generated scene first, then ever closer following at the road's limit: `new-scenario
 # --check-incident` takes the first one whose hidden crash the nominal stack fails to survive often
 # enough on the calibration seeds (react_cosim.netimport.calibrate)
+_GAP_M = VAN_AHEAD_M - VAN_LENGTH_M
 STAGINGS = (
-    Staging(VAN_AHEAD_M - VAN_LENGTH_M, TIME_HEADWAY_S, None, 0.9, False, None, "as generated"),
+    Staging(_GAP_M, TIME_HEADWAY_S, None, 0.9, False, None, "as generated"),
+    Staging(_GAP_M, 0.65, None, 0.9, False, 0.85,
+            "van0 drives at 85% of the limit, so that the ego closes up to its following gap, at 0.65 s headway"),
+    Staging(_GAP_M, 0.5, None, 0.9, False, 0.85,
+            "van0 drives at 85% of the limit, so that the ego closes up to its following gap, at 0.5 s headway"),
+    Staging(_GAP_M, 0.5, None, 0.9, False, 0.7,
+            "van0 drives at 70% of the limit, so that the ego closes up to its following gap, at 0.5 s headway"),
+    Staging(_GAP_M, 0.5, 1.5, 0.9, False, 0.7,
+            "van0 drives at 70% of the limit, so that the ego closes up to its following gap, at 0.5 s headway "
+            "and 1.5 m standstill gap"),
 )
 
 
@@ -133,6 +143,12 @@ def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_
     speed = next((ln.max_speed_mps for ln in network.lanes(str(net_file)) if ln.lane_id == f"{first}_{lane}"), 13.89)
     return Choice(route=path, route_length_m=routes.route_length_m(net, path), incident_edge=first, incident_lane=lane,
                   incident_pos_m=incident_at_m, incident_at_m=incident_at_m, ego_lane=lane, speed_mps=speed)
+
+
+def check_cut_s(c: Choice) -> float:
+    """How much sim time (s) an incident check's episode needs: the ego's drive to the incident at
+    half its departure speed, and 30 s more for the crash and the wreck (bounded steps per episode)."""
+    return round(DEPART_S + c.incident_at_m / max(0.45 * c.speed_mps, 2.0) + 30.0, 1)
 
 
 def _planner_fields(staging: Staging) -> str:

@@ -59,6 +59,11 @@ def cmd_import_net(args: argparse.Namespace) -> int:
             raise osm.NetImportError("--buildings goes with --net (an OSM import makes its own)")
         if args.buildings and not Path(args.buildings).is_file():
             raise osm.NetImportError(f"{args.buildings}: file not found")
+        for xml_input in ([] if src.name.lower().endswith(".osm.pbf") else [src]) + (
+                [Path(args.buildings)] if args.buildings else []):
+            osm.check_xml_input(xml_input)  # no DTD (entities) reaches netconvert, polyconvert or SUMO
+        if kind == "net":  # read before anything is written; errors name the given files
+            facts = summary.summarize(src, Path(args.buildings) if args.buildings else None)
         name = args.name or _stem(src)
         if not name or any(c in name for c in "/\\\0") or name.startswith("."):
             raise osm.NetImportError(f"--name {name!r}: expected a file name without slashes")
@@ -74,7 +79,8 @@ def cmd_import_net(args: argparse.Namespace) -> int:
                 done = osm.import_osm(src, work, name)
             else:
                 done = osm.import_net(src, work, name, Path(args.buildings) if args.buildings else None)
-            facts = summary.summarize(done.net, done.buildings)
+            if kind == "osm":
+                facts = summary.summarize(done.net, done.buildings)
             if kind == "osm":  # a derived database of OpenStreetMap data: the ODbL notice goes with it
                 (work / "ATTRIBUTION.md").write_text(osm.attribution(src), encoding="utf-8")
             (work / "network.json").write_text(json.dumps(

@@ -9,8 +9,11 @@ the PROJ database of that wheel set, so that the projection to UTM works without
 """
 from __future__ import annotations
 
+import gzip
+import re
 import shutil
 import tempfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +30,9 @@ NETCONVERT_OSM_OPTIONS = (
 )
 OSM_SUFFIXES = (".osm", ".osm.gz", ".osm.xml", ".osm.pbf")
 NET_SUFFIXES = (".net.xml", ".net.xml.gz")
+PROLOG_MAX_BYTES = 1 << 20  # the XML declaration and comments before the root element: at most this much
+_PROLOG_SKIPS = ((b"<?", b"?>"), (b"<!--", b"-->"))
+_NAME_START = re.compile(rb"<[A-Za-z_:]")
 
 
 class NetImportError(RuntimeError):
@@ -73,6 +79,66 @@ def kind_of(path: Path) -> str:
         return "net"
     raise NetImportError(f"{path}: expected an OpenStreetMap file ({', '.join(OSM_SUFFIXES)}) or a SUMO network "
                        f"({', '.join(NET_SUFFIXES)})")
+
+
+def _prolog(path: Path) -> bytes:
+    """The bytes of an XML file (gunzipped for ``.gz``) before its root element's start tag, at
+    most PROLOG_MAX_BYTES plus one read; NetImportError when the file cannot be read."""
+    head = b""
+    try:
+        with (gzip.open(path, "rb") if path.name.lower().endswith(".gz") else open(path, "rb")) as f:
+            while len(head) <= PROLOG_MAX_BYTES:
+                chunk = f.read(1 << 16)
+                if not chunk:
+                    break
+                head += chunk
+                if _root_at(head) is not None:
+                    break
+    except (EOFError, zlib.error, gzip.BadGzipFile) as exc:
+        raise NetImportError(f"{path}: not a readable XML file (damaged compressed data: {exc})") from None
+    return head
+
+
+def _root_at(head: bytes) -> int | None:
+    """Where the root element starts in ``head``, after the XML declaration, processing
+    instructions, comments and declarations (``<!DOCTYPE``); None when not within ``head``."""
+    i = 3 if head.startswith(b"\xef\xbb\xbf") else 0
+    while True:
+        while i < len(head) and head[i:i + 1].isspace():
+            i += 1
+        if i >= len(head):
+            return None
+        for start, end in _PROLOG_SKIPS:
+            if head.startswith(start, i):
+                j = head.find(end, i + len(start))
+                if j < 0:
+                    return None
+                i = j + len(end)
+                break
+        else:
+            if head.startswith(b"<!", i):  # a declaration: <!DOCTYPE ...> (refused by the caller)
+                return i
+            return i if _NAME_START.match(head, i) else -1
+
+
+def check_xml_input(path: Path) -> None:
+    """Refuse an XML input before any tool reads it: one that declares a document type
+    (``<!DOCTYPE``, where entities are defined, whose nested expansion makes netconvert run
+    without end), one that does not start as UTF-8 XML, or one whose root element does not begin
+    within PROLOG_MAX_BYTES. NetImportError names the file and what was expected."""
+    head = _prolog(path)
+    at = _root_at(head)
+    if at is None:
+        if len(head) > PROLOG_MAX_BYTES:
+            raise NetImportError(f"{path}: no root element within the first {PROLOG_MAX_BYTES // 1024} KiB "
+                                 "(expected XML whose root element follows a short declaration)")
+        raise NetImportError(f"{path}: expected an XML file, found no root element")
+    if at < 0:
+        raise NetImportError(f"{path}: expected UTF-8 XML starting with '<' (an element or '<?xml ...?>')")
+    if head.startswith(b"<!", at):
+        raise NetImportError(f"{path}: declares a document type (<!DOCTYPE ...>), which may define entities that "
+                             "expand without bound; refused (OpenStreetMap and SUMO files need none): remove the "
+                             "<!DOCTYPE ...> declaration")
 
 
 def pbf_to_osm(src: Path, dst: Path) -> Path:

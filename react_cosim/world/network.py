@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import gzip
 import xml.etree.ElementTree as ET
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -67,7 +68,7 @@ def parse_xml(path: str | Path) -> ET.ElementTree:
             with gzip.open(path) as f:
                 return ET.parse(f)
         return ET.parse(path)
-    except (ET.ParseError, EOFError, gzip.BadGzipFile) as exc:
+    except (ET.ParseError, EOFError, gzip.BadGzipFile, zlib.error) as exc:  # zlib.error: damaged compressed data
         raise ValueError(f"{path}: not a readable XML file ({exc})") from None
 
 

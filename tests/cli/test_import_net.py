@@ -61,6 +61,37 @@ def test_an_existing_folder_is_refused_and_left_as_it_was(town, tmp_path):
     assert sorted((p.name, p.stat().st_size) for p in out.iterdir()) == before
 
 
+def _nested(path, gz=False, comment="", root="osm", levels=9):
+    """An XML file whose DTD nests entities ``levels`` deep (ten times each: 10**levels expansions)."""
+    ents = ['<!ENTITY e0 "lol">'] + [f'<!ENTITY e{i} "{("&e%d;" % (i - 1)) * 10}">' for i in range(1, levels)]
+    doc = (f'<?xml version="1.0" encoding="UTF-8"?>\n{comment}\n<!DOCTYPE {root} [\n' + "\n".join(ents) + "\n]>\n"
+           f'<{root} version="0.6"><node id="1" lat="60.0" lon="25.0"><tag k="name" v="&e{levels - 1};"/></node></{root}>\n')
+    path.write_bytes(gzip.compress(doc.encode()) if gz else doc.encode())
+    return path
+
+
+def _damaged(path, at):
+    """The highway network gzipped, with 64 bytes flipped at ``at`` (None: in the middle)."""
+    data = bytearray(gzip.compress(HIGHWAY.read_bytes()))
+    at = len(data) // 2 if at is None else at
+    data[at:at + 64] = bytes(b ^ 0xFF for b in data[at:at + 64])
+    path.write_bytes(bytes(data))
+    return path
+
+
+def test_the_prolog_check_finds_the_root_past_declarations_and_comments(tmp_path):
+    """A plain OSM file (declaration, comment, root) passes; a DTD anywhere before the root does not."""
+    ok = tmp_path / "ok.osm"
+    ok.write_text('\ufeff<?xml version="1.0"?>\n<!-- made by hand -->\n<osm version="0.6"><node id="1"/></osm>\n',
+                  encoding="utf-8")
+    osm.check_xml_input(ok)
+    osm.check_xml_input(HIGHWAY)
+    with pytest.raises(osm.NetImportError, match="declares a document type"):
+        osm.check_xml_input(_nested(tmp_path / "n.osm", levels=2))
+    with pytest.raises(osm.NetImportError, match="expected UTF-8 XML"):
+        osm.check_xml_input((tmp_path / "u16.osm").write_text("<osm/>", encoding="utf-16") and tmp_path / "u16.osm")
+
+
 @pytest.mark.parametrize(("make", "words"), [
     (lambda d: ["--osm", d / "missing.osm.pbf"], "file not found"),
     (lambda d: ["--osm", d / "map.txt"], "expected an OpenStreetMap file"),
@@ -71,6 +102,19 @@ def test_an_existing_folder_is_refused_and_left_as_it_was(town, tmp_path):
     (lambda d: ["--net", (d / "bad.net.xml").write_text("<net><edge") and d / "bad.net.xml"], "not a readable XML file"),
     (lambda d: ["--net", (d / "cut.net.xml.gz").write_bytes(gzip.compress(HIGHWAY.read_bytes())[:500])
                 and d / "cut.net.xml.gz"], "not a readable XML file"),
+    # damaged compressed data (zlib.error, a traceback before): early in the stream and later on
+    (lambda d: ["--net", _damaged(d / "flip.net.xml.gz", 200)], "flip.net.xml.gz: not a readable"),
+    (lambda d: ["--net", _damaged(d / "flipmid.net.xml.gz", None)], "flipmid.net.xml.gz: not a readable"),
+    # nested DTD entities (nine levels: netconvert gave no answer in 300 s), refused before any tool runs
+    (lambda d: ["--osm", _nested(d / "nested.osm")], "nested.osm: declares a document type"),
+    (lambda d: ["--osm", _nested(d / "nested.osm.gz", gz=True)], "nested.osm.gz: declares a document type"),
+    (lambda d: ["--osm", _nested(d / "hidden.osm", comment="<!-- <osm> looks like a root -->")],
+     "hidden.osm: declares a document type"),
+    (lambda d: ["--net", _nested(d / "nested.net.xml", root="net")], "nested.net.xml: declares a document type"),
+    (lambda d: ["--net", HIGHWAY, "--buildings", _nested(d / "b.poly.xml", root="additional")],
+     "b.poly.xml: declares a document type"),
+    (lambda d: ["--osm", (d / "wide.osm").write_text("<!--" + "x" * (2 * osm.PROLOG_MAX_BYTES) + "--><osm/>")
+                and d / "wide.osm"], "no root element within the first 1024 KiB"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, make, words):
     (tmp_path / "map.txt").write_text("x")

@@ -134,15 +134,16 @@ def file_comments(cal: Calibration, change: str) -> tuple[str, ...]:
     return tuple(lines)
 
 
-def refusal(cal: Calibration, speed_limit_mps: float) -> str:
-    """Why the scene is survivable, in one line, with what to do about it."""
+def refusal(cal: Calibration, speed_limit_mps: float, incident: str = "the hidden crash") -> str:
+    """Why the scene is survivable, in one line, with what to do about it (``incident``: what it is, in words)."""
     best = cal.best
     short = mean_finite(best.clearances_m)
     why = (f"the ego stopped {short:.1f} m short of the wreck on average" if short is not None
            else "the ego never came near the wreck")
     untriggered = sum(len(t.seeds) - t.triggered for t in cal.trials)
-    extra = f"; the incident did not trigger in {untriggered} episodes" if untriggered else ""
-    return (f"the hidden crash is survivable for the nominal stack here: at best {best.collided} of "
+    extra = (f"; the incident did not trigger in {untriggered} episode{'s' if untriggered != 1 else ''}"
+             if untriggered else "")
+    return (f"{incident} is survivable for the nominal stack here: at best {best.collided} of "
             f"{len(best.seeds)} calibration episodes collided (seeds {seed_range(cal.seeds)}, {cal.need} of "
             f"{cal.seeds} needed, {len(cal.trials)} stagings tried), {why} at {speed_limit_mps * 3.6:.0f} km/h "
             f"(the first edge's limit){extra}. Choose a faster road (--route or another --seed), or write it "

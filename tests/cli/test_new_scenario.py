@@ -4,6 +4,7 @@ runs, and its incident triggers with the RSU's alert before the ego's closest ap
 import csv
 import os
 import random
+import re
 import subprocess
 import sys
 
@@ -83,6 +84,8 @@ def test_bad_requests_are_one_line_and_write_nothing(nets, tmp_path):
         (["new-scenario", town, "--name", "a #1", "--out", tmp_path / "x.yaml"], "scenario name 'a #1'"),
         (["new-scenario", town, "--conditions", "sunny", "--out", tmp_path / "x.yaml"], "expected one of"),
         (["new-scenario", town, "--incident-at-m", "1900", "--out", tmp_path / "x.yaml"], "no route found"),
+        (["new-scenario", town, "--check-incident", "51", "--out", tmp_path / "x.yaml"], "expected 0 to 50 seeds"),
+        (["new-scenario", town, "--check-incident", "-1", "--out", tmp_path / "x.yaml"], "expected 0 to 50 seeds"),
     ]
     for args, words in cases:
         p = _cli(*args)
@@ -90,7 +93,8 @@ def test_bad_requests_are_one_line_and_write_nothing(nets, tmp_path):
     assert not list(tmp_path.iterdir())
     # a route given by its ends, ids that start with '-' included
     b = next(e for e in long_edges if routes.shortest_route(net, e, a) and e != a)
-    p = _cli("new-scenario", town, f"--route-from={b}", f"--route-to={a}", "--out", tmp_path / "given.yaml")
+    p = _cli("new-scenario", town, f"--route-from={b}", f"--route-to={a}", "--check-incident", 0,
+             "--out", tmp_path / "given.yaml")
     assert p.returncode == 0, p.stderr
     given = yaml.safe_load((tmp_path / "given.yaml").read_text())["egos"][0]["route"]
     assert given == routes.shortest_route(net, b, a)
@@ -146,3 +150,110 @@ def test_a_gridlock_counts_only_stuck_background_vehicles():
                                                       "rt.2": 59.0, "bg.3": 120.0})
     ep.crash = SimpleNamespace(wreck_release_s={"inc_x": 1.0}, states=[SimpleNamespace(vehicles=[], strikers=["bg.3"])])
     assert ep._stuck_background() == 1  # rt.1 only
+
+
+# ---------------------------------------------------------------- --check-incident (issue 26)
+
+def _outcome(collided, clearance_m=1.5, triggered=True):
+    from react_cosim.netimport.check import IncidentOutcome
+
+    return IncidentOutcome(triggered=triggered, collided=collided, hazard_clearance_m=0.0 if collided else clearance_m)
+
+
+def test_calibration_keeps_the_first_staging_that_collides_often_enough_on_calibration_seeds_only():
+    """The loop tries stagings in order on seeds 100000 and up, stops each as soon as its count is
+    decided, and keeps the first with at least 60% collisions; the same outcomes, the same choice."""
+    from react_cosim.netimport import calibrate
+
+    wins = {0: set(), 1: {100000, 100003}, 2: {100000, 100001, 100002, 100004, 100005, 100006, 100007}}
+    calls = []
+
+    def run(staging, seed):
+        calls.append((staging, seed))
+        return _outcome(seed in wins[staging])
+
+    cal = calibrate.calibrate(run, 10, 3)
+    assert cal.need == 6 and cal.chosen == 2
+    assert min(seed for _, seed in calls) == calibrate.FIRST_SEED  # never an evaluation seed
+    # staging 0 is hopeless after 5 misses, staging 1 after its 5th miss (seed 100006), staging 2 done at its 6th hit
+    assert [len(t.seeds) for t in cal.trials] == [5, 7, 7]
+    assert [t.collided for t in cal.trials] == [0, 2, 6]
+    assert calibrate.calibrate(run, 10, 3) == cal
+    comments = calibrate.file_comments(cal, "the change")
+    assert "collided in 6 of 7 calibration episodes" in comments[0] and "seeds 100000:100007" in comments[1]
+    assert comments[-1] == "the change."
+    first = calibrate.calibrate(lambda s, seed: _outcome(True), 4, 3)
+    assert first.chosen == 0 and calibrate.file_comments(first, "x")[-1].endswith("below 100000).")
+
+
+def test_calibration_refuses_a_survivable_scene_and_says_why():
+    from react_cosim.netimport import calibrate
+
+    cal = calibrate.calibrate(lambda staging, seed: _outcome(staging == 1 and seed == 100000, clearance_m=2.0), 5, 2)
+    assert cal.chosen is None and cal.need == 3 and cal.best.staging == 1
+    text = calibrate.refusal(cal, 8.33)
+    assert "survivable for the nominal stack" in text and "at best 1 of 4 calibration episodes collided" in text
+    assert "2.0 m short of the wreck" in text and "at 30 km/h" in text and "--check-incident 0" in text
+    never = calibrate.calibrate(lambda staging, seed: _outcome(False, float("inf"), triggered=False), 3, 2)
+    assert [len(t.seeds) for t in never.trials] == [2, 2]  # 2 of 3 needed: hopeless after 2 misses
+    assert "did not trigger in 4 episodes" in calibrate.refusal(never, 13.9)
+    assert "never came near the wreck" in calibrate.refusal(never, 13.9)
+    with pytest.raises(ValueError, match="expected 0 to 50"):
+        calibrate.calibrate(lambda staging, seed: _outcome(True), 51, 1)
+
+
+_KEPT = re.compile(r"check-incident: staging (?P<staging>\d+) \(.*\): (?P<collided>\d+) of (?P<seeds>\d+) "
+                   r"calibration episodes collided.*: kept$")
+
+
+def generate_cut(scenario_file):
+    """The incident check's episode length (s) for a written scenario: its duration when shorter."""
+    return min(scenario.load(scenario_file).duration_s, 200.0)
+
+
+@pytest.fixture(scope="module")
+def slow_grid(tmp_path_factory):
+    """A 3 x 3 grid of 30 km/h single-lane streets, 250 m blocks (made here, never a shipped network)."""
+    net = tmp_path_factory.mktemp("slow") / "grid30.net.xml"
+    done = subprocess.run([str(osm.sumo_home() / "bin" / "netgenerate"), "--grid", "--grid.number", "3",
+                           "--grid.length", "250", "--default.speed", "8.33", "--default.lanenumber", "1",
+                           "-o", str(net), "--no-warnings"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    return net
+
+
+@pytest.mark.sumo
+def test_check_incident_stages_a_survived_scene_closer_and_says_so(slow_grid, tmp_path):
+    """On 30 km/h streets the nominal ego stops short of the van as first generated; the check
+    changes the staging (a slower van, a shorter headway), writes what it changed, and the kept
+    staging collides on the calibration seeds it reports."""
+    from react_cosim.netimport import check
+
+    out = tmp_path / "g30.yaml"
+    p = _cli("new-scenario", slow_grid, "--seed", 0, "--check-incident", 3, "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert "check-incident: staging 1 (as generated): 0 of 2 calibration episodes collided" in p.stdout
+    assert "kept" in p.stdout.splitlines()[-3]
+    text = out.read_text()
+    assert "# It survived the scene as first generated too often, so the staging was changed:" in text
+    data = yaml.safe_load(text)
+    assert data["actors"][0]["speed_factor"] < 1.0 and data["egos"][0]["planner"]["time_headway_s"] < 0.8
+    assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]  # the check's files are gone
+    (kept,) = [m for m in map(_KEPT.match, p.stdout.splitlines()) if m]
+    n, seeds = int(kept["collided"]), range(100000, 100000 + int(kept["seeds"]))
+    assert int(kept["staging"]) > 1 and n >= 2
+    assert sum(check.incident_episode(out, s, generate_cut(out)).collided for s in seeds) == n  # what the file holds
+
+
+@pytest.mark.sumo
+def test_check_incident_refuses_a_survivable_scene_and_writes_nothing(slow_grid, tmp_path):
+    """A stalled vehicle in plain view is survived by the nominal stack: the check refuses in one
+    line that says why, and writes nothing."""
+    out = tmp_path / "stalled.yaml"
+    p = _cli("new-scenario", slow_grid, "--seed", 0, "--incident", "stalled_vehicle", "--check-incident", 3,
+             "--out", out)
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert "not written: the stalled vehicle in plain view is survivable for the nominal stack" in line
+    assert "at best 0 of 2 calibration episodes collided" in line and "km/h" in line
+    assert not list(tmp_path.iterdir())

@@ -11,7 +11,10 @@ What it builds, and why (the comments of the written file say the same for the c
   packaged downtown scene, hidden (occluded): the ego follows a van, a parked car pulls out in front of the van and
   stalls, the van rams it and stops dead ahead of the ego, which could not see the stalled car.
   Without it a vehicle stalls in the ego's lane, in plain view;
-* with ``--rsu auto`` one roadside unit beside the incident, whose sensing circle covers it.
+* with ``--rsu auto`` one roadside unit beside the incident, whose sensing circle covers it;
+* how closely the ego follows the van (``Staging``): the first of ``STAGINGS`` as generated, a
+  closer one when ``--check-incident`` finds the nominal stack surviving the crash too often
+  (``react_cosim.netimport.calibrate``).
 """
 from __future__ import annotations
 

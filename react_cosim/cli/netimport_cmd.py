@@ -148,7 +148,7 @@ def add_new_scenario_parser(sub) -> None:
                         "and background vehicles stuck in a gridlock (default: 3 with --demand random, else 0)")
     p.add_argument("--check-incident", type=int, default=None, metavar="N",
                    help="before writing, run the nominal stack with the incident on calibration seeds 100000:100000+N "
-                        "(never evaluation seeds); when it collides in fewer than 60%% of them, stage the scene closer "
+                        "(never evaluation seeds); when it collides in fewer than 80%% of them, stage the scene closer "
                         "(a slower van, a shorter headway; the file says what changed) or, when no staging does, refuse "
                         "saying why the scene is survivable. At most 5 stagings x N episodes, each cut after the "
                         "incident (default: 10 for rear_end, 0 for stalled_vehicle; 0 skips it)")

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from typing import Callable, Protocol, Sequence
 
 FIRST_SEED = 100000      # calibration seeds: 100000 and up (evaluation uses the seeds below)
-TARGET_SHARE = 0.6       # a staging is kept when its nominal ego collides in this share of the seeds
+TARGET_SHARE = 0.8       # a staging is kept when its nominal ego collides in this share of the seeds: well above
+                         # the 30% an evaluation asks for, since 10 seeds estimate a share only to about +-15%
 MAX_SEEDS = 50
 
 

@@ -142,7 +142,7 @@ def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_
                                 f"{need_first:.0f} m (the longest edge open to cars is {longest:.0f} m; lower "
                                 "--incident-at-m) followed by 150 m more of road")
     first = path[0]
-    lane = min(lanes_for_cars[first])
+    lane = _lane_for(str(net_file), net, path, lanes_for_cars[first])
     speed = next((ln.max_speed_mps for ln in network.lanes(str(net_file)) if ln.lane_id == f"{first}_{lane}"), 13.89)
     return Choice(route=path, route_length_m=routes.route_length_m(net, path), incident_edge=first, incident_lane=lane,
                   incident_pos_m=incident_at_m, incident_at_m=incident_at_m, ego_lane=lane, speed_mps=speed)
@@ -160,6 +160,42 @@ def _planner_fields(staging: Staging) -> str:
     if staging.min_gap_m is not None:
         items.append(f"min_gap_m: {staging.min_gap_m}")
     return ", ".join(items)
+
+
+LOOKAHEAD_M = 3000.0  # how far along the route a lane's continuation is followed (SUMO's strategic look-ahead)
+
+
+def lane_links(net_file: str, route: list[str]) -> dict[tuple[int, int], set[int]]:
+    """``(k, lane) -> lanes of route[k + 1]`` that lane ``lane`` of ``route[k]`` connects to."""
+    pairs = {(a, b): k for k, (a, b) in enumerate(zip(route, route[1:]))}
+    out: dict[tuple[int, int], set[int]] = {}
+    for c in network.parse_xml(net_file).getroot().iter("connection"):
+        k = pairs.get((c.get("from"), c.get("to")))
+        if k is not None:
+            out.setdefault((k, int(c.get("fromLane", "-1"))), set()).add(int(c.get("toLane", "-1")))
+    return out
+
+
+def continuation_m(net: network.NetInfo, route: list[str], links: dict, lane: int) -> float:
+    """How far (m, up to LOOKAHEAD_M) a vehicle in ``lane`` of the route's first edge drives along
+    the route without changing lanes."""
+    best: dict[int, float] = {}  # lane of edge k -> continuation from edge k's start, filled from the end
+    for k in range(len(route) - 1, -1, -1):
+        length_m = net.edges[route[k]].length_m
+        lanes = range(net.edges[route[k]].num_lanes)
+        best = {i: length_m + max((best.get(j, 0.0) for j in links.get((k, i), ())), default=0.0)
+                for i in lanes} if k < len(route) - 1 else {i: length_m for i in lanes}
+    return min(best.get(lane, 0.0), LOOKAHEAD_M)
+
+
+def _lane_for(net_file: str, net: network.NetInfo, path: list[str], car_lanes: list[int]) -> int:
+    """The lane of the route's first edge where the ego and the van depart: the rightmost lane open
+    to cars among those that drive furthest along the route without a lane change. The ego changes
+    lanes only to follow its route (as SUMO's strategic model, which looks that far ahead), so it
+    stays behind the van there."""
+    links = lane_links(net_file, path)
+    reach = {lane: continuation_m(net, path, links, lane) for lane in car_lanes}
+    return min(lane for lane in car_lanes if reach[lane] >= max(reach.values()) - 1e-6)
 
 
 def _q(text: str) -> str:

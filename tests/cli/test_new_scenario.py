@@ -162,10 +162,10 @@ def _outcome(collided, clearance_m=1.5, triggered=True):
 
 def test_calibration_keeps_the_first_staging_that_collides_often_enough_on_calibration_seeds_only():
     """The loop tries stagings in order on seeds 100000 and up, stops each as soon as its count is
-    decided, and keeps the first with at least 60% collisions; the same outcomes, the same choice."""
+    decided, and keeps the first with at least 80% collisions; the same outcomes, the same choice."""
     from react_cosim.netimport import calibrate
 
-    wins = {0: set(), 1: {100000, 100003}, 2: {100000, 100001, 100002, 100004, 100005, 100006, 100007}}
+    wins = {0: set(), 1: {100000, 100003}, 2: {100000, 100001, 100002, 100004, 100005, 100006, 100007, 100008, 100009}}
     calls = []
 
     def run(staging, seed):
@@ -173,14 +173,14 @@ def test_calibration_keeps_the_first_staging_that_collides_often_enough_on_calib
         return _outcome(seed in wins[staging])
 
     cal = calibrate.calibrate(run, 10, 3)
-    assert cal.need == 6 and cal.chosen == 2
+    assert cal.need == 8 and cal.chosen == 2
     assert min(seed for _, seed in calls) == calibrate.FIRST_SEED  # never an evaluation seed
-    # staging 0 is hopeless after 5 misses, staging 1 after its 5th miss (seed 100006), staging 2 done at its 6th hit
-    assert [len(t.seeds) for t in cal.trials] == [5, 7, 7]
-    assert [t.collided for t in cal.trials] == [0, 2, 6]
+    # staging 0 is hopeless after 3 misses, staging 1 after its 3rd miss (seed 100004), staging 2 done at its 8th hit
+    assert [len(t.seeds) for t in cal.trials] == [3, 5, 9]
+    assert [t.collided for t in cal.trials] == [0, 2, 8]
     assert calibrate.calibrate(run, 10, 3) == cal
     comments = calibrate.file_comments(cal, "the change")
-    assert "collided in 6 of 7 calibration episodes" in comments[0] and "seeds 100000:100007" in comments[1]
+    assert "collided in 8 of 9 calibration episodes" in comments[0] and "seeds 100000:100009" in comments[1]
     assert comments[-1] == "the change."
     first = calibrate.calibrate(lambda s, seed: _outcome(True), 4, 3)
     assert first.chosen == 0 and calibrate.file_comments(first, "x")[-1].endswith("below 100000).")
@@ -190,13 +190,13 @@ def test_calibration_refuses_a_survivable_scene_and_says_why():
     from react_cosim.netimport import calibrate
 
     cal = calibrate.calibrate(lambda staging, seed: _outcome(staging == 1 and seed == 100000, clearance_m=2.0), 5, 2)
-    assert cal.chosen is None and cal.need == 3 and cal.best.staging == 1
+    assert cal.chosen is None and cal.need == 4 and cal.best.staging == 1
     text = calibrate.refusal(cal, 8.33)
-    assert "survivable for the nominal stack" in text and "at best 1 of 4 calibration episodes collided" in text
+    assert "survivable for the nominal stack" in text and "at best 1 of 3 calibration episodes collided" in text
     assert "2.0 m short of the wreck" in text and "at 30 km/h" in text and "--check-incident 0" in text
     never = calibrate.calibrate(lambda staging, seed: _outcome(False, float("inf"), triggered=False), 3, 2)
-    assert [len(t.seeds) for t in never.trials] == [2, 2]  # 2 of 3 needed: hopeless after 2 misses
-    assert "did not trigger in 4 episodes" in calibrate.refusal(never, 13.9)
+    assert [len(t.seeds) for t in never.trials] == [1, 1]  # 3 of 3 needed: hopeless after a miss
+    assert "did not trigger in 2 episodes" in calibrate.refusal(never, 13.9)
     assert "never came near the wreck" in calibrate.refusal(never, 13.9)
     with pytest.raises(ValueError, match="expected 0 to 50"):
         calibrate.calibrate(lambda staging, seed: _outcome(True), 51, 1)
@@ -232,7 +232,7 @@ def test_check_incident_stages_a_survived_scene_closer_and_says_so(slow_grid, tm
     out = tmp_path / "g30.yaml"
     p = _cli("new-scenario", slow_grid, "--seed", 0, "--check-incident", 3, "--out", out)
     assert p.returncode == 0, p.stderr
-    assert "check-incident: staging 1 (as generated): 0 of 2 calibration episodes collided" in p.stdout
+    assert "check-incident: staging 1 (as generated): 0 of 1 calibration episodes collided" in p.stdout
     assert "kept" in p.stdout.splitlines()[-3]
     text = out.read_text()
     assert "# It survived the scene as first generated too often, so the staging was changed:" in text
@@ -241,7 +241,7 @@ def test_check_incident_stages_a_survived_scene_closer_and_says_so(slow_grid, tm
     assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]  # the check's files are gone
     (kept,) = [m for m in map(_KEPT.match, p.stdout.splitlines()) if m]
     n, seeds = int(kept["collided"]), range(100000, 100000 + int(kept["seeds"]))
-    assert int(kept["staging"]) > 1 and n >= 2
+    assert int(kept["staging"]) > 1 and n == 3
     assert sum(check.incident_episode(out, s, generate_cut(out)).collided for s in seeds) == n  # what the file holds
 
 
@@ -255,5 +255,22 @@ def test_check_incident_refuses_a_survivable_scene_and_writes_nothing(slow_grid,
     assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
     (line,) = p.stderr.strip().splitlines()
     assert "not written: the stalled vehicle in plain view is survivable for the nominal stack" in line
-    assert "at best 0 of 2 calibration episodes collided" in line and "km/h" in line
+    assert "at best 0 of 1 calibration episodes collided" in line and "km/h" in line
     assert not list(tmp_path.iterdir())
+
+
+def test_the_van_and_the_ego_depart_in_the_lane_that_goes_furthest_along_the_route():
+    """A lane that must be left for the route is never chosen (the ego would change lanes away
+    from the van and pass the wreck): the rightmost lane of those that drive furthest."""
+    from react_cosim.netimport import generate
+    from react_cosim.world.network import EdgeInfo, NetInfo
+
+    edges = {"a": EdgeInfo("a", 2, 200.0, "n0", "n1"), "b": EdgeInfo("b", 2, 300.0, "n1", "n2"),
+             "c": EdgeInfo("c", 1, 100.0, "n2", "n3")}
+    net = NetInfo(edges=edges, connections=frozenset({("a", "b"), ("b", "c")}))
+    links = {(0, 0): {0}, (0, 1): {1}, (1, 1): {0}}  # only lane 1 of b turns into c
+    route = ["a", "b", "c"]
+    assert [generate.continuation_m(net, route, links, lane) for lane in (0, 1)] == [500.0, 600.0]
+    both = {(0, 0): {0, 1}, (0, 1): {1}, (1, 0): {0}, (1, 1): {0}}
+    assert [generate.continuation_m(net, route, both, lane) for lane in (0, 1)] == [600.0, 600.0]
+    assert generate.continuation_m(net, ["a"], {}, 1) == 200.0

@@ -222,7 +222,8 @@ def _check_incident(out: Path, text_for, choice, seeds: int, staged: bool):
 
 
 def cmd_new_scenario(args: argparse.Namespace) -> int:
-    """Choose, write, validate; exit 2 naming the problem (nothing written)."""
+    """Choose, check the incident, write, validate; exit 2 naming the problem, 1 when the incident check
+    finds the scene survivable (nothing written in either case)."""
     from react_cosim.netimport import calibrate, generate  # noqa: PLC0415
     from react_cosim.scenario.conditions import PRESETS  # noqa: PLC0415
 

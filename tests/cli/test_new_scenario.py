@@ -274,3 +274,23 @@ def test_the_van_and_the_ego_depart_in_the_lane_that_goes_furthest_along_the_rou
     both = {(0, 0): {0, 1}, (0, 1): {1}, (1, 0): {0}, (1, 1): {0}}
     assert [generate.continuation_m(net, route, both, lane) for lane in (0, 1)] == [600.0, 600.0]
     assert generate.continuation_m(net, ["a"], {}, 1) == 200.0
+
+
+@pytest.mark.slow
+@pytest.mark.sumo
+def test_a_calibrated_scene_collides_on_evaluation_seeds_and_not_without_its_incident(slow_grid, tmp_path):
+    """End to end on 30 km/h streets: calibrated on seeds 100000+ (default --check-incident 10),
+    the nominal stack then collides in at least 30% of the evaluation seeds 0:10, and the same
+    traffic without the incident stays collision-free."""
+    out = tmp_path / "g30.yaml"
+    p = _cli("new-scenario", slow_grid, "--seed", 1, "--out", out)
+    assert p.returncode == 0, p.stderr
+    sc = scenario.load(out)
+    runner.run(sc, range(0, 10), tmp_path / "eval", planner="nominal", in_process=True, quiet=True)
+    with open(tmp_path / "eval" / "episodes.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 10 and {r["status"] for r in rows} == {"ok"}
+    assert sum(r["collided"] == "1" for r in rows) >= 3
+    runner.run(sc, range(0, 3), tmp_path / "free", planner="nominal", in_process=True, quiet=True, incidents=False)
+    with open(tmp_path / "free" / "episodes.csv", newline="") as f:
+        assert [r["collided"] for r in csv.DictReader(f)] == ["0", "0", "0"]

@@ -46,6 +46,8 @@ def _refused(p, words):
     (lambda d: d["egos"][0].update(depart_s=float("inf")), "egos[0].depart_s: expected a finite number, got inf"),
     (lambda d: d["egos"][0].update(depart_s=1e40), "egos[0].depart_s: expected a value <= 86400.0"),
     (lambda d: d["actors"][0].update(depart_speed_mps=float("-inf")), "actors[0].depart_speed_mps: expected a finite"),
+    (lambda d: d["actors"][0].update(speed_factor=0.1), "actors[0].speed_factor: expected a value >= 0.3"),
+    (lambda d: d["actors"][0].update(speed_factor="slow"), "actors[0].speed_factor: expected a number"),
     (lambda d: d.update(version=1.0), "version: expected 1"),
     (lambda d: d.update(duration_s=0.05), "duration_s: expected at least one step"),
     (lambda d: d.update(name="../../../somewhere/escape"), "name: expected a name usable as a folder name"),
@@ -147,3 +149,19 @@ def test_a_path_with_a_nul_character_is_refused(tmp_path, key):
     """Found by the loader's property test: a NUL in a path made pathlib raise ValueError."""
     p = _mutated(tmp_path, lambda d: d.update({key: "x\x00y.net.xml" if key == "network" else "x\x00.poly.xml"}))
     _refused(_cli("validate", p), f"{key}: expected a path to a")
+
+
+def test_an_actors_speed_factor_reaches_sumo_and_is_left_out_by_default(tmp_path):
+    """``actors: speed_factor`` (new-scenario's slower van) becomes SUMO's speedFactor of that
+    vehicle; without it the route file is as before (no attribute)."""
+    from react_cosim.scenario.conditions import get
+    from react_cosim.sim.setup import routes_xml
+
+    plain = scenario.load(BASE)
+    slow = scenario.load(_mutated(tmp_path, lambda d: d["actors"][0].update(speed_factor=0.85)))
+    actor = plain.actors[0].actor_id
+    assert slow.actors[0].speed_factor == 0.85 and plain.actors[0].speed_factor is None
+    line = next(ln for ln in routes_xml(slow, 0, get(slow.conditions)).splitlines() if f'id="{actor}"' in ln)
+    assert 'speedFactor="0.85"' in line
+    assert "speedFactor" not in next(ln for ln in routes_xml(plain, 0, get(plain.conditions)).splitlines()
+                                     if f'id="{actor}"' in ln and "<vehicle" in ln)

@@ -21,7 +21,9 @@ def add_parser(sub) -> None:
                     "options for vehicle traffic (geometry nodes removed with the shape kept, ramps and junctions "
                     "guessed, traffic lights from OSM, roads open to passenger cars only) and polyconvert for the "
                     "building outlines that block line of sight; .osm.pbf is converted with osmium first. --net "
-                    "copies an existing SUMO network (optionally with --buildings). Writes NAME.net.xml.gz (or the "
+                    "copies an existing SUMO network (optionally with --buildings). XML input that declares a document "
+                    "type (<!DOCTYPE, where entities are defined) is refused before any tool reads it. Writes "
+                    "NAME.net.xml.gz (or the "
                     "network as given), NAME.poly.xml.gz, NAME.sumocfg for sumo-gui and network.json, and prints "
                     "what the network holds.")
     src = p.add_mutually_exclusive_group(required=True)

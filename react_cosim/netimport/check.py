@@ -3,6 +3,9 @@ background demand and the nominal stack on seeds 0..N-1 with the incidents off, 
 scenario passes when no ego collides and no background vehicle is stuck at the end (standing 60 s
 or more: a gridlocked junction; randomTrips demand only). SUMO's teleports are off in every run
 (``--time-to-teleport -1``), so a gridlock shows as stuck vehicles, never as vehicles jumping away.
+
+``incident_episode`` runs one calibration episode with the incident on for ``new-scenario
+--check-incident`` (``react_cosim.netimport.calibrate`` decides what to do with the outcomes).
 """
 from __future__ import annotations
 

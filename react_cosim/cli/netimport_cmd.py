@@ -284,7 +284,9 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
             cal = _check_incident(out, text_for, choice, n_check, args.incident == "rear_end")
             if cal.chosen is None:
                 what = "the hidden crash" if args.incident == "rear_end" else "the stalled vehicle in plain view"
-                print(f"error: {out}: not written: {calibrate.refusal(cal, choice.speed_mps, what)}", file=sys.stderr)
+                hint = "" if args.incident == "rear_end" else " (the default rear_end incident hides the crash)"
+                print(f"error: {out}: not written: {calibrate.refusal(cal, choice.speed_mps, what)}{hint}",
+                      file=sys.stderr)
                 return 1
             text = text_for(cal.chosen, calibrate.file_comments(cal, generate.STAGINGS[cal.chosen].change))
         _validated(out, text, keep=True)

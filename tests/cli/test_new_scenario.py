@@ -243,6 +243,9 @@ def test_check_incident_stages_a_survived_scene_closer_and_says_so(slow_grid, tm
     n, seeds = int(kept["collided"]), range(100000, 100000 + int(kept["seeds"]))
     assert int(kept["staging"]) > 1 and n == 3
     assert sum(check.incident_episode(out, s, generate_cut(out)).collided for s in seeds) == n  # what the file holds
+    again = tmp_path / "again" / "g30.yaml"
+    assert _cli("new-scenario", slow_grid, "--seed", 0, "--check-incident", 3, "--out", again).returncode == 0
+    assert again.read_text() == text.replace('network: "', 'network: "../', 1)  # same seed, same scene
 
 
 @pytest.mark.sumo
@@ -255,7 +258,7 @@ def test_check_incident_refuses_a_survivable_scene_and_writes_nothing(slow_grid,
     assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
     (line,) = p.stderr.strip().splitlines()
     assert "not written: the stalled vehicle in plain view is survivable for the nominal stack" in line
-    assert "at best 0 of 1 calibration episodes collided" in line and "km/h" in line
+    assert "at best 0 of 1 calibration episodes collided" in line and "km/h" in line and "rear_end" in line
     assert not list(tmp_path.iterdir())
 
 

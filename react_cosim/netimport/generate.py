@@ -11,7 +11,10 @@ What it builds, and why (the comments of the written file say the same for the c
   packaged downtown scene, hidden (occluded): the ego follows a van, a parked car pulls out in front of the van and
   stalls, the van rams it and stops dead ahead of the ego, which could not see the stalled car.
   Without it a vehicle stalls in the ego's lane, in plain view;
-* with ``--rsu auto`` one roadside unit beside the incident, whose sensing circle covers it.
+* with ``--rsu auto`` one roadside unit beside the incident, whose sensing circle covers it;
+* how closely the ego follows the van (``Staging``): the first of ``STAGINGS`` as generated, a
+  closer one when ``--check-incident`` finds the nominal stack surviving the crash too often
+  (``react_cosim.netimport.calibrate``).
 """
 from __future__ import annotations
 
@@ -27,7 +30,8 @@ from react_cosim.world import network
 from react_cosim.world import routing as routes
 
 DEPART_S = 3.0
-VAN_AHEAD_M = 20.0          # the van departs this far ahead of the ego, as in the packaged scene
+VAN_AHEAD_M = 20.0          # the van's front departs this far ahead of the ego's, as in the packaged scene
+VAN_LENGTH_M = 6.5          # the van vtype's length (react_cosim.sim.demand.VTYPE_PARAMS)
 PULL_OUT_AHEAD_M = 15.0     # the car pulls out this far in front of the van (25 m in the packaged scene)
 TRIGGER_DISTANCE_M = 60.0   # ... when the ego is this far from the incident position
 RSU_OFFSET_M = 8.0
@@ -36,6 +40,58 @@ RSU_COMM_M = 600.0
 TIME_HEADWAY_S = 0.8        # the ego follows the van closely (1.0 s in the packaged scene), so that the
                             # nominal stack cannot always stop behind it: the scene is worth studying
 MARGIN_M = 15.0             # keep the incident this far from either end of its edge
+DEPART_SPEED_CAP_MPS = 13.0  # the generated departures go no faster than this (the ego speeds up on its own)
+
+
+@dataclass(frozen=True)
+class Staging:
+    """How closely the ego follows the van and how fast both depart: what makes the hidden crash
+    hard or easy to survive for the nominal stack. ``van_gap_m``: from the ego's front bumper to the
+    van's rear at departure (m); ``time_headway_s`` and ``min_gap_m``: the ego planner's following
+    settings (s, m; None: the scenario default); ``speed_share``: the departure speed as a share
+    of the first lane's limit (capped at ``DEPART_SPEED_CAP_MPS`` unless ``at_limit``, never above
+    the limit); ``van_speed_factor``: the van's speed as a share of the limits (None: its type's,
+    the limit itself), below 1 the ego closes up to its own following gap; ``change``: what this
+    staging changes against the first one, in words."""
+
+    van_gap_m: float
+    time_headway_s: float
+    min_gap_m: float | None
+    speed_share: float
+    at_limit: bool
+    van_speed_factor: float | None
+    change: str
+
+    def depart_speed_mps(self, limit_mps: float) -> float:
+        """The ego's and the van's departure speed (m/s) on a first lane whose limit is ``limit_mps``."""
+        speed = self.speed_share * limit_mps
+        return round(min(speed if self.at_limit else min(DEPART_SPEED_CAP_MPS, speed), limit_mps), 1)
+
+    def van_depart_speed_mps(self, limit_mps: float) -> float:
+        """The van's departure speed (m/s): the ego's, or at most its own share of the limit (SUMO
+        refuses a departure faster than the vehicle may drive)."""
+        speed = self.depart_speed_mps(limit_mps)
+        if self.van_speed_factor is None:
+            return speed
+        return min(speed, math.floor(self.van_speed_factor * limit_mps * 10.0) / 10.0)
+
+
+# the generated scene first, then ever closer following at the road's limit: `new-scenario
+# --check-incident` takes the first one whose hidden crash the nominal stack fails to survive often
+# enough on the calibration seeds (react_cosim.netimport.calibrate)
+_GAP_M = VAN_AHEAD_M - VAN_LENGTH_M
+STAGINGS = (
+    Staging(_GAP_M, TIME_HEADWAY_S, None, 0.9, False, None, "as generated"),
+    Staging(_GAP_M, 0.65, None, 0.9, False, 0.85,
+            "van0 drives at 85% of the limit, so that the ego closes up to its following gap, at 0.65 s headway"),
+    Staging(_GAP_M, 0.5, None, 0.9, False, 0.85,
+            "van0 drives at 85% of the limit, so that the ego closes up to its following gap, at 0.5 s headway"),
+    Staging(_GAP_M, 0.5, None, 0.9, False, 0.7,
+            "van0 drives at 70% of the limit, so that the ego closes up to its following gap, at 0.5 s headway"),
+    Staging(_GAP_M, 0.5, 1.5, 0.9, False, 0.7,
+            "van0 drives at 70% of the limit, so that the ego closes up to its following gap, at 0.5 s headway "
+            "and 1.5 m standstill gap"),
+)
 
 
 class GenerateError(ValueError):
@@ -86,10 +142,60 @@ def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_
                                 f"{need_first:.0f} m (the longest edge open to cars is {longest:.0f} m; lower "
                                 "--incident-at-m) followed by 150 m more of road")
     first = path[0]
-    lane = min(lanes_for_cars[first])
+    lane = _lane_for(str(net_file), net, path, lanes_for_cars[first])
     speed = next((ln.max_speed_mps for ln in network.lanes(str(net_file)) if ln.lane_id == f"{first}_{lane}"), 13.89)
     return Choice(route=path, route_length_m=routes.route_length_m(net, path), incident_edge=first, incident_lane=lane,
                   incident_pos_m=incident_at_m, incident_at_m=incident_at_m, ego_lane=lane, speed_mps=speed)
+
+
+def check_cut_s(c: Choice) -> float:
+    """How much sim time (s) an incident check's episode needs: the ego's drive to the incident at
+    half its departure speed, and 30 s more for the crash and the wreck (bounded steps per episode)."""
+    return round(DEPART_S + c.incident_at_m / max(0.45 * c.speed_mps, 2.0) + 30.0, 1)
+
+
+def _planner_fields(staging: Staging) -> str:
+    """The ego planner's following settings of ``staging``, as YAML flow-mapping items."""
+    items = [f"time_headway_s: {staging.time_headway_s}"]
+    if staging.min_gap_m is not None:
+        items.append(f"min_gap_m: {staging.min_gap_m}")
+    return ", ".join(items)
+
+
+LOOKAHEAD_M = 3000.0  # how far along the route a lane's continuation is followed (SUMO's strategic look-ahead)
+
+
+def lane_links(net_file: str, route: list[str]) -> dict[tuple[int, int], set[int]]:
+    """``(k, lane) -> lanes of route[k + 1]`` that lane ``lane`` of ``route[k]`` connects to."""
+    pairs = {(a, b): k for k, (a, b) in enumerate(zip(route, route[1:]))}
+    out: dict[tuple[int, int], set[int]] = {}
+    for c in network.parse_xml(net_file).getroot().iter("connection"):
+        k = pairs.get((c.get("from"), c.get("to")))
+        if k is not None:
+            out.setdefault((k, int(c.get("fromLane", "-1"))), set()).add(int(c.get("toLane", "-1")))
+    return out
+
+
+def continuation_m(net: network.NetInfo, route: list[str], links: dict, lane: int) -> float:
+    """How far (m, up to LOOKAHEAD_M) a vehicle in ``lane`` of the route's first edge drives along
+    the route without changing lanes."""
+    best: dict[int, float] = {}  # lane of edge k -> continuation from edge k's start, filled from the end
+    for k in range(len(route) - 1, -1, -1):
+        length_m = net.edges[route[k]].length_m
+        lanes = range(net.edges[route[k]].num_lanes)
+        best = {i: length_m + max((best.get(j, 0.0) for j in links.get((k, i), ())), default=0.0)
+                for i in lanes} if k < len(route) - 1 else {i: length_m for i in lanes}
+    return min(best.get(lane, 0.0), LOOKAHEAD_M)
+
+
+def _lane_for(net_file: str, net: network.NetInfo, path: list[str], car_lanes: list[int]) -> int:
+    """The lane of the route's first edge where the ego and the van depart: the rightmost lane open
+    to cars among those that drive furthest along the route without a lane change. The ego changes
+    lanes only to follow its route (as SUMO's strategic model, which looks that far ahead), so it
+    stays behind the van there."""
+    links = lane_links(net_file, path)
+    reach = {lane: continuation_m(net, path, links, lane) for lane in car_lanes}
+    return min(lane for lane in car_lanes if reach[lane] >= max(reach.values()) - 1e-6)
 
 
 def _q(text: str) -> str:
@@ -103,9 +209,12 @@ def _rel(path: Path, base: Path) -> str:
 
 def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, *, name: str, family: str,
                   occluded: bool, rsu: bool, conditions: str, seed: int, vehicles_per_hour: int,
-                  random_demand: bool = False) -> str:
-    """The scenario YAML, commented."""
-    depart_speed = round(min(13.0, 0.9 * c.speed_mps), 1)
+                  random_demand: bool = False, staging: Staging = STAGINGS[0],
+                  calibration: tuple[str, ...] = ()) -> str:
+    """The scenario YAML, commented. ``staging``: how close and fast the ego follows the van;
+    ``calibration``: comment lines on how the incident check chose it (none: not checked)."""
+    depart_speed = staging.depart_speed_mps(c.speed_mps)
+    van_ahead_m = round(staging.van_gap_m + VAN_LENGTH_M, 1)
     duration = max(60, int(math.ceil(DEPART_S + c.route_length_m / max(depart_speed, 5.0) * 1.5 + 20)))
     route = "[" + ", ".join(_q(e) for e in c.route) + "]"
     base = out.parent
@@ -117,7 +226,7 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
     ]
     if occluded:
         lines += [
-            f"# Incident {c.incident_at_m:.0f} m along the route, hidden: the ego follows van0 ({VAN_AHEAD_M:.0f} m ahead);"
+            f"# Incident {c.incident_at_m:.0f} m along the route, hidden: the ego follows van0 ({van_ahead_m:.0f} m ahead);"
             f" when the ego is",
             f"# {TRIGGER_DISTANCE_M:.0f} m from the incident point a parked car pulls out {PULL_OUT_AHEAD_M:.0f} m in front of"
             " the van and stalls, the van",
@@ -143,6 +252,7 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
                   f"circle covers it, its {RSU_COMM_M:.0f} m radio reaches the ego well before."]
     else:
         lines += ["# No roadside unit (--rsu none): add one under rsus: to compare placements."]
+    lines += [f"# {line}" for line in calibration]
     lines += [
         "version: 1",
         f"name: {_q(name)}",
@@ -170,7 +280,8 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
         lines += [
             "actors:",
             f"  - {{id: van0, vtype: van, route: {route}, depart_s: {DEPART_S}, depart_lane: {c.ego_lane}, "
-            f"depart_pos_m: {VAN_AHEAD_M}, depart_speed_mps: {depart_speed}, lane_changes: false}}",
+            f"depart_pos_m: {van_ahead_m}, depart_speed_mps: {staging.van_depart_speed_mps(c.speed_mps)}, lane_changes: false"
+            + ("" if staging.van_speed_factor is None else f", speed_factor: {staging.van_speed_factor}") + "}",
         ]
     lines += [
         "egos:",
@@ -180,7 +291,7 @@ def scenario_text(net_file: Path, buildings: Path | None, out: Path, c: Choice, 
         f"    depart_lane: {c.ego_lane}",
         "    depart_pos_m: 0",
         f"    depart_speed_mps: {depart_speed}",
-        f"    planner: {{time_headway_s: {TIME_HEADWAY_S}}}   # following closely: the hidden crash is hard to survive",
+        f"    planner: {{{_planner_fields(staging)}}}   # following closely: the hidden crash is hard to survive",
         "incidents:",
     ]
     if occluded:

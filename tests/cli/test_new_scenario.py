@@ -4,6 +4,7 @@ runs, and its incident triggers with the RSU's alert before the ego's closest ap
 import csv
 import os
 import random
+import re
 import subprocess
 import sys
 
@@ -83,6 +84,8 @@ def test_bad_requests_are_one_line_and_write_nothing(nets, tmp_path):
         (["new-scenario", town, "--name", "a #1", "--out", tmp_path / "x.yaml"], "scenario name 'a #1'"),
         (["new-scenario", town, "--conditions", "sunny", "--out", tmp_path / "x.yaml"], "expected one of"),
         (["new-scenario", town, "--incident-at-m", "1900", "--out", tmp_path / "x.yaml"], "no route found"),
+        (["new-scenario", town, "--check-incident", "51", "--out", tmp_path / "x.yaml"], "expected 0 to 50 seeds"),
+        (["new-scenario", town, "--check-incident", "-1", "--out", tmp_path / "x.yaml"], "expected 0 to 50 seeds"),
     ]
     for args, words in cases:
         p = _cli(*args)
@@ -90,7 +93,8 @@ def test_bad_requests_are_one_line_and_write_nothing(nets, tmp_path):
     assert not list(tmp_path.iterdir())
     # a route given by its ends, ids that start with '-' included
     b = next(e for e in long_edges if routes.shortest_route(net, e, a) and e != a)
-    p = _cli("new-scenario", town, f"--route-from={b}", f"--route-to={a}", "--out", tmp_path / "given.yaml")
+    p = _cli("new-scenario", town, f"--route-from={b}", f"--route-to={a}", "--check-incident", 0,
+             "--out", tmp_path / "given.yaml")
     assert p.returncode == 0, p.stderr
     given = yaml.safe_load((tmp_path / "given.yaml").read_text())["egos"][0]["route"]
     assert given == routes.shortest_route(net, b, a)
@@ -146,3 +150,150 @@ def test_a_gridlock_counts_only_stuck_background_vehicles():
                                                       "rt.2": 59.0, "bg.3": 120.0})
     ep.crash = SimpleNamespace(wreck_release_s={"inc_x": 1.0}, states=[SimpleNamespace(vehicles=[], strikers=["bg.3"])])
     assert ep._stuck_background() == 1  # rt.1 only
+
+
+# ---------------------------------------------------------------- --check-incident (issue 26)
+
+def _outcome(collided, clearance_m=1.5, triggered=True):
+    from react_cosim.netimport.check import IncidentOutcome
+
+    return IncidentOutcome(triggered=triggered, collided=collided, hazard_clearance_m=0.0 if collided else clearance_m)
+
+
+def test_calibration_keeps_the_first_staging_that_collides_often_enough_on_calibration_seeds_only():
+    """The loop tries stagings in order on seeds 100000 and up, stops each as soon as its count is
+    decided, and keeps the first with at least 80% collisions; the same outcomes, the same choice."""
+    from react_cosim.netimport import calibrate
+
+    wins = {0: set(), 1: {100000, 100003}, 2: {100000, 100001, 100002, 100004, 100005, 100006, 100007, 100008, 100009}}
+    calls = []
+
+    def run(staging, seed):
+        calls.append((staging, seed))
+        return _outcome(seed in wins[staging])
+
+    cal = calibrate.calibrate(run, 10, 3)
+    assert cal.need == 8 and cal.chosen == 2
+    assert min(seed for _, seed in calls) == calibrate.FIRST_SEED  # never an evaluation seed
+    # staging 0 is hopeless after 3 misses, staging 1 after its 3rd miss (seed 100004), staging 2 done at its 8th hit
+    assert [len(t.seeds) for t in cal.trials] == [3, 5, 9]
+    assert [t.collided for t in cal.trials] == [0, 2, 8]
+    assert calibrate.calibrate(run, 10, 3) == cal
+    comments = calibrate.file_comments(cal, "the change")
+    assert "collided in 8 of 9 calibration episodes" in comments[0] and "seeds 100000:100009" in comments[1]
+    assert comments[-1] == "the change."
+    first = calibrate.calibrate(lambda s, seed: _outcome(True), 4, 3)
+    assert first.chosen == 0 and calibrate.file_comments(first, "x")[-1].endswith("below 100000).")
+
+
+def test_calibration_refuses_a_survivable_scene_and_says_why():
+    from react_cosim.netimport import calibrate
+
+    cal = calibrate.calibrate(lambda staging, seed: _outcome(staging == 1 and seed == 100000, clearance_m=2.0), 5, 2)
+    assert cal.chosen is None and cal.need == 4 and cal.best.staging == 1
+    text = calibrate.refusal(cal, 8.33)
+    assert "survivable for the nominal stack" in text and "at best 1 of 3 calibration episodes collided" in text
+    assert "2.0 m short of the wreck" in text and "at 30 km/h" in text and "--check-incident 0" in text
+    never = calibrate.calibrate(lambda staging, seed: _outcome(False, float("inf"), triggered=False), 3, 2)
+    assert [len(t.seeds) for t in never.trials] == [1, 1]  # 3 of 3 needed: hopeless after a miss
+    assert "did not trigger in 2 episodes" in calibrate.refusal(never, 13.9)
+    assert "never came near the wreck" in calibrate.refusal(never, 13.9)
+    with pytest.raises(ValueError, match="expected 0 to 50"):
+        calibrate.calibrate(lambda staging, seed: _outcome(True), 51, 1)
+
+
+_KEPT = re.compile(r"check-incident: staging (?P<staging>\d+) \(.*\): (?P<collided>\d+) of (?P<seeds>\d+) "
+                   r"calibration episodes collided.*: kept$")
+
+
+def generate_cut(scenario_file):
+    """The incident check's episode length (s) for a written scenario: its duration when shorter."""
+    return min(scenario.load(scenario_file).duration_s, 200.0)
+
+
+@pytest.fixture(scope="module")
+def slow_grid(tmp_path_factory):
+    """A 3 x 3 grid of 30 km/h single-lane streets, 250 m blocks (made here, never a shipped network)."""
+    net = tmp_path_factory.mktemp("slow") / "grid30.net.xml"
+    done = subprocess.run([str(osm.sumo_home() / "bin" / "netgenerate"), "--grid", "--grid.number", "3",
+                           "--grid.length", "250", "--default.speed", "8.33", "--default.lanenumber", "1",
+                           "-o", str(net), "--no-warnings"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    return net
+
+
+@pytest.mark.sumo
+def test_check_incident_stages_a_survived_scene_closer_and_says_so(slow_grid, tmp_path):
+    """On 30 km/h streets the nominal ego stops short of the van as first generated; the check
+    changes the staging (a slower van, a shorter headway), writes what it changed, and the kept
+    staging collides on the calibration seeds it reports."""
+    from react_cosim.netimport import check
+
+    out = tmp_path / "g30.yaml"
+    p = _cli("new-scenario", slow_grid, "--seed", 0, "--check-incident", 3, "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert "check-incident: staging 1 (as generated): 0 of 1 calibration episodes collided" in p.stdout
+    assert "kept" in p.stdout.splitlines()[-3]
+    text = out.read_text()
+    assert "# It survived the scene as first generated too often, so the staging was changed:" in text
+    data = yaml.safe_load(text)
+    assert data["actors"][0]["speed_factor"] < 1.0 and data["egos"][0]["planner"]["time_headway_s"] < 0.8
+    assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]  # the check's files are gone
+    (kept,) = [m for m in map(_KEPT.match, p.stdout.splitlines()) if m]
+    n, seeds = int(kept["collided"]), range(100000, 100000 + int(kept["seeds"]))
+    assert int(kept["staging"]) > 1 and n == 3
+    assert sum(check.incident_episode(out, s, generate_cut(out)).collided for s in seeds) == n  # what the file holds
+    again = tmp_path / "again" / "g30.yaml"
+    assert _cli("new-scenario", slow_grid, "--seed", 0, "--check-incident", 3, "--out", again).returncode == 0
+    assert again.read_text() == text.replace('network: "', 'network: "../', 1)  # same seed, same scene
+
+
+@pytest.mark.sumo
+def test_check_incident_refuses_a_survivable_scene_and_writes_nothing(slow_grid, tmp_path):
+    """A stalled vehicle in plain view is survived by the nominal stack: the check refuses in one
+    line that says why, and writes nothing."""
+    out = tmp_path / "stalled.yaml"
+    p = _cli("new-scenario", slow_grid, "--seed", 0, "--incident", "stalled_vehicle", "--check-incident", 3,
+             "--out", out)
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert "not written: the stalled vehicle in plain view is survivable for the nominal stack" in line
+    assert "at best 0 of 1 calibration episodes collided" in line and "km/h" in line and "rear_end" in line
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_van_and_the_ego_depart_in_the_lane_that_goes_furthest_along_the_route():
+    """A lane that must be left for the route is never chosen (the ego would change lanes away
+    from the van and pass the wreck): the rightmost lane of those that drive furthest."""
+    from react_cosim.netimport import generate
+    from react_cosim.world.network import EdgeInfo, NetInfo
+
+    edges = {"a": EdgeInfo("a", 2, 200.0, "n0", "n1"), "b": EdgeInfo("b", 2, 300.0, "n1", "n2"),
+             "c": EdgeInfo("c", 1, 100.0, "n2", "n3")}
+    net = NetInfo(edges=edges, connections=frozenset({("a", "b"), ("b", "c")}))
+    links = {(0, 0): {0}, (0, 1): {1}, (1, 1): {0}}  # only lane 1 of b turns into c
+    route = ["a", "b", "c"]
+    assert [generate.continuation_m(net, route, links, lane) for lane in (0, 1)] == [500.0, 600.0]
+    both = {(0, 0): {0, 1}, (0, 1): {1}, (1, 0): {0}, (1, 1): {0}}
+    assert [generate.continuation_m(net, route, both, lane) for lane in (0, 1)] == [600.0, 600.0]
+    assert generate.continuation_m(net, ["a"], {}, 1) == 200.0
+
+
+@pytest.mark.slow
+@pytest.mark.sumo
+def test_a_calibrated_scene_collides_on_evaluation_seeds_and_not_without_its_incident(slow_grid, tmp_path):
+    """End to end on 30 km/h streets: calibrated on seeds 100000+ (default --check-incident 10),
+    the nominal stack then collides in at least 30% of the evaluation seeds 0:10, and the same
+    traffic without the incident stays collision-free."""
+    out = tmp_path / "g30.yaml"
+    p = _cli("new-scenario", slow_grid, "--seed", 1, "--out", out)
+    assert p.returncode == 0, p.stderr
+    sc = scenario.load(out)
+    runner.run(sc, range(0, 10), tmp_path / "eval", planner="nominal", in_process=True, quiet=True)
+    with open(tmp_path / "eval" / "episodes.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 10 and {r["status"] for r in rows} == {"ok"}
+    assert sum(r["collided"] == "1" for r in rows) >= 3
+    runner.run(sc, range(0, 3), tmp_path / "free", planner="nominal", in_process=True, quiet=True, incidents=False)
+    with open(tmp_path / "free" / "episodes.csv", newline="") as f:
+        assert [r["collided"] for r in csv.DictReader(f)] == ["0", "0", "0"]

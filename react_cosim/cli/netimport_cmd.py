@@ -293,6 +293,9 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
     except (generate.GenerateError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # during the incident check: its files are removed as it unwinds
+        print(f"interrupted: {out} not written", file=sys.stderr)
+        return 130
     print(f"wrote {out}: route of {len(choice.route)} edges ({choice.route_length_m:.0f} m) from {choice.route[0]} to "
           f"{choice.route[-1]}, {args.incident} on {choice.incident_edge} at {choice.incident_pos_m:.0f} m, family "
           f"{family}, RSU {args.rsu}")

@@ -66,16 +66,19 @@ def _add_output_args(p) -> None:
     g.add_argument("--trace", action="store_true", help="a per-step trace (trace.csv.gz) and speed.png with the "
                                                         "baseline overlaid")
     g.add_argument("--video", action="store_true", help="each ego's BEV video")
-    g.add_argument("--video-format", default="mp4", choices=VIDEO_FORMATS, help="the video's format (default mp4)")
+    g.add_argument("--video-format", default=None, choices=VIDEO_FORMATS, help="the video's format, with --video "
+                                                                              "(default mp4)")
     g.add_argument("--keep-replay", action="store_true", help="the route file and commands of each episode")
 
 
 def _outputs(args: argparse.Namespace) -> dict:
     """``study.run``'s ``outputs`` from the per-episode output options (ValueError for a bad list)."""
-    from react_cosim.sim.outputs import parse_sumo_outputs  # noqa: PLC0415
+    from react_cosim.sim.outputs import VIDEO_FORMATS, parse_sumo_outputs  # noqa: PLC0415
 
+    if args.video_format and not args.video:
+        raise ValueError(f"--video-format {args.video_format}: only with --video")
     sumo = parse_sumo_outputs(args.sumo_output) if args.sumo_output is not None else ()
-    return {"sumo": sumo, "trace": args.trace, "video": args.video_format if args.video else None,
+    return {"sumo": sumo, "trace": args.trace, "video": (args.video_format or VIDEO_FORMATS[0]) if args.video else None,
             "keep_replay": args.keep_replay}
 
 

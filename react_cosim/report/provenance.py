@@ -43,8 +43,9 @@ def git_commit() -> str | None:
 
 
 def _plain(v):
-    if dataclasses.is_dataclass(v):
-        return {f.name: _plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+    if dataclasses.is_dataclass(v):  # a field marked omit_if_default is recorded only when it is set
+        return {f.name: _plain(getattr(v, f.name)) for f in dataclasses.fields(v)
+                if not (f.metadata.get("omit_if_default") and getattr(v, f.name) == f.default)}
     if isinstance(v, (list, tuple)):
         return [_plain(x) for x in v]
     if isinstance(v, range):

@@ -57,7 +57,9 @@ class Actor:
     depart_pos_m: float
     depart_speed_mps: float
     lane_changes: bool
-    speed_factor: float | None = None  # its speed as a share of the lanes' limits (SUMO's speedFactor); None: its type's
+    # its speed as a share of the lanes' limits (SUMO's speedFactor); None: its type's. Left out of the
+    # resolved record while None, so scenarios without it keep the config_hash they had before it existed
+    speed_factor: float | None = field(default=None, metadata={"omit_if_default": True})
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from react_cosim.report import provenance
 from react_cosim.report.results import episode_rows
-from react_cosim.scenario import PlannerSettings, Scenario, fields
+from react_cosim.scenario import PlannerSettings, Scenario, draw, fields
 from react_cosim.sim.host import Episode, episode_routes
 from react_cosim.sim.outputs import RecordedCommands, ReplayError, episode_folder, read_commands, read_text
 from react_cosim.sim.records import EpisodeResult
@@ -116,10 +116,12 @@ def _field_values(cls, v, where: str, skip: tuple[str, ...] = ()) -> dict:
     if not isinstance(v, dict):
         raise ValueError(f"{where}: expected a mapping, got {fields.type_name(v)}")
     hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls) if f.name not in skip]
-    if set(v) != set(names):
+    every = [f for f in dataclasses.fields(cls) if f.name not in skip]
+    names = [f.name for f in every]
+    optional = {f.name for f in every if f.metadata.get("omit_if_default")}  # recorded only when set
+    if not set(names) - optional <= set(v) <= set(names):
         raise ValueError(f"{where}: expected the fields {', '.join(sorted(names))}")
-    return {n: _decode(hints[n], v[n], f"{where}.{n}") for n in names}
+    return {n: _decode(hints[n], v[n], f"{where}.{n}") for n in names if n in v}
 
 
 def scenario_from_record(ident: dict, seed: int) -> Scenario:
@@ -176,9 +178,10 @@ def _check_routes(routes: Path, sc: Scenario, seed: int) -> None:
     """The kept route file must be the one the run's scenario and seed give (the vehicles staged
     from it are the run's): ReplayError naming the first line that differs."""
     kept = read_text(routes).splitlines()
+    drawn_sc = draw.for_seed(sc, seed)[0]  # as the episode stages it: region incidents drawn, egos rerouted
     with tempfile.TemporaryDirectory(prefix="react_cosim_replay_") as tmp:
         try:
-            again = episode_routes(sc, seed, Path(tmp)).splitlines()
+            again = episode_routes(drawn_sc, seed, Path(tmp)).splitlines()
         except Exception as exc:  # randomTrips / duarouter of a random-trips scenario
             raise ReplayError(f"the route file of seed {seed} cannot be made again: {' '.join(str(exc).split())[:200]}") from None
     if kept != again:

@@ -4,8 +4,9 @@ Tables:
 
 * ``episodes``: one row per episode and ego, every ``episodes.csv`` column (as ``react-cosim run``
   writes it, but typed by ``report.results.COLUMN_TYPES``: integers, doubles, booleans, lists of
-  the drawn incidents' values, a map of rejected alerts by reason; no value is NULL; the drawn
-  incident's and the demand's columns NULL where they do not apply), plus ``variant``,
+  the drawn incidents' values, a map of rejected alerts by reason; an empty value, such as the collision time of an episode
+  without a collision, is NULL, and so are the drawn incident's, the VLM's and the demand's columns
+  where they do not apply), plus ``variant``,
   ``role`` (``baseline`` or ``planner``), the scenario file's
   stem ``scenario_file`` and one column per override path of the study (JSON text of its value);
 * ``variants``: per scenario file and variant, its overrides and resolved scenario (JSON) and the

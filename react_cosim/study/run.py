@@ -111,19 +111,21 @@ def open_folder(study: spec.Study, out: Path, resume: bool) -> ResultsDB:
     check_out(out, resume)
     out.mkdir(parents=True, exist_ok=True)
     paths = sorted({k for v in study.variants for k, _ in v.overrides})
+    now = inputs.study_inputs(study)
+    if resume and (out / DB_FILE).exists():  # compared read-only first: a refused study leaves its file as it was
+        try:
+            probe = ResultsDB(out, paths, read_only=True)
+        except DatabaseError as exc:  # held by another process (DuckDB locks the file), damaged, or not a study's
+            raise StudyRunError(str(exc)) from None
+        try:
+            _check_same_study(out, study, probe, now)
+        finally:
+            probe.close()
     try:
         db = ResultsDB(out, paths)
-    except DatabaseError as exc:  # held by another process (DuckDB locks the file), damaged, or not a study's
+    except DatabaseError as exc:
         raise StudyRunError(str(exc)) from None
     try:
-        recorded = db.provenance()
-        before = recorded.get("study")
-        if resume and before is not None and before != _fingerprint(study):
-            raise StudyRunError(f"{out}: --resume needs the same scenarios, planners, baseline and variants as the "
-                                "study that made it (seeds may grow)")
-        now = inputs.study_inputs(study)
-        if resume:
-            _check_same_inputs(out, db, recorded, now)
         db.set_provenance({"study": _fingerprint(study), "study_file": str(study.path),
                            "study_as_run": spec.to_record(study), "inputs": json.dumps(now, sort_keys=True),
                            "version": react_cosim.__version__, "commit": provenance.git_commit() or "",
@@ -132,6 +134,17 @@ def open_folder(study: spec.Study, out: Path, resume: bool) -> ResultsDB:
         db.close()
         raise
     return db
+
+
+def _check_same_study(out: Path, study: spec.Study, db: ResultsDB, now: dict[str, dict[str, str]]) -> None:
+    """StudyRunError when the study in ``out`` was made with other scenarios, planners, baseline or
+    variants, or with other inputs (``_check_same_inputs``)."""
+    recorded = db.provenance()
+    before = recorded.get("study")
+    if before is not None and before != _fingerprint(study):
+        raise StudyRunError(f"{out}: --resume needs the same scenarios, planners, baseline and variants as the "
+                            "study that made it (seeds may grow)")
+    _check_same_inputs(out, db, recorded, now)
 
 
 def _check_same_inputs(out: Path, db: ResultsDB, recorded: dict[str, str], now: dict[str, dict[str, str]]) -> None:

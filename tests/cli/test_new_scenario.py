@@ -297,3 +297,27 @@ def test_a_calibrated_scene_collides_on_evaluation_seeds_and_not_without_its_inc
     runner.run(sc, range(0, 3), tmp_path / "free", planner="nominal", in_process=True, quiet=True, incidents=False)
     with open(tmp_path / "free" / "episodes.csv", newline="") as f:
         assert [r["collided"] for r in csv.DictReader(f)] == ["0", "0", "0"]
+
+
+@pytest.mark.sumo
+def test_ctrl_c_during_the_incident_check_is_one_line_and_writes_nothing(slow_grid, tmp_path):
+    import signal
+
+    out = tmp_path / "cut.yaml"
+    p = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "new-scenario", str(slow_grid), "--seed", "0",
+                          "--check-incident", "50", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        for _ in range(200):  # until the check has started (its first line), bounded in lines
+            line = p.stdout.readline()
+            if not line or line.startswith("check-incident: the nominal stack"):
+                break
+        assert line.startswith("check-incident:"), line
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 130 and f"interrupted: {out} not written" in err and "Traceback" not in err, err
+    assert not out.exists() and not [q for q in tmp_path.iterdir() if q.name.startswith(".")]

@@ -33,7 +33,9 @@ def grid_scene(tmp_path_factory):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     out = d / "grid.yaml"
-    p = subprocess.run([sys.executable, "-m", "react_cosim.cli", "new-scenario", str(net), "--seed", "0", "--out", str(out)],
+    # --check-incident 0: the scene as generated, where the nominal ego stops short of the wreck
+    p = subprocess.run([sys.executable, "-m", "react_cosim.cli", "new-scenario", str(net), "--seed", "0", "--check-incident", "0",
+                        "--out", str(out)],
                        capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert p.returncode == 0, p.stderr
     return scenario.load(out, [f"duration_s={DURATION_S}"])

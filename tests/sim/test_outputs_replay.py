@@ -325,3 +325,16 @@ def test_replay_of_a_speed_no_vehicle_drives_is_refused_on_its_line(own_run, tmp
     p = _cli_in(tmp_path, "replay", copy, "--seed", 0)
     assert p.returncode == 2 and "Traceback" not in p.stderr and "is not known" not in p.stderr
     assert f"commands.csv, line {k + 1}: speed '1e300': expected a finite number from 0 to 100 m/s" in p.stderr
+
+
+@pytest.mark.sumo
+def test_replay_of_a_scenario_that_draws_its_incident_and_reroutes_the_ego(tmp_path):
+    """The kept route file is the one staged after the per-seed draw (egos and actors rerouted):
+    an untouched run replays to the same collisions (it was refused as 'differs' before)."""
+    out = tmp_path / "drawn"
+    p = _cli("run", ROOT / "scenarios" / "downtown_van_hides_crash_on_a_drawn_street.yaml", "--seeds", "0",
+             "--planner", "nominal", "--keep-replay", "--in-process", "--quiet", "--out", out)
+    assert p.returncode == 0, p.stderr[-2000:]
+    p = _cli("replay", out, "--seed", "0")
+    assert p.returncode == 0, p.stdout[-1000:] + p.stderr[-1000:]
+    assert "same" in p.stdout.lower()

@@ -171,6 +171,32 @@ def test_a_text_database_is_read_as_it_is_by_report_and_export_and_typed_on_resu
     db.close()
 
 
+B38AB24_ACTOR_KEYS = {"actor_id", "vtype", "route", "depart_s", "depart_lane", "depart_pos_m", "depart_speed_mps",
+                      "lane_changes"}  # an actor in the resolved record before speed_factor existed
+
+
+def test_the_resolved_record_of_actors_without_speed_factor_is_the_one_older_databases_hold():
+    from react_cosim.report import provenance  # noqa: PLC0415
+    from react_cosim.scenario import load  # noqa: PLC0415
+
+    name = ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml"
+    actors = provenance.identity(load(name), {}, True, {})["resolved"]["scenario"]["actors"]
+    assert actors and all(set(a) == B38AB24_ACTOR_KEYS for a in actors)  # so --resume of such a study is not refused
+    set_one = provenance.identity(load(name, ["actors.0.speed_factor=0.8"]), {}, True, {})["resolved"]["scenario"]
+    assert set_one["actors"][0]["speed_factor"] == 0.8 and all("speed_factor" not in a for a in set_one["actors"][1:])
+
+
+def test_a_refused_resume_of_a_text_database_leaves_the_file_as_it_was(tmp_path):
+    out, st, _ = _legacy_folder(tmp_path)
+    con = duckdb.connect(str(out / DB_FILE))
+    con.execute("UPDATE variants SET resolved = '{\"duration_s\": 70}'")  # the study ran another scenario then
+    con.close()
+    before = (out / DB_FILE).read_bytes()
+    with pytest.raises(study_run.StudyRunError, match="changed since the study's episodes ran"):
+        study_run.run(st, out, jobs=1, resume=True, quiet=True)
+    assert (out / DB_FILE).read_bytes() == before  # refused before the typing: an earlier version can still read it
+
+
 # --- damaged and locked files ----------------------------------------------------------------
 
 def _damage(path: Path, how: str) -> None:

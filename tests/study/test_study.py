@@ -169,6 +169,11 @@ def test_study_writes_per_episode_outputs_that_change_no_row(tmp_path):
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert p.returncode == 2 and "--sumo-output 'fcd,gps': expected" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "bad").exists()
+    p = subprocess.run([sys.executable, "-m", "react_cosim.cli", "study", str(_study(tmp_path)), "--video-format", "gif",
+                        "--out", str(tmp_path / "bad"), "--quiet"], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 2 and "--video-format gif: only with --video" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "bad").exists()  # as run refuses it, not silently ignored
 
 
 def test_episode_folders_of_odd_variant_names_stay_inside_and_apart(tmp_path):

@@ -270,8 +270,10 @@ def _header(study, file_study, rows: list[dict]) -> list[str]:
     scenarios where the run overrode them (``--seeds``, ``--planners``, ``--scenarios``)."""
     seeds = [r["seed"] for r in rows]
     ok = sum(1 for r in rows if r["status"] == "ok")
-    ran = (f"Ran: {len(study.scenarios)} scenario(s) ({', '.join(p.stem for p in study.scenarios)}); planner(s) "
-           f"{', '.join(study.planners)} against the baseline {study.baseline}; seeds {study.seeds.start}:"
+    planners = f"planner(s) {', '.join(study.planners)}" if study.planners else "no planner beside the baseline"
+    against = f" against the baseline {study.baseline}" if study.baseline else " without a baseline"
+    ran = (f"Ran: {len(study.scenarios)} scenario(s) ({', '.join(p.stem for p in study.scenarios)}); {planners}"
+           f"{against}; seeds {study.seeds.start}:"
            f"{study.seeds.stop} ({len(study.seeds)} seed(s)); {len(study.variants)} variant(s). Committed: "
            f"{len(rows)} episode row(s), {ok} ok, seeds {_seed_text(seeds)}.")
     out = [ran]
@@ -312,7 +314,11 @@ def write(folder: Path) -> tuple[Path, Path]:
         db.close()
     res, pooled = summary["results"], summary["pooled"]
     label = label_maker(v.name for v in study.variants)
-    header = _header(study, _file_study(prov), rows)
+    made_by_place = (folder.parent / "place_run.json").is_file()  # a step of 'place' (study.place.MANIFEST)
+    header = _header(study, None if made_by_place else _file_study(prov), rows)
+    if made_by_place:  # its planners, baseline and variants are the placement's, not the file's
+        header.append(f"A step of 'react-cosim place' in {folder.parent.name}/: its place.md and place.html pair "
+                      "the steps with the baseline and rank the candidates.")
     t1_head = ["scenario", "variant", "planner", "episodes", "collision rate", "95% CI", "CRR", "CRR 95% CI",
                "McNemar p", "mean min clearance (m)", "mean lead time (s)", "travel-time cost (fraction)", "note"]
     t1 = [[r["scenario"], r["variant"], r["planner"], r["episodes"],

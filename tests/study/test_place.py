@@ -241,6 +241,8 @@ def test_place_runs_greedy_and_coverage_on_the_same_seeds(placed):
         rep = subprocess.run([sys.executable, "-m", "react_cosim.cli", "report", str(out / folder)], capture_output=True,
                              text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
         assert rep.returncode == 0 and (out / folder / "report.html").is_file(), rep.stderr
+        md = (out / folder / "report.md").read_text()
+        assert "A step of 'react-cosim place'" in md and "overrode" not in md and "baseline None" not in md
     again = _place(study, out, "--budget", "2")
     assert again.returncode == 0 and again.stderr.count("running 0 with") == 5  # resumed: nothing ran again
     assert json.loads((out / "place.json").read_text()) == result

@@ -22,7 +22,7 @@ def recorded(tmp_path_factory):
     from react_cosim.learn.train import load_pairs
 
     out = tmp_path_factory.mktemp("queries") / "ds"
-    r = run_cli("dataset", "--scenarios", *[ROOT / "scenarios" / f"{s}.yaml" for s in SCENARIOS], "--seeds", "0:4",
+    r = run_cli("dataset", "--scenarios", *[ROOT / "scenarios" / f"{s}.yaml" for s in SCENARIOS], "--seeds", "0:6",
                 "--every-steps", "1", "--val-every", "1000", "--out", out, "--quiet", timeout=900)
     assert r.returncode == 0, r.stderr
     samples = dataset.load_samples(out, "train") + dataset.load_samples(out, "val")

@@ -11,6 +11,7 @@ import json
 import os
 import queue
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -44,8 +45,10 @@ class InProcessLink:
         self.dropped: dict = {}
 
     def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
-        """Build the participant's agent from its episode message."""
-        self.agents[pid] = self.FACTORIES[pid[0]](msg, self.creds[pid])
+        """Build the participant's agent from its episode message (RoleFailure when its planner
+        service is gone, as over Zenoh)."""
+        with _episode_errors(pid, f"getting ready for seed {msg['seed']}"):
+            self.agents[pid] = self.FACTORIES[pid[0]](msg, self.creds[pid])
 
     def begin(self, seed: int) -> None:
         """Every agent is built at once: nothing to wait for."""
@@ -54,7 +57,11 @@ class InProcessLink:
         """Every participant's reply to its message of this step (``while_waiting`` runs first)."""
         if while_waiting is not None:
             while_waiting()
-        return {pid: self.agents[pid].reply(msg) for pid, msg in outgoing.items()}
+        replies = {}
+        for pid, msg in outgoing.items():
+            with _episode_errors(pid, f"step {step} of seed {seed}"):
+                replies[pid] = self.agents[pid].reply(msg)
+        return replies
 
     def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
         """Drop the participant's agent (closing what it writes)."""
@@ -64,6 +71,17 @@ class InProcessLink:
                 agent.close(reason)
             except Exception as exc:  # finishing an output must not end the run
                 print(f"{pid[0]} {pid[1]}: could not finish the episode's outputs: {exc}", file=sys.stderr)
+
+
+@contextlib.contextmanager
+def _episode_errors(pid: tuple[str, str], waiting_for: str):
+    """Turn a participant's episode-fatal error (its planner service gone or refusing) into the
+    RoleFailure it reports over Zenoh (``wire.participant``): the episode fails in one line."""
+    try:
+        yield
+    except planner_client.PlannerServiceError as exc:
+        raise RoleFailure(pid, f"{pid[0]} {pid[1]}: {' '.join(str(exc).split())[:300]} ({waiting_for})",
+                          reported=True) from None
 
 
 def resolve_planners(scenario: Scenario, planner: str | None, latency_s: float | None,
@@ -314,7 +332,12 @@ def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultW
     """Run the seeds one after the other, writing each result as it ends."""
     ego_ids = [e.ego_id for e in scenario.egos]
     tmp_root.mkdir(parents=True, exist_ok=True)
-    for seed in seeds:
+    service = ACTIVE_WATCH[-1] if ACTIVE_WATCH and vlm_settings(ctx["planners"]) else None
+    for i, seed in enumerate(seeds):
+        problem = service.check() if service is not None else None
+        if problem:
+            _fail_unrun(scenario, seeds[i:], planner_name, ctx["incidents"], ego_ids, writer, progress, problem)
+            return
         if isinstance(link, ZenohLink):
             if procs:
                 for e in procs.respawn_dead():
@@ -322,7 +345,7 @@ def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultW
             try:
                 link.wait_for_participants()
             except RoleFailure as exc:
-                _after_failure(link, procs, exc.pid, exc.frozen)
+                _after_failure(link, procs, exc.pid, exc.reported)
                 result = EpisodeResult(scenario.name, seed, planner_name, ctx["incidents"], "failed", str(exc), 0.0, 0.0,
                                        egos=[EgoRecord(e) for e in ego_ids])
                 writer.add(result)
@@ -334,15 +357,31 @@ def _episodes(scenario: Scenario, seeds: list[int], link, procs, writer: ResultW
         result = Episode(scenario, seed, link, progress=progress.step(seed), tmp_root=tmp_root, folder=folder, **ctx).run()
         result.messages_dropped = sum(getattr(link, "dropped", {}).values()) - before
         if result.status != "ok" and isinstance(link, ZenohLink) and result.failed_pid is not None:
-            _after_failure(link, procs, result.failed_pid, result.failed_frozen)
+            _after_failure(link, procs, result.failed_pid, result.failed_reported)
         writer.add(result)
         progress.episode(result)
 
 
-def _after_failure(link: ZenohLink, procs, pid: tuple[str, str], frozen: bool) -> None:
-    """A participant failed an episode: a spawned child is killed (frozen, or hung past its budget)
-    and respawned before the next seed; every failed participant must say hello again."""
-    if procs is not None:
+def _fail_unrun(scenario: Scenario, seeds: list[int], planner_name: str, incidents: bool, ego_ids: list[str],
+                writer: ResultWriter, progress: Progress, problem: str) -> None:
+    """Record ``seeds`` as failed without running them (``--resume`` runs them again), saying why in one line."""
+    message = f"not run: {problem}"
+    print(f"{problem}: seed(s) {', '.join(map(str, seeds))} not run (finish them with --resume)", file=sys.stderr,
+          flush=True)
+    quiet = Progress(len(seeds), quiet=True)
+    for seed in seeds:
+        result = EpisodeResult(scenario.name, seed, planner_name, incidents, "failed", message, 0.0, 0.0,
+                               egos=[EgoRecord(e) for e in ego_ids])
+        writer.add(result)
+        quiet.episode(result)
+        progress.done += 1
+
+
+def _after_failure(link: ZenohLink, procs, pid: tuple[str, str], reported: bool = False) -> None:
+    """A participant failed an episode: a spawned child is killed (dead, frozen, or hung past its
+    budget) and respawned before the next seed, unless it failed the episode itself and lives on
+    (``reported``); every failed participant must say hello again."""
+    if procs is not None and not reported:
         procs.kill(pid)
     link.forget(pid)
 
@@ -389,10 +428,10 @@ def planner_service(choice, vlm, max_batch: int = 16, quiet: bool = False):
     ``react-cosim planner-server`` for the VLM settings ``vlm`` and stops it at the end; a
     ``ServiceInfo`` uses that running service. ``choice`` None keeps every model in its ego (an
     inherited service setting is ignored); ``vlm`` None with ``"start"`` too (no VLM ego, or egos
-    that one service cannot serve: see ``service_vlm``). Yields a line saying which ('' for none)."""
+    that one service cannot serve: see ``service_vlm``). Yields a line saying which ('' for none).
+    Runs check the service before each seed (``ServiceWatch.check``)."""
     old = os.environ.get(planner_client.ENV_VAR)
-    folder = proc = None
-    appended = False
+    folder = watch = None
     try:
         if choice is None or (choice == "start" and vlm is None):
             os.environ.pop(planner_client.ENV_VAR, None)
@@ -403,35 +442,82 @@ def planner_service(choice, vlm, max_batch: int = 16, quiet: bool = False):
         if choice == "start":
             info = planner_client.new_service(f"tcp/127.0.0.1:{zsession.free_port()}")
             planner_client.write_service_file(path, info)
-            proc = _spawn_planner_server(path, vlm, max_batch)
-            line = _wait_ready(proc)
-            if not quiet:
-                print(f"planner service: {line}", file=sys.stderr)
+            watch = ServiceWatch(info, path, (vlm, max_batch), quiet)
+            line = watch.start()
         else:
             planner_client.write_service_file(path, choice)
+            watch = ServiceWatch(choice, path)
             line = f"using {choice.endpoint} ({choice.service_id})"
         os.environ[planner_client.ENV_VAR] = str(path)
         ACTIVE_SERVICE.append(line)
-        appended = True
+        ACTIVE_WATCH.append(watch)
         yield line
     finally:
-        if appended:
+        if watch is not None and ACTIVE_WATCH and ACTIVE_WATCH[-1] is watch:
+            ACTIVE_WATCH.pop()
             ACTIVE_SERVICE.pop()
         if old is None:
             os.environ.pop(planner_client.ENV_VAR, None)
         else:
             os.environ[planner_client.ENV_VAR] = old
-        if proc is not None:
-            _stop(proc)
-            counts = [w.strip() for w in proc.last_words if w.startswith("planner service: answered")]
-            if counts and not quiet:
-                print(counts[-1], file=sys.stderr)
+        if watch is not None:
+            watch.stop()
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
 
 
 ACTIVE_SERVICE: list[str] = []  # the ready line of the service in use in this process (innermost last)
+ACTIVE_WATCH: list["ServiceWatch"] = []  # that service, checked before each seed (innermost last)
 PLANNER_READY_WAIT_S = 600.0  # a started service that is not ready by then (model load, warm-up) fails the run
+PLANNER_RESTARTS = 3  # a started service that exits is started again at most this often per run
+
+
+class ServiceWatch:
+    """The planner service of a run, checked before each seed. ``start``: (VLM settings, max
+    batch) of a service this process starts (and starts again when it has exited), None for one
+    started elsewhere (then only told gone when its endpoint refuses connections)."""
+
+    def __init__(self, info: "planner_client.ServiceInfo", path: Path, start: tuple | None = None, quiet: bool = False):
+        self.info, self.path, self.start_args, self.quiet = info, path, start, quiet
+        self.proc: subprocess.Popen | None = None
+        self.restarts = 0
+
+    def start(self) -> str:
+        """Start the service and wait for its ready line (printed unless quiet); PlannerServerError when it does not start."""
+        self.proc = _spawn_planner_server(self.path, *self.start_args)
+        line = _wait_ready(self.proc)
+        if not self.quiet:
+            print(f"planner service: {line}", file=sys.stderr, flush=True)
+        return line
+
+    def check(self) -> str | None:
+        """None when the service can answer the next seed's queries (a paused one too: its clients
+        wait for it); a started one that has exited is started again first. Else the problem, in words."""
+        if self.start_args is None:
+            if planner_client.endpoint_refuses(self.info.endpoint):
+                return f"the planner service {self.info.service_id} at {self.info.endpoint} is gone (connection refused)"
+            return None
+        code = self.proc.poll() if self.proc is not None else None
+        if code is None:
+            return None
+        if self.restarts >= PLANNER_RESTARTS:
+            return f"the planner service exited (code {code}) {self.restarts + 1} times"
+        self.restarts += 1
+        print(f"the planner service exited (code {code}); starting it again", file=sys.stderr, flush=True)
+        try:
+            self.start()
+        except PlannerServerError as exc:
+            return f"the planner service exited (code {code}) and could not be started again ({exc})"
+        return None
+
+    def stop(self) -> None:
+        """Stop a started service and print its answered/dropped counts (unless quiet)."""
+        if self.proc is None:
+            return
+        _stop(self.proc)
+        counts = [w.strip() for w in self.proc.last_words if w.startswith("planner service: answered")]
+        if counts and not self.quiet:
+            print(counts[-1], file=sys.stderr)
 
 
 def _spawn_planner_server(path: Path, vlm, max_batch: int) -> subprocess.Popen:
@@ -481,6 +567,11 @@ def _drain(stream, keep: "collections.deque") -> None:
 
 
 def _stop(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:
+    """Terminate a started service (SIGCONT first: a paused one could not act on SIGTERM), killing it after ``timeout_s``."""
+    if proc.poll() is not None:
+        return
+    with contextlib.suppress(OSError):
+        proc.send_signal(signal.SIGCONT)
     proc.terminate()
     try:
         proc.wait(timeout=timeout_s)

@@ -11,11 +11,12 @@ from vehicle.vlm import client as planner_client
 
 def serve(creds: Credentials, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,
           allow_remote: bool = False, tls=None) -> int:
-    """Run the ego role until shutdown. Returns a process exit code. At exit it prints the planner
-    service's answers it dropped (forged, malformed, replayed, a rogue queryable's), if any."""
+    """Run the ego role until shutdown. Returns a process exit code. A planner service that is gone
+    (or refuses a query) fails the episode in one line, not the process. At exit it prints the
+    planner service's answers it dropped (forged, malformed, replayed, a rogue queryable's), if any."""
     code = serve_participant(creds, connect, episode_type="episode", step_type="sensor", make_agent=EgoAgent,
                              reply=EgoAgent.reply, parent_pid=parent_pid, idle_exit_s=idle_exit_s, allow_remote=allow_remote,
-                             tls=tls)
+                             tls=tls, episode_errors=(planner_client.PlannerServiceError,))
     drops = planner_client.drops_since()
     if drops:
         print(f"{creds.role} {creds.pid}: dropped {sum(drops.values())} planner service answer(s): "

@@ -134,14 +134,14 @@ class Episode:
     def run(self) -> EpisodeResult:
         """Run the episode to its end (or to a participant failure) and return its result."""
         wall0 = time.perf_counter()
-        status, message, failed_pid, frozen = "ok", "", None, False
+        status, message, failed_pid, frozen, reported = "ok", "", None, False, False
         t_s = 0.0
         with tempfile.TemporaryDirectory(prefix="react_cosim_", dir=self.tmp_root) as tmp:
             try:
                 self._setup(Path(tmp))
                 t_s = self._loop()
             except RoleFailure as exc:
-                status, message, failed_pid, frozen = "failed", str(exc), exc.pid, exc.frozen
+                status, message, failed_pid, frozen, reported = "failed", str(exc), exc.pid, exc.frozen, exc.reported
                 t_s = self.sim.time_s() if self.sim is not None else 0.0
             finally:
                 if self.sim is not None:
@@ -158,7 +158,7 @@ class Episode:
                              status=status, message=message, sim_time_s=round(t_s, 6),
                              wall_time_s=time.perf_counter() - wall0, egos=[self.records[e] for e in self.ego_ids],
                              collisions=self.collisions, log=self.crash.log if self.crash is not None else [],
-                             failed_pid=failed_pid, failed_frozen=frozen, v2x_links=self._v2x_totals(),
+                             failed_pid=failed_pid, failed_frozen=frozen, failed_reported=reported, v2x_links=self._v2x_totals(),
                              attacks_sent=sum(sum(a.sent.values()) for a in self.attackers), drawn=self.drawn,
                              stuck_vehicles=self.stuck)
 

@@ -14,6 +14,16 @@ While it waits, the link tells three cases apart (no wall-clock limit decides a 
   respawns a child);
 * *slow but alive*: it waits, up to ``step_budget_s`` per step (``startup_timeout_s`` for hello
   and readiness), bounds no honest participant reaches on a loaded machine.
+
+A participant may also fail its episode itself (``failed``: its planner service is gone, say);
+the episode then fails with the participant's reason, and the process lives on.
+
+*Paused, then resumed* (the sim or a participant suspended, a debugger, a laptop lid): Zenoh
+drops a link whose peer stays silent past its lease and opens it again on resume, losing what was
+in flight. The sim notices the pause, from a gap of GAP_S or more in a participant's heartbeats or
+in its own waiting loop, and sends the awaited message again (every RESEND_S until answered, at
+most MAX_RESENDS times per pause); participants answer a resent message as they did the first
+time (``wire.participant``), so the lockstep picks up where it was and no result changes.
 """
 from __future__ import annotations
 
@@ -30,6 +40,9 @@ REPLY_TYPE = {"ego": "plan", "rsu": "rsu_out"}
 ID_FIELD = {"ego": "ego_id", "rsu": "rsu_id"}
 POLL_S = 0.25
 TELL_AFTER_S = 15.0  # say what the sim waits for when a wait gets long
+GAP_S = 5.0          # heartbeats (every 1 s) or the sim's own polling this far apart: a pause; resend
+RESEND_S = 2.0       # after a pause, the awaited message again this often until it is answered
+MAX_RESENDS = 30     # at most this many times per pause (a lost message needs one)
 
 
 class _Peer:
@@ -43,6 +56,7 @@ class _Peer:
         self.out_seq, self.in_seq = auth.Sequence(), auth.Sequence()
         self.last_alive = time.monotonic()
         self.heard = False  # anything authentic received yet (a remote participant may not have connected)
+        self.gaps = 0  # pauses seen in its messages (GAP_S or more between two), counted on Zenoh's thread
         self.down = zsession.Outbox(session, keys.down(creds.run_id, *self.pid))
         self.up = zsession.Inbox(session, keys.up(creds.run_id, *self.pid), accept=self._accept)
 
@@ -65,7 +79,10 @@ class _Peer:
                 or msg.get(ID_FIELD[c.role], c.pid) != c.pid:
             self._count("misaddressed")
             return None
-        self.last_alive = time.monotonic()
+        now = time.monotonic()
+        if self.heard and now - self.last_alive >= GAP_S:
+            self.gaps += 1
+        self.last_alive = now
         self.heard = True
         return None if msg["type"] == "alive" else msg
 
@@ -87,6 +104,7 @@ class ZenohLink:
         epoch = time.time_ns()
         self.peers = {p: _Peer(session, c, epoch, self.dropped, self._lock) for p, c in creds.items()}
         self.hello_seen: set = set()
+        self._episode_msg: dict = {}  # its episode message by participant (sent again after a pause)
 
     # ------------------------------------------------------------------ waiting
 
@@ -103,14 +121,26 @@ class ZenohLink:
             raise RoleFailure(pid, f"{role} {name} sent no heartbeat for {self.settings.liveness_timeout_s:.0f} s "
                                    f"({waiting_for})", frozen=True)
 
-    def _wait_for(self, pid: tuple[str, str], match, budget_s: float, waiting_for: str) -> dict:
-        """The first queued message of ``pid`` for which ``match(msg)`` holds (others are stale)."""
+    def _wait_for(self, pid: tuple[str, str], match, budget_s: float, waiting_for: str, resend=None,
+                  seed: int | None = None) -> dict:
+        """The first queued message of ``pid`` for which ``match(msg)`` holds (others are stale).
+        ``resend()`` sends the awaited message again after a pause (see the module docstring);
+        a ``failed`` message of the participant for episode ``seed`` fails it with its reason."""
         start = time.monotonic()
         deadline, told = start + budget_s, False
         peer = self.peers[pid]
-        last_check = start
+        last_check = prev = start
+        gaps_seen, resends, next_resend = peer.gaps, 0, None
         while True:
             now = time.monotonic()
+            if now - prev >= GAP_S or peer.gaps != gaps_seen:  # this process or the participant was paused
+                gaps_seen, resends, next_resend = peer.gaps, 0, now
+                deadline = max(deadline, now + budget_s)  # the pause is not the participant's time
+            prev = now
+            if resend is not None and next_resend is not None and now >= next_resend and resends < MAX_RESENDS:
+                resend()
+                resends += 1
+                next_resend = now + RESEND_S
             if not told and now - start > TELL_AFTER_S:
                 how = "it is alive (heartbeats)" if peer.heard else "it has not connected yet"
                 print(f"still waiting for {pid[0]} {pid[1]} ({waiting_for}); {how}", file=sys.stderr, flush=True)
@@ -125,6 +155,8 @@ class ZenohLink:
                 continue
             if match(msg):
                 return msg
+            if msg["type"] == "failed" and seed is not None and msg["seed"] == seed:
+                raise RoleFailure(pid, f"{pid[0]} {pid[1]}: {msg['reason']} ({waiting_for})", reported=True)
             if msg["type"] != "hello":
                 with self._lock:
                     self.dropped["stale"] += 1
@@ -140,13 +172,15 @@ class ZenohLink:
 
     def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
         """Hand a participant its episode message."""
+        self._episode_msg[pid] = msg
         self.peers[pid].send(msg)
 
     def begin(self, seed: int) -> None:
         """Wait until every participant has built its agent for ``seed`` (the clock starts after)."""
         for pid in self.participants:
             self._wait_for(pid, lambda m: m["type"] == "ready" and m["seed"] == seed, self.settings.startup_timeout_s,
-                           f"getting ready for seed {seed}")
+                           f"getting ready for seed {seed}", resend=self._resender(pid, self._episode_msg.get(pid)),
+                           seed=seed)
 
     def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float | None = None,
                  while_waiting=None) -> dict:
@@ -163,8 +197,13 @@ class ZenohLink:
         for p in outgoing:
             role = p[0]
             replies[p] = self._wait_for(p, lambda m: m["type"] == REPLY_TYPE[role] and m["seed"] == seed
-                                        and m["step"] == step, budget, f"step {step} of seed {seed}")
+                                        and m["step"] == step, budget, f"step {step} of seed {seed}",
+                                        resend=self._resender(p, outgoing[p]), seed=seed)
         return replies
+
+    def _resender(self, pid: tuple[str, str], msg: dict | None):
+        """A callable that sends ``msg`` to ``pid`` again (None when there is nothing to resend)."""
+        return None if msg is None else (lambda: self.peers[pid].send(msg))
 
     def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
         """Tell a participant that its episode is over (it says hello again)."""

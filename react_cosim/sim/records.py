@@ -12,12 +12,15 @@ import numpy as np
 
 class RoleFailure(Exception):
     """A participant process (ego or RSU) died, is frozen, or did not answer within its budget;
-    the episode is failed. ``frozen``: the process is alive but stopped (the runner restarts it)."""
+    the episode is failed. ``frozen``: the process is alive but stopped (the runner restarts it);
+    ``reported``: the participant failed the episode itself (its planner service is gone, say) and
+    lives on (the runner keeps its process)."""
 
-    def __init__(self, pid, message: str, frozen: bool = False):
+    def __init__(self, pid, message: str, frozen: bool = False, reported: bool = False):
         super().__init__(message)
         self.pid = pid
         self.frozen = frozen
+        self.reported = reported
 
 
 class ParticipantLink(Protocol):
@@ -94,6 +97,7 @@ class EpisodeResult:
     attacks_sent: int = 0
     failed_pid: tuple | None = None
     failed_frozen: bool = False
+    failed_reported: bool = False  # the participant failed the episode itself and lives on (RoleFailure.reported)
     drawn: list = field(default_factory=list)  # the incidents drawn for this seed (scenario.draw.Drawn)
     stuck_vehicles: int | None = None  # background vehicles standing 60 s or more at the end (random trips only)
     messages_dropped: int = 0  # unauthenticated, replayed, malformed or stale messages during the episode (timing)

@@ -32,6 +32,7 @@ _FIELDS: dict[str, dict[str, tuple]] = {
     "hello": {"role": (str,), "id": (str,), "pid": (int,)},
     "ready": {"role": (str,), "id": (str,), "seed": (int,)},
     "alive": {"role": (str,), "id": (str,)},
+    "failed": {"role": (str,), "id": (str,), "seed": (int,), "reason": (str,)},
     "episode": {"ego_id": (str,), "seed": (int,), "step_length_s": (float, int), "planner": (dict,),
                 "driver": (dict,), "sensing_range_m": (float, int), "route": (list,),
                 "v2x": (dict,), "scenario": (str,), "network": (str,), "buildings": (str, type(None)),

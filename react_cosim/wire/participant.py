@@ -8,6 +8,14 @@ when the parent process is gone (if ``parent_pid`` is given) or after ``idle_exi
 messages. A heartbeat thread sends ``alive`` every ``HEARTBEAT_S`` seconds, also while the agent is
 being built or is answering, so the sim can tell a slow participant from a dead or frozen one.
 
+Resends are idempotent: the sim sends a message again when the link may have lost it (after it or
+the participant was paused, see ``sim.links``); the same episode message before any step is
+answered with ``ready`` again (the agent is not rebuilt), the step just answered with the same
+reply (the agent is not asked twice). An error the role declares episode-fatal (``episode_errors``:
+the ego's planner service gone) ends the episode with a ``failed`` message naming it, and the
+process lives on. With ``parent_pid``, a watchdog ends the process when the parent is gone even
+while the agent is busy (a planner that waits for its service, say).
+
 Every message both ways is authenticated (``wire.auth``); anything unauthenticated, replayed,
 malformed or stale is dropped and counted before it is queued, so a flood cannot push out the
 sim's messages.
@@ -25,6 +33,7 @@ from react_cosim.wire import auth, keys, messages, zsession
 
 HEARTBEAT_S = 1.0
 HELLO_S = 0.2
+ORPHAN_GRACE_S = 5.0  # the loop's own exit gets this long once the parent is gone; then the watchdog ends it
 
 
 class Channel:
@@ -67,15 +76,19 @@ class Channel:
 
 def serve(creds: auth.Credentials, connect: list[str], *, episode_type: str, step_type: str,
           make_agent: Callable[[dict, auth.Credentials], object], reply: Callable[[object, dict], dict],
-          parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False, tls=None) -> int:
-    """Run one participant until shutdown; returns the exit code."""
+          parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False, tls=None,
+          episode_errors: tuple[type[BaseException], ...] = ()) -> int:
+    """Run one participant until shutdown; returns the exit code. ``episode_errors``: exceptions of
+    the agent that fail its episode (a ``failed`` message with the error's text) instead of the process."""
     session = zsession.open_session(connect=connect, allow_remote=allow_remote, tls=tls)
     ch = Channel(session, creds)
     stop = threading.Event()
     beat = threading.Thread(target=_heartbeat, args=(ch, stop), daemon=True)
     beat.start()
+    if parent_pid is not None:
+        threading.Thread(target=_watch_parent, args=(parent_pid, stop), daemon=True).start()
     try:
-        _loop(ch, episode_type, step_type, make_agent, reply, parent_pid, idle_exit_s)
+        _loop(ch, _Role(episode_type, step_type, make_agent, reply, tuple(episode_errors)), parent_pid, idle_exit_s)
     except KeyboardInterrupt:
         pass
     finally:
@@ -98,6 +111,16 @@ def _heartbeat(ch: Channel, stop: threading.Event) -> None:
         stop.wait(HEARTBEAT_S)
 
 
+def _watch_parent(parent_pid: int, stop: threading.Event) -> None:
+    """End the process when its parent is gone and the loop has not ended it within ORPHAN_GRACE_S
+    (the loop checks the parent between messages; an agent can be busy far longer)."""
+    while not stop.wait(0.5):
+        if os.getppid() != parent_pid:
+            if not stop.wait(ORPHAN_GRACE_S):
+                os._exit(1)
+            return
+
+
 def _close(agent, reason: str) -> None:
     """Let an agent finish what it writes (an episode video) when its episode ends."""
     close = getattr(agent, "close", None)
@@ -108,48 +131,108 @@ def _close(agent, reason: str) -> None:
             print(f"could not finish the episode's outputs: {exc}", file=sys.stderr)
 
 
-def _loop(ch: Channel, episode_type: str, step_type: str, make_agent, reply, parent_pid, idle_exit_s) -> None:
-    agent = None
+class _Role:
+    """What a participant loop serves: message types, agent factory and reply, episode-fatal errors."""
+
+    def __init__(self, episode_type: str, step_type: str, make_agent, reply, episode_errors: tuple):
+        self.episode_type, self.step_type = episode_type, step_type
+        self.make_agent, self.reply, self.episode_errors = make_agent, reply, episode_errors
+
+
+class _Episode:
+    """The participant's current episode: its agent and seed, and the step last answered with its
+    reply (kept to answer a resent step again without asking the agent twice)."""
+
+    def __init__(self, agent, seed: int):
+        self.agent, self.seed = agent, seed
+        self.last_step: int | None = None
+        self.last_reply: dict | None = None
+
+
+def _loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> None:
+    ep = None
     try:
-        agent = _serve_loop(ch, episode_type, step_type, make_agent, reply, parent_pid, idle_exit_s)
+        ep = _serve_loop(ch, role, parent_pid, idle_exit_s)
     finally:
-        if agent is not None:
-            _close(agent, "shutdown")
+        if ep is not None:
+            _close(ep.agent, "shutdown")
 
 
-def _serve_loop(ch: Channel, episode_type: str, step_type: str, make_agent, reply, parent_pid, idle_exit_s):
-    """Answer messages until shutdown; return the agent of an unfinished episode (or None)."""
-    role, pid = ch.creds.role, ch.creds.pid
-    hello = messages.make("hello", role=role, id=pid, pid=os.getpid())
-    agent, seed = None, None
+def _serve_loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> "_Episode | None":
+    """Answer messages until shutdown; return the unfinished episode (or None)."""
+    hello = messages.make("hello", role=ch.creds.role, id=ch.creds.pid, pid=os.getpid())
+    ep = None
     last_msg, last_hello = time.monotonic(), 0.0
     while True:
         if parent_pid is not None and os.getppid() != parent_pid:
-            return agent
+            return ep
         now = time.monotonic()
-        if agent is None and now - last_hello > HELLO_S:
+        if ep is None and now - last_hello > HELLO_S:
             ch.send(hello)
             last_hello = now
         msg = ch.inbox.get(HELLO_S)
         if msg is None:
             if now - last_msg > idle_exit_s:
-                return agent
+                return ep
             continue
         last_msg = time.monotonic()
         mtype = msg["type"]
         if mtype == "shutdown":
-            return agent
-        if mtype == episode_type:
-            if agent is not None:
-                _close(agent, "")
-            agent, seed = None, msg["seed"]
-            agent = make_agent(msg, ch.creds)
-            ch.send(messages.make("ready", role=role, id=pid, seed=seed))
-        elif mtype == step_type and agent is not None and msg["seed"] == seed:
-            ch.send(reply(agent, msg))
+            return ep
+        if mtype == role.episode_type:
+            ep = _on_episode(ch, role, ep, msg)
+        elif mtype == role.step_type and ep is not None and msg["seed"] == ep.seed:
+            ep = _on_step(ch, role, ep, msg)
         elif mtype == "end":
-            if agent is not None:
-                _close(agent, msg["reason"])
-            agent = None
+            if ep is not None:
+                _close(ep.agent, msg["reason"])
+            ep = None
         else:
             ch.dropped["stale"] += 1
+
+
+def _on_episode(ch: Channel, role: _Role, ep: "_Episode | None", msg: dict) -> "_Episode | None":
+    """Build the agent for the episode message's seed and say ``ready`` (again, without rebuilding,
+    for a resent message of the current episode before any step); ``failed`` when building it
+    raises an episode-fatal error."""
+    seed = msg["seed"]
+    if ep is not None and ep.seed == seed and ep.last_step is None:
+        ch.send(messages.make("ready", role=ch.creds.role, id=ch.creds.pid, seed=seed))
+        return ep
+    if ep is not None:
+        _close(ep.agent, "")
+    try:
+        agent = role.make_agent(msg, ch.creds)
+    except role.episode_errors as exc:
+        _fail(ch, seed, exc)
+        return None
+    ch.send(messages.make("ready", role=ch.creds.role, id=ch.creds.pid, seed=seed))
+    return _Episode(agent, seed)
+
+
+def _on_step(ch: Channel, role: _Role, ep: "_Episode", msg: dict) -> "_Episode | None":
+    """Answer one step (the same reply again for the step just answered; older steps are stale);
+    ``failed`` (and the episode dropped) when the agent raises an episode-fatal error."""
+    step = msg["step"]
+    if ep.last_step is not None and step <= ep.last_step:
+        if step == ep.last_step:
+            ch.send(ep.last_reply)
+        else:
+            ch.dropped["stale"] += 1
+        return ep
+    try:
+        out = role.reply(ep.agent, msg)
+    except role.episode_errors as exc:
+        _fail(ch, ep.seed, exc)
+        _close(ep.agent, "failed")
+        return None
+    ep.last_step, ep.last_reply = step, out
+    ch.send(out)
+    return ep
+
+
+def _fail(ch: Channel, seed: int, exc: BaseException) -> None:
+    """Tell the sim that this participant's episode ``seed`` failed, in one line."""
+    reason = " ".join(str(exc).split())[:300] or type(exc).__name__
+    print(f"{ch.creds.role} {ch.creds.pid}: episode of seed {seed} failed: {reason}", file=sys.stderr, flush=True)
+    ch.send(messages.make("failed", role=ch.creds.role, id=ch.creds.pid, seed=seed, reason=reason))

@@ -9,6 +9,12 @@ Per query the client signs the prompt, the BEV pair and what it expects the serv
 hash, dtype, decoding limits); it takes only an answer signed with the service secret for that very
 query (a rogue queryable's replies are dropped and counted), and asks again as long as the service
 is alive: how long the service takes never decides a result.
+
+Alive means: its liveliness token is there, or, when the token is not seen (a service paused
+longer than Zenoh's lease loses its link and its token until it resumes), its endpoint still
+accepts TCP connections (the kernel accepts them for a stopped process too). Only a refused
+connection (nothing listens: the process is gone) makes the service gone; a paused one is waited
+for, and asked again once its token is back.
 """
 from __future__ import annotations
 
@@ -27,7 +33,9 @@ ENV_VAR = "REACT_COSIM_PLANNER_SERVICE"
 READY_WAIT_S = 600.0      # how long a client waits for a service that is starting (model load, warm-up)
 QUERY_LIFETIME_S = 86400.0  # one query stays open this long: a live service is waited for, however slow
 LIVENESS_EVERY_S = 10.0   # while waiting, look at the service's liveliness token this often
-RE_ASKS = 3               # a query dropped unanswered by every queryable is asked again at most this often
+RE_ASKS = 3               # a query dropped unanswered by a present service is asked again at most this often
+BACK_POLL_S = 1.0         # while the token is away (a paused service), look for it again this often
+PROBE_TIMEOUT_S = 2.0     # a TCP connect to the endpoint that neither succeeds nor is refused by then: not gone
 
 
 class PlannerServiceError(RuntimeError):
@@ -115,49 +123,91 @@ class ServiceClient:
 
     def generate(self, prompt: str, bev_pair) -> tuple[str, int, float]:
         """(answer text, generated tokens, wall ms) for one query, from the service. Waits as long
-        as the service is alive; asks again (a new ``seq``) only when every queryable has finished
-        without an authentic answer, at most ``RE_ASKS`` times in a row."""
+        as the service is alive; asks again (a new ``seq``) when every queryable has finished
+        without an authentic answer: once the service is back after it was away (paused), or at
+        most ``RE_ASKS`` times in a row while it was there all along (it dropped the query)."""
         t0 = time.perf_counter()
-        for _ in range(RE_ASKS + 1):
+        re_asks = 0
+        while True:
             self.seq += 1
             payload = planner_wire.encode_query(self.info.secret, self.info.service_id, self.client_id, self.epoch,
                                                 self.seq, prompt, bev_pair, self.want)
-            asking = zsession.Asking(self.session, self._key, payload, QUERY_LIFETIME_S)
-            quiet_s = 0.0
-            while True:
-                raw = asking.next(1.0)
-                if raw is None:
-                    if asking.finished.is_set() and asking.replies.empty():
-                        break  # every queryable is done and none answered authentically
-                    quiet_s += 1.0
-                    if quiet_s >= LIVENESS_EVERY_S:
-                        quiet_s = 0.0
-                        self._check_alive()
-                    continue
-                try:
-                    ans = planner_wire.decode_answer(raw, self.info.secret, self.info.service_id, self.client_id,
-                                                     self.epoch, self.seq)
-                except (planner_wire.WireError, auth.AuthError) as exc:
-                    self.dropped[auth.drop_reason(exc)] += 1
-                    continue
-                if ans.error:
-                    raise PlannerServiceError(f"planner service {self.info.service_id}: {ans.error}")
+            ans = self._await(zsession.Asking(self.session, self._key, payload, QUERY_LIFETIME_S))
+            if ans is not None:
                 self.served_by = ans.served_by
                 return ans.text, ans.n_tokens, (time.perf_counter() - t0) * 1e3
-            self._check_alive()
-        raise PlannerServiceError(f"planner service {self.info.service_id} at {self.info.endpoint} dropped the query "
-                                  f"{RE_ASKS + 1} times without an answer")
+            if self._wait_until_back():
+                continue  # the service was away: its link (and the query) was lost, not refused
+            re_asks += 1
+            if re_asks > RE_ASKS:
+                raise PlannerServiceError(f"planner service {self.info.service_id} at {self.info.endpoint} dropped "
+                                          f"the query {RE_ASKS + 1} times without an answer")
+
+    def _await(self, asking: "zsession.Asking") -> "planner_wire.Answer | None":
+        """The authentic answer to ``asking``, or None once every queryable has finished without
+        one; PlannerServiceError when the service refuses the query or is gone meanwhile."""
+        quiet_s = 0.0
+        while True:
+            raw = asking.next(1.0)
+            if raw is None:
+                if asking.finished.is_set() and asking.replies.empty():
+                    return None
+                quiet_s += 1.0
+                if quiet_s >= LIVENESS_EVERY_S:
+                    quiet_s = 0.0
+                    self._check_alive()
+                continue
+            try:
+                ans = planner_wire.decode_answer(raw, self.info.secret, self.info.service_id, self.client_id,
+                                                 self.epoch, self.seq)
+            except (planner_wire.WireError, auth.AuthError) as exc:
+                self.dropped[auth.drop_reason(exc)] += 1
+                continue
+            if ans.error:
+                raise PlannerServiceError(f"planner service {self.info.service_id}: {ans.error}")
+            return ans
+
+    def _token_seen(self) -> bool:
+        """Whether the service's liveliness token is there (three looks)."""
+        return any(zsession.is_alive(self.session, self._alive_key, timeout_s=5.0) for _ in range(3))
 
     def _check_alive(self) -> None:
-        """PlannerServiceError when the service's liveliness token is gone (three looks in a row)."""
-        for _ in range(3):
-            if zsession.is_alive(self.session, self._alive_key, timeout_s=5.0):
-                return
-        raise PlannerServiceError(f"planner service {self.info.service_id} at {self.info.endpoint} is gone")
+        """PlannerServiceError when the service is gone: no token and nothing listening on its endpoint."""
+        if not self._token_seen() and endpoint_refuses(self.info.endpoint):
+            raise self._gone()
+
+    def _wait_until_back(self) -> bool:
+        """False when the token is there now (the service never went away); else wait while the
+        endpoint still listens (a paused service) until the token is back, and return True;
+        PlannerServiceError once nothing listens any more."""
+        if self._token_seen():
+            return False
+        while not zsession.is_alive(self.session, self._alive_key, timeout_s=5.0):
+            if endpoint_refuses(self.info.endpoint):
+                raise self._gone()
+            time.sleep(BACK_POLL_S)
+        return True
+
+    def _gone(self) -> PlannerServiceError:
+        return PlannerServiceError(f"planner service {self.info.service_id} at {self.info.endpoint} is gone "
+                                   "(its endpoint refuses connections)")
 
     def close(self) -> None:
         """Close the session."""
         zsession.close_all(self.session, [])
+
+
+def endpoint_refuses(endpoint: str, timeout_s: float = PROBE_TIMEOUT_S) -> bool:
+    """Whether a TCP connection to ``endpoint`` (``tcp/HOST:PORT`` or ``tls/HOST:PORT``) is refused
+    now (nothing listens there); a connection made, a timeout or any other error says no."""
+    host, _, port = endpoint.split("/", 1)[-1].rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            return False
+    except ConnectionRefusedError:
+        return True
+    except (OSError, ValueError):
+        return False
 
 
 _CLIENTS: dict = {}

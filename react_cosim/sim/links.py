@@ -22,8 +22,10 @@ the episode then fails with the participant's reason, and the process lives on.
 drops a link whose peer stays silent past its lease and opens it again on resume, losing what was
 in flight. The sim notices the pause, from a gap of GAP_S or more in a participant's heartbeats or
 in its own waiting loop, and sends the awaited message again (every RESEND_S until answered, at
-most MAX_RESENDS times per pause); participants answer a resent message as they did the first
-time (``wire.participant``), so the lockstep picks up where it was and no result changes.
+most MAX_RESENDS times per pause); a wait without such evidence resends too, after
+FIRST_SAFETY_RESEND_S and then at doubling intervals (a loss nobody noticed). Participants answer a
+resent message as they did the first time (``wire.participant``), so the lockstep picks up where it
+was and no result changes.
 """
 from __future__ import annotations
 
@@ -43,6 +45,7 @@ TELL_AFTER_S = 15.0  # say what the sim waits for when a wait gets long
 GAP_S = 5.0          # heartbeats (every 1 s) or the sim's own polling this far apart: a pause; resend
 RESEND_S = 2.0       # after a pause, the awaited message again this often until it is answered
 MAX_RESENDS = 30     # at most this many times per pause (a lost message needs one)
+FIRST_SAFETY_RESEND_S = 10.0  # any wait resends after this long, then after twice as long again, and so on
 
 
 class _Peer:
@@ -57,6 +60,7 @@ class _Peer:
         self.last_alive = time.monotonic()
         self.heard = False  # anything authentic received yet (a remote participant may not have connected)
         self.gaps = 0  # pauses seen in its messages (GAP_S or more between two), counted on Zenoh's thread
+        self.gaps_handled = 0  # of which the sim has resent for (a pause seen before a wait counts in it)
         self.down = zsession.Outbox(session, keys.down(creds.run_id, *self.pid))
         self.up = zsession.Inbox(session, keys.up(creds.run_id, *self.pid), accept=self._accept)
 
@@ -130,17 +134,23 @@ class ZenohLink:
         deadline, told = start + budget_s, False
         peer = self.peers[pid]
         last_check = prev = start
-        gaps_seen, resends, next_resend = peer.gaps, 0, None
+        resends, next_resend, safety_s = 0, None, FIRST_SAFETY_RESEND_S
+        next_safety = start + safety_s
         while True:
             now = time.monotonic()
-            if now - prev >= GAP_S or peer.gaps != gaps_seen:  # this process or the participant was paused
-                gaps_seen, resends, next_resend = peer.gaps, 0, now
+            if now - prev >= GAP_S or peer.gaps != peer.gaps_handled:  # this process or the participant was paused
+                peer.gaps_handled = peer.gaps
+                resends, next_resend = 0, now
                 deadline = max(deadline, now + budget_s)  # the pause is not the participant's time
             prev = now
             if resend is not None and next_resend is not None and now >= next_resend and resends < MAX_RESENDS:
                 resend()
                 resends += 1
                 next_resend = now + RESEND_S
+            elif resend is not None and now >= next_safety:
+                resend()
+                safety_s *= 2
+                next_safety = now + safety_s
             if not told and now - start > TELL_AFTER_S:
                 how = "it is alive (heartbeats)" if peer.heard else "it has not connected yet"
                 print(f"still waiting for {pid[0]} {pid[1]} ({waiting_for}); {how}", file=sys.stderr, flush=True)

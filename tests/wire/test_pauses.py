@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import psutil
@@ -21,12 +22,21 @@ def _cli(*args, timeout=600):
                           text=True, timeout=timeout)
 
 
-def _wait_for_episode(out, proc, timeout_s: float = 120.0) -> None:
-    """Until the run's first episode is under way (its temporary folder exists)."""
-    deadline = time.monotonic() + timeout_s
-    while not (out / ".tmp").exists() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.02)
-    assert (out / ".tmp").exists(), "the run never started an episode"
+def _start(args: list, out) -> tuple:
+    """Start ``react-cosim run ARGS --out OUT``; (process, its stderr lines, event set once the first episode ended)."""
+    proc = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "run", *map(str, args), "--out", str(out)],
+                            cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    lines, first = [], threading.Event()
+
+    def read() -> None:
+        for line in proc.stderr:
+            lines.append(line)
+            if line.startswith("[1/"):
+                first.set()
+        first.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    return proc, lines, first
 
 
 def _descendants(pid: int) -> list:
@@ -48,26 +58,27 @@ def _end(proc, children) -> list:
 
 
 def test_a_paused_sim_picks_up_where_it_was(tmp_path):
+    """SIGSTOP of the sim mid-episode for longer than the link's lease: the old lockstep lost the
+    reply in flight and waited out the step budget (then failed the seed blaming the RSU)."""
     ref = tmp_path / "ref"
-    args = ["--seeds", "0:2", "--no-incidents", "--set", "sim.step_budget_s=120", "--quiet"]
-    r = _cli("run", HIGHWAY, *args, "--in-process", "--out", ref)
+    args = [HIGHWAY, "--seeds", "0:3", "--no-incidents", "--set", "sim.step_budget_s=120"]
+    r = _cli("run", *args, "--in-process", "--quiet", "--out", ref)
     assert r.returncode == 0, r.stderr[-2000:]
     out = tmp_path / "paused"
-    proc = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "run", str(HIGHWAY), *args, "--out", str(out)],
-                            cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    proc, lines, first = _start(args, out)
     children = []
     try:
-        _wait_for_episode(out, proc)
-        time.sleep(0.5)
+        assert first.wait(180) and proc.poll() is None, "".join(lines)[-2000:]
+        time.sleep(1.5)  # inside seed 1's lockstep (an episode takes seconds of wall time)
         children = _descendants(proc.pid)
         os.kill(proc.pid, signal.SIGSTOP)
         time.sleep(PAUSE_S)
         os.kill(proc.pid, signal.SIGCONT)
-        _, err = proc.communicate(timeout=300)  # the old lockstep waited out the 120 s budget of a lost reply
+        proc.wait(400)  # bounds the test only; the old lockstep gave up on seed 1 after its 120 s budget
     finally:
         left = _end(proc, children)
-    assert proc.returncode == 0, err[-3000:]
+    assert proc.returncode == 0, "".join(lines)[-3000:]
     rows = list(csv.DictReader(open(out / "episodes.csv")))
-    assert [r["status"] for r in rows] == ["ok", "ok"], rows
+    assert [r["status"] for r in rows] == ["ok", "ok", "ok"], rows
     assert (out / "episodes.csv").read_bytes() == (ref / "episodes.csv").read_bytes()
     assert children and not left, left

@@ -18,7 +18,7 @@ import pytest
 from conftest import ROOT
 
 from react_cosim.scenario.settings import VlmSettings
-from react_cosim.wire import keys, zsession
+from react_cosim.wire import keys, planner_wire, zsession
 from vehicle.vlm import client
 from vehicle.vlm.paths import shipped_model_dir, weights_sha256
 
@@ -262,7 +262,9 @@ def _flood(endpoint: str, service_id: str, stop: threading.Event, sent: list) ->
     """A rogue querier on the service's key: junk and unsigned queries, bounded in count and time."""
     session = zsession.open_session(connect=[endpoint])
     key = keys.planner_query(service_id)
-    junk = [b"x" * 64, b"\x00\x00\x00\x05{}", b"\x00\x00\x10\x00" + b"{" * 4096]
+    bev = np.zeros((2, 64, 64, 3), np.uint8)
+    forged = planner_wire.encode_query(bytes(32), service_id, "mallory", 1, 1, "p" * 2000, bev, _want())
+    junk = [b"x" * 64, b"\x00\x00\x00\x05{}", b"\x00\x00\x10\x00" + b"{" * 4096, forged]
     n, deadline = 0, time.monotonic() + 600
     try:
         while not stop.is_set() and time.monotonic() < deadline and n < 2_000_000:
@@ -279,8 +281,10 @@ def test_a_flood_of_rogue_queries_on_the_service_key_does_not_stop_the_run(tmp_p
     srv, endpoint, service_file = _external_service(tmp_path)
     info = client.read_service_file(service_file)
     stop, sent = threading.Event(), []
-    flooder = threading.Thread(target=_flood, args=(endpoint, info.service_id, stop, sent), daemon=True)
-    flooder.start()
+    flooders = [threading.Thread(target=_flood, args=(endpoint, info.service_id, stop, sent), daemon=True)
+                for _ in range(2)]
+    for f in flooders:
+        f.start()
     out = tmp_path / "flooded"
     try:
         proc = _run(["--seeds", "0:1", "--planner", "vlm", "--planner-server", endpoint, "--planner-service-file",
@@ -289,10 +293,11 @@ def test_a_flood_of_rogue_queries_on_the_service_key_does_not_stop_the_run(tmp_p
         left = _finish(proc, 300)  # bounds the test only (the old run had not finished after 417 s)
     finally:
         stop.set()
-        flooder.join(30)
+        for f in flooders:
+            f.join(30)
         srv.terminate()
         srv.wait(30)
     err = "".join(lines)
     assert proc.returncode == 0 and "Traceback" not in err, err[-3000:]
     assert _rows(out) == reference[:1] and not left
-    assert sent and sent[0] > 1000
+    assert len(sent) == 2 and min(sent) > 1000, sent

@@ -235,26 +235,38 @@ def test_an_external_planner_service_killed_mid_run_fails_in_one_line(tmp_path, 
 
 @pytest.mark.slow
 def test_a_killed_run_leaves_no_process_behind_while_its_ego_waits_for_the_service(tmp_path):
-    """SIGKILL of the run while its ego waits inside a query for a paused service: the ego and the
-    RSU end by themselves (the old ego, busy in its query, never looked at its parent)."""
-    srv, endpoint, service_file = _external_service(tmp_path)
-    proc = _run(["--seeds", "0:1", "--planner", "vlm", "--planner-server", endpoint, "--planner-service-file",
+    """SIGKILL of the run while its ego waits for a service that does not answer (its endpoint
+    listens, as a paused one's does): the ego and the RSU end by themselves (the old ego, busy
+    waiting up to 600 s for the service, never looked at its parent)."""
+    info = client.new_service(f"tcp/127.0.0.1:{zsession.free_port()}")
+    service_file = tmp_path / "planner.service"
+    client.write_service_file(service_file, info)
+    host, port = info.endpoint.split("/")[1].split(":")
+    listening = socket.create_server((host, int(port)))
+    waiting = threading.Event()
+    proc = _run(["--seeds", "0:1", "--planner", "vlm", "--planner-server", info.endpoint, "--planner-service-file",
                  service_file], tmp_path / "run")
-    _read(proc)
+    lines = []
+
+    def read() -> None:
+        for line in proc.stderr:
+            lines.append(line)
+            if "still waiting for ego ego0 (getting ready" in line:
+                waiting.set()
+        waiting.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    alive = []
     try:
-        _when_querying(psutil.Process(srv.pid))
-        os.kill(srv.pid, signal.SIGSTOP)
-        time.sleep(2.0)
+        assert waiting.wait(300) and proc.poll() is None, "".join(lines)[-2000:]
         children = psutil.Process(proc.pid).children()
         proc.kill()
         proc.wait(30)
-        gone, alive = psutil.wait_procs(children, timeout=60)  # bounds the test only
+        _, alive = psutil.wait_procs(children, timeout=60)  # bounds the test only
+    finally:
         for p in alive:
             p.kill()
-    finally:
-        os.kill(srv.pid, signal.SIGCONT)
-        srv.kill()
-        srv.wait(30)
+        listening.close()
     assert len(children) == 2 and not alive, alive
 
 

@@ -137,6 +137,14 @@ def _finish(proc, timeout_s: float = 400.0) -> list:
     return left
 
 
+def _running(p: psutil.Process) -> bool:
+    """Whether ``p`` still runs (an exited child that nobody reaped yet does not)."""
+    try:
+        return p.is_running() and p.status() != psutil.STATUS_ZOMBIE
+    except psutil.Error:
+        return False
+
+
 def _rows(out) -> list[dict]:
     return list(csv.DictReader(open(out / "episodes.csv")))
 
@@ -262,7 +270,9 @@ def test_a_killed_run_leaves_no_process_behind_while_its_ego_waits_for_the_servi
         children = psutil.Process(proc.pid).children()
         proc.kill()
         proc.wait(30)
-        _, alive = psutil.wait_procs(children, timeout=60)  # bounds the test only
+        deadline = time.monotonic() + 60  # bounds the test only
+        while (alive := [c for c in children if _running(c)]) and time.monotonic() < deadline:
+            time.sleep(0.2)
     finally:
         for p in alive:
             p.kill()

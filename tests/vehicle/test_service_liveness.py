@@ -286,7 +286,8 @@ def _flood(endpoint: str, service_id: str, stop: threading.Event, sent: list) ->
     key = keys.planner_query(service_id)
     bev = np.zeros((2, 64, 64, 3), np.uint8)
     forged = planner_wire.encode_query(bytes(32), service_id, "mallory", 1, 1, "p" * 2000, bev, _want())
-    junk = [b"x" * 64, b"\x00\x00\x00\x05{}", b"\x00\x00\x10\x00" + b"{" * 4096, forged]
+    big = planner_wire.encode_query(bytes(32), service_id, "mallory", 1, 1, "p" * 60000, bev, _want())  # 64 KB header
+    junk = [b"x" * 64, b"\x00\x00\x00\x05{}", b"\x00\x00\x10\x00" + b"{" * 4096, forged, big]
     n, deadline = 0, time.monotonic() + 600
     try:
         while not stop.is_set() and time.monotonic() < deadline and n < 2_000_000:

@@ -368,12 +368,9 @@ def _fail_unrun(scenario: Scenario, seeds: list[int], planner_name: str, inciden
     message = f"not run: {problem}"
     print(f"{problem}: seed(s) {', '.join(map(str, seeds))} not run (finish them with --resume)", file=sys.stderr,
           flush=True)
-    quiet = Progress(len(seeds), quiet=True)
     for seed in seeds:
-        result = EpisodeResult(scenario.name, seed, planner_name, incidents, "failed", message, 0.0, 0.0,
-                               egos=[EgoRecord(e) for e in ego_ids])
-        writer.add(result)
-        quiet.episode(result)
+        writer.add(EpisodeResult(scenario.name, seed, planner_name, incidents, "failed", message, 0.0, 0.0,
+                                 egos=[EgoRecord(e) for e in ego_ids]))
         progress.done += 1
 
 

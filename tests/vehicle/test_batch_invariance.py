@@ -32,6 +32,7 @@ def recorded(tmp_path_factory):
     return [(s["prompt_full" if i % 10 == 0 else "prompt_compact"], pairs[i]) for i, s in enumerate(samples)]
 
 
+@pytest.mark.slow  # about 4 minutes on 2 cores: in CI's slow run, so that the default run stays under 12 minutes
 def test_every_answer_is_the_same_alone_and_in_any_batch(recorded):
     from react_cosim.scenario.settings import VlmSettings
     from vehicle.vlm import chat, decode, fixed_shape

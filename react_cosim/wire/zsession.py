@@ -15,7 +15,7 @@ from typing import Iterable
 
 import zenoh
 
-from react_cosim.wire import endpoints
+from react_cosim.wire import endpoints, fair
 from react_cosim.wire.endpoints import SessionError, TlsFiles
 
 DEFAULT_HOST = "127.0.0.1"
@@ -154,13 +154,18 @@ def close_all(session: "zenoh.Session", parts: Iterable) -> None:
 class Queryable:
     """Answer queries on one key later, from any thread. ``accept(payload bytes)`` runs on Zenoh's
     thread as each query arrives (None: drop it at once, unanswered), so that only what it accepts
-    (authentic queries) is queued: a flood of others cannot fill the queue. The queue holds
-    ``(accepted item, Pending reply)``; overflow drops the query unanswered and counts it."""
+    (authentic queries) is queued: a flood of others cannot fill the queue. Accepted queries wait
+    in a ``fair.FairBacklog`` keyed by ``client_of(accepted item)``: at most ``per_client`` per
+    client and ``maxsize`` in all, taken round robin over clients, so one client that floods the
+    key cannot starve the others. ``get`` gives ``(accepted item, Pending reply)``; a query that
+    finds no room is dropped unanswered and counted in ``dropped`` (by reason)."""
 
-    def __init__(self, session: "zenoh.Session", key: str, accept, maxsize: int = 1024):
-        self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
-        self.dropped = 0
+    def __init__(self, session: "zenoh.Session", key: str, accept, maxsize: int = 1024,
+                 client_of=lambda item: "", per_client: int | None = None):
+        self.queue = fair.FairBacklog(per_client or maxsize, maxsize)
+        self.dropped: dict[str, int] = {}
         self._accept = accept
+        self._client_of = client_of
         self._q = session.declare_queryable(key, self._on_query)
 
     def _on_query(self, query: "zenoh.Query") -> None:
@@ -169,15 +174,15 @@ class Queryable:
         if item is None:
             query.drop()
             return
-        try:
-            self.queue.put_nowait((item, Pending(query)))
-        except queue.Full:
-            self.dropped += 1
+        why = self.queue.put(self._client_of(item), (item, Pending(query)))
+        if why:
+            self.dropped[why] = self.dropped.get(why, 0) + 1
             query.drop()
 
     def get(self, timeout_s: float | None) -> tuple[object, "Pending"] | None:
-        """The oldest (item, pending reply), waiting up to ``timeout_s`` (s); None when none came."""
-        return _take(self.queue, timeout_s)
+        """The next (item, pending reply) in round-robin order over clients, waiting up to
+        ``timeout_s`` (s); None when none came."""
+        return self.queue.get(timeout_s)
 
     def close(self) -> None:
         """Undeclare the queryable, ignoring any error."""

@@ -4,6 +4,7 @@ episode and the remaining seeds in one line each (summary.json written, no trace
 run leaves no process behind, and a flood of rogue queries on the service's key cannot stop a run.
 The client's liveness rule (gone only when nothing listens on the endpoint) is tested on its own."""
 import csv
+import json
 import os
 import signal
 import socket
@@ -205,12 +206,12 @@ def test_a_started_planner_service_that_dies_is_started_again(tmp_path, referenc
     assert (out / "summary.json").exists() and not left
 
 
-def _external_service(tmp_path):
+def _external_service(tmp_path, *extra):
     """A planner-server started on its own: (process, its endpoint, its service file)."""
     endpoint = f"tcp/127.0.0.1:{zsession.free_port()}"
     service_file = tmp_path / "planner.service"
     srv = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "planner-server", "--service-file", str(service_file),
-                            "--listen", endpoint, "--workers", "1"], cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
+                            "--listen", endpoint, "--workers", "1", *map(str, extra)], cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
                            stderr=subprocess.DEVNULL, text=True)
     line = srv.stdout.readline()
     assert line.startswith("ready "), line
@@ -324,3 +325,56 @@ def test_a_flood_of_rogue_queries_on_the_service_key_does_not_stop_the_run(tmp_p
     assert proc.returncode == 0 and "Traceback" not in err, err[-3000:]
     assert _rows(out) == reference[:1] and not left
     assert len(sent) == 2 and min(sent) > 1000, sent
+
+
+def _authentic_flood(info, stop: threading.Event, sent: list) -> None:
+    """A client holding the service secret (a stolen service file, or a runaway ego) that sends
+    signed, fresh queries as fast as Zenoh takes them, never waiting for an answer; bounded in
+    count and time."""
+    session = zsession.open_session(connect=[info.endpoint])
+    key = keys.planner_query(info.service_id)
+    bev = np.zeros((2, 64, 64, 3), np.uint8)
+    want = _want()
+    n, deadline = 0, time.monotonic() + 600
+    try:
+        while not stop.is_set() and time.monotonic() < deadline and n < 500_000:
+            n += 1
+            payload = planner_wire.encode_query(info.secret, info.service_id, "mallory", 1, n,
+                                                "ego speed 30.0 m/s; alert: crash ahead 40 m", bev, want)
+            session.get(key, lambda reply: None, payload=payload, timeout=600.0)
+            if n % 64 == 0:
+                time.sleep(0.01)  # leaves the GIL to this process's Zenoh threads now and then
+    finally:
+        sent.append(n)
+        zsession.close_all(session, [])
+
+
+@pytest.mark.slow
+def test_a_flood_of_authentic_queries_from_one_client_does_not_starve_the_run(tmp_path, reference):
+    """Issue 26's flood: the service took queries first come, first served from one queue of 1024,
+    so a client that keeps it full made every genuine query wait behind about 1,000 others or be
+    dropped at overflow, and the run did not finish. Now queries are taken round robin over
+    clients, at most 32 waiting per client: the run gives the unflooded rows."""
+    stats = tmp_path / "service-stats.json"
+    srv, endpoint, service_file = _external_service(tmp_path, "--stats-file", stats)
+    info = client.read_service_file(service_file)
+    stop, sent = threading.Event(), []
+    flooder = threading.Thread(target=_authentic_flood, args=(info, stop, sent), daemon=True)
+    flooder.start()
+    out = tmp_path / "flooded"
+    try:
+        time.sleep(2.0)  # the flood fills the service's queue before the run asks anything
+        proc = _run(["--seeds", "0:1", "--planner", "vlm", "--planner-server", endpoint, "--planner-service-file",
+                     service_file], out)
+        lines = _read(proc)
+        left = _finish(proc, 500)  # bounds the test only
+    finally:
+        stop.set()
+        flooder.join(30)
+        srv.terminate()
+        srv.wait(60)
+    err = "".join(lines)
+    assert proc.returncode == 0 and "Traceback" not in err, err[-3000:]
+    assert _rows(out) == reference[:1] and not left
+    counts = json.loads(stats.read_text())
+    assert counts.get("dropped_client_backlog", 0) > 1000, counts  # the flood was there, and was held to its share

@@ -6,6 +6,10 @@ Dynamic batching: the loop takes the oldest query, then whatever else arrives wi
 decode (``decode.generate_batch``). Each answer is the same as the query would get alone (fixed
 shapes, ``fixed_shape``), so how queries happen to be batched never changes a result.
 
+Fairness: waiting queries are taken round robin over clients, at most ``PER_CLIENT_BACKLOG`` per
+client (``wire.fair``), so a client that floods the service (a buggy ego, a stolen secret) delays
+another client's query by at most one batch slot per turn and cannot fill the queue.
+
 Trust: a query must carry a MAC made with the service secret and a ``seq`` above that client's
 last one; others are dropped and counted. Answers are signed the same way. A query that expects
 another model, dtype or attention is refused with an error answer (the client stops its episode
@@ -31,6 +35,7 @@ from vehicle.vlm.paths import resolve_model_dir, weights_sha256
 
 DEFAULT_MAX_BATCH = 16
 DEFAULT_MAX_WAIT_MS = 5.0
+PER_CLIENT_BACKLOG = 32  # queries one client may have waiting (an ego has one at a time; more are dropped)
 MAX_VARIANTS = 8  # distinct decoding limits (generation budget, reasoning words, residuals) served at once
 
 
@@ -51,6 +56,7 @@ class PlannerService:
         self._lock = threading.Lock()
         self.opts = opts
         self.max_batch = int(max_batch)
+        self.per_client_backlog = max(PER_CLIENT_BACKLOG, self.max_batch)
         self.max_wait_s = max(0.0, float(max_wait_ms)) / 1e3
         self.model_dir = resolve_model_dir(opts.model)
         self.model_sha256 = weights_sha256(self.model_dir)
@@ -119,7 +125,8 @@ class PlannerService:
         once the queryable is, then ``on_ready()`` is called."""
         guards: dict = {}
         qa = zsession.Queryable(session, keys.planner_query(info.service_id),
-                                accept=lambda payload: self._accept(payload, info, guards))
+                                accept=lambda payload: self._accept(payload, info, guards),
+                                client_of=lambda q: q.client, per_client=self.per_client_backlog)
         token = zsession.declare_token(session, keys.planner_alive(info.service_id))
         if on_ready is not None:
             on_ready()
@@ -136,7 +143,8 @@ class PlannerService:
                 t.join()
             token.undeclare()
             qa.close()
-            self.stats["queue_overflow"] = qa.dropped
+            for why, n in qa.dropped.items():
+                self.stats["dropped_" + why] = n
 
     def _accept(self, payload: bytes, info: ServiceInfo, guards: dict):
         """A query checked on Zenoh's thread as it arrives: the decoded query, or None (dropped and

@@ -12,6 +12,7 @@ speed, alert state, REACT active, and the collision at the end.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +28,7 @@ class EpisodeVideo:
 
     def __init__(self, path: str | Path, fmt: str, fps: float):
         self.path, self.fmt, self.fps = Path(path), fmt, float(fps)
-        self._writer = None
+        self._writer: Any = None  # an imageio writer, opened with the first frame
         self.frames = 0   # frames offered
         self._seen = 0
 

@@ -41,6 +41,7 @@ def model_record(model_dir: Path) -> dict | str:
         return UNRECORDED if (model_dir / "train_config.json").is_file() else FOREIGN
     rec = read_json(path)
     evaluation_lineage(rec, str(path))  # raises on a malformed record
+    assert isinstance(rec, (dict, str))  # evaluation_lineage refuses anything but a record or a marker
     return rec
 
 

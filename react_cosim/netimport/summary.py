@@ -35,8 +35,8 @@ class NetSummary:
 def summarize(net_file: Path, buildings_file: Path | None = None) -> NetSummary:
     """Read a ``.net.xml`` (or ``.gz``) and optional polygons; ValueError if it is not a network."""
     root = network.parse_xml(net_file).getroot()
-    if root.tag != "net":
-        raise ValueError(f"{net_file} is not a SUMO network (root element <{root.tag}>)")
+    if root is None or root.tag != "net":
+        raise ValueError(f"{net_file} is not a SUMO network (root element <{getattr(root, 'tag', None)}>)")
     edges = [e for e in root.iter("edge") if e.get("function") != "internal" and not e.get("id", "").startswith(":")]
     car_edges = sum(1 for e in edges if any(network.vehicle_lane(ln.get("allow"), ln.get("disallow"))
                                             for ln in e.iter("lane")))
@@ -46,8 +46,9 @@ def summarize(net_file: Path, buildings_file: Path | None = None) -> NetSummary:
     tls = len({t.get("id") for t in root.iter("tlLogic")})
     loc = root.find("location")
     width = height = 0.0
-    if loc is not None and loc.get("convBoundary"):
-        x0, y0, x1, y1 = (float(v) for v in loc.get("convBoundary").split(","))
+    boundary = loc.get("convBoundary") if loc is not None else None
+    if boundary:
+        x0, y0, x1, y1 = (float(v) for v in boundary.split(","))
         width, height = x1 - x0, y1 - y0
     n_buildings = len(network.building_outlines(buildings_file)) if buildings_file else 0
     return NetSummary(len(edges), junctions, tls, car_edges, n_buildings, round(length / 1000.0, 3), width, height)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -116,7 +117,7 @@ def draw_base(ax, lanes: list, outlines: list, incidents=(), incident_zorder: fl
 
 
 def map_png(net_file: Path, buildings_file: Path | None, cands: list[Candidate], title: str,
-            incidents: list[tuple[str, float, float]] = ()) -> bytes:
+            incidents: Sequence[tuple[str, float, float]] = ()) -> bytes:
     """The network (lanes, buildings) with each candidate's RSUs as markers coloured by CRR
     (viridis, -1 to 1; hollow grey without a baseline collision) and their communication-range
     circles (solid; sensing radius dotted), the incidents as red crosses; one panel per range

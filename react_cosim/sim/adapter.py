@@ -162,8 +162,7 @@ class SumoSim:
             rows.append((x - half * cos(yaw), y - half * sin(yaw), yaw, length, width))
             speeds.append(speed)
         boxes = np.array(rows, dtype=float).reshape(-1, 5)
-        speeds = np.array(speeds, dtype=float)
-        return Snapshot(ids, boxes, speeds)
+        return Snapshot(ids, boxes, np.array(speeds, dtype=float))
 
     def collisions(self) -> list[tuple[str, str]]:
         """``(collider, victim)`` of every collision SUMO registered in the last step."""

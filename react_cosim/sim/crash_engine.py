@@ -238,11 +238,13 @@ class CrashEngine:
 
     def _occluder(self, st: IncidentState, t_s: float, present: set[str]) -> None:
         occ = st.spec.occluder
+        assert occ is not None  # called only for incidents with an occluder
         vid = occ.actor
         if vid not in present or st.swerved and st.swerve_started_s is None:
             return
         sim = self.sim
         if st.swerved:
+            assert st.swerve_started_s is not None  # returned above otherwise
             if sim.lane_index(vid) == occ.to_lane or t_s - st.swerve_started_s > 1.5:
                 sim.set_speed_mode(vid, SPEED_ALL_CHECKS)
                 sim.release_speed(vid)

@@ -35,7 +35,8 @@ KEY_COLUMNS = ("scenario_file", "variant", "planner", "seed")
 ROW_COLUMNS = ("scenario_file", "variant", "role")  # before the episodes.csv columns
 TABLES = ("episodes", "variants", "provenance")
 # no extension is fetched or loaded behind our back (a file that looks like SQLite would try to)
-_CONFIG = {"autoload_known_extensions": False, "autoinstall_known_extensions": False}
+_CONFIG: dict[str, str | bool | int | float | list[str]] = {"autoload_known_extensions": False,
+                                                            "autoinstall_known_extensions": False}
 
 
 class DatabaseError(RuntimeError):

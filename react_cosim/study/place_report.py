@@ -81,7 +81,8 @@ def _place_labels(fig, ax, anchors: list[tuple[str, float, float, str]], fontsiz
     fig.set_layout_engine("none")  # keep the axes where they are now, so the boxes stay true
     renderer = fig.canvas.get_renderer()
     offsets = [(6, 6), (6, -14), (-6, 6), (-6, -14), (8, 18), (8, -26), (-8, 18), (-8, -26)]
-    placed, boxes = [], []
+    placed: list = []
+    boxes: list = []
     for text, x, y, colour in anchors:
         for dx, dy in offsets:
             ann = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", fontsize=fontsize,

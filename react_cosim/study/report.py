@@ -243,7 +243,8 @@ METHODS = ("Intervals: Wilson for rates; the Tang-Tang-Chan score interval for C
 
 def _seed_text(seeds: list[int]) -> str:
     """Seeds as ranges ``A:B`` (B excluded), comma-separated."""
-    parts, run = [], []
+    parts: list[str] = []
+    run: list[int] = []
     for s in sorted(set(seeds)):
         if run and s != run[-1] + 1:
             parts.append(f"{run[0]}:{run[-1] + 1}")

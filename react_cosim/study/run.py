@@ -308,7 +308,8 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
     bar = tqdm(total=len(todo), unit="episode", disable=quiet, file=sys.stderr, dynamic_ncols=True)
     try:
         digests = {path: inputs_digest(path) for path in {t.scenario for t in todo}}
-        queue, pending = iter(todo), {}
+        queue = iter(todo)
+        pending: dict = {}
 
         def top_up() -> None:
             for t in itertools.islice(queue, max(0, window - len(pending))):
@@ -385,7 +386,7 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
         item = {"scenario": sc, "variant": var, "planner": planner, "role": "planner" if compared else "baseline",
                 "episodes": len(ok), "failed": len(rs) - len(ok),
                 "collision_rate": round(k / len(ok), 6) if ok else None,
-                "collision_rate_ci95": [round(x, 4) for x in stats.wilson(k, len(ok))] if ok else None}
+                "collision_rate_ci95": [round(x, 4) for x in stats.wilson(k, len(ok)) or ()] if ok else None}
         item.update(_mean_item("mean_min_clearance_m", [r["min_clearance_m"] for r in ok if r["min_clearance_m"] is not None],
                                lower=0.0))
         item.update(_mean_item("mean_alert_lead_time_s",
@@ -398,8 +399,7 @@ def summarize(db: ResultsDB, study: spec.Study) -> dict:
             item.update({f"paired_{k}" if k == "pairs" else k: v for k, v in stats.crr_summary(counts).items()})
             item.update(_mean_item("travel_time_cost", metrics.travel_time_costs(matched)))
             for group in (families.get(sc, "other"), "all"):
-                key = (group, var, planner)
-                pooled.setdefault(key, []).append(counts)  # one stratum per scenario
+                pooled.setdefault((group, var, planner), []).append(counts)  # one stratum per scenario
         out.append(item)
     pooled_out = [{"family": g, "variant": v, "planner": p, "baseline": study.baseline, **stats.crr_summary(c)}
                   for (g, v, p), c in sorted(pooled.items())]

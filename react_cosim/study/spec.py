@@ -274,7 +274,7 @@ def check_variants(study: Study) -> None:
 
 def tasks(study: Study) -> list[Task]:
     """Every episode of the study: per scenario and variant, the baseline's seeds, then each planner's."""
-    out = []
+    out: list[Task] = []
     for sc in study.scenarios:
         for v in study.variants:
             if study.baseline:

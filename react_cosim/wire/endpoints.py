@@ -49,7 +49,7 @@ def parse(endpoint: str) -> tuple[str, str, int]:
     return proto, host, int(port)
 
 
-def addresses(host: str) -> list[ipaddress._BaseAddress]:
+def addresses(host: str) -> list[ipaddress.IPv4Address | ipaddress.IPv6Address]:
     """The IP addresses a host stands for (an IP literal, or a name resolved now)."""
     try:
         return [ipaddress.ip_address(host)]
@@ -59,7 +59,7 @@ def addresses(host: str) -> list[ipaddress._BaseAddress]:
         infos = socket.getaddrinfo(host, None, proto=socket.IPPROTO_TCP)
     except (socket.gaierror, UnicodeError, OSError):
         raise ValueError(f"host '{host}' cannot be resolved") from None
-    return sorted({ipaddress.ip_address(i[4][0].split("%")[0]) for i in infos}, key=str)
+    return sorted({ipaddress.ip_address(str(i[4][0]).split("%")[0]) for i in infos}, key=str)
 
 
 def check(endpoint: str, allow_remote: bool = False) -> str:

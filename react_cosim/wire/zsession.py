@@ -11,7 +11,7 @@ import json
 import queue
 import socket
 import threading
-from typing import Iterable
+from typing import Iterable, cast
 
 import zenoh
 
@@ -182,7 +182,8 @@ class Queryable:
     def get(self, timeout_s: float | None) -> tuple[object, "Pending"] | None:
         """The next (item, pending reply) in round-robin order over clients, waiting up to
         ``timeout_s`` (s); None when none came."""
-        return self.queue.get(timeout_s)
+        item = self.queue.get(timeout_s)
+        return item if item is None else cast("tuple[object, Pending]", item)
 
     def close(self) -> None:
         """Undeclare the queryable, ignoring any error."""
@@ -193,7 +194,7 @@ class Pending:
     """A query still to be answered: ``reply`` once (or ``drop`` to answer nothing)."""
 
     def __init__(self, query: "zenoh.Query"):
-        self._query = query
+        self._query: "zenoh.Query | None" = query
 
     def reply(self, payload: bytes) -> None:
         """Send ``payload`` as the reply and finish the query."""

@@ -7,7 +7,13 @@ Two files changed, only in alert counts: in highway_truck_hides_rear_end_on_curv
 highway_rogue_station_attacks_alerts (rule), seeds 0 and 1, the alerts about the ego standing
 behind the wreck moved from ``alerts_accepted`` to ``alerts_rejected`` (``own_vehicle=31`` and
 ``=41``); collisions, clearances and every other column are unchanged. The other three files
-are byte-identical in both sets."""
+are byte-identical in both sets.
+
+``results_issue27`` holds every packaged scenario before the second redesign (issue 27): nominal
+and rule on seeds 0:3, the VLM on seeds 0:2, recorded by ``benchmarks/pin_results.py`` at commit
+8a6d54e. Its nominal and rule files are compared here; the VLM's (same machine kind only) by
+``python benchmarks/pin_results.py --compare tests/data/results_issue27 --only vlm``. The five
+files of ``golden_issue26`` are byte-identical with their namesakes there."""
 import os
 import subprocess
 import sys
@@ -21,22 +27,27 @@ GOLDEN = DATA / "golden_issue26"
 UNCHANGED_SINCE_8E009BA = ("downtown_red_light_runner_behind_building_corner.rule",
                            "highway_truck_hides_rear_end_on_curve.nominal", "intersection_left_turner_cuts_across_ego_lane.rule")
 CASES = sorted(p.name.split(".")[:2] for p in GOLDEN.glob("*.episodes.csv"))
+PINNED = DATA / "results_issue27"
+PINNED_CASES = sorted(p.name.split(".")[:2] for p in PINNED.glob("*.episodes.csv") if ".vlm." not in p.name)
 
 
 @pytest.mark.slow
 @pytest.mark.sumo
-@pytest.mark.parametrize("name, planner", CASES)
+@pytest.mark.parametrize("name, planner", PINNED_CASES)
 def test_episodes_equal_the_recorded_ones(tmp_path, name, planner):
     out = tmp_path / "out"
     p = subprocess.run([sys.executable, "-m", "react_cosim.cli", "run", name, "--seeds", "0:3", "--planner", planner,
                         "--in-process", "--quiet", "--out", str(out)], cwd=tmp_path, capture_output=True, text=True,
                        timeout=600, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert p.returncode == 0, p.stderr[-2000:]
-    assert (out / "episodes.csv").read_bytes() == (GOLDEN / f"{name}.{planner}.episodes.csv").read_bytes()
+    assert (out / "episodes.csv").read_bytes() == (PINNED / f"{name}.{planner}.episodes.csv").read_bytes()
 
 
 def test_there_are_golden_cases():
-    assert len(CASES) == 5
+    assert len(CASES) == 5 and len(PINNED_CASES) == 24
+    assert len(list(PINNED.glob("*.vlm.episodes.csv"))) == 12
+    for p in GOLDEN.glob("*.episodes.csv"):
+        assert p.read_bytes() == (PINNED / p.name).read_bytes(), p.name
     assert sorted(p.name for p in (DATA / "golden_8e009ba").glob("*.episodes.csv")) == sorted(
         p.name for p in GOLDEN.glob("*.episodes.csv"))
 

@@ -88,7 +88,7 @@ class History:
         """Rows at ``HISTORY_DT_S`` spacing ending now (oldest first)."""
         want = [t_s - k * HISTORY_DT_S for k in range(int(HISTORY_S / HISTORY_DT_S), -1, -1)]
         rows = list(self.rows)
-        out = []
+        out: list = []
         for w in want:
             best = min(rows, key=lambda r: abs(r[0] - w)) if rows else None
             if best is not None and abs(best[0] - w) < HISTORY_DT_S / 2 and (not out or out[-1] != best):
@@ -231,6 +231,7 @@ class RulePlanner:
         if side == 0:
             self.reason = f"in reach {word}" if lon is not None else "far keep"
             return lon
+        assert lv is not None  # side != 0 only with a lane view
         dy = side * lv.lane_width_m
         self.reason = f"{'left' if side > 0 else 'right'} free shift {word}"
         if lon is None:

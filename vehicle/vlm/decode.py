@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
@@ -33,7 +34,7 @@ class _Sequence:
     n_reason: int = 0
     state: object = None
     done: bool = False
-    digest: object = None             # hashlib object over every logit vector decided on (or None)
+    digest: Any = None                # hashlib object over every logit vector decided on (or None)
 
 
 @dataclass(frozen=True)

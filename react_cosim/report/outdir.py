@@ -97,7 +97,11 @@ class Lock:
 
 
 def busy(folder: Path) -> bool:
-    """True when another process holds ``folder``'s lock (a folder this process holds is not busy)."""
+    """True when another process holds ``folder``'s lock (a folder this process holds is not busy).
+
+    The lock is probed (taken and given back at once) only when the kernel's lock table lists a
+    lock on a file with that inode number: a probe holds the lock for an instant, and a run that
+    locked the same folder in that instant would be refused, so free folders are never probed."""
     path = Path(folder) / ".lock"
     if os.path.realpath(folder) in _HELD or not path.is_file():
         return False
@@ -106,11 +110,31 @@ def busy(folder: Path) -> bool:
     except OSError:
         return False
     try:
+        if not _maybe_locked(os.fstat(fd).st_ino):
+            return False
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as exc:
         return exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES)
     finally:
         os.close(fd)  # closing the descriptor gives back a lock it got
+    return False
+
+
+def _maybe_locked(inode: int, table: str = "/proc/locks") -> bool:
+    """False only when the kernel's lock table (Linux ``/proc/locks``: ``N: FLOCK ADVISORY WRITE
+    PID MAJ:MIN:INODE START END``) lists no lock on a file with this inode number; True when it
+    does, or when the table cannot be read (another system: probe as before). Only the inode
+    number is compared: the device numbers there and in ``stat`` differ on some file systems."""
+    try:
+        with open(table, encoding="ascii", errors="replace") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return True
+    for line in lines:
+        fields = line.split()
+        dev_inode = next((x for x in fields if x.count(":") == 2), "")
+        if dev_inode.rsplit(":", 1)[-1] == str(inode):
+            return True
     return False
 
 

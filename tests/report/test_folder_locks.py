@@ -75,3 +75,35 @@ def test_the_folders_this_process_holds_are_not_busy_for_it(tmp_path):
     finally:
         lock.release()
     assert not outdir.busy(tmp_path / "a")
+
+
+def test_a_free_folder_is_looked_at_without_taking_its_lock(tmp_path, monkeypatch):
+    """The probe used to take a free folder's lock for an instant, so a run locking that folder in
+    the same instant was refused ("another run is writing"). A folder whose lock no process holds
+    is now never probed; one held by another process still is busy."""
+    free = tmp_path / "free"
+    free.mkdir()
+    (free / ".lock").write_text("")
+    taken = []
+    real_flock = outdir.fcntl.flock
+    monkeypatch.setattr(outdir.fcntl, "flock", lambda fd, op: (taken.append(op), real_flock(fd, op))[1])
+    assert not outdir.busy(free) and taken == []
+    held = tmp_path / "held"
+    held.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDWR | "
+                               "os.O_CREAT); fcntl.flock(fd, fcntl.LOCK_EX); print('held', flush=True); time.sleep(60)",
+                               str(held / ".lock")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        assert outdir.busy(held) and taken
+    finally:
+        holder.kill()
+        holder.wait(30)
+
+
+def test_the_lock_table_is_read_by_inode_number(tmp_path):
+    table = tmp_path / "locks"
+    table.write_text("1: FLOCK  ADVISORY  WRITE 4242 fe:00:2146474 0 EOF\n2: -> FLOCK  ADVISORY  WRITE 77 fe:00:99 0 EOF\n")
+    assert outdir._maybe_locked(2146474, str(table)) and outdir._maybe_locked(99, str(table))
+    assert not outdir._maybe_locked(214647, str(table))
+    assert outdir._maybe_locked(5, str(tmp_path / "no such table"))  # unreadable: probe as before

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from react_cosim.scenario.fields import choice, flag, from_wire, integer, nested, number, text, to_wire
+from react_cosim.scenario.fields import choice, flag, from_wire, integer, nested, number, text, to_wire, wire
 
 PLANNERS = ("nominal", "alert_brake", "rule", "vlm")
 """Every ego planner name: ``nominal`` (no REACT), the REACT backends ``alert_brake``, ``rule`` and
@@ -22,6 +22,7 @@ VLM_ATTN = ("sdpa", "eager")
 PROMPT_VARIANTS = ("full", "compact")
 
 
+@wire
 @dataclass(frozen=True)
 class SimSettings:
     """Lockstep of the sim host. A live participant is never failed for being slow: the bounds
@@ -33,6 +34,7 @@ class SimSettings:
     stop_when_egos_done: bool = flag(True)
 
 
+@wire
 @dataclass(frozen=True)
 class DetectionSettings:
     """Incident detection in the RSU (``rsu.detector``)."""
@@ -44,6 +46,7 @@ class DetectionSettings:
     conflict_ttc_s: float = number(0.0, lo=0, hi=10)  # 0: no collision-risk prediction
 
 
+@wire
 @dataclass(frozen=True)
 class V2xSettings:
     """Alert validation in the ego (``vehicle.v2x``). Which RSU keys it trusts is read beside
@@ -55,6 +58,7 @@ class V2xSettings:
     behind_margin_m: float = number(10.0, lo=0, hi=1000)
 
 
+@wire
 @dataclass(frozen=True)
 class ChannelSettings:
     """The V2X channel model in the sim (``react_cosim.sim.channel``): latency with jitter, and
@@ -70,6 +74,7 @@ class ChannelSettings:
     ge_loss_bad: float = number(0.8, lo=0, hi=1)
 
 
+@wire
 @dataclass(frozen=True)
 class VlmSettings:
     """The VLM backend (``vehicle.vlm``). ``model`` '' means the shipped react-tiny."""
@@ -88,6 +93,7 @@ class VlmSettings:
             raise ValueError("dtype int8 (dynamic quantization) runs on the CPU only: expected device cpu")
 
 
+@wire
 @dataclass(frozen=True)
 class PlannerSettings:
     """The ego's planner: the nominal stack's parameters and the REACT backend's latency (in sim
@@ -106,6 +112,7 @@ class PlannerSettings:
     vlm: VlmSettings = nested(VlmSettings)
 
 
+@wire
 @dataclass(frozen=True)
 class RecordSettings:
     """Training-sample recording in the ego (``react-cosim dataset``): the folder, every how many

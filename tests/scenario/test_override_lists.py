@@ -8,7 +8,7 @@ import pytest
 
 from react_cosim import scenario
 from react_cosim.scenario import packaged
-from react_cosim.scenario.reader import apply_overrides
+from react_cosim.scenario.overrides import apply_overrides
 
 BASE = {"rsus": [{"id": "a", "r": 1}, {"id": "b", "r": 2}], "channel": {"loss_p": 0.0}}
 

@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from react_cosim.scenario.model import Incident, IncidentRegion, Scenario, Trigger
+from react_cosim.scenario.model import Incident, Scenario, Trigger
 from react_cosim.world import geometry, network, routing
 from react_cosim.world.seeds import rng_for
 
@@ -103,7 +103,9 @@ def draw_one(scenario: Scenario, inc: Incident, seed: int) -> tuple[Incident, Dr
     """Draw one region incident for ``seed``: the concrete incident, its record, and the new routes
     of the rerouted egos and actors by id. Raises ValueError when the draw finds no route through
     the drawn edge (the scenario reader checks every edge, so this is a broken network)."""
-    reg: IncidentRegion = inc.region
+    reg = inc.region
+    if reg is None:
+        raise ValueError(f"{scenario.path}: incident {inc.incident_id} has no region to draw from")
     net_file = network.network_path(scenario.network)
     net = network.load(net_file)
     rng = rng_for(seed, f"incident:{inc.incident_id}")
@@ -134,17 +136,18 @@ def draw_one(scenario: Scenario, inc: Incident, seed: int) -> tuple[Incident, Dr
     trig = inc.trigger
     if reg.trigger_distance_m is not None:
         trig = Trigger(ego=trig.ego, distance_m=round(_uniform(rng, *reg.trigger_distance_m), 1))
-    new_routes = {}
+    new_routes: dict[str, tuple[str, ...]] = {}
     if reg.reroute:
         car_edges = set(cars)
         old = {e.ego_id: e.route for e in scenario.egos} | {a.actor_id: a.route for a in scenario.actors}
         for vid in reg.reroute:
-            new_routes[vid] = reroute(net, car_edges, old[vid], edge, reg.start_on_edge, reg.straight_on, net_file)
-            if new_routes[vid] is None:
+            route = reroute(net, car_edges, old[vid], edge, reg.start_on_edge, reg.straight_on, net_file)
+            if route is None:
                 raise ValueError(f"{scenario.path}: no route for {vid} through edge '{edge}'")
+            new_routes[vid] = route
     lane_shape = next((ln.shape for ln in network.lanes(net_file) if ln.lane_id == f"{edge}_{lane}"), None)
     shape = lane_shape if lane_shape is not None else np.asarray(net.edges[edge].lane0_shape, dtype=float)
-    x, y = geometry.polyline_point_at(np.asarray(shape, dtype=float), [pos])[0]
+    x, y = geometry.polyline_point_at(np.asarray(shape, dtype=float), np.array([pos], dtype=float))[0]
     concrete = dataclasses.replace(inc, type=itype, trigger=trig, edge=edge, lane=lane, pos_m=pos,
                                    lanes=tuple(lanes) if itype == "pileup" else (lane,), region=None)
     rec = Drawn(inc.incident_id, itype, edge, lane, pos, round(float(x), 2), round(float(y), 2),

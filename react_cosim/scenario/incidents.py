@@ -90,8 +90,8 @@ def read_drawn_incident(v: dict[str, Any], path: str, c: Ctx) -> Incident | None
     tp = _join(path, "trigger")
     if isinstance(v.get("trigger"), dict) and isinstance(v["trigger"].get("distance_m"), list):
         tm = dict(v["trigger"])
-        trig_range = _range(tm, "distance_m", tp, c, lo=0.1, hi=5000)
-        tm["distance_m"] = trig_range[0] if trig_range else 100.0
+        trig_range = _range(tm, "distance_m", tp, c, lo=0.1, hi=fields.specs(Trigger)["distance_m"].metadata["hi"])
+        tm["distance_m"] = trig_range[0] if trig_range else 1.0  # a stand-in: the range's problem is reported
         trig = _trigger(tm, tp, c)
     else:
         trig = _trigger(v["trigger"], tp, c) if "trigger" in v else Trigger()

@@ -64,9 +64,9 @@ def load(path: str | Path, overrides: list[str] | None = None) -> Scenario:
     except OSError as exc:
         raise ScenarioError(fname, [f"cannot read the file: {exc.strerror or exc}"]) from None
     if overrides:
-        problems = apply_overrides(data, overrides)
-        if problems:
-            raise ScenarioError(fname, problems)
+        refused = apply_overrides(data, overrides)
+        if refused:
+            raise ScenarioError(fname, refused)
     problems: list[str] = []
     scen = _read(data, path, problems)
     if problems or scen is None:
@@ -99,8 +99,9 @@ def _read(data: Any, path: Path, problems: list[str]) -> Scenario | None:
     tls = _read_tls_programs(data, head, ctx.net is not None, ctx)
     if problems:
         return None
-    return Scenario(path=path, **head, **people, incidents=tuple(incidents), sim=top["sim"], rsus=tuple(rsus),
-                    channel=top["channel"], v2x=v2x, trusted_rsus=trusted, attackers=tuple(attackers), tls_programs=tls)
+    return Scenario(path=path, **head, **people, incidents=tuple(x for x in incidents if x is not None), sim=top["sim"],
+                    rsus=tuple(x for x in rsus if x is not None), channel=top["channel"], v2x=v2x, trusted_rsus=trusted,
+                    attackers=tuple(x for x in attackers if x is not None), tls_programs=tls)
 
 
 def _read_tls_programs(top: dict[str, Any], head: dict[str, Any], net_ok: bool, c: Ctx) -> tuple[tuple[str, str], ...]:
@@ -116,7 +117,8 @@ def _read_tls_programs(top: dict[str, Any], head: dict[str, Any], net_ok: bool, 
         return ()
     programs: dict[str, set[str]] = {}
     try:
-        for t in network.parse_xml(head["network"]).getroot().iter("tlLogic"):
+        root = network.parse_xml(head["network"]).getroot()
+        for t in root.iter("tlLogic") if root is not None else ():
             programs.setdefault(t.get("id", ""), set()).add(t.get("programID", "0"))
     except (OSError, ValueError) as exc:
         c.err("network", f"cannot read traffic lights: {exc}")

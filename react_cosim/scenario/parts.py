@@ -173,14 +173,19 @@ def _position(m: dict[str, Any], path: str, c: Ctx) -> tuple[float, float] | Non
     return _offset_point(c.net, at["edge"], pos, at["offset_m"])
 
 
+def _map_xy(pos: tuple[float, float] | None) -> dict[str, float]:
+    """``x_m`` and ``y_m`` of a read position; none when it was refused (the problem is reported)."""
+    return {"x_m": pos[0], "y_m": pos[1]} if pos else {}
+
+
 def _offset_point(net: network.NetInfo, edge: str, pos: float, off: float) -> tuple[float, float] | None:
     """The map point (m, rounded to cm) ``off`` m right of lane 0's centre of ``edge`` at ``pos`` m."""
     shape = np.asarray(net.edges[edge].lane0_shape, dtype=float)
     if len(shape) < 2:
         return None
-    p0, p1 = geometry.polyline_point_at(shape, [max(0.0, pos - 1.0), pos + 1.0])
+    p0, p1 = geometry.polyline_point_at(shape, np.array([max(0.0, pos - 1.0), pos + 1.0], dtype=float))
     d = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-9)
-    centre = geometry.polyline_point_at(shape, [pos])[0]
+    centre = geometry.polyline_point_at(shape, np.array([pos], dtype=float))[0]
     right = np.array([d[1], -d[0]])
     x, y = centre + off * right
     return round(float(x), 2), round(float(y), 2)
@@ -223,8 +228,7 @@ def read_rsu(v: Any, path: str, c: Ctx, base: Path, index: int,
             c.err(cp, f"expected a mapping of channel settings, got {fields.type_name(v['channel'])}")
     pos = _position(v, path, c)
     key_file = _key_file(v, path, c, base)
-    return Rsu(**{**got, "x_m": pos[0] if pos else 0.0, "y_m": pos[1] if pos else 0.0, "key_file": key_file,
-                  "channel": own_channel})
+    return Rsu(**{**got, **_map_xy(pos), "key_file": key_file, "channel": own_channel})
 
 
 def read_attacker(v: Any, path: str, c: Ctx) -> Attacker | None:
@@ -239,4 +243,4 @@ def read_attacker(v: Any, path: str, c: Ctx) -> Attacker | None:
             c.err(_join(path, "kinds"), f"expected a non-empty list drawn from {', '.join(ATTACK_KINDS)}, got {show(kv)}")
         else:
             got["kinds"] = tuple(kv)
-    return Attacker(**{**got, "x_m": pos[0] if pos else 0.0, "y_m": pos[1] if pos else 0.0})
+    return Attacker(**{**got, **_map_xy(pos)})

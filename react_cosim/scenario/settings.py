@@ -8,6 +8,7 @@ edit here. Units are in the names. Pure.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from react_cosim.scenario.fields import choice, flag, from_wire, integer, nested, number, text, to_wire, wire
 
@@ -124,7 +125,7 @@ class RecordSettings:
 
 
 def with_overrides(planner: PlannerSettings, *, name: str | None = None, latency_s: float | None = None,
-                   vlm: dict | None = None) -> PlannerSettings:
+                   vlm: dict[str, Any] | None = None) -> PlannerSettings:
     """``planner`` with a run's overrides (CLI flags): another planner name, a latency (s), VLM
     options; validated like a scenario file (raise ``fields.SettingsError`` naming the problem)."""
     data = to_wire(planner)

@@ -13,6 +13,7 @@ Every problem raises ``YamlError`` with a one-line message (and the line number 
 from __future__ import annotations
 
 import re
+from typing import Any
 
 import yaml
 from yaml.constructor import ConstructorError
@@ -33,15 +34,15 @@ class YamlError(ValueError):
     """The text is not acceptable YAML for this project (the message says why and where)."""
 
 
-class StrictLoader(yaml.SafeLoader):
+class StrictLoader(yaml.SafeLoader):  # type: ignore[misc]  # PyYAML ships no types
     """Safe loader with the limits of the module docstring."""
 
-    def __init__(self, stream):
+    def __init__(self, stream: str) -> None:
         super().__init__(stream)
         self._aliases = 0
         self._depth = 0
 
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: Any, index: Any) -> Any:
         """Compose one node, counting alias uses and nesting depth."""
         if self.check_event(AliasEvent):
             self._aliases += 1
@@ -55,9 +56,9 @@ class StrictLoader(yaml.SafeLoader):
         finally:
             self._depth -= 1
 
-    def construct_mapping(self, node, deep=False):
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
         """A mapping whose keys are all different."""
-        seen = set()
+        seen: set[Any] = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
             try:
@@ -71,7 +72,7 @@ class StrictLoader(yaml.SafeLoader):
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
-    def construct_yaml_int(self, node):
+    def construct_yaml_int(self, node: Any) -> Any:
         """An integer of at most MAX_INT_DIGITS digits."""
         if len(str(node.value).lstrip("+-")) > MAX_INT_DIGITS:
             raise ConstructorError(None, None, f"integer with more than {MAX_INT_DIGITS} digits", node.start_mark)
@@ -87,7 +88,7 @@ StrictLoader.add_constructor("tag:yaml.org,2002:int", StrictLoader.construct_yam
 StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, StrictLoader.construct_yaml_map)
 
 
-def loads(text: str):
+def loads(text: str) -> Any:
     """Parse one YAML document strictly; raise YamlError with a one-line reason."""
     if len(text.encode("utf-8", "surrogatepass")) > MAX_BYTES:
         raise YamlError(f"larger than {MAX_BYTES} bytes: refused")

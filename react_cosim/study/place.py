@@ -9,7 +9,8 @@ rsu_candidates:               # where an RSU may stand (one or more of these)
   edges: [A1B1, B1C1]
   junctions: true             #   at the end of every edge of the route that enters a junction
   list: [{edge: A1B1, pos_m: 50}]
-rsu: {comm_range_m: 300}      # every candidate's settings (default: the scenario's first RSU's)
+rsu: {comm_range_m: 300}      # every candidate's settings (default: the scenario's first RSU's,
+                              #   then the schema's RSU defaults, place_candidates.RSU_DEFAULTS)
 ```
 
 Step k (1..K) evaluates, in closed loop over the study's seeds, every remaining candidate added to
@@ -32,190 +33,28 @@ Each step is an ordinary study folder (``step1/``, ..., ``coverage1/``, ...) wit
 database, so ``react-cosim report`` reads it (with a shared baseline, the pairing and CRR are in
 ``place.json``). ``place_run.json`` records what the folder was made with; the same ``--out``
 resumes, or extends to a larger budget reusing every episode, only with the same record.
+
+Modules: the candidates and the coverage-only rule (``place_candidates``), the folder's record and
+claim (``place_folder``), the ranking of a step's candidate sets (``place_rank``), the page
+(``place_report``); this one runs the steps.
 """
 from __future__ import annotations
 
-import json
-import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from react_cosim.study import spec
-from react_cosim.world import geometry, network
-
-SAMPLE_M = 5.0
-MAX_CANDIDATES = 200
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """A place an RSU may stand: ``name`` (c00, c01, ...), edge, position along it (m), its map
-    position (m) and the RSU settings it gets."""
-
-    name: str
-    edge: str
-    pos_m: float
-    x_m: float
-    y_m: float
-    rsu: dict
-
-    def entry(self) -> dict:
-        """The ``rsus`` entry of this candidate."""
-        settings = {k: v for k, v in self.rsu.items() if k != "offset_m"}
-        return {"id": f"rsu_{self.name}", "at": {"edge": self.edge, "pos_m": round(self.pos_m, 1),
-                                                 "offset_m": self.rsu.get("offset_m", 8.0)}, **settings}
-
-
-RSU_DEFAULTS = {"sensing_radius_m": 150.0, "comm_range_m": 300.0, "height_m": 6.0, "offset_m": 8.0}
-RSU_KEYS = set(RSU_DEFAULTS) | {"detection", "repeat_interval_s", "validity_s", "heading_deg", "relevance_distance_m",
-                                "channel"}
-
-
-def _fail(path: Path, field: str, what: str) -> spec.StudyError:
-    return spec.StudyError(f"{path}: {field}: {what}")
-
-
-def rsu_template(scenario_file: Path) -> dict:
-    """The settings of the scenario's first RSU (as written in its file: ranges, height, detection,
-    timing, the offset from the road), which the candidates inherit; {} without one."""
-    from react_cosim.scenario import yaml_io  # noqa: PLC0415
-
-    data = yaml_io.loads(Path(scenario_file).read_text(encoding="utf-8"))
-    units = data.get("rsus") if isinstance(data, dict) else None
-    if not units or not isinstance(units[0], dict):
-        return {}
-    first = units[0]
-    out = {k: v for k, v in first.items() if k in RSU_KEYS}
-    if isinstance(first.get("at"), dict) and "offset_m" in first["at"]:
-        out["offset_m"] = first["at"]["offset_m"]
-    return out
-
-
-def candidates(study_path: Path, raw: dict, rsu_raw: dict | None, net_file: Path, ego_route: list[str],
-               template: dict | None = None) -> list[Candidate]:
-    """The candidates of a placement study's ``rsu_candidates`` on ``net_file`` (StudyError naming
-    the field when invalid). Their settings: ``RSU_DEFAULTS``, then ``template`` (the scenario's
-    first RSU), then the study's ``rsu:``."""
-    if not isinstance(raw, dict) or not raw or set(raw) - {"every_m", "edges", "junctions", "list"}:
-        raise _fail(study_path, "rsu_candidates", "expected a mapping with every_m (and edges), junctions or list")
-    rsu = dict(RSU_DEFAULTS) | (template or {})
-    if rsu_raw is not None:
-        if not isinstance(rsu_raw, dict) or set(rsu_raw) - RSU_KEYS:
-            raise _fail(study_path, "rsu", f"expected a mapping of {', '.join(sorted(RSU_KEYS))}")
-        rsu.update(rsu_raw)
-    net = network.load(str(net_file))
-    lanes = {ln.lane_id: ln for ln in network.lanes(str(net_file))}
-    places: list[tuple[str, float]] = []
-    edges = raw.get("edges", ego_route)
-    if not isinstance(edges, list) or not all(isinstance(e, str) and e in net.edges for e in edges):
-        raise _fail(study_path, "rsu_candidates.edges", "expected a list of edges of the scenario's network")
-    if "every_m" in raw:
-        step = raw["every_m"]
-        if isinstance(step, bool) or not isinstance(step, (int, float)) or step < 10:
-            raise _fail(study_path, "rsu_candidates.every_m", "expected a number of metres, at least 10")
-        for e in edges:
-            length = net.edges[e].length_m
-            places += [(e, float(p)) for p in np.arange(min(step / 2, length / 2), length, step)]
-    if raw.get("junctions"):
-        places += [(e, max(0.0, net.edges[e].length_m - 1.0)) for e in edges]
-    for i, item in enumerate(raw.get("list", []) or []):
-        if not isinstance(item, dict) or item.get("edge") not in net.edges or not isinstance(item.get("pos_m"), (int, float)):
-            raise _fail(study_path, f"rsu_candidates.list[{i}]", "expected {edge: an edge of the network, pos_m: metres}")
-        places.append((item["edge"], float(item["pos_m"])))
-    if not places:
-        raise _fail(study_path, "rsu_candidates", "gives no candidate")
-    if len(places) > MAX_CANDIDATES:
-        raise _fail(study_path, "rsu_candidates", f"{len(places)} candidates; at most {MAX_CANDIDATES}")
-    out = []
-    for k, (e, pos) in enumerate(places):
-        shape = lanes[f"{e}_0"].shape if f"{e}_0" in lanes else np.asarray(net.edges[e].lane0_shape)
-        x, y = geometry.polyline_point_at(shape, [pos])[0]
-        out.append(Candidate(f"c{k:02d}", e, pos, float(x), float(y), rsu))
-    return out
-
-
-def road_samples(net_file: Path) -> np.ndarray:
-    """Points (P, 2), every SAMPLE_M metres along every car lane of the network (not inside junctions)."""
-    pts = []
-    for ln in network.lanes(str(net_file)):
-        if ln.internal or not ln.for_cars:
-            continue
-        total = geometry.polyline_lengths(ln.shape)[-1]
-        pts.append(geometry.polyline_point_at(ln.shape, np.arange(0.0, total + 1e-9, SAMPLE_M)))
-    return np.concatenate(pts) if pts else np.zeros((0, 2))
-
-
-def coverage_order(cands: list[Candidate], samples: np.ndarray, budget: int) -> list[tuple[Candidate, float]]:
-    """The coverage-only rule: greedily the candidate whose communication circle adds the most road
-    (sample count x SAMPLE_M metres; ties: listed first); ``(candidate, covered road m so far)``."""
-    covered = np.zeros(len(samples), dtype=bool)
-    masks = [np.hypot(samples[:, 0] - c.x_m, samples[:, 1] - c.y_m) <= float(c.rsu["comm_range_m"]) for c in cands]
-    chosen: list[tuple[Candidate, float]] = []
-    left = list(range(len(cands)))
-    for _ in range(min(budget, len(cands))):
-        gains = [int(np.count_nonzero(masks[i] & ~covered)) for i in left]
-        best = left[int(np.argmax(gains))]
-        covered |= masks[best]
-        left.remove(best)
-        chosen.append((cands[best], float(np.count_nonzero(covered)) * SAMPLE_M))
-    return chosen
-
-
-def variant_for(chosen: list[Candidate]) -> spec.Variant:
-    """The overrides that replace the scenario's RSUs by ``chosen``."""
-    overrides: list[tuple[str, object]] = [("rsus", [])]
-    overrides += [("rsus+", c.entry()) for c in chosen]
-    return spec.Variant("+".join(c.name for c in chosen) or "none", tuple(overrides))
-
-
-TIE_BREAKS = ("CRR", "mean alert lead time", "mean minimum clearance", "list order")
-"""What decides a greedy step, in order; a step decided by the list order alone carries no evidence."""
-ONLY_ONE = "only candidate left"
-
-
-def _rank_key(row: dict) -> tuple[float, float, float]:
-    """A summary row's ranking key, smaller first: CRR, mean alert lead time (s) and mean minimum
-    clearance (m), each higher first; a value that is missing ranks last."""
-    def desc(v):
-        return -v if v is not None else math.inf
-    return (desc(row.get("crr")), desc(row.get("mean_alert_lead_time_s")), desc(row.get("mean_min_clearance_m")))
-
-
-def pick(results: list[dict], names: dict[str, list[str]]) -> tuple[str, dict, str] | None:
-    """The best variant of one greedy step from its summary rows: highest CRR, then the longest mean
-    alert lead time, then the largest mean minimum clearance, then the first listed;
-    ``(variant name, row, what decided it)``, what decided it being one of ``TIE_BREAKS``: the first key on
-    which the best row beats every other (``list order`` when they tie on all of them;
-    ``ONLY_ONE`` when there was nothing to choose from)."""
-    rows = [r for r in results if r.get("role") == "planner" and r["variant"] in names]
-    if not rows:
-        return None
-    order = {n: i for i, n in enumerate(names)}
-    ranked = sorted(rows, key=lambda r: (_rank_key(r), order[r["variant"]]))
-    best = ranked[0]
-    decided = ONLY_ONE if len(ranked) == 1 else TIE_BREAKS[-1]
-    if len(ranked) > 1:
-        a, b = _rank_key(best), _rank_key(ranked[1])
-        decided = next((TIE_BREAKS[i] for i in range(3) if a[i] != b[i] and a[i] != math.inf), TIE_BREAKS[-1])
-    return best["variant"], best, decided
-
-
-def evidence_note(decided_by: str, crr) -> str:
-    """Why a greedy step's choice does or does not carry evidence (for the page and ``place.json``);
-    empty when its CRR decided it."""
-    how = {TIE_BREAKS[-1]: "the first listed was kept", ONLY_ONE: "the only candidate left"}.get(
-        decided_by, f"decided by the {decided_by}")
-    if crr is None:
-        return f"no evidence on safety: CRR undefined (no baseline collision on these seeds); {how}"
-    if decided_by == TIE_BREAKS[-1]:
-        return f"no evidence: the candidates tied on CRR, lead time and clearance; {how}"
-    if decided_by == ONLY_ONE:
-        return how
-    if decided_by != TIE_BREAKS[0]:
-        return f"the candidates tied on CRR; {how}"
-    return ""
+from react_cosim.study.place_candidates import (
+    Candidate,
+    candidates,
+    coverage_order,
+    road_samples,
+    rsu_template,
+    variant_for,
+)
+from react_cosim.study.place_folder import claim_folder, manifest, write_json
+from react_cosim.study.place_rank import evidence_note, outcomes, pick
 
 
 def incident_places(scenario, seeds: range) -> list[dict]:
@@ -232,92 +71,15 @@ def incident_places(scenario, seeds: range) -> list[dict]:
     return out
 
 
-def write_json(path: Path, data) -> None:
-    """JSON with a trailing newline."""
-    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-
-
 SHARED_BASELINES = ("nominal",)
 """Baselines whose episodes do not depend on the roadside units (the nominal stack ignores alerts):
 ``place`` runs them once per seed, without RSUs, and pairs every candidate set with them."""
-MANIFEST = "place_run.json"
 
 
 def _step_study(study: spec.Study, name: str, planners: tuple[str, ...], baseline: str | None,
                 variants: list[spec.Variant]) -> spec.Study:
     return spec.Study(path=study.path, name=name, description=study.description, scenarios=study.scenarios,
                       seeds=study.seeds, planners=planners, baseline=baseline, variants=tuple(variants))
-
-
-def _outcomes(summary: dict) -> dict[str, dict]:
-    """Per variant: CRR and its interval pooled over the study's scenarios ('all'), collision rate,
-    the mean alert lead time (s) and mean minimum clearance (m) over the scenarios."""
-    pooled = {r["variant"]: r for r in summary["pooled"] if r["family"] == "all"}
-    out: dict[str, dict] = {}
-    for r in summary["results"]:
-        if r.get("role") != "planner":
-            continue
-        o = out.setdefault(r["variant"], {"leads": [], "clearances": [], "collisions": 0, "episodes": 0})
-        o["collisions"] += round((r["collision_rate"] or 0.0) * r["episodes"])
-        o["episodes"] += r["episodes"]
-        if r.get("mean_alert_lead_time_s") is not None:
-            o["leads"].append(r["mean_alert_lead_time_s"])
-        if r.get("mean_min_clearance_m") is not None:
-            o["clearances"].append(r["mean_min_clearance_m"])
-    for v, o in out.items():
-        p = pooled.get(v, {})
-        o.update(crr=p.get("crr"), crr_ci95=p.get("crr_ci95"), crr_note=p.get("crr_note"),
-                 collision_rate=o["collisions"] / o["episodes"] if o["episodes"] else None,
-                 mean_lead_time_s=sum(o["leads"]) / len(o["leads"]) if o["leads"] else None,
-                 mean_min_clearance_m=sum(o["clearances"]) / len(o["clearances"]) if o["clearances"] else None)
-    return out
-
-
-def manifest(study: spec.Study, planner: str, cands: list[Candidate]) -> dict:
-    """What a placement folder was made with, whatever the budget: the study as run (seeds included),
-    the planner judged, the candidates and the digest of each scenario's inputs. A folder is resumed
-    or extended to a larger budget only with the same manifest."""
-    from react_cosim.study.worker import inputs_digest  # noqa: PLC0415
-
-    return {"scenarios": [str(p) for p in study.scenarios], "seeds": f"{study.seeds.start}:{study.seeds.stop}",
-            "baseline": study.baseline, "planner": planner, "candidates": [c.entry() for c in cands],
-            "inputs": {str(p): inputs_digest(p) for p in study.scenarios}}
-
-
-def claim_folder(out: Path, wanted: dict) -> None:
-    """Use ``out`` for a placement with this ``manifest``: a new or empty folder, or one made with the
-    same manifest (any budget: its episodes are reused). Anything else is refused before anything
-    runs, with a StudyError naming what differs; nothing in the folder is changed then."""
-    out = Path(out)
-    path = out / MANIFEST
-    if path.is_file():
-        try:
-            have = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise spec.StudyError(f"{path}: unreadable ({exc}); use another --out") from None
-        differ = _differences(have, wanted) if have != wanted else []
-        if differ == ["seeds"] and _only_baseline_ran(out):
-            write_json(path, wanted)  # refused for want of baseline collisions: more seeds reuse the baseline's
-        elif differ:
-            raise spec.StudyError(f"{out}: made by 'place' with other {', '.join(differ)} (only --budget may change "
-                                  "on the same --out, and a larger one reuses its episodes); use another --out")
-        return
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise spec.StudyError(f"{out}: exists and is not a folder of 'place' (no {MANIFEST}); use another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(path, wanted)
-
-
-def _only_baseline_ran(out: Path) -> bool:
-    """Whether ``out`` holds nothing but its record and the shared baseline's folder (a placement
-    refused for want of baseline collisions)."""
-    return all(p.name in (MANIFEST, "baseline") for p in Path(out).iterdir())
-
-
-def _differences(have: dict, wanted: dict) -> list[str]:
-    """The manifest fields whose values differ (the inputs' digests as the files they cover)."""
-    names = {"inputs": "scenario, network or buildings files", "candidates": "candidates (rsu_candidates, rsu)"}
-    return [names.get(k, k) for k in sorted(set(have) | set(wanted)) if have.get(k) != wanted.get(k)] or ["settings"]
 
 
 class _Joined:
@@ -370,16 +132,16 @@ class _Steps:
         return self.baseline_rows
 
     def outcomes(self, name: str, folder: str, variants: list[spec.Variant]) -> dict[str, dict]:
-        """Run these candidate sets into ``out/folder``; ``_outcomes`` of their summary."""
+        """Run these candidate sets into ``out/folder``; ``place_rank.outcomes`` of their summary."""
         from react_cosim.study.run import summarize  # noqa: PLC0415
 
         paired = _step_study(self.study, f"{self.study.name}_{name}", (self.planner,), self.study.baseline, variants)
         if not self.shared:
-            return _outcomes(self.run_study(paired, self.out / folder))
+            return outcomes(self.run_study(paired, self.out / folder))
         step = _step_study(self.study, f"{self.study.name}_{name}", (self.planner,), None, variants)
         self.run_study(step, self.out / folder)
         rows = [r for r in self.rows_of(self.out / folder) if r["role"] == "planner" and self._ours(r)]
-        return _outcomes(summarize(_Joined(self.baseline_rows, rows, variants), paired))
+        return outcomes(summarize(_Joined(self.baseline_rows, rows, variants), paired))
 
 
 def baseline_evidence(rows: list[dict] | None) -> tuple[int, int] | None:

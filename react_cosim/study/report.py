@@ -314,7 +314,7 @@ def write(folder: Path) -> tuple[Path, Path]:
         db.close()
     res, pooled = summary["results"], summary["pooled"]
     label = label_maker(v.name for v in study.variants)
-    made_by_place = (folder.parent / "place_run.json").is_file()  # a step of 'place' (study.place.MANIFEST)
+    made_by_place = (folder.parent / "place_run.json").is_file()  # a step of 'place' (study.place_folder.MANIFEST)
     header = _header(study, None if made_by_place else _file_study(prov), rows)
     if made_by_place:  # its planners, baseline and variants are the placement's, not the file's
         header.append(f"A step of 'react-cosim place' in {folder.parent.name}/: its place.md and place.html pair "

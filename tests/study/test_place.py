@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from react_cosim.study import place, spec
+from react_cosim.scenario import fields
+from react_cosim.scenario.model import At, Rsu
+from react_cosim.study import place, place_candidates, place_folder, place_rank, spec
 from react_cosim.world import network
 
 SCENARIO = ROOT / "scenarios" / "intersection_crash_just_past_t_junction_exit.yaml"
@@ -18,24 +20,28 @@ NET = ROOT / "sumo_networks" / "intersection" / "intersection.net.xml"
 
 
 def test_candidates_along_edges_and_from_a_list():
-    cands = place.candidates(SCENARIO, {"every_m": 200, "list": [{"edge": "t2e", "pos_m": 10}]},
+    cands = place_candidates.candidates(SCENARIO, {"every_m": 200, "list": [{"edge": "t2e", "pos_m": 10}]},
                              {"comm_range_m": 250}, NET, ["c2t"])
     assert [c.edge for c in cands][:-1] == ["c2t"] * (len(cands) - 1) and cands[-1].pos_m == 10.0
     assert all(c.rsu["comm_range_m"] == 250 and c.rsu["sensing_radius_m"] == 150.0 for c in cands)
-    assert cands[0].entry()["at"] == {"edge": "c2t", "pos_m": 100.0, "offset_m": 8.0}
+    # what neither the scenario's first RSU nor the study's rsu: gives is the scenario schema's default
+    assert cands[0].entry()["at"] == {"edge": "c2t", "pos_m": 100.0, "offset_m": fields.default(At, "offset_m")}
+    plain = place_candidates.candidates(SCENARIO, {"list": [{"edge": "c2t", "pos_m": 100}]}, None, NET, ["c2t"])[0]
+    assert plain.rsu == {"sensing_radius_m": 150.0, "comm_range_m": 500.0, "height_m": 6.0, "offset_m": 6.0} == {
+        k: fields.default(Rsu, k) if k != "offset_m" else fields.default(At, k) for k in plain.rsu}
     for bad, words in (({"every_m": 5}, "at least 10"), ({"colour": 1}, "expected a mapping"),
                        ({"list": [{"edge": "nope", "pos_m": 1}]}, "list[0]"), ({"edges": ["nope"], "every_m": 50}, "edges")):
         with pytest.raises(spec.StudyError, match="rsu_candidates") as exc:
-            place.candidates(SCENARIO, bad, None, NET, ["c2t"])
+            place_candidates.candidates(SCENARIO, bad, None, NET, ["c2t"])
         assert words in str(exc.value)
 
 
 def test_coverage_rule_picks_the_most_new_road():
     road = np.column_stack([np.arange(0.0, 1000.0, 5.0), np.zeros(200)])
     rsu = {"comm_range_m": 100.0}
-    cands = [place.Candidate("a", "e", 0, 0.0, 0.0, rsu), place.Candidate("b", "e", 0, 500.0, 0.0, rsu),
-             place.Candidate("c", "e", 0, 520.0, 0.0, rsu), place.Candidate("d", "e", 0, 990.0, 0.0, rsu)]
-    order = place.coverage_order(cands, road, 3)
+    cands = [place_candidates.Candidate("a", "e", 0, 0.0, 0.0, rsu), place_candidates.Candidate("b", "e", 0, 500.0, 0.0, rsu),
+             place_candidates.Candidate("c", "e", 0, 520.0, 0.0, rsu), place_candidates.Candidate("d", "e", 0, 990.0, 0.0, rsu)]
+    order = place_candidates.coverage_order(cands, road, 3)
     # b covers 400-600 m (41 samples); d 890-995 m (22, the road ends at 995 m); a 0-100 m (21);
     # c, beside b, would add only 605-620 m (4)
     assert [c.name for c, _ in order] == ["b", "d", "a"]
@@ -47,16 +53,16 @@ def test_greedy_pick_prefers_crr_then_lead_time_then_clearance_then_order():
     rows = [{"variant": "x", "role": "planner", "crr": 0.5, "mean_alert_lead_time_s": 3.0, "mean_min_clearance_m": 1.0},
             {"variant": "y", "role": "planner", "crr": 0.5, "mean_alert_lead_time_s": 4.0, "mean_min_clearance_m": 0.5},
             {"variant": "z", "role": "planner", "crr": None, "mean_alert_lead_time_s": 9.0, "mean_min_clearance_m": 9.0}]
-    assert place.pick(rows, names)[::2] == ("y", "mean alert lead time")
+    assert place_rank.pick(rows, names)[::2] == ("y", "mean alert lead time")
     rows[1]["mean_alert_lead_time_s"] = 3.0  # tied on CRR and lead time: the larger clearance
-    assert place.pick(rows, names)[::2] == ("x", "mean minimum clearance")
+    assert place_rank.pick(rows, names)[::2] == ("x", "mean minimum clearance")
     rows[1]["mean_min_clearance_m"] = 1.0  # tied on all three: the first listed, which is no evidence
-    assert place.pick(rows, names)[::2] == ("x", "list order")
-    assert place.evidence_note("list order", 0.5).startswith("no evidence")
+    assert place_rank.pick(rows, names)[::2] == ("x", "list order")
+    assert place_rank.evidence_note("list order", 0.5).startswith("no evidence")
     rows[0]["crr"] = 0.6
-    assert place.pick(rows, names)[::2] == ("x", "CRR") and place.evidence_note("CRR", 0.6) == ""
-    assert place.pick(rows[2:], names)[::2] == ("z", place.ONLY_ONE)  # nothing to choose from: not a tie
-    assert place.evidence_note(place.ONLY_ONE, 0.5) == "the only candidate left"
+    assert place_rank.pick(rows, names)[::2] == ("x", "CRR") and place_rank.evidence_note("CRR", 0.6) == ""
+    assert place_rank.pick(rows[2:], names)[::2] == ("z", place_rank.ONLY_ONE)  # nothing to choose from: not a tie
+    assert place_rank.evidence_note(place_rank.ONLY_ONE, 0.5) == "the only candidate left"
 
 
 def test_undefined_crr_is_ranked_by_lead_time_and_clearance_and_says_no_evidence():
@@ -66,11 +72,11 @@ def test_undefined_crr_is_ranked_by_lead_time_and_clearance_and_says_no_evidence
     rows = [{"variant": "a", "role": "planner", "crr": None, "mean_alert_lead_time_s": None, "mean_min_clearance_m": 2.0},
             {"variant": "b", "role": "planner", "crr": None, "mean_alert_lead_time_s": 1.5, "mean_min_clearance_m": 1.0},
             {"variant": "c", "role": "planner", "crr": None, "mean_alert_lead_time_s": None, "mean_min_clearance_m": 3.0}]
-    best, _, decided = place.pick(rows, names)
+    best, _, decided = place_rank.pick(rows, names)
     assert (best, decided) == ("b", "mean alert lead time")
-    assert place.evidence_note(decided, None).startswith("no evidence on safety: CRR undefined")
+    assert place_rank.evidence_note(decided, None).startswith("no evidence on safety: CRR undefined")
     rows[1]["mean_alert_lead_time_s"] = None
-    assert place.pick(rows, names)[::2] == ("c", "mean minimum clearance")
+    assert place_rank.pick(rows, names)[::2] == ("c", "mean minimum clearance")
 
 
 def _result(crr: float | None, cands, incidents=()) -> dict:
@@ -82,7 +88,7 @@ def _result(crr: float | None, cands, incidents=()) -> dict:
                 "collision_rate": 0.0, "mean_lead_time_s": None, "mean_min_clearance_m": 1.0,
                 "marginal_crr": None, "lead_time_gain_s": None, "covered_road_km": 0.5,
                 "decided_by": "list order" if crr is None else "CRR", "evidence_note": note}
-    note = place.evidence_note("list order", None) if crr is None else ""
+    note = place_rank.evidence_note("list order", None) if crr is None else ""
     return {"study": "t", "planner": "rule", "baseline": "nominal", "seeds": "0:2", "budget": 2,
             "baseline_collisions": 0 if crr is None else 2, "baseline_episodes": 2,
             "candidates": [{"name": c.name, "edge": c.edge, "pos_m": c.pos_m, "x_m": c.x_m, "y_m": c.y_m,
@@ -98,7 +104,7 @@ def _result(crr: float | None, cands, incidents=()) -> dict:
 def test_page_says_when_the_choice_carries_no_evidence_and_why_the_k_plot_is_empty(tmp_path):
     from react_cosim.study import place_report
 
-    cands = place.candidates(SCENARIO, {"list": [{"edge": "c2t", "pos_m": 100}, {"edge": "t2e", "pos_m": 10}]},
+    cands = place_candidates.candidates(SCENARIO, {"list": [{"edge": "c2t", "pos_m": 100}, {"edge": "t2e", "pos_m": 10}]},
                              None, NET, ["c2t"])
     result = _result(None, cands)
     md, page = place_report.write(tmp_path, result)
@@ -120,7 +126,7 @@ def test_map_colours_every_candidate_highlights_the_route_and_no_labels_overlap(
 
     from react_cosim.study import place_report
 
-    cands = place.candidates(SCENARIO, {"every_m": 40, "edges": ["c2t", "t2e"]}, None, NET, ["c2t"])
+    cands = place_candidates.candidates(SCENARIO, {"every_m": 40, "edges": ["c2t", "t2e"]}, None, NET, ["c2t"])
     incident = {"incident_id": "pull_out", "edge": cands[1].edge, "lane": 0, "pos_m": cands[1].pos_m}
     result = _result(0.5, cands, [incident])
     fig = place_report.map_figure(result)
@@ -145,21 +151,21 @@ def test_map_colours_every_candidate_highlights_the_route_and_no_labels_overlap(
 
 
 def test_a_folder_is_reused_only_with_the_same_manifest(tmp_path):
-    cands = place.candidates(SCENARIO, {"list": [{"edge": "c2t", "pos_m": 100}]}, None, NET, ["c2t"])
+    cands = place_candidates.candidates(SCENARIO, {"list": [{"edge": "c2t", "pos_m": 100}]}, None, NET, ["c2t"])
     study = spec.Study(path=tmp_path / "s.yaml", name="s", description="", scenarios=(SCENARIO,), seeds=range(0, 2),
                        planners=("rule",), baseline="nominal", variants=())
-    want = place.manifest(study, "rule", cands)
+    want = place_folder.manifest(study, "rule", cands)
     out = tmp_path / "out"
-    place.claim_folder(out, want)
-    place.claim_folder(out, want)  # the same study: resumed, or extended to a larger budget
-    other = place.manifest(spec.Study(**{**study.__dict__, "seeds": range(0, 3)}), "vlm", cands)
+    place_folder.claim_folder(out, want)
+    place_folder.claim_folder(out, want)  # the same study: resumed, or extended to a larger budget
+    other = place_folder.manifest(spec.Study(**{**study.__dict__, "seeds": range(0, 3)}), "vlm", cands)
     with pytest.raises(spec.StudyError, match="other planner, seeds"):
-        place.claim_folder(out, other)
+        place_folder.claim_folder(out, other)
     (tmp_path / "old").mkdir()
     (tmp_path / "old" / "coverage").mkdir()  # a folder of an earlier place, or anything else
     with pytest.raises(spec.StudyError, match="is not a folder of 'place'"):
-        place.claim_folder(tmp_path / "old", want)
-    assert not (tmp_path / "old" / place.MANIFEST).exists()
+        place_folder.claim_folder(tmp_path / "old", want)
+    assert not (tmp_path / "old" / place_folder.MANIFEST).exists()
 
 
 def _fake_summary(step: spec.Study, crr) -> dict:
@@ -274,12 +280,12 @@ def test_shared_baseline_gives_the_figures_of_a_baseline_beside_every_set(placed
     assert one.returncode == 0, one.stderr
     st = spec.load(str(study_file))
     result = json.loads((out / "place.json").read_text())
-    cands = place.candidates(st.path, st.placement["rsu_candidates"], st.placement["rsu"], NET, ["c2t"],
-                             place.rsu_template(st.scenarios[0]))
-    variants = [place.variant_for([c]) for c in cands]
+    cands = place_candidates.candidates(st.path, st.placement["rsu_candidates"], st.placement["rsu"], NET, ["c2t"],
+                             place_candidates.rsu_template(st.scenarios[0]))
+    variants = [place_candidates.variant_for([c]) for c in cands]
     old = spec.Study(path=st.path, name="old", description="", scenarios=st.scenarios, seeds=st.seeds,
                      planners=("rule",), baseline="nominal", variants=tuple(variants))
-    figures = place._outcomes(study_run.run(old, tmp_path / "old", jobs=2, quiet=True))
+    figures = place_rank.outcomes(study_run.run(old, tmp_path / "old", jobs=2, quiet=True))
     for c in result["candidates"]:
         o = figures[c["name"]]
         assert (c["alone_crr"], c["alone_mean_lead_time_s"], c["alone_mean_min_clearance_m"]) == \

@@ -34,7 +34,7 @@ T = TypeVar("T")
 def _spec(default: Any, kind: str, *, key: str | None = None, required: bool = False, omit_if_default: bool = False,
           **meta: Any) -> Any:
     if isinstance(default, (dict, list, set)):
-        raise TypeError("settings defaults must be immutable")
+        raise TypeError("field defaults must be immutable")
     factory = meta.pop("factory", None)
     meta = {"kind": kind, **meta}
     if key is not None:
@@ -270,7 +270,7 @@ def items(mapping: Mapping[str, Any], key: str, path: str, problems: list[str]) 
 
 
 def to_wire(obj: Any) -> dict[str, Any]:
-    """A settings instance as a plain JSON-ready dict (nested settings as dicts)."""
+    """A settings instance (a ``@wire`` class) as a plain JSON-ready dict (nested settings as dicts)."""
     out = {}
     for f in dataclasses.fields(obj):
         if "kind" not in f.metadata:

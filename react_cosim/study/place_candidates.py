@@ -107,7 +107,7 @@ def candidates(study_path: Path, raw: dict[str, Any], rsu_raw: dict[str, Any] | 
     out = []
     for k, (e, pos) in enumerate(places):
         shape = lanes[f"{e}_0"].shape if f"{e}_0" in lanes else np.asarray(net.edges[e].lane0_shape)
-        x, y = geometry.polyline_point_at(shape, [pos])[0]
+        x, y = geometry.polyline_point_at(shape, np.array([pos], dtype=float))[0]
         out.append(Candidate(f"c{k:02d}", e, pos, float(x), float(y), rsu))
     return out
 

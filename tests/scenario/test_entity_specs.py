@@ -58,3 +58,20 @@ def test_entity_defaults_match_the_documented_reference():
     assert fields.default(Attacker, "rate_hz") == 5.0 and fields.default(Attacker, "kinds") == model.ATTACK_KINDS
     assert fields.default(model.ScenarioFile, "step_length_s") == 0.1
     assert fields.default(Ego, "planner") == settings.PlannerSettings()
+
+
+@pytest.mark.parametrize("override, words", [
+    ("incidents.0.lanes=[0, 9]", "incidents[0].lanes[1]: expected a lane index below 2 (edge 'c2t' has 2 lanes), got 9"),
+    ("actors.0.depart_lane=1.0", "actors[0].depart_lane: expected an integer, got a number 1.0"),
+    ("incidents.0.vehicles_per_lane=9", "incidents[0].vehicles_per_lane: expected a value <= 8, got 9"),
+    ("description=5", "description: expected a string, got an integer 5"),
+])
+def test_messages_name_the_file_the_field_and_what_was_expected(override, words):
+    from conftest import ROOT
+
+    from react_cosim import scenario
+
+    path = ROOT / "scenarios" / "intersection_red_light_runner_hits_van_ahead.yaml"
+    with pytest.raises(scenario.ScenarioError) as exc:
+        scenario.load(path, [override])
+    assert exc.value.problems == [words] and str(exc.value) == f"{path}: {words}"

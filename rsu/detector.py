@@ -34,6 +34,7 @@ import numpy as np
 
 from react_cosim.scenario.settings import DetectionSettings
 from react_cosim.wire import denm
+from react_cosim.world import geometry
 
 STOP_SPEED_MPS = 0.3
 RED_LIGHT_EXPLAINS_M = 8.0  # stopped at the stop line; those queued behind are explained by the queue rule
@@ -187,7 +188,7 @@ class Detector:
             if o["id"] == r["id"]:
                 continue
             dx, dy = o["x_m"] - r["x_m"], o["y_m"] - r["y_m"]
-            lon, lat = dx * c + dy * s, -dx * s + dy * c
+            lon, lat = geometry.rotate_into(dx, dy, c, s)
             gap = lon - 0.5 * (r["length_m"] + o["length_m"])
             if 0.0 <= gap < QUEUE_GAP_M and abs(lat) < QUEUE_LATERAL_M:
                 return True

@@ -1,12 +1,11 @@
 """One RSU for one episode: detector + DENM building + signing (no I/O)."""
 from __future__ import annotations
 
-import numpy as np
-
 from react_cosim.scenario import fields
 from react_cosim.scenario.settings import DetectionSettings
 from react_cosim.wire import denm, messages, signing
 from react_cosim.wire.auth import Credentials
+from react_cosim.world import seeds
 from rsu.detector import Detector
 
 
@@ -24,7 +23,7 @@ class Station:
         self.relevance_m = float(msg["relevance_distance_m"])
         self.key = signing.private_key(bytes.fromhex(creds.key_seed_hex))
         self.detector = Detector(fields.from_wire(DetectionSettings, msg["detection"], "rsu_episode.detection"),
-                                 np.random.default_rng([int(msg["seed"]), self.station_id]), float(msg["step_length_s"]))
+                                 seeds.detector_rng(int(msg["seed"]), self.station_id), float(msg["step_length_s"]))
 
     def reply(self, obs: dict) -> dict:
         """The participant interface: the ``rsu_out`` message answering one ``rsu_obs`` message."""

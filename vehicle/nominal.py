@@ -29,7 +29,7 @@ import numpy as np
 
 from react_cosim.scenario.settings import PlannerSettings
 from react_cosim.wire import rows
-from react_cosim.world import geometry
+from react_cosim.world import geometry, seeds
 
 WAYPOINT_DT_S = 0.25
 STOP_LINE_MARGIN_M = 1.0
@@ -166,7 +166,7 @@ class NominalStack:
         self.cfg = cfg
         n_delay = max(0, int(round(cfg.reaction_time_s / cfg.step_length_s)))
         self._pending: deque[float] = deque([0.0] * n_delay)
-        self._rng = np.random.default_rng([cfg.seed, 7919])
+        self._rng = seeds.nominal_stack_rng(cfg.seed)
         self._halted_at: set[tuple[float, float]] = set()  # stop lines (junction middles, m) already halted at
 
     def desired_accel(self, sensor: dict, path: np.ndarray, cum_m: np.ndarray | None = None) -> float:

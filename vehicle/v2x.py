@@ -46,8 +46,8 @@ def on_footprint(point_xy: tuple[float, float], box: tuple, margin_m: float = OW
     map frame) grown by ``margin_m`` (m) on every side."""
     x, y, yaw, length_m, width_m = (float(v) for v in box)
     dx, dy = float(point_xy[0]) - x, float(point_xy[1]) - y
-    c, s = math.cos(yaw), math.sin(yaw)
-    return abs(dx * c + dy * s) <= 0.5 * length_m + margin_m and abs(-dx * s + dy * c) <= 0.5 * width_m + margin_m
+    forward, left = geometry.rotate_into(dx, dy, math.cos(yaw), math.sin(yaw))
+    return abs(forward) <= 0.5 * length_m + margin_m and abs(left) <= 0.5 * width_m + margin_m
 
 
 class RoutePosition:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import math
-import random
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -26,6 +25,7 @@ import torch
 
 from react_cosim.learn import dataset, lineage
 from react_cosim.scenario.settings import VlmSettings
+from react_cosim.world import seeds
 from vehicle.vlm import chat
 from vehicle.vlm import model as vm
 
@@ -165,8 +165,7 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
     if not train_s:
         raise ValueError(f"{', '.join(str(d) for d in dirs)}: train.jsonl has no samples")
     weights = sampling_weights(train_s, cfg.hard_weight)
-    random.seed(cfg.seed)
-    np.random.seed(cfg.seed)
+    seeds.seed_global_streams(cfg.seed)
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(max(1, cfg.threads))
     key = "prompt_compact" if cfg.prompt == "compact" else "prompt_full"
@@ -213,7 +212,7 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
         return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(1.0, frac))))
 
     step, log = 0, []
-    order_rng = np.random.default_rng(cfg.seed)
+    order_rng = seeds.training_order_rng(cfg.seed)
 
     def epoch_order() -> np.ndarray:
         if weights is None:

@@ -21,12 +21,11 @@ from __future__ import annotations
 import json
 import math
 import os
-import random
 from dataclasses import dataclass
 from pathlib import Path
 
 from react_cosim.scenario.model import FAMILIES  # noqa: F401 - re-exported for the CLI's --family
-from react_cosim.world import network
+from react_cosim.world import network, seeds
 from react_cosim.world import routing as routes
 
 DEPART_S = 3.0
@@ -133,7 +132,7 @@ def choose(net_file: str, *, route: tuple[str, str] | None, seed: int, incident_
             raise GenerateError(f"--route: the first edge {a} is {net.edges[a].length_m:.0f} m long; the incident "
                                 f"at {incident_at_m:.0f} m needs at least {need_first:.0f} m (lower --incident-at-m)")
     else:
-        path = routes.random_route(net, random.Random(seed), first_edge_min_m=need_first,
+        path = routes.random_route(net, seeds.route_rng(seed), first_edge_min_m=need_first,
                                    min_length_m=incident_at_m + 150.0, max_length_m=incident_at_m + 1500.0,
                                    candidates=car_edges)
         if path is None:

@@ -7,6 +7,7 @@ import numpy as np
 
 from react_cosim.report import stats
 from react_cosim.report.results import percentile
+from react_cosim.world import geometry
 
 
 def summarize(rows: list[dict], *, scenario: str, planner: str, seeds: range, incidents: bool,
@@ -198,7 +199,7 @@ def footprint_masks(points_xy: np.ndarray, length_m: float, width_m: float, yaw_
     for k, ((cx, cy), yaw) in enumerate(zip(points_xy, yaw_rad)):
         c, s = math.cos(yaw), math.sin(yaw)
         dx, dy = gx - cx, gy - cy
-        lon, lat = dx * c + dy * s, -dx * s + dy * c
+        lon, lat = geometry.rotate_into(dx, dy, c, s)
         out[k] = (np.abs(lon) <= length_m / 2) & (np.abs(lat) <= width_m / 2)
     return out
 

@@ -180,9 +180,9 @@ def mean_ci(values: list[float], lower: float | None = None) -> tuple[float, lis
 
 def _bootstrap_mean_ci(values: list[float]) -> list[float]:
     """The 2.5th and 97.5th percentiles of the means of ``BOOTSTRAP_RESAMPLES`` seeded resamples."""
-    import random  # noqa: PLC0415
+    from react_cosim.world import seeds  # noqa: PLC0415 - the module stays numpy-free until a bootstrap
 
-    rng = random.Random(BOOTSTRAP_SEED)
+    rng = seeds.bootstrap_rng(BOOTSTRAP_SEED)
     n = len(values)
     means = sorted(math.fsum(rng.choices(values, k=n)) / n for _ in range(BOOTSTRAP_RESAMPLES))
     lo = means[int(0.025 * (BOOTSTRAP_RESAMPLES - 1))]

@@ -13,6 +13,7 @@ import numpy as np
 
 from react_cosim.scenario import Attacker
 from react_cosim.wire import denm, signing
+from react_cosim.world import seeds
 
 
 class RogueStation:
@@ -20,7 +21,7 @@ class RogueStation:
 
     def __init__(self, spec: Attacker, seed: int, trusted_names: list[str], rng: np.random.Generator):
         self.spec = spec
-        self.key = signing.private_key(signing.derive_private_seed(f"attacker:{spec.attacker_id}:{seed}"))
+        self.key = signing.private_key(signing.derive_private_seed(seeds.attacker_key_label(seed, spec.attacker_id)))
         self.trusted_names = trusted_names or ["rsu0"]
         self.rng = rng
         self.captured: deque = deque(maxlen=32)

@@ -25,6 +25,8 @@ import json
 import math
 from typing import Any
 
+from react_cosim.world import geometry
+
 SCHEMA = 1
 MAX_BYTES = 4096
 CAUSE_ACCIDENT = 2
@@ -120,6 +122,5 @@ def _no_constants(name: str) -> Any:
 def rsu_frame(event_xy: tuple[float, float], event_z_m: float, rsu_xy: tuple[float, float], rsu_z_m: float,
               heading_rad: float) -> tuple[float, float, float]:
     """Event position in the RSU frame: x along the RSU heading, y to its right, z up (m)."""
-    dx, dy = event_xy[0] - rsu_xy[0], event_xy[1] - rsu_xy[1]
-    c, s = math.cos(heading_rad), math.sin(heading_rad)
-    return dx * c + dy * s, dx * s - dy * c, event_z_m - rsu_z_m
+    x, y = geometry.to_local_right(event_xy[0], event_xy[1], rsu_xy[0], rsu_xy[1], heading_rad)
+    return x, y, event_z_m - rsu_z_m

@@ -32,6 +32,51 @@ def front_to_center(x_m: float, y_m: float, yaw_rad: float, length_m: float) -> 
 _UNIT_CORNERS = np.array([[0.5, 0.5], [0.5, -0.5], [-0.5, -0.5], [-0.5, 0.5]])  # (forward, left) per unit
 
 
+# Local frames. A frame has an origin (map frame, m) and a heading yaw (rad, counter-clockwise
+# from +x); its x axis points along the heading (forward) and its y axis to the left, unless named
+# ``right``. The functions take scalars or numpy arrays of one shape (elementwise); ``c`` and ``s``
+# are cos(yaw) and sin(yaw), computed once by the caller for many points. Each one is the single home
+# of its expression: the order of the operations is part of the result (floating point), so callers
+# get the same values bit for bit as the inline formulas these replaced.
+
+def rotate_into(dx, dy, c, s):
+    """Map-frame offsets ``(dx, dy)`` (m) from a frame's origin -> ``(forward, left)`` (m) in the frame
+    of heading ``(c, s) = (cos yaw, sin yaw)``: ``(dx c + dy s, -dx s + dy c)``."""
+    return dx * c + dy * s, -dx * s + dy * c
+
+
+def rotate_out(forward, left, c, s):
+    """Frame offsets ``(forward, left)`` (m) -> map-frame offsets ``(dx, dy)`` (m), heading ``(c, s)``:
+    ``(f c - l s, f s + l c)``, the inverse rotation of ``rotate_into``."""
+    return forward * c - left * s, forward * s + left * c
+
+
+def place(forward, left, origin_x, origin_y, c, s):
+    """Frame point ``(forward, left)`` (m) -> map point (m) of the frame at ``(origin_x, origin_y)``
+    with heading ``(c, s)``: ``(ox + f c - l s, oy + f s + l c)`` (added left to right)."""
+    return origin_x + forward * c - left * s, origin_y + forward * s + left * c
+
+
+def to_local(x: float, y: float, origin_x: float, origin_y: float, yaw_rad: float) -> tuple[float, float]:
+    """Map point ``(x, y)`` (m) -> ``(forward, left)`` (m) in the frame at ``(origin_x, origin_y)``
+    with heading ``yaw_rad``."""
+    return rotate_into(x - origin_x, y - origin_y, math.cos(yaw_rad), math.sin(yaw_rad))
+
+
+def from_local(forward: float, left: float, origin_x: float, origin_y: float, yaw_rad: float) -> tuple[float, float]:
+    """Frame point ``(forward, left)`` (m) -> map point (m): the inverse of ``to_local``."""
+    return place(forward, left, origin_x, origin_y, math.cos(yaw_rad), math.sin(yaw_rad))
+
+
+def to_local_right(x: float, y: float, origin_x: float, origin_y: float, yaw_rad: float) -> tuple[float, float]:
+    """Map point (m) -> ``(forward, right)`` (m): a frame whose y axis points to the *right* of the
+    heading (the DENM's RSU frame): ``(dx c + dy s, dx s - dy c)``. Written out rather than as the
+    negated ``left`` of ``to_local``, which would give -0.0 where this gives 0.0."""
+    dx, dy = x - origin_x, y - origin_y
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return dx * c + dy * s, dx * s - dy * c
+
+
 def box_corners(boxes: np.ndarray) -> np.ndarray:
     """(N, 5) boxes -> (N, 4, 2) corners in order front-left, front-right, rear-right, rear-left."""
     boxes = np.asarray(boxes, dtype=float).reshape(-1, 5)
@@ -39,8 +84,7 @@ def box_corners(boxes: np.ndarray) -> np.ndarray:
     f = _UNIT_CORNERS[None, :, 0] * boxes[:, 3:4]                   # (N, 4) forward offsets
     left = _UNIT_CORNERS[None, :, 1] * boxes[:, 4:5]                # (N, 4) left offsets
     out = np.empty((len(boxes), 4, 2))
-    out[:, :, 0] = boxes[:, 0:1] + f * c - left * s
-    out[:, :, 1] = boxes[:, 1:2] + f * s + left * c
+    out[:, :, 0], out[:, :, 1] = place(f, left, boxes[:, 0:1], boxes[:, 1:2], c, s)
     return out
 
 

@@ -72,3 +72,56 @@ def test_row_norms_are_numpys_norms_bit_for_bit():
     assert math.isnan(g.row_norms(np.array([[np.nan, 1.0]]))[0])
     with pytest.raises(np.exceptions.AxisError):  # a 1-D "polyline" is refused, as by np.linalg.norm(axis=1)
         g.polyline_lengths(np.array([0.0, 3.0, 7.0]))
+
+
+# Local frames: the one home of the rotations written out before in the prompt, the RSU detector,
+# the offline metrics, the DENM codec, the V2X footprint check and RTF; bit for bit the old formulas.
+
+def _cases(n=400):
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-500, 500, (n, 4)).tolist()
+    yaws = rng.uniform(-2 * math.pi, 2 * math.pi, n).tolist()
+    # exact cases: origin on the point (zero offsets), axis-aligned headings
+    pts += [[1.0, 2.0, 1.0, 2.0], [0.0, 0.0, 0.0, 0.0], [3.0, -4.0, 0.0, 0.0]] * 3
+    yaws += [0.0] * 3 + [math.pi / 2] * 3 + [math.pi] * 3
+    return list(zip(pts, yaws))
+
+
+def test_to_local_and_back_are_the_old_ego_frame_formulas_bit_for_bit():
+    for (x, y, ox, oy), yaw in _cases():
+        dx, dy = x - ox, y - oy
+        c, s = math.cos(yaw), math.sin(yaw)
+        assert g.to_local(x, y, ox, oy, yaw) == (dx * c + dy * s, -dx * s + dy * c)
+        assert g.from_local(x, y, ox, oy, yaw) == (ox + x * c - y * s, oy + x * s + y * c)
+
+
+def test_to_local_right_is_the_old_rsu_frame_bit_for_bit():
+    for (x, y, ox, oy), yaw in _cases():
+        dx, dy = x - ox, y - oy
+        c, s = math.cos(yaw), math.sin(yaw)
+        got = g.to_local_right(x, y, ox, oy, yaw)
+        want = (dx * c + dy * s, dx * s - dy * c)
+        assert got == want and [math.copysign(1, v) for v in got] == [math.copysign(1, v) for v in want]
+
+
+def test_array_rotations_are_the_old_formulas_bit_for_bit():
+    rng = np.random.default_rng(4)
+    dx, dy = rng.uniform(-80, 80, (2, 50, 60))
+    c, s = math.cos(0.7), math.sin(0.7)
+    lon, lat = g.rotate_into(dx, dy, c, s)
+    assert np.array_equal(lon, dx * c + dy * s) and np.array_equal(lat, -dx * s + dy * c)
+    d = rng.uniform(-5, 5, (6, 2))
+    out = np.stack(g.rotate_out(d[:, 0], d[:, 1], c, s), 1)
+    assert np.array_equal(out, np.stack([d[:, 0] * c - d[:, 1] * s, d[:, 0] * s + d[:, 1] * c], 1))
+
+
+def test_box_corners_are_the_old_formula_bit_for_bit():
+    rng = np.random.default_rng(5)
+    boxes = np.column_stack([rng.uniform(-300, 300, (40, 2)), rng.uniform(-4, 4, 40), rng.uniform(3, 12, 40),
+                             rng.uniform(1.5, 2.6, 40)])
+    c, s = np.cos(boxes[:, 2:3]), np.sin(boxes[:, 2:3])
+    f = np.array([[0.5, 0.5, -0.5, -0.5]]) * boxes[:, 3:4]
+    left = np.array([[0.5, -0.5, -0.5, 0.5]]) * boxes[:, 4:5]
+    got = g.box_corners(boxes)
+    assert np.array_equal(got[:, :, 0], boxes[:, 0:1] + f * c - left * s)
+    assert np.array_equal(got[:, :, 1], boxes[:, 1:2] + f * s + left * c)

@@ -8,9 +8,10 @@ history samples). The answer format is fixed: an optional short reasoning line, 
 """
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass
+
+from react_cosim.world import geometry
 
 CAUSE_NAMES = {2: "accident", 94: "stationary vehicle", 97: "collision risk"}
 INSTRUCTION = ("You are the co-pilot of the ego vehicle. A roadside unit reports the hazards below. Using the two "
@@ -40,16 +41,13 @@ class Context:
 
 
 def to_ego_frame(x: float, y: float, ego_x: float, ego_y: float, ego_yaw: float) -> tuple[float, float]:
-    """Map-frame point -> ego frame (x forward, y left), metres."""
-    dx, dy = x - ego_x, y - ego_y
-    c, s = math.cos(ego_yaw), math.sin(ego_yaw)
-    return dx * c + dy * s, -dx * s + dy * c
+    """Map-frame point -> ego frame (x forward, y left), metres (``geometry.to_local``)."""
+    return geometry.to_local(x, y, ego_x, ego_y, ego_yaw)
 
 
 def from_ego_frame(x: float, y: float, ego_x: float, ego_y: float, ego_yaw: float) -> tuple[float, float]:
     """Ego-frame point (x forward, y left) -> map frame, metres (the inverse of ``to_ego_frame``)."""
-    c, s = math.cos(ego_yaw), math.sin(ego_yaw)
-    return ego_x + x * c - y * s, ego_y + x * s + y * c
+    return geometry.from_local(x, y, ego_x, ego_y, ego_yaw)
 
 
 def _f(v: float, nd: int) -> str:

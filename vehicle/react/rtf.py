@@ -54,7 +54,7 @@ def fuse(nominal: list, dw_ego: list, t0_s: float, ego_xy: tuple[float, float], 
     g = nominal_points(nominal, t0_s, ego_xy, times)
     c, s_ = math.cos(ego_yaw), math.sin(ego_yaw)
     d = np.asarray(dw_ego, dtype=float).reshape(-1, 2)
-    target = g + np.stack([d[:, 0] * c - d[:, 1] * s_, d[:, 0] * s_ + d[:, 1] * c], 1)
+    target = g + np.stack(geometry.rotate_out(d[:, 0], d[:, 1], c, s_), 1)
     s_t, l_t = geometry.polyline_project(path, target)          # centre arc length along the path
     s_prev = -half_length_m
     v = max(0.0, v0_mps)

@@ -109,6 +109,20 @@ class Detector:
         rows = {r["id"]: r for r in vehicles}
         self._accel = {v: (r["speed_mps"] - self._prev_speed[v]) / self.dt for v, r in rows.items() if v in self._prev_speed}
         self._prev_speed = {v: r["speed_mps"] for v, r in rows.items()}
+        self._collisions(t_s, collisions)
+        self._stationary(t_s, rows)
+        if self.s.conflict_ttc_s > 0:
+            self._predict_conflicts(t_s, rows)
+            self._left_turn_across_path(t_s, rows)
+        if self.s.false_alarm_per_min > 0 and rows:
+            self._false_alarm(t_s, rows)
+        for ev in self.events:
+            if not ev.ended:
+                self._follow(ev, t_s, rows)
+
+    def _collisions(self, t_s: float, collisions: list) -> None:
+        """Accident events for this step's SUMO-registered collisions ``(a, b)`` (vehicle ids): a pair
+        joins an open event of either vehicle (which becomes an accident) or starts one."""
         for a, b in collisions:
             ev = self._event_of(a) or self._event_of(b)
             if ev is None:
@@ -116,6 +130,10 @@ class Detector:
             elif ev.cause != denm.CAUSE_ACCIDENT:
                 ev.cause, ev.t_h_s = denm.CAUSE_ACCIDENT, 0.0
             ev.vehicles |= {a, b}
+
+    def _stationary(self, t_s: float, rows: dict) -> None:
+        """Track how long each sensed vehicle has been stopped *and unexplained*; a stationary-vehicle
+        event for one stopped ``stationary_delay_s`` or longer that no open event covers."""
         for vid, r in rows.items():  # time since stationary *and unexplained*
             if r["speed_mps"] < STOP_SPEED_MPS and not self._explained(r, rows):
                 self._since.setdefault(vid, t_s)
@@ -127,33 +145,34 @@ class Detector:
                 continue
             if t_s - self._since[vid] >= self.s.stationary_delay_s and self._event_of(vid) is None:
                 self._new(denm.CAUSE_STATIONARY_VEHICLE, {vid}, t_s)
-        if self.s.conflict_ttc_s > 0:
-            self._predict_conflicts(t_s, rows)
-            self._left_turn_across_path(t_s, rows)
-        if self.s.false_alarm_per_min > 0 and rows:
-            if self.rng.random() < self.s.false_alarm_per_min / 60.0 * self.dt:
-                vid = sorted(rows)[int(self.rng.integers(len(rows)))]
-                ev = self._new(denm.CAUSE_STATIONARY_VEHICLE, set(), t_s)
-                ev.false_alarm = True
-                self._place(ev, [rows[vid]])
-        for ev in self.events:
-            if ev.ended:
-                continue
-            seen = [rows[v] for v in sorted(ev.vehicles) if v in rows]
-            if seen:
-                if self._moving_again(ev, seen):
-                    ev.ended = True  # no crash followed the stop: a false alert, cancelled
-                    continue
-                ev.last_seen_s = t_s
-                self._place(ev, seen)
-                if ev.cause == denm.CAUSE_COLLISION_RISK:
-                    ev.x_m, ev.y_m = ev.extra["conflict_xy"]
-                    if t_s > ev.detection_time_s + ev.t_h_s + RISK_GRACE_S:
-                        ev.ended = True  # the predicted collision did not happen
-                        continue
-            limit = FALSE_ALARM_LIFETIME_S if ev.false_alarm else GONE_S
-            if t_s - (ev.detection_time_s if ev.false_alarm else ev.last_seen_s) > limit:
-                ev.ended = True
+
+    def _false_alarm(self, t_s: float, rows: dict) -> None:
+        """With probability ``false_alarm_per_min`` / 60 x step length, a false stationary-vehicle event
+        placed at a sensed vehicle drawn at random (``rows``: not empty)."""
+        if self.rng.random() < self.s.false_alarm_per_min / 60.0 * self.dt:
+            vid = sorted(rows)[int(self.rng.integers(len(rows)))]
+            ev = self._new(denm.CAUSE_STATIONARY_VEHICLE, set(), t_s)
+            ev.false_alarm = True
+            self._place(ev, [rows[vid]])
+
+    def _follow(self, ev: Event, t_s: float, rows: dict) -> None:
+        """Move an open event with its sensed vehicles, or end it: its vehicles drive on, its predicted
+        collision did not happen, or it was not seen for ``GONE_S`` (a false alarm: after its lifetime)."""
+        seen = [rows[v] for v in sorted(ev.vehicles) if v in rows]
+        if seen:
+            if self._moving_again(ev, seen):
+                ev.ended = True  # no crash followed the stop: a false alert, cancelled
+                return
+            ev.last_seen_s = t_s
+            self._place(ev, seen)
+            if ev.cause == denm.CAUSE_COLLISION_RISK:
+                ev.x_m, ev.y_m = ev.extra["conflict_xy"]
+                if t_s > ev.detection_time_s + ev.t_h_s + RISK_GRACE_S:
+                    ev.ended = True  # the predicted collision did not happen
+                    return
+        limit = FALSE_ALARM_LIFETIME_S if ev.false_alarm else GONE_S
+        if t_s - (ev.detection_time_s if ev.false_alarm else ev.last_seen_s) > limit:
+            ev.ended = True
 
     @staticmethod
     def _moving_again(ev: Event, seen: list) -> bool:

@@ -51,19 +51,8 @@ def cmd_import_net(args: argparse.Namespace) -> int:
 
     src = Path(args.osm or args.net)
     try:
-        kind = osm.kind_of(src)
-        if kind != ("osm" if args.osm else "net"):
-            raise osm.NetImportError(f"{src}: {'--osm' if args.osm else '--net'} expects "
-                                     f"{'an OpenStreetMap file' if args.osm else 'a SUMO network'}")
-        if not src.is_file():
-            raise osm.NetImportError(f"{src}: file not found")
-        if args.buildings and not args.net:
-            raise osm.NetImportError("--buildings goes with --net (an OSM import makes its own)")
-        if args.buildings and not Path(args.buildings).is_file():
-            raise osm.NetImportError(f"{args.buildings}: file not found")
-        for xml_input in ([] if src.name.lower().endswith(".osm.pbf") else [src]) + (
-                [Path(args.buildings)] if args.buildings else []):
-            osm.check_xml_input(xml_input)  # no DTD (entities) reaches netconvert, polyconvert or SUMO
+        kind = _import_input_kind(args, src)
+        facts = None
         if kind == "net":  # read before anything is written; errors name the given files
             facts = summary.summarize(src, Path(args.buildings) if args.buildings else None)
         name = args.name or _stem(src)
@@ -73,32 +62,68 @@ def cmd_import_net(args: argparse.Namespace) -> int:
         if out.exists() and any(out.iterdir()) and not args.overwrite:
             raise osm.NetImportError(f"{out}: exists and is not empty (use --overwrite or another --out)")
         out.parent.mkdir(parents=True, exist_ok=True)
-        # built in a sibling folder and moved into place at the end: a failure leaves --out as it was
-        work = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out.parent))
-        os.chmod(work, 0o755)  # mkdtemp makes it private; the result is an ordinary folder
-        try:
-            if kind == "osm":
-                done = osm.import_osm(src, work, name)
-            else:
-                done = osm.import_net(src, work, name, Path(args.buildings) if args.buildings else None)
-            if kind == "osm":
-                facts = summary.summarize(done.net, done.buildings)
-            if kind == "osm":  # a derived database of OpenStreetMap data: the ODbL notice goes with it
-                (work / "ATTRIBUTION.md").write_text(osm.attribution(src), encoding="utf-8")
-            (work / "network.json").write_text(json.dumps(
-                {"source": str(src.resolve()), "kind": kind, "net": done.net.name,
-                 "buildings": done.buildings.name if done.buildings else None, "sumocfg": done.sumocfg.name,
-                 "netconvert_options": list(osm.NETCONVERT_OSM_OPTIONS) if kind == "osm" else None,
-                 **facts.__dict__}, indent=2) + "\n", encoding="utf-8")
-            if out.exists():
-                shutil.rmtree(out)
-            work.rename(out)
-        except BaseException:
-            shutil.rmtree(work, ignore_errors=True)
-            raise
+        done, facts = _import_into(out, src, kind, name, Path(args.buildings) if args.buildings else None, facts)
     except (osm.NetImportError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    _print_imported(src, out, kind, done, facts)
+    return 0
+
+
+def _import_input_kind(args: argparse.Namespace, src: Path) -> str:
+    """The input's kind (``osm`` or ``net``) once the given files are checked: the kind the option
+    names, present, and XML without a document type. NetImportError (one line) otherwise."""
+    from react_cosim.netimport import osm  # noqa: PLC0415
+
+    kind = osm.kind_of(src)
+    if kind != ("osm" if args.osm else "net"):
+        raise osm.NetImportError(f"{src}: {'--osm' if args.osm else '--net'} expects "
+                                 f"{'an OpenStreetMap file' if args.osm else 'a SUMO network'}")
+    if not src.is_file():
+        raise osm.NetImportError(f"{src}: file not found")
+    if args.buildings and not args.net:
+        raise osm.NetImportError("--buildings goes with --net (an OSM import makes its own)")
+    if args.buildings and not Path(args.buildings).is_file():
+        raise osm.NetImportError(f"{args.buildings}: file not found")
+    for xml_input in ([] if src.name.lower().endswith(".osm.pbf") else [src]) + (
+            [Path(args.buildings)] if args.buildings else []):
+        osm.check_xml_input(xml_input)  # no DTD (entities) reaches netconvert, polyconvert or SUMO
+    return kind
+
+
+def _import_into(out: Path, src: Path, kind: str, name: str, buildings: Path | None, facts):
+    """Import ``src`` into ``out``: built in a sibling folder and moved into place at the end, so a
+    failure leaves ``out`` as it was. ``facts``: the summary of a SUMO network read already (an OSM
+    import is summarized here). Returns the imported files and the summary."""
+    from react_cosim.netimport import osm, summary  # noqa: PLC0415
+
+    work = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out.parent))
+    os.chmod(work, 0o755)  # mkdtemp makes it private; the result is an ordinary folder
+    try:
+        if kind == "osm":
+            done = osm.import_osm(src, work, name)
+        else:
+            done = osm.import_net(src, work, name, buildings)
+        if kind == "osm":
+            facts = summary.summarize(done.net, done.buildings)
+        if kind == "osm":  # a derived database of OpenStreetMap data: the ODbL notice goes with it
+            (work / "ATTRIBUTION.md").write_text(osm.attribution(src), encoding="utf-8")
+        (work / "network.json").write_text(json.dumps(
+            {"source": str(src.resolve()), "kind": kind, "net": done.net.name,
+             "buildings": done.buildings.name if done.buildings else None, "sumocfg": done.sumocfg.name,
+             "netconvert_options": list(osm.NETCONVERT_OSM_OPTIONS) if kind == "osm" else None,
+             **facts.__dict__}, indent=2) + "\n", encoding="utf-8")
+        if out.exists():
+            shutil.rmtree(out)
+        work.rename(out)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    return done, facts
+
+
+def _print_imported(src: Path, out: Path, kind: str, done, facts) -> None:
+    """What was imported: the network's summary, the files written and how to use them."""
     print(f"imported {src} into {out}/")
     for line in facts.lines():
         print(f"  {line}")
@@ -108,7 +133,6 @@ def cmd_import_net(args: argparse.Namespace) -> int:
     print(f"next: in a scenario, network: {net_rel}" + (f" and buildings: {out / done.buildings.name}"
                                                         if done.buildings else "")
           + f"; view it with sumo-gui -c {out / done.sumocfg.name}")
-    return 0
 
 
 def add_new_scenario_parser(sub) -> None:
@@ -226,47 +250,25 @@ def _check_incident(out: Path, text_for, choice, seeds: int, staged: bool):
 def cmd_new_scenario(args: argparse.Namespace) -> int:
     """Choose, check the incident, write, validate; exit 2 naming the problem, 1 when the incident check
     finds the scene survivable (nothing written in either case)."""
-    from react_cosim.netimport import calibrate, generate  # noqa: PLC0415
-    from react_cosim.scenario.conditions import PRESETS  # noqa: PLC0415
+    from react_cosim.netimport import generate  # noqa: PLC0415
 
     net = Path(args.net)
     out = Path(args.out)
     try:
-        if not net.is_file():
-            raise generate.GenerateError(f"{net}: file not found")
-        if not net.name.endswith((".net.xml", ".net.xml.gz")):
-            raise generate.GenerateError(f"{net}: expected a SUMO network (.net.xml or .net.xml.gz)")
-        if not out.name.endswith(".yaml"):
-            raise generate.GenerateError(f"--out {out}: expected a .yaml file name")
-        if out.exists() and not args.overwrite:
-            raise generate.GenerateError(f"--out {out}: exists (use --overwrite)")
-        if args.conditions not in PRESETS:
-            raise generate.GenerateError(f"--conditions {args.conditions}: expected one of {', '.join(PRESETS)}")
-        if not 20.0 <= args.incident_at_m <= 2000.0:
-            raise generate.GenerateError(f"--incident-at-m {args.incident_at_m}: expected 20 to 2000 m")
-        if not 0 <= args.vehicles_per_hour <= 3600:
-            raise generate.GenerateError(f"--vehicles-per-hour {args.vehicles_per_hour}: expected 0 to 3600")
-        if args.demand == "random" and args.vehicles_per_hour == 0:
-            raise generate.GenerateError("--vehicles-per-hour 0: --demand random needs some traffic")
-        if args.check is not None and not 0 <= args.check <= 100:
-            raise generate.GenerateError(f"--check {args.check}: expected 0 to 100 seeds")
-        if args.check_incident is not None and not 0 <= args.check_incident <= calibrate.MAX_SEEDS:
-            raise generate.GenerateError(f"--check-incident {args.check_incident}: expected 0 to "
-                                         f"{calibrate.MAX_SEEDS} seeds")
-        if (args.route_from is None) != (args.route_to is None):
-            raise generate.GenerateError("--route-from and --route-to go together")
-        route = tuple(args.route) if args.route else (args.route_from, args.route_to) if args.route_from else None
+        _check_new_scenario_files(args, net, out)
+        _check_new_scenario_numbers(args)
         buildings = Path(args.buildings) if args.buildings else _beside(net)
         if buildings is not None and not buildings.is_file():
             raise generate.GenerateError(f"--buildings {buildings}: file not found")
         family = args.family or (net.parent.name if net.parent.name in generate.FAMILIES
                                  else "downtown" if buildings is not None else "other")
-        choice = generate.choose(str(net), route=route, seed=args.seed,
+        choice = generate.choose(str(net), route=_route_arg(args), seed=args.seed,
                                  incident_at_m=args.incident_at_m)
         name = args.name or out.stem
         if not SAFE_NAME.fullmatch(name):
             raise generate.GenerateError(f"scenario name {name!r}: expected letters, digits, '_', '.' or '-' "
                                          "(give --name)")
+
         def text_for(staging: int, calibration: tuple[str, ...] = ()) -> str:
             return generate.scenario_text(net, buildings, out, choice, name=name, family=family,
                                           occluded=args.incident == "rear_end", rsu=args.rsu == "auto",
@@ -275,21 +277,8 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
                                           random_demand=args.demand == "random", staging=generate.STAGINGS[staging],
                                           calibration=calibration)
 
-        out.parent.mkdir(parents=True, exist_ok=True)
-        _validated(out, text_for(0))
-        n_check = (args.check_incident if args.check_incident is not None
-                   else 10 if args.incident == "rear_end" else 0)
-        text = text_for(0)
-        if n_check:
-            cal = _check_incident(out, text_for, choice, n_check, args.incident == "rear_end")
-            if cal.chosen is None:
-                what = "the hidden crash" if args.incident == "rear_end" else "the stalled vehicle in plain view"
-                hint = "" if args.incident == "rear_end" else " (the default rear_end incident hides the crash)"
-                print(f"error: {out}: not written: {calibrate.refusal(cal, choice.speed_mps, what)}{hint}",
-                      file=sys.stderr)
-                return 1
-            text = text_for(cal.chosen, calibrate.file_comments(cal, generate.STAGINGS[cal.chosen].change))
-        _validated(out, text, keep=True)
+        if not _write_checked(args, out, text_for, choice):
+            return 1
     except (generate.GenerateError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -301,19 +290,94 @@ def cmd_new_scenario(args: argparse.Namespace) -> int:
           f"{family}, RSU {args.rsu}")
     checks = args.check if args.check is not None else (3 if args.demand == "random" else 0)
     if checks:
-        from react_cosim.netimport import check  # noqa: PLC0415
-        from react_cosim.sim.sumotools import ToolError  # noqa: PLC0415
-
-        try:
-            found = check.incident_free(out, checks)
-        except ToolError as exc:
-            print(f"error: {out} is written, but its check could not run: {exc}", file=sys.stderr)
-            return 2
-        for line in found.lines():
-            print(line)
-        if not found.ok():
-            print(f"warning: {out} is written, but its incident-free traffic is not clean (see above): lower "
-                  "--vehicles-per-hour, or pick another route", file=sys.stderr)
-            return 1
+        rc = _check_incident_free(out, checks)
+        if rc:
+            return rc
     print(f"next: react-cosim validate {out}; react-cosim run {out} --planner rule --baseline nominal")
+    return 0
+
+
+def _check_new_scenario_files(args: argparse.Namespace, net: Path, out: Path) -> None:
+    """GenerateError (one line) unless NET is a SUMO network file and --out a .yaml file that may be written."""
+    from react_cosim.netimport import generate  # noqa: PLC0415
+
+    if not net.is_file():
+        raise generate.GenerateError(f"{net}: file not found")
+    if not net.name.endswith((".net.xml", ".net.xml.gz")):
+        raise generate.GenerateError(f"{net}: expected a SUMO network (.net.xml or .net.xml.gz)")
+    if not out.name.endswith(".yaml"):
+        raise generate.GenerateError(f"--out {out}: expected a .yaml file name")
+    if out.exists() and not args.overwrite:
+        raise generate.GenerateError(f"--out {out}: exists (use --overwrite)")
+
+
+def _check_new_scenario_numbers(args: argparse.Namespace) -> None:
+    """GenerateError (one line) for a condition preset, distance, traffic or seed count out of its range,
+    or a half-given route."""
+    from react_cosim.netimport import calibrate, generate  # noqa: PLC0415
+    from react_cosim.scenario.conditions import PRESETS  # noqa: PLC0415
+
+    if args.conditions not in PRESETS:
+        raise generate.GenerateError(f"--conditions {args.conditions}: expected one of {', '.join(PRESETS)}")
+    if not 20.0 <= args.incident_at_m <= 2000.0:
+        raise generate.GenerateError(f"--incident-at-m {args.incident_at_m}: expected 20 to 2000 m")
+    if not 0 <= args.vehicles_per_hour <= 3600:
+        raise generate.GenerateError(f"--vehicles-per-hour {args.vehicles_per_hour}: expected 0 to 3600")
+    if args.demand == "random" and args.vehicles_per_hour == 0:
+        raise generate.GenerateError("--vehicles-per-hour 0: --demand random needs some traffic")
+    if args.check is not None and not 0 <= args.check <= 100:
+        raise generate.GenerateError(f"--check {args.check}: expected 0 to 100 seeds")
+    if args.check_incident is not None and not 0 <= args.check_incident <= calibrate.MAX_SEEDS:
+        raise generate.GenerateError(f"--check-incident {args.check_incident}: expected 0 to "
+                                     f"{calibrate.MAX_SEEDS} seeds")
+    if (args.route_from is None) != (args.route_to is None):
+        raise generate.GenerateError("--route-from and --route-to go together")
+
+
+def _route_arg(args: argparse.Namespace) -> tuple[str, str] | None:
+    """The ego's first and last edge as given (--route or --route-from/--route-to), or None: drawn."""
+    return tuple(args.route) if args.route else (args.route_from, args.route_to) if args.route_from else None
+
+
+def _write_checked(args: argparse.Namespace, out: Path, text_for, choice) -> bool:
+    """Validate the scene, run the incident check when asked (``--check-incident``; by default 10 seeds
+    for rear_end) and write the staging it chose onto ``out``. False (nothing written, the refusal
+    printed) when no staging makes the scene hard enough."""
+    from react_cosim.netimport import calibrate, generate  # noqa: PLC0415
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _validated(out, text_for(0))
+    n_check = (args.check_incident if args.check_incident is not None
+               else 10 if args.incident == "rear_end" else 0)
+    text = text_for(0)
+    if n_check:
+        cal = _check_incident(out, text_for, choice, n_check, args.incident == "rear_end")
+        if cal.chosen is None:
+            what = "the hidden crash" if args.incident == "rear_end" else "the stalled vehicle in plain view"
+            hint = "" if args.incident == "rear_end" else " (the default rear_end incident hides the crash)"
+            print(f"error: {out}: not written: {calibrate.refusal(cal, choice.speed_mps, what)}{hint}",
+                  file=sys.stderr)
+            return False
+        text = text_for(cal.chosen, calibrate.file_comments(cal, generate.STAGINGS[cal.chosen].change))
+    _validated(out, text, keep=True)
+    return True
+
+
+def _check_incident_free(out: Path, checks: int) -> int:
+    """Run the written scenario incident-free on ``checks`` seeds and print what it found: 0 when
+    clean, 1 when not (a warning), 2 when the check could not run."""
+    from react_cosim.netimport import check  # noqa: PLC0415
+    from react_cosim.sim.sumotools import ToolError  # noqa: PLC0415
+
+    try:
+        found = check.incident_free(out, checks)
+    except ToolError as exc:
+        print(f"error: {out} is written, but its check could not run: {exc}", file=sys.stderr)
+        return 2
+    for line in found.lines():
+        print(line)
+    if not found.ok():
+        print(f"warning: {out} is written, but its incident-free traffic is not clean (see above): lower "
+              "--vehicles-per-hour, or pick another route", file=sys.stderr)
+        return 1
     return 0

@@ -126,9 +126,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """``export``: the episodes table as files."""
-    import duckdb  # noqa: PLC0415
-
-    from react_cosim.study.db import DB_FILE, DatabaseError, ResultsDB  # noqa: PLC0415
+    from react_cosim.study.db import DB_FILE, DatabaseError, EngineError, ResultsDB  # noqa: PLC0415
 
     folder = Path(args.study_dir)
     if not (folder / DB_FILE).is_file():
@@ -142,7 +140,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     try:
         for path in db.export(folder):
             print(path)
-    except (duckdb.Error, OSError) as exc:
+    except (EngineError, OSError) as exc:
         print(f"error: {folder}: cannot write the export ({' '.join(str(exc).split())[:200]})", file=sys.stderr)
         return 2
     finally:
@@ -171,37 +169,15 @@ def cmd_study(args: argparse.Namespace) -> int:
     except spec.StudyError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    given = [args.tls_ca, args.tls_cert, args.tls_key]
-    if any(given) and not all(given):
-        print("error: --tls-ca, --tls-cert and --tls-key go together", file=sys.stderr)
-        return 2
-    scheduler = None
-    if args.scheduler:
-        from react_cosim.study import cluster  # noqa: PLC0415
-        from react_cosim.wire.endpoints import TlsFiles  # noqa: PLC0415
-
-        try:
-            scheduler = cluster.check_scheduler(args.scheduler, args.allow_remote,
-                                                TlsFiles(*given) if all(given) else None)
-        except cluster.ClusterError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-    elif any(given) or args.allow_remote:
-        print("error: --allow-remote and --tls-* apply only with --scheduler", file=sys.stderr)
+    try:
+        scheduler = _scheduler(args)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), st.name)
     if scheduler is not None:
-        if args.planner_server:
-            print("error: --planner-server applies to local studies; with --scheduler every worker runs its own "
-                  "model", file=sys.stderr)
-            return 2
         service = None  # workers on other hosts run their own model
-    jobs = args.jobs
-    if jobs is None:
-        jobs = os.cpu_count() or 1
-        if service is not None and "vlm" in st.planners:
-            jobs = max(jobs, 2 * args.planner_max_batch)
-        jobs = min(jobs, MAX_JOBS)
+    jobs = _jobs(args, service is not None and "vlm" in st.planners)
     from react_cosim.runner import PlannerServerError  # noqa: PLC0415
 
     try:
@@ -223,6 +199,40 @@ def cmd_study(args: argparse.Namespace) -> int:
         _pooled(summary)
         print(f"results: {out}/results.duckdb, {out}/summary.json")
     return 1 if summary["not_run"] or any(r["failed"] for r in summary["results"]) else 0
+
+
+def _scheduler(args: argparse.Namespace):
+    """The checked ``--scheduler`` address (None: a local study) with its TLS files. ValueError (the
+    message) for options that go only with it, or TLS files given in part."""
+    given = [args.tls_ca, args.tls_cert, args.tls_key]
+    if any(given) and not all(given):
+        raise ValueError("--tls-ca, --tls-cert and --tls-key go together")
+    if not args.scheduler:
+        if any(given) or args.allow_remote:
+            raise ValueError("--allow-remote and --tls-* apply only with --scheduler")
+        return None
+    from react_cosim.study import cluster  # noqa: PLC0415
+    from react_cosim.wire.endpoints import TlsFiles  # noqa: PLC0415
+
+    try:
+        scheduler = cluster.check_scheduler(args.scheduler, args.allow_remote, TlsFiles(*given) if all(given) else None)
+    except cluster.ClusterError as exc:
+        raise ValueError(str(exc)) from None
+    if args.planner_server:
+        raise ValueError("--planner-server applies to local studies; with --scheduler every worker runs its own model")
+    return scheduler
+
+
+def _jobs(args: argparse.Namespace, served_vlm: bool) -> int:
+    """Worker processes: ``--jobs``, else one per CPU core, at least two per batch slot of a shared
+    planner service when the VLM is served (``served_vlm``), at most ``MAX_JOBS``."""
+    jobs = args.jobs
+    if jobs is None:
+        jobs = os.cpu_count() or 1
+        if served_vlm:
+            jobs = max(jobs, 2 * args.planner_max_batch)
+        jobs = min(jobs, MAX_JOBS)
+    return jobs
 
 
 def _variant_cell(label: str, width: int = 30) -> str:

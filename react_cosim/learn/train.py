@@ -148,18 +148,12 @@ def evaluate_generation(runner: vm.VlmRunner, samples: list[dict], pairs: np.nda
 
 def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bool = False) -> dict:
     """Train on one data set folder or a list of them (their train and val splits are pooled)."""
-    from tqdm import tqdm  # noqa: PLC0415 - comes with transformers
-
     dirs = [Path(d) for d in data_dir] if isinstance(data_dir, (list, tuple)) else [Path(data_dir)]
     out = Path(out)
     # refuses evaluation seeds (data sets, their driving models, the base) before anything is written
     training_data = _training_data([lineage.training_provenance(d) for d in dirs], cfg)
     if resume and (out / "training_data.json").is_file():
-        before = lineage.read_json(out / "training_data.json")
-        if not isinstance(before, dict) or before.get("seeds") != training_data["seeds"] or \
-                [d.get("data") for d in before.get("data_sets", []) if isinstance(d, dict)] != [str(d) for d in dirs]:
-            raise ValueError(f"{out / 'training_data.json'}: --resume with other data sets than the run began with "
-                             f"({', '.join(str(d) for d in dirs)}); expected the same --data")
+        _check_resumed_data(out, dirs, training_data)
     train_s = load_split(dirs, "train")
     val_s = load_split(dirs, "val")
     if not train_s:
@@ -168,28 +162,10 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
     seeds.seed_global_streams(cfg.seed)
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(max(1, cfg.threads))
-    key = "prompt_compact" if cfg.prompt == "compact" else "prompt_full"
     ckpt = out / "checkpoint"
     if resume and not (ckpt / "state.pt").is_file():
         raise FileNotFoundError(f"{ckpt}: no checkpoint to resume from")
-    if resume:
-        tokenizer = vm.PreTrainedTokenizerFast.from_pretrained(str(ckpt))
-        model = vm.AutoModelForImageTextToText.from_pretrained(str(ckpt))
-    elif cfg.base:
-        base = vm.resolve_model_dir(cfg.base)
-        tokenizer = vm.PreTrainedTokenizerFast.from_pretrained(str(base))
-        model = vm.AutoModelForImageTextToText.from_pretrained(str(base))
-    else:
-        seq0 = 16
-        corpus = [chat.user_text(r[key], seq0) for r in train_s] + [r["target"] for r in train_s]
-        tokenizer = vm.train_tokenizer(corpus)
-        model = vm.new_model(vm.make_config(cfg.preset, tokenizer), cfg.seed)
-    if cfg.lora:
-        try:
-            import peft  # noqa: PLC0415
-        except ImportError:
-            raise RuntimeError("--lora needs the peft package (pip install peft)") from None
-        model = peft.get_peft_model(model, peft.LoraConfig(r=8, lora_alpha=16, target_modules=["q_proj", "v_proj"]))
+    tokenizer, model = _model_to_train(cfg, ckpt if resume else None, train_s)
     model.train()
     seq_len = chat.image_seq_len(int(model.config.vision_config.image_size), int(model.config.vision_config.patch_size),
                                  int(model.config.scale_factor))
@@ -202,87 +178,165 @@ def train(data_dir, out: Path, cfg: TrainConfig, resume: bool = False, quiet: bo
     # validation picks spread over the whole val split (several data sets: each contributes)
     n_eval = max(0, cfg.eval_samples)
     val_pick = val_s[::max(1, len(val_s) // n_eval)][:n_eval] if val_s and n_eval else []
-    val_pairs = load_pairs(Path("."), val_pick)
     opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay)
-
-    def lr_at(step: int) -> float:
-        if step < cfg.warmup_steps:
-            return cfg.lr * (step + 1) / cfg.warmup_steps
-        frac = (step - cfg.warmup_steps) / max(1, cfg.steps - cfg.warmup_steps)
-        return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(1.0, frac))))
-
-    step, log = 0, []
-    order_rng = seeds.training_order_rng(cfg.seed)
-
-    def epoch_order() -> np.ndarray:
-        if weights is None:
-            return order_rng.permutation(len(train_s))
-        return order_rng.choice(len(train_s), size=len(train_s), replace=True, p=weights)
-
-    perm, pos = epoch_order(), 0
+    loop = _Loop(cfg, model, tokenizer, processor, opt, enc, pairs, weights, val_pick, load_pairs(Path("."), val_pick),
+                 seq_len, out)
     if resume:
-        state = torch.load(ckpt / "state.pt", weights_only=False)
-        opt.load_state_dict(state["optimizer"])
-        step, log, perm, pos = state["step"], state["log"], np.asarray(state["perm"]), int(state["pos"])
-        order_rng.bit_generator.state = state["order_rng"]
-        torch.set_rng_state(state["torch_rng"])
+        loop.restore(torch.load(ckpt / "state.pt", weights_only=False))
     out.mkdir(parents=True, exist_ok=True)
     (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": [str(d) for d in dirs],
                                                        "train_samples": len(train_s), "val_samples": len(val_s)},
                                                       indent=2) + "\n", encoding="utf-8")
     (out / "training_data.json").write_text(json.dumps(training_data, indent=2) + "\n",
                                             encoding="utf-8")
-    t_start = time.perf_counter()
-    bar = tqdm(total=cfg.steps, initial=step, disable=quiet, desc="train", unit="step", file=sys.stderr)
-    loss_avg = None
-    stopped_early = False
-    while step < cfg.steps:
-        if pos + cfg.batch_size > len(perm):
-            perm, pos = epoch_order(), 0
-        idx = [int(i) for i in perm[pos:pos + cfg.batch_size]]
-        pos += cfg.batch_size
-        batch = enc.batch(idx)
-        batch.update(vm.pixel_inputs(processor, [pairs[i] for i in idx], torch.float32))
-        for g in opt.param_groups:
-            g["lr"] = lr_at(step)
-        loss = model(**batch).loss
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-        opt.step()
-        step += 1
-        lv = float(loss.detach())
-        loss_avg = lv if loss_avg is None else 0.95 * loss_avg + 0.05 * lv
-        bar.update(1)
-        bar.set_postfix(loss=f"{loss_avg:.3f}")
-        over_time = cfg.max_minutes > 0 and (time.perf_counter() - t_start) / 60.0 >= cfg.max_minutes
-        if step % cfg.eval_every == 0 or step == cfg.steps or over_time:
-            entry = {"step": step, "train_loss": round(loss_avg, 4), "lr": lr_at(step - 1),
-                     "wall_s": round(time.perf_counter() - t_start, 1)}
-            if val_pick:
-                entry.update(_validate(model, tokenizer, val_pick, val_pairs, cfg, seq_len, processor))
-                model.train()
-            log.append(entry)
-            with open(out / "train_log.jsonl", "a", encoding="utf-8") as fh:
-                fh.write(json.dumps(entry) + "\n")
-            if not quiet:
-                bar.write(f"step {step}: " + ", ".join(f"{k} {v}" for k, v in entry.items() if k != "step"))
-        if step % cfg.save_every == 0 or step == cfg.steps or over_time:
-            _save_checkpoint(ckpt, model, tokenizer, processor, opt, {"step": step, "order_rng": order_rng.bit_generator.state,
-                                                                     "perm": perm.tolist(), "pos": pos, "log": log})
-        if over_time:
-            stopped_early = True
-            break
-    bar.close()
+    stopped_early = loop.run(quiet)
     final = model.merge_and_unload() if cfg.lora else model
     final.eval()
     final.save_pretrained(str(out))
     tokenizer.save_pretrained(str(out))
     processor.save_pretrained(str(out))
-    result = {"steps": step, "stopped_early": stopped_early, "train_wall_s": round(time.perf_counter() - t_start, 1),
-              "log": log[-1] if log else None, "parameters": int(sum(p.numel() for p in final.parameters()))}
+    result = {"steps": loop.step, "stopped_early": stopped_early,
+              "train_wall_s": round(time.perf_counter() - loop.t_start, 1),
+              "log": loop.log[-1] if loop.log else None, "parameters": int(sum(p.numel() for p in final.parameters()))}
     (out / "train_result.json").write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     return result
+
+
+def _check_resumed_data(out: Path, dirs: list[Path], training_data: dict) -> None:
+    """ValueError unless a resumed run trains on the data sets (folders and seeds) it began with."""
+    before = lineage.read_json(out / "training_data.json")
+    if not isinstance(before, dict) or before.get("seeds") != training_data["seeds"] or \
+            [d.get("data") for d in before.get("data_sets", []) if isinstance(d, dict)] != [str(d) for d in dirs]:
+        raise ValueError(f"{out / 'training_data.json'}: --resume with other data sets than the run began with "
+                         f"({', '.join(str(d) for d in dirs)}); expected the same --data")
+
+
+def _model_to_train(cfg: TrainConfig, ckpt: Path | None, train_s: list[dict]):
+    """The tokenizer and model to train: the checkpoint's (``ckpt``: resuming), the base model's
+    (``cfg.base``: fine-tuning) or new ones (a tokenizer trained on the samples' texts, a model of
+    ``cfg.preset`` seeded with ``cfg.seed``); with ``cfg.lora`` wrapped in LoRA adapters."""
+    if ckpt is not None:
+        tokenizer = vm.PreTrainedTokenizerFast.from_pretrained(str(ckpt))
+        model = vm.AutoModelForImageTextToText.from_pretrained(str(ckpt))
+    elif cfg.base:
+        base = vm.resolve_model_dir(cfg.base)
+        tokenizer = vm.PreTrainedTokenizerFast.from_pretrained(str(base))
+        model = vm.AutoModelForImageTextToText.from_pretrained(str(base))
+    else:
+        key = "prompt_compact" if cfg.prompt == "compact" else "prompt_full"
+        seq0 = 16
+        corpus = [chat.user_text(r[key], seq0) for r in train_s] + [r["target"] for r in train_s]
+        tokenizer = vm.train_tokenizer(corpus)
+        model = vm.new_model(vm.make_config(cfg.preset, tokenizer), cfg.seed)
+    if cfg.lora:
+        try:
+            import peft  # noqa: PLC0415
+        except ImportError:
+            raise RuntimeError("--lora needs the peft package (pip install peft)") from None
+        model = peft.get_peft_model(model, peft.LoraConfig(r=8, lora_alpha=16, target_modules=["q_proj", "v_proj"]))
+    return tokenizer, model
+
+
+def lr_at(cfg: TrainConfig, step: int) -> float:
+    """The learning rate at ``step`` (0-based): linear warm-up over ``cfg.warmup_steps``, then cosine
+    decay from ``cfg.lr`` to 5% of it at ``cfg.steps``."""
+    if step < cfg.warmup_steps:
+        return cfg.lr * (step + 1) / cfg.warmup_steps
+    frac = (step - cfg.warmup_steps) / max(1, cfg.steps - cfg.warmup_steps)
+    return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(1.0, frac))))
+
+
+class _Loop:
+    """The optimisation loop of one run: its step count, log, sample order (seeded; saved in the
+    checkpoint with the position in the current epoch, so ``--resume`` continues the same order)
+    and smoothed loss."""
+
+    def __init__(self, cfg: TrainConfig, model, tokenizer, processor, opt, enc: Encoded, pairs: np.ndarray,
+                 weights: np.ndarray | None, val_pick: list[dict], val_pairs: np.ndarray, seq_len: int, out: Path):
+        self.cfg, self.model, self.tokenizer, self.processor, self.opt = cfg, model, tokenizer, processor, opt
+        self.enc, self.pairs, self.weights = enc, pairs, weights
+        self.val_pick, self.val_pairs, self.seq_len, self.out = val_pick, val_pairs, seq_len, out
+        self.step, self.log = 0, []
+        self.order_rng = seeds.training_order_rng(cfg.seed)
+        self.perm, self.pos = self.epoch_order(), 0
+        self.loss_avg: float | None = None
+        self.t_start = time.perf_counter()
+
+    def epoch_order(self) -> np.ndarray:
+        """The sample indices of the next epoch: a permutation, or weighted draws with replacement."""
+        n = len(self.pairs)
+        if self.weights is None:
+            return self.order_rng.permutation(n)
+        return self.order_rng.choice(n, size=n, replace=True, p=self.weights)
+
+    def restore(self, state: dict) -> None:
+        """Continue from a checkpoint's state (``state.pt``): optimizer, step, log, order and torch's stream."""
+        self.opt.load_state_dict(state["optimizer"])
+        self.step, self.log, self.perm, self.pos = state["step"], state["log"], np.asarray(state["perm"]), int(state["pos"])
+        self.order_rng.bit_generator.state = state["order_rng"]
+        torch.set_rng_state(state["torch_rng"])
+
+    def run(self, quiet: bool) -> bool:
+        """Train up to ``cfg.steps``, validating every ``eval_every`` and saving every ``save_every``
+        steps; True when it stopped early at ``cfg.max_minutes``."""
+        from tqdm import tqdm  # noqa: PLC0415 - comes with transformers
+
+        cfg = self.cfg
+        self.t_start = time.perf_counter()
+        bar = tqdm(total=cfg.steps, initial=self.step, disable=quiet, desc="train", unit="step", file=sys.stderr)
+        stopped_early = False
+        while self.step < cfg.steps:
+            self.train_step()
+            bar.update(1)
+            bar.set_postfix(loss=f"{self.loss_avg:.3f}")
+            over_time = cfg.max_minutes > 0 and (time.perf_counter() - self.t_start) / 60.0 >= cfg.max_minutes
+            if self.step % cfg.eval_every == 0 or self.step == cfg.steps or over_time:
+                entry = self.evaluate()
+                if not quiet:
+                    bar.write(f"step {self.step}: " + ", ".join(f"{k} {v}" for k, v in entry.items() if k != "step"))
+            if self.step % cfg.save_every == 0 or self.step == cfg.steps or over_time:
+                _save_checkpoint(self.out / "checkpoint", self.model, self.tokenizer, self.processor, self.opt,
+                                 {"step": self.step, "order_rng": self.order_rng.bit_generator.state,
+                                  "perm": self.perm.tolist(), "pos": self.pos, "log": self.log})
+            if over_time:
+                stopped_early = True
+                break
+        bar.close()
+        return stopped_early
+
+    def train_step(self) -> None:
+        """One AdamW step on the next batch of the order (a new epoch's order when this one runs out)."""
+        cfg = self.cfg
+        if self.pos + cfg.batch_size > len(self.perm):
+            self.perm, self.pos = self.epoch_order(), 0
+        idx = [int(i) for i in self.perm[self.pos:self.pos + cfg.batch_size]]
+        self.pos += cfg.batch_size
+        batch = self.enc.batch(idx)
+        batch.update(vm.pixel_inputs(self.processor, [self.pairs[i] for i in idx], torch.float32))
+        for g in self.opt.param_groups:
+            g["lr"] = lr_at(cfg, self.step)
+        loss = self.model(**batch).loss
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.model.parameters(), 1.0)
+        self.opt.step()
+        self.step += 1
+        lv = float(loss.detach())
+        self.loss_avg = lv if self.loss_avg is None else 0.95 * self.loss_avg + 0.05 * lv
+
+    def evaluate(self) -> dict:
+        """The log entry of this step (train loss, learning rate, wall time, and the validation
+        figures when there is a validation split), appended to ``train_log.jsonl``."""
+        entry = {"step": self.step, "train_loss": round(self.loss_avg, 4), "lr": lr_at(self.cfg, self.step - 1),
+                 "wall_s": round(time.perf_counter() - self.t_start, 1)}
+        if self.val_pick:
+            entry.update(_validate(self.model, self.tokenizer, self.val_pick, self.val_pairs, self.cfg, self.seq_len,
+                                   self.processor))
+            self.model.train()
+        self.log.append(entry)
+        with open(self.out / "train_log.jsonl", "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(entry) + "\n")
+        return entry
 
 
 def _training_data(provenance: list[dict], cfg: TrainConfig) -> dict:

@@ -42,6 +42,11 @@ class DatabaseError(RuntimeError):
     """The results database cannot be used; the message (one line) names the file and says why."""
 
 
+EngineError = duckdb.Error
+"""What the database engine raises on a failed statement (duckdb's base error): callers catch it
+by this name and so import no duckdb themselves (an import-linter contract keeps duckdb here)."""
+
+
 def _q(name: str) -> str:
     """A quoted SQL identifier."""
     return '"' + name.replace('"', '""') + '"'

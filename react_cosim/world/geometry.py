@@ -6,6 +6,7 @@ are (N, 4, 2); segments are (S, 2, 2) ``[[x0, y0], [x1, y1]]``; polylines are (P
 from __future__ import annotations
 
 import math
+from typing import Union, overload
 
 import numpy as np
 
@@ -16,7 +17,8 @@ def row_norms(v: np.ndarray, axis: int = -1) -> np.ndarray:
     """Euclidean norms over ``axis`` of a real floating array: (..., D) -> (...). The same sums and
     square roots as ``np.linalg.norm(v, axis=axis)`` (bit for bit), without its dispatch overhead
     (an integer array would be squared in its own type: convert it first)."""
-    return np.sqrt(np.add.reduce(v * v, axis=axis))
+    out: np.ndarray = np.sqrt(np.add.reduce(v * v, axis=axis))
+    return out
 
 
 def sumo_angle_to_yaw(angle_deg: float) -> float:
@@ -32,6 +34,9 @@ def front_to_center(x_m: float, y_m: float, yaw_rad: float, length_m: float) -> 
 _UNIT_CORNERS = np.array([[0.5, 0.5], [0.5, -0.5], [-0.5, -0.5], [-0.5, 0.5]])  # (forward, left) per unit
 
 
+Coords = Union[float, np.ndarray]
+"""A coordinate, offset, cos or sin: a float, or a numpy array (elementwise, broadcast)."""
+
 # Local frames. A frame has an origin (map frame, m) and a heading yaw (rad, counter-clockwise
 # from +x); its x axis points along the heading (forward) and its y axis to the left, unless named
 # ``right``. The functions take scalars or numpy arrays of one shape (elementwise); ``c`` and ``s``
@@ -39,19 +44,32 @@ _UNIT_CORNERS = np.array([[0.5, 0.5], [0.5, -0.5], [-0.5, -0.5], [-0.5, 0.5]])  
 # of its expression: the order of the operations is part of the result (floating point), so callers
 # get the same values bit for bit as the inline formulas these replaced.
 
-def rotate_into(dx, dy, c, s):
+@overload
+def rotate_into(dx: float, dy: float, c: float, s: float) -> tuple[float, float]: ...
+@overload
+def rotate_into(dx: Coords, dy: Coords, c: Coords, s: Coords) -> tuple[Coords, Coords]: ...
+def rotate_into(dx: Coords, dy: Coords, c: Coords, s: Coords) -> tuple[Coords, Coords]:
     """Map-frame offsets ``(dx, dy)`` (m) from a frame's origin -> ``(forward, left)`` (m) in the frame
     of heading ``(c, s) = (cos yaw, sin yaw)``: ``(dx c + dy s, -dx s + dy c)``."""
     return dx * c + dy * s, -dx * s + dy * c
 
 
-def rotate_out(forward, left, c, s):
+@overload
+def rotate_out(forward: float, left: float, c: float, s: float) -> tuple[float, float]: ...
+@overload
+def rotate_out(forward: Coords, left: Coords, c: Coords, s: Coords) -> tuple[Coords, Coords]: ...
+def rotate_out(forward: Coords, left: Coords, c: Coords, s: Coords) -> tuple[Coords, Coords]:
     """Frame offsets ``(forward, left)`` (m) -> map-frame offsets ``(dx, dy)`` (m), heading ``(c, s)``:
     ``(f c - l s, f s + l c)``, the inverse rotation of ``rotate_into``."""
     return forward * c - left * s, forward * s + left * c
 
 
-def place(forward, left, origin_x, origin_y, c, s):
+@overload
+def place(forward: float, left: float, origin_x: float, origin_y: float, c: float, s: float) -> tuple[float, float]: ...
+@overload
+def place(forward: Coords, left: Coords, origin_x: Coords, origin_y: Coords, c: Coords,
+          s: Coords) -> tuple[Coords, Coords]: ...
+def place(forward: Coords, left: Coords, origin_x: Coords, origin_y: Coords, c: Coords, s: Coords) -> tuple[Coords, Coords]:
     """Frame point ``(forward, left)`` (m) -> map point (m) of the frame at ``(origin_x, origin_y)``
     with heading ``(c, s)``: ``(ox + f c - l s, oy + f s + l c)`` (added left to right)."""
     return origin_x + forward * c - left * s, origin_y + forward * s + left * c
@@ -120,7 +138,8 @@ def segments_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         t = t_num / rxs
         u = u_num / rxs
     eps = 1e-9
-    return (np.abs(rxs) > eps) & (t > eps) & (t < 1 - eps) & (u > eps) & (u < 1 - eps)
+    crossed: np.ndarray = (np.abs(rxs) > eps) & (t > eps) & (t < 1 - eps) & (u > eps) & (u < 1 - eps)
+    return crossed
 
 
 def visible_targets(eye_xy: np.ndarray, targets: np.ndarray, range_m: float,
@@ -210,7 +229,7 @@ def box_clearance(box: np.ndarray, others: np.ndarray) -> np.ndarray:
     eb = box_edges(cbs).reshape(len(others), 4, 2, 2)
     d1 = _point_segment_dist(ca, eb.reshape(-1, 2, 2)).reshape(4, len(others), 4).min(axis=(0, 2))
     d2 = _point_segment_dist(cbs.reshape(-1, 2), ea).reshape(len(others), 4, 4).min(axis=(1, 2))
-    d = np.minimum(d1, d2)
+    d: np.ndarray = np.minimum(d1, d2)
     d[_overlap(ca, cbs)] = 0.0
     return d
 
@@ -239,7 +258,8 @@ def polyline_point_at(poly: np.ndarray, s_m: np.ndarray, cum_m: np.ndarray | Non
     i = np.minimum(np.maximum(np.searchsorted(cum, s_m, side="right") - 1, 0), len(poly) - 2)
     seg_len = np.maximum(cum[i + 1] - cum[i], 1e-9)
     t = (s_m - cum[i]) / seg_len
-    return poly[i] + t[:, None] * (poly[i + 1] - poly[i])
+    pts: np.ndarray = poly[i] + t[:, None] * (poly[i + 1] - poly[i])
+    return pts
 
 
 def polyline_project(poly: np.ndarray, pts: np.ndarray,

@@ -13,7 +13,7 @@ from react_cosim.world import geometry
 from react_cosim.world.network import Link
 
 
-def lane_chain(lane_shape: Callable[[str], Sequence], lane_id: str, links: Sequence[Link]) -> np.ndarray:
+def lane_chain(lane_shape: Callable[[str], Sequence[Sequence[float]]], lane_id: str, links: Sequence[Link]) -> np.ndarray:
     """(P, 2) polyline: the lane's shape followed by each link's internal lane and next lane."""
     pts = list(lane_shape(lane_id))
     for link in links:

@@ -57,10 +57,10 @@ class EdgeInfo:
     length_m: float
     from_node: str
     to_node: str
-    lane0_shape: tuple = ()  # ((x, y), ...) centre line of the rightmost lane
+    lane0_shape: tuple[tuple[float, ...], ...] = ()  # ((x, y), ...) centre line of the rightmost lane
 
 
-def parse_xml(path: str | Path) -> ET.ElementTree:
+def parse_xml(path: str | Path) -> ET.ElementTree[ET.Element[str]]:
     """An XML file, gunzipped when its name ends in ``.gz``; ValueError naming the file when it is
     not well-formed XML or not a complete gzip stream (OSError when it cannot be opened)."""
     try:
@@ -94,8 +94,8 @@ def vehicle_lane(allow: str | None, disallow: str | None, vclass: str = "passeng
 class NetInfo:
     """Edges by id and the set of (from_edge, to_edge) connections."""
 
-    edges: dict
-    connections: frozenset
+    edges: dict[str, EdgeInfo]
+    connections: frozenset[tuple[str | None, str | None]]
 
     def connected(self, a: str, b: str) -> bool:
         """True when some lane of edge ``a`` connects to edge ``b``."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import random
 import zlib
+from typing import Iterable
 
 import numpy as np
 
@@ -96,7 +97,7 @@ def attacker_key_label(seed: int, attacker_id: str) -> str:
     return f"attacker:{attacker_id}:{seed}"
 
 
-def evaluation_seeds(seeds) -> list[int]:
+def evaluation_seeds(seeds: Iterable[int]) -> list[int]:
     """The seeds of ``seeds`` (any iterable of ints) that are evaluation seeds (below
     ``TRAINING_SEED_MIN``), sorted and without repeats; training must not use any of them."""
     return sorted({int(s) for s in seeds if int(s) < TRAINING_SEED_MIN})

@@ -56,4 +56,5 @@ class SegmentGrid:
 
     def near(self, xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
         """(K, 2, 2) the segments that may reach into the rectangle (every one that does, and a few more)."""
-        return self.segments[self.near_indices(xmin, ymin, xmax, ymax)]
+        near: np.ndarray = self.segments[self.near_indices(xmin, ymin, xmax, ymax)]
+        return near

@@ -16,8 +16,6 @@ MAX_P90_FUNCTION_LINES = 25
 # They may exceed the limits until those branches are merged; the lead empties this set after merging.
 PENDING_SPLIT = {
     "react_cosim/runner.py",
-    "react_cosim/scenario/parts.py",
-    "react_cosim/study/place.py",
     "react_cosim/sim/host.py",
     "react_cosim/cli/__init__.py",
 }

@@ -30,11 +30,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from react_cosim import runner, scenario
+from react_cosim import scenario
+from react_cosim.orchestrate.compose import compose_episode, configure
+from react_cosim.orchestrate.links import InProcessLink
+from react_cosim.orchestrate.options import RunOptions, Topology
+from react_cosim.orchestrate.run import run
 from react_cosim.scenario import conditions
 from react_cosim.sim import observe, setup
 from react_cosim.sim.adapter import sumo_options
-from react_cosim.sim.host import Episode
 from react_cosim.wire import auth, messages
 from react_cosim.world.seeds import parse_seed_range
 
@@ -91,9 +94,8 @@ def in_process(sc, seeds, incidents: bool, stages: dict, captured: list) -> tupl
     steps = 0
     try:
         for seed in seeds:
-            planners = runner.resolve_planners(sc, None, None, None)
-            ep = Episode(sc, seed, runner.InProcessLink(setup.credentials(sc, "bench")), planners=planners,
-                         incidents=incidents, stages=stages)
+            ep = compose_episode(configure(sc, incidents=incidents), seed, InProcessLink(setup.credentials(sc, "bench")),
+                                 stages=stages)
             r = ep.run()
             sim_s, wall_s = sim_s + r.sim_time_s, wall_s + r.wall_time_s
             steps += int(round(r.sim_time_s / sc.step_length_s))
@@ -137,7 +139,8 @@ def main() -> int:
             reads = {"getters": math.inf, "subscriptions": math.inf}
             for how in ("getters", "subscriptions", "getters", "subscriptions"):
                 reads[how] = min(reads[how], sum(plain_libsumo(sc, s, per_seed_steps, Path(tmp), how)[0] for s in seeds))
-            z = runner.run(sc, seeds, Path(tmp) / f"z_{sc.name}", incidents=args.incidents, quiet=True, run_id="bench")
+            z = run(RunOptions(sc, seeds, Path(tmp) / f"z_{sc.name}", incidents=args.incidents, quiet=True,
+                               topology=Topology(run_id="bench")))
             rates = {"plain libsumo": sim_s / wall_plain, "plain + start": sim_s / wall_plain_run,
                      "in-process": sim_s / wall_ip, "Zenoh lockstep": z["sim_time_s"] / z["wall_time_s"]}
             print(f"\n{sc.name}: seeds {args.seeds}, incidents {args.incidents}, {sim_s:.0f} sim s, {steps} steps")

@@ -30,11 +30,11 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from react_cosim import runner  # noqa: E402
+from react_cosim.orchestrate.compose import compose_episode, configure  # noqa: E402
+from react_cosim.orchestrate.links import InProcessLink  # noqa: E402
 from react_cosim.scenario import load  # noqa: E402
 from react_cosim.scenario.packaged import resolve as resolve_scenario  # noqa: E402
 from react_cosim.sim import setup  # noqa: E402
-from react_cosim.sim.host import Episode  # noqa: E402
 from react_cosim.world.seeds import parse_seed_range  # noqa: E402
 
 # (label, file suffix, function name): cumulative time of that function in the profile
@@ -71,15 +71,15 @@ def main() -> int:
     ap.add_argument("--top", type=int, default=0, help="also print the N most expensive functions (cumulative)")
     args = ap.parse_args()
     sc = load(resolve_scenario(args.scenario))
-    planners = runner.resolve_planners(sc, "vlm", None, None)
+    config = configure(sc, "vlm")
     stages: dict = {}
     prof = cProfile.Profile()
     wall0 = time.perf_counter()
     sim_s, queries, steps = 0.0, 0, 0
     for seed in parse_seed_range(args.seeds):
-        link = runner.InProcessLink(setup.credentials(sc, "profile"))
+        link = InProcessLink(setup.credentials(sc, "profile"))
         prof.enable()
-        res = Episode(sc, seed, link, planners=planners, stages=stages).run()
+        res = compose_episode(config, seed, link, stages=stages).run()
         prof.disable()
         sim_s += res.sim_time_s
         steps += int(round(res.sim_time_s / sc.step_length_s))

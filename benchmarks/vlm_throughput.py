@@ -104,12 +104,12 @@ def _client(info_json: str, queries: list, out) -> None:
 
 
 def service(queries: list, clients: list[int]) -> None:
-    from react_cosim import runner  # noqa: PLC0415
+    from react_cosim.orchestrate import service  # noqa: PLC0415
     from react_cosim.scenario.settings import VlmSettings  # noqa: PLC0415
     from vehicle.vlm import client  # noqa: PLC0415
 
     print("\n2. the planner service over Zenoh (loopback), K client processes asking one query after another")
-    with runner.planner_service("start", VlmSettings(), 16, quiet=True) as line:
+    with service.planner_service("start", VlmSettings(), 16, quiet=True) as line:
         print(f"   service: {line}")
         info = client.configured()
         ctx = mp.get_context("spawn")

@@ -8,7 +8,8 @@ from conftest import ROOT
 HEAVY = ["libsumo", "traci", "sumolib", "zenoh", "torch", "transformers"]
 PACKAGES = ("react_cosim", "vehicle", "rsu")
 # modules that import a heavy dependency when loaded (zenoh, torch), and the CLI entry that runs on import
-NOT_PURE = {"react_cosim.wire.zsession", "react_cosim.wire.participant", "react_cosim.runner",
+NOT_PURE = {"react_cosim.wire.zsession", "react_cosim.wire.participant", "react_cosim.orchestrate.links", "react_cosim.orchestrate.connect",
+            "react_cosim.orchestrate.service", "react_cosim.orchestrate.run", "react_cosim.orchestrate.replay",
             "react_cosim.learn.train", "react_cosim.learn.evaluate", "vehicle.vlm.model", "vehicle.vlm.backend",
             "vehicle.vlm.fixed_shape", "vehicle.vlm.decode", "vehicle.vlm.service", "vehicle.vlm.client",
             "vehicle.process", "rsu.process", "react_cosim.cli.__main__"}

@@ -148,39 +148,20 @@ def _tls(args: argparse.Namespace):
 
 def cmd_run(args: argparse.Namespace, role: str) -> int:
     """``run`` and ``sim``: validate everything first, then run the seeds (and the baseline)."""
-    from react_cosim import runner  # noqa: PLC0415
+    from react_cosim.orchestrate import service  # noqa: PLC0415
+    from react_cosim.orchestrate.compose import resolve_planners  # noqa: PLC0415
 
     sc, err = _load(args.scenario, args.set)
     if err:
         print(err, file=sys.stderr)
         return EXIT_USAGE
-    seeds, endpoint, problem = _run_inputs(args, sc)
+    opts, lock, out, problem = _run_options(args, role, sc)
     if problem:
         return _fail(problem)
-    if args.overwrite and args.resume:
-        return _fail("--overwrite and --resume: choose one")
-    tls, problem = _tls(args)
-    if problem:
-        return _fail(problem)
-    outputs, problem = cli_watch.outputs_from_args(args)
-    if problem:
-        return _fail(problem)
-    mode = "overwrite" if args.overwrite else "resume" if args.resume else "new"
-    out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), sc.name)
-    try:
-        outdir.check_mode(out, mode)
-        lock = outdir.Lock(out)
-    except outdir.OutputError as exc:
-        return _fail(f"--out {exc}")
-    kw = dict(incidents=not args.no_incidents, endpoint=endpoint, spawn_egos=(role == "run"), run_id=args.run_id,
-              gui=getattr(args, "gui", False), in_process=getattr(args, "in_process", False), quiet=args.quiet,
-              latency_s=args.planner_latency_s, dump_bev=args.dump_bev, vlm=cli_ml.vlm_overrides(args), mode=mode,
-              allow_remote=args.allow_remote, secrets_dir=getattr(args, "secrets_dir", None), tls=tls,
-              outputs=outputs, dump_every=args.dump_every)
     try:
         choice = planner_cmd.service_choice(args) if role == "run" else None
-        wanted = runner.vlm_settings(runner.resolve_planners(sc, args.planner, args.planner_latency_s, kw["vlm"]))
-        vlm = runner.service_vlm(wanted)
+        wanted = service.vlm_settings(resolve_planners(opts.scenario, args.planner, args.planner_latency_s, opts.vlm))
+        vlm = service.service_vlm(wanted)
         if choice == "start" and wanted and vlm is None and not args.quiet:
             print("note: no planner service (int8, or egos with different VLM settings): each ego runs its own "
                   "model", file=sys.stderr)
@@ -188,32 +169,71 @@ def cmd_run(args: argparse.Namespace, role: str) -> int:
         lock.release()
         _tidy_default_folder(args, out)
         return _fail(str(exc))
-    try:
-        with runner.planner_service(choice, vlm, getattr(args, "planner_max_batch", 16), args.quiet):
-            if args.baseline:
-                summary = runner.run_paired(sc, seeds, out, planner=args.planner, baseline=args.baseline, **kw)
-            else:
-                summary = runner.run(sc, seeds, out, planner=args.planner, **kw)
-    except runner.PlannerServerError as exc:
-        return _fail(str(exc))
-    except KeyboardInterrupt:
-        print(f"interrupted; the episodes finished so far are in {out}/episodes.csv (finish them with --resume)",
-              file=sys.stderr)
-        return 130
-    except outdir.OutputError as exc:
-        return _fail(f"--out {exc}")
-    except (SessionError, GuiError) as exc:
-        return _fail(str(exc))
-    except ToolError as exc:  # randomTrips / duarouter for the scenario's demand
-        return _fail(f"{sc.path}: demand.random_trips: {exc}")
-    except OSError as exc:  # e.g. a --secrets-dir that cannot be written
-        return _fail(f"{exc.filename or ''}: {exc.strerror or exc}")
-    finally:
-        lock.release()
-        _tidy_default_folder(args, out)
+    summary, code = _run_locked(args, opts, choice, vlm, lock, out)
+    if summary is None:
+        return code
     if not args.quiet:
         _table(summary, out)
     return 0 if summary["failed_episodes"] == 0 else 1
+
+
+def _run_options(args: argparse.Namespace, role: str, sc):
+    """(RunOptions, the folder's lock, the folder, None) from the arguments and the loaded scenario
+    ``sc``, or (None, None, None, the problem in one line); nothing starts before they all check."""
+    from react_cosim.orchestrate.options import RunOptions, Topology  # noqa: PLC0415
+
+    seeds, endpoint, problem = _run_inputs(args, sc)
+    if not problem and args.overwrite and args.resume:
+        problem = "--overwrite and --resume: choose one"
+    tls, problem = (None, problem) if problem else _tls(args)
+    outputs, problem = (None, problem) if problem else cli_watch.outputs_from_args(args)
+    if problem:
+        return None, None, None, problem
+    mode = "overwrite" if args.overwrite else "resume" if args.resume else "new"
+    out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), sc.name)
+    try:
+        topology = Topology(in_process=getattr(args, "in_process", False), endpoint=endpoint, spawn=(role == "run"),
+                            run_id=args.run_id, allow_remote=args.allow_remote,
+                            secrets_dir=getattr(args, "secrets_dir", None), tls=tls)
+        opts = RunOptions(sc, seeds, out, planner=args.planner, latency_s=args.planner_latency_s,
+                          vlm=cli_ml.vlm_overrides(args), incidents=not args.no_incidents, dump_bev=args.dump_bev,
+                          dump_every=args.dump_every, outputs=outputs, gui=getattr(args, "gui", False), mode=mode,
+                          quiet=args.quiet, topology=topology)
+    except ValueError as exc:
+        return None, None, None, str(exc)
+    try:
+        outdir.check_mode(out, mode)
+        return opts, outdir.Lock(out), out, None
+    except outdir.OutputError as exc:
+        return None, None, None, f"--out {exc}"
+
+
+def _run_locked(args: argparse.Namespace, opts, choice, vlm, lock, out: Path) -> tuple[dict | None, int]:
+    """(summary, 0) of the run (with its baseline) inside the planner service's block, or (None,
+    exit code) after a one-line error; the folder's lock is released at the end."""
+    from react_cosim.orchestrate import service  # noqa: PLC0415
+    from react_cosim.orchestrate.run import run, run_paired  # noqa: PLC0415
+
+    try:
+        with service.planner_service(choice, vlm, getattr(args, "planner_max_batch", 16), args.quiet):
+            return (run_paired(opts, args.baseline) if args.baseline else run(opts)), 0
+    except service.PlannerServerError as exc:
+        return None, _fail(str(exc))
+    except KeyboardInterrupt:
+        print(f"interrupted; the episodes finished so far are in {out}/episodes.csv (finish them with --resume)",
+              file=sys.stderr)
+        return None, 130
+    except outdir.OutputError as exc:
+        return None, _fail(f"--out {exc}")
+    except (SessionError, GuiError) as exc:
+        return None, _fail(str(exc))
+    except ToolError as exc:  # randomTrips / duarouter for the scenario's demand
+        return None, _fail(f"{opts.scenario.path}: demand.random_trips: {exc}")
+    except OSError as exc:  # e.g. a --secrets-dir that cannot be written
+        return None, _fail(f"{exc.filename or ''}: {exc.strerror or exc}")
+    finally:
+        lock.release()
+        _tidy_default_folder(args, out)
 
 
 def _tidy_default_folder(args: argparse.Namespace, out: Path) -> None:
@@ -229,7 +249,7 @@ def _tidy_default_folder(args: argparse.Namespace, out: Path) -> None:
 
 def _run_inputs(args: argparse.Namespace, sc) -> tuple[range | None, str | None, str | None]:
     """(seeds, endpoint, problem): the run's inputs checked before anything starts."""
-    from react_cosim.runner import resolve_planners  # noqa: PLC0415
+    from react_cosim.orchestrate.compose import resolve_planners  # noqa: PLC0415
     from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
     from react_cosim.wire import endpoints  # noqa: PLC0415
     from react_cosim.world.seeds import parse_seed_range  # noqa: PLC0415

@@ -36,6 +36,10 @@ def add_parser(sub) -> None:
     p.add_argument("--scenarios", nargs="+", default=None, help="override the study's scenarios")
     p.add_argument("--planners", default=None, help="override the study's planners, comma-separated")
     p.add_argument("--seeds", default=None, help="override the study's seeds (A:B)")
+    p.add_argument("--vlm-model", default=None, metavar="DIR",
+                   help="the VLM model directory of every vlm planner of the study (default: each scenario's); its "
+                        "weights' hash goes into every episode's config_hash, and --resume is refused when the "
+                        "weights differ from those the study's episodes ran with")
     p.add_argument("--executor", default="local", choices=("local", "dask"),
                    help="local: a process pool (default); dask: a Dask distributed local cluster of --jobs "
                         "single-threaded workers on 127.0.0.1, or the workers of --scheduler (the 'cluster' extra)")
@@ -166,9 +170,9 @@ def cmd_study(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     try:
-        st = spec.load(args.study, scenarios=args.scenarios, seeds=args.seeds,
+        st = spec.load(args.study, scenarios=args.scenarios, seeds=args.seeds, vlm_model=_vlm_model(args.vlm_model),
                        planners=[p.strip() for p in args.planners.split(",")] if args.planners else None)
-    except spec.StudyError as exc:
+    except (spec.StudyError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     given = [args.tls_ca, args.tls_cert, args.tls_key]
@@ -202,7 +206,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         if service is not None and "vlm" in st.planners:
             jobs = max(jobs, 2 * args.planner_max_batch)
         jobs = min(jobs, MAX_JOBS)
-    from react_cosim.runner import PlannerServerError  # noqa: PLC0415
+    from react_cosim.orchestrate.service import PlannerServerError  # noqa: PLC0415
 
     try:
         summary = study_run.run(st, out, jobs=jobs, resume=args.resume, quiet=args.quiet,
@@ -223,6 +227,19 @@ def cmd_study(args: argparse.Namespace) -> int:
         _pooled(summary)
         print(f"results: {out}/results.duckdb, {out}/summary.json")
     return 1 if summary["not_run"] or any(r["failed"] for r in summary["results"]) else 0
+
+
+def _vlm_model(path: str | None) -> str | None:
+    """``--vlm-model``: the model directory, checked (ValueError saying why it cannot be used)."""
+    if path is None:
+        return None
+    from vehicle.vlm.paths import ModelError, resolve_model_dir  # noqa: PLC0415
+
+    try:
+        resolve_model_dir(path)
+    except ModelError as exc:
+        raise ValueError(f"--vlm-model: {exc}") from None
+    return path
 
 
 def _variant_cell(label: str, width: int = 30) -> str:

@@ -61,7 +61,7 @@ def add_replay_parser(sub) -> None:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """``replay``: rerun a seed and report whether its collisions are the recorded ones."""
-    from react_cosim.sim import replay  # noqa: PLC0415 - loads the SUMO adapter
+    from react_cosim.orchestrate import replay  # noqa: PLC0415 - loads the SUMO adapter
 
     if args.gui:
         from react_cosim.sim.display import display_problem  # noqa: PLC0415

@@ -39,7 +39,8 @@ def build(scenarios: list, seeds: range, out: Path, *, every_steps: int = 3, val
     """Run and record; return the manifest. ``scenarios``: loaded Scenario objects; ``planner``
     drives; ``label`` (default: ``planner``) gives the recorded answers; ``vlm``: options of a
     driving VLM planner."""
-    from react_cosim import runner  # noqa: PLC0415
+    from react_cosim.orchestrate.options import IN_PROCESS, RunOptions, Topology  # noqa: PLC0415
+    from react_cosim.orchestrate.run import run  # noqa: PLC0415
 
     out = Path(out)
     driver = {}
@@ -52,8 +53,9 @@ def build(scenarios: list, seeds: range, out: Path, *, every_steps: int = 3, val
     runs = {}
     label = label or planner
     for sc in scenarios:
-        summary = runner.run(sc, seeds, out / "runs" / sc.name, planner=planner, in_process=in_process, quiet=quiet,
-                             vlm=vlm, record=RecordSettings(dir=str(out.resolve()), every_steps=every_steps, label=label))
+        summary = run(RunOptions(sc, seeds, out / "runs" / sc.name, planner=planner, vlm=vlm, quiet=quiet,
+                                 record=RecordSettings(dir=str(out.resolve()), every_steps=every_steps, label=label),
+                                 topology=IN_PROCESS if in_process else Topology()))
         runs[sc.name] = {"episodes": summary["episodes"], "ego_collisions": summary["ego_collisions"],
                          "planner_calls": summary["planner_calls"]}
     counts = merge(out, val_every)

@@ -38,17 +38,16 @@ class CheckResult:
 
 def incident_free(scenario_file, seeds: int) -> CheckResult:
     """Run the check on ``scenario_file`` (nominal stack, incidents off, seeds 0..seeds-1)."""
-    from react_cosim import runner  # noqa: PLC0415 - the sim, only when a check runs
+    from react_cosim.orchestrate.compose import compose_episode, configure  # noqa: PLC0415 - the sim, only when a check runs
+    from react_cosim.orchestrate.links import InProcessLink  # noqa: PLC0415
     from react_cosim.scenario import load  # noqa: PLC0415
     from react_cosim.sim import setup  # noqa: PLC0415
-    from react_cosim.sim.host import Episode  # noqa: PLC0415
 
     sc = load(scenario_file)
-    planners = runner.resolve_planners(sc, "nominal", None, None)
+    config = configure(sc, "nominal", incidents=False)
     collisions, not_arrived, stuck = [], [], {}
     for seed in range(seeds):
-        link = runner.InProcessLink(setup.credentials(sc, "check"))
-        res = Episode(sc, seed, link, planners=planners, incidents=False).run()
+        res = compose_episode(config, seed, InProcessLink(setup.credentials(sc, "check"))).run()
         if any(e.collided for e in res.egos):
             collisions.append(seed)
         if not all(e.arrived for e in res.egos):
@@ -73,16 +72,15 @@ def incident_episode(scenario_file, seed: int, cut_s: float | None = None) -> In
     """Run ``scenario_file`` once (nominal stack, incidents on, episode seed ``seed``), in-process;
     ``cut_s``: end the episode after this much sim time (s) when the scenario runs longer (the
     incident is over by then: the check needs no more of it). Deterministic for a seed."""
-    from react_cosim import runner  # noqa: PLC0415 - the sim, only when a check runs
+    from react_cosim.orchestrate.compose import compose_episode, configure  # noqa: PLC0415 - the sim, only when a check runs
+    from react_cosim.orchestrate.links import InProcessLink  # noqa: PLC0415
     from react_cosim.scenario import load  # noqa: PLC0415
     from react_cosim.sim import setup  # noqa: PLC0415
-    from react_cosim.sim.host import Episode  # noqa: PLC0415
 
     sc = load(scenario_file)
     if cut_s is not None and cut_s < sc.duration_s:
         sc = dataclasses.replace(sc, duration_s=float(cut_s))
-    planners = runner.resolve_planners(sc, "nominal", None, None)
-    res = Episode(sc, seed, runner.InProcessLink(setup.credentials(sc, "check")), planners=planners).run()
+    res = compose_episode(configure(sc, "nominal"), seed, InProcessLink(setup.credentials(sc, "check"))).run()
     if res.status != "ok":
         raise RuntimeError(f"{scenario_file}: the calibration episode of seed {seed} failed: {res.message}")
     triggered = any("triggered" in text for _, text in res.log)

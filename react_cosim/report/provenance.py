@@ -10,6 +10,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -17,9 +18,16 @@ import react_cosim
 from react_cosim.scenario import PlannerSettings, Scenario, fields
 
 
-@functools.lru_cache(maxsize=16)
 def file_sha256(path: str) -> str:
-    """Hex SHA-256 of a file's bytes (cached per path)."""
+    """Hex SHA-256 of a file's bytes, cached per path, size, inode and modification time (ns): new
+    bytes at the same path (a model's weights replaced) hash afresh in the same process."""
+    st = os.stat(path)
+    return _sha256_of(str(path), st.st_size, st.st_ino, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=64)
+def _sha256_of(path: str, size: int, inode: int, mtime_ns: int) -> str:
+    """Hex SHA-256 of the file at ``path`` (the other arguments key the cache)."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for chunk in iter(lambda: f.read(1 << 20), b""):

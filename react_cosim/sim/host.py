@@ -10,79 +10,57 @@ clearances. Results depend only on scenario and seed, never on machine speed.
 from __future__ import annotations
 
 import math
-import sys
 import tempfile
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from react_cosim.scenario import PlannerSettings, RecordSettings, Scenario, draw
-from react_cosim.scenario import conditions as conditions_mod
-from react_cosim.sim import episode_metrics, sumotools
-from react_cosim.sim.adapter import Snapshot, SumoSim, save_configuration, sumo_options
+from react_cosim.scenario import PlannerSettings, Scenario, draw
+from react_cosim.sim import episode_metrics
+from react_cosim.sim.adapter import Snapshot, SumoSim
 from react_cosim.sim.attackers import RogueStation
 from react_cosim.sim.channel import Channel
 from react_cosim.sim.crash_engine import CrashEngine
-from react_cosim.sim.demand import VTYPE_PARAMS
+from react_cosim.sim.episode_outputs import EpisodeOutputs
 from react_cosim.sim.modes import LC_EGO, LC_NONE, SPEED_NO_CHECKS
 from react_cosim.sim.observe import Observer
-from react_cosim.sim.outputs import CommandLog, OutputOptions, TraceWriter, finish_sumo_outputs, sumo_output_options
-from react_cosim.sim.records import EgoRecord, EpisodeResult, ParticipantLink, RoleFailure
-from react_cosim.sim.setup import episode_message, route_offsets, routes_xml, rsu_episode_message, trusted_rsu_names
-from react_cosim.world import geometry, network
+from react_cosim.sim.participants import ParticipantLink, RoleFailure
+from react_cosim.sim.records import EgoRecord, EpisodeResult
+from react_cosim.sim.setup import trusted_rsu_names
+from react_cosim.sim.staging import EpisodeOptions, EpisodePlace, Staged, build_world, episode_routes, start_participants
+from react_cosim.world import geometry
 from react_cosim.world.seeds import rng_for
+
+__all__ = ["Episode", "EpisodeOptions", "EpisodePlace", "episode_routes"]
 
 WRECK_HOLD_S = 1e6
 LANE_CHANGE_LOOKAHEAD_S = 2.0
 LANE_CHANGE_DURATION_S = 2.0
-TRACE_LEADER_LOOKAHEAD_M = 200.0
 STUCK_WAIT_S = 60.0  # a background vehicle standing this long at the end of an episode counts as stuck
 
 
-def episode_routes(sc: Scenario, seed: int, tmp_dir: Path) -> str:
-    """The route file of one episode (flows, actors, egos and, with ``demand.random_trips``, the
-    trips drawn for the seed, made in ``tmp_dir``): the same text for the same scenario and seed."""
-    trips = []
-    if sc.random_trips is not None:
-        rt = sc.random_trips
-        trips = sumotools.random_trips(Path(sc.network), tmp_dir, seed=int(rng_for(seed, "random_trips").integers(2**31 - 1)),
-                                       vehicles_per_hour=rt.vehicles_per_hour, begin_s=rt.begin_s, end_s=rt.end_s,
-                                       min_distance_m=rt.min_distance_m, fringe_factor=rt.fringe_factor, prefix="rt.")
-    return routes_xml(sc, seed, conditions_mod.get(sc.conditions), trips)
-
-
 class Episode:
-    """One scenario x seed run. ``planners`` holds each ego's resolved planner settings (by ego
-    id); ``make_sim(options, gui, dims)`` builds the adapter (``SumoSim`` by default). ``run()``
-    returns an EpisodeResult."""
+    """One scenario x seed run, staged (``sim.staging``), stepped here in lockstep, its files
+    written by ``sim.episode_outputs``. ``planners`` holds each ego's resolved planner settings
+    (by ego id); ``options``: what the run asks besides results; ``place``: the episode's folders
+    and, for a replay, its kept files; ``progress``: a step callback ``cb(k, n)``;
+    ``make_sim(options, gui, dims)`` builds the adapter (``SumoSim`` by default); ``stages``:
+    wall seconds per stage of the step, accumulated (benchmarks only; never in results).
+    ``run()`` returns an EpisodeResult. Build one through ``orchestrate.compose.compose_episode``."""
 
-    def __init__(self, scenario: Scenario, seed: int, link: ParticipantLink, *, planners: dict[str, PlannerSettings],
-                 incidents: bool = True, gui: bool = False, progress=None, dump_dir: str | None = None, dump_every: int = 5,
-                 record: RecordSettings | None = None, make_sim=SumoSim, tmp_root: Path | None = None,
-                 stages: dict | None = None, outputs: OutputOptions | None = None, folder: Path | None = None,
-                 replay: dict[int, list[tuple]] | None = None, routes_file: Path | None = None):
+    def __init__(self, scenario: Scenario, seed: int, link: ParticipantLink, planners: Mapping[str, PlannerSettings], *,
+                 incidents: bool = True, options: EpisodeOptions = EpisodeOptions(), place: EpisodePlace = EpisodePlace(),
+                 progress=None, make_sim=SumoSim, stages: dict | None = None):
         scenario, self.drawn = draw.for_seed(scenario, seed)  # region incidents drawn (and egos rerouted) for this seed
-        self.sc, self.seed, self.link = scenario, seed, link
-        self.incidents, self.gui, self.progress = incidents, gui, progress
-        self.planners, self.dump_dir, self.record, self.make_sim = planners, dump_dir, record, make_sim
-        self.dump_every = dump_every
-        self.tmp_root = tmp_root  # where the episode's route file lives (the system's temp folder by default)
-        self.stages = stages  # wall seconds per stage of the step, accumulated (benchmarks only; never in results)
-        self.outputs = outputs or OutputOptions()
-        self.folder = folder  # the episode's own folder (DIR/episodes/<seed>), needed when outputs are on
-        if self.outputs.any() and folder is None:
-            raise ValueError("episode outputs need the episode's folder")
-        self.replay = replay  # commands by step from a kept commands.csv: drive the egos with them, ask no planner
-        self.routes_file = routes_file  # a kept route file (replay) instead of a new one
-        self.commands = CommandLog() if self.outputs.keep_replay else None
-        self.trace = TraceWriter() if self.outputs.trace else None
+        self.sc, self.seed, self.link, self.planners, self.incidents = scenario, seed, link, planners, incidents
+        self.options, self.place, self.progress, self.make_sim, self.stages = options, place, progress, make_sim, stages
+        self.replay = place.replay  # commands by step from a kept commands.csv: drive the egos with them, ask no planner
+        self.files = EpisodeOutputs(options.outputs, place.folder)
         self._step = 0
-        self._last_drive: dict[str, tuple[float, int | None]] = {}
-        self._last_stats: dict[str, tuple[dict, int]] = {}
         first = scenario.egos[0].ego_id if scenario.egos else None
         self.planner = planners[first].name if first else "nominal"
-        self.cond = conditions_mod.get(scenario.conditions)
         self.ego_ids = [e.ego_id for e in scenario.egos]
         self.records = {e: EgoRecord(e) for e in self.ego_ids}
         self.pairs_seen: set[frozenset] = set()
@@ -101,70 +79,53 @@ class Episode:
     # ------------------------------------------------------------------ setup
 
     def _setup(self, tmp_dir: Path) -> None:
-        sc = self.sc
-        add = [sc.buildings] if (sc.buildings and self.gui) else None
-        options_extra: list[str] = []
-        if self.outputs.any():
-            self.folder.mkdir(parents=True, exist_ok=True)
-            options_extra = sumo_output_options(self.folder, self.outputs.sumo, self.ego_ids)
-        if self.routes_file is not None:
-            routes = self.routes_file
-        else:
-            routes = (self.folder if self.outputs.keep_replay else tmp_dir) / "episode.rou.xml"
-            routes.write_text(episode_routes(sc, self.seed, tmp_dir), encoding="utf-8")
-        if self.outputs.keep_replay:  # the run's own SUMO options, without its output files
-            save_configuration(sumo_options(Path(sc.network).resolve(), sc.step_length_s, self.seed,
-                                            [Path(sc.buildings).resolve()] if sc.buildings else None, routes.resolve()),
-                               self.folder / "replay.sumocfg")
-        dims = {name: (params[0], params[1]) for name, params in VTYPE_PARAMS.items()}
-        self.sim = self.make_sim(sumo_options(sc.network, sc.step_length_s, self.seed, add, routes) + options_extra,
-                                 self.gui, dims)
-        for tls_id, program in sc.tls_programs:
-            self.sim.set_tls_program(tls_id, program)
-        self.actor_lc = {a.actor_id: a.lane_changes for a in sc.actors}
-        self.crash = CrashEngine(self.sim, sc, rng_for(self.seed, "incidents"), enabled=self.incidents)
-        offsets = {e.ego_id: route_offsets(sc, e.route) for e in sc.egos}
-        self.observer = Observer(self.sim, self.seed, self.cond.sensing_range_m, network.building_grid(sc.buildings),
-                                 offsets)
-        for r in sc.rsus:
-            self.link.start_episode(("rsu", r.rsu_id), rsu_episode_message(sc, r, self.seed))
-        for e in sc.egos:
-            fmt = self.outputs.video
-            video = {"path": str((self.folder / f"{e.ego_id}.{fmt}").resolve()), "format": fmt} if fmt else None
-            self.link.start_episode(("ego", e.ego_id), episode_message(sc, e, self.seed, self.planners[e.ego_id],
-                                                                       self.dump_dir, self.record, self.dump_every, video))
-        self.link.begin(self.seed)
+        """Stage the world (``staging.build_world``) and start the participants."""
+        def got_sim(sim) -> None:
+            self.sim = sim
+
+        staged: Staged = build_world(self.sc, self.seed, self.incidents, self.options, self.place, tmp_dir,
+                                     self.make_sim, got_sim)
+        self.crash, self.observer, self.actor_lc = staged.crash, staged.observer, staged.actor_lc
+        start_participants(self.link, self.sc, self.seed, self.planners, self.options, self.place.folder)
 
     # ------------------------------------------------------------------ loop
 
     def run(self) -> EpisodeResult:
         """Run the episode to its end (or to a participant failure) and return its result."""
         wall0 = time.perf_counter()
-        status, message, failed_pid, frozen, reported = "ok", "", None, False, False
-        t_s = 0.0
-        with tempfile.TemporaryDirectory(prefix="react_cosim_", dir=self.tmp_root) as tmp:
-            try:
-                self._setup(Path(tmp))
-                t_s = self._loop()
-            except RoleFailure as exc:
-                status, message, failed_pid, frozen, reported = "failed", str(exc), exc.pid, exc.frozen, exc.reported
-                t_s = self.sim.time_s() if self.sim is not None else 0.0
-            finally:
-                if self.sim is not None:
-                    self.sim.close()
-                self._write_outputs()
-        if status == "ok":
+        failure, t_s = self._run_staged()
+        if failure is None:
             for e in self.ego_ids:
                 if not self.records[e].done:
                     try:
                         self.link.end_episode(("ego", e), self.seed, "episode over")
                     except Exception:
                         pass
+        return self._result(failure, t_s, time.perf_counter() - wall0)
+
+    def _run_staged(self) -> tuple[RoleFailure | None, float]:
+        """(the participant failure that ended the episode or None, sim time reached in s): staged
+        and stepped in a temporary folder; SUMO closed and the episode's files written whatever happens."""
+        with tempfile.TemporaryDirectory(prefix="react_cosim_", dir=self.place.tmp_root) as tmp:
+            try:
+                self._setup(Path(tmp))
+                return None, self._loop()
+            except RoleFailure as exc:
+                return exc, self.sim.time_s() if self.sim is not None else 0.0
+            finally:
+                if self.sim is not None:
+                    self.sim.close()
+                self.files.write()
+
+    def _result(self, failure: RoleFailure | None, t_s: float, wall_s: float) -> EpisodeResult:
+        """The episode's result, ``ok`` or failed by ``failure``."""
         return EpisodeResult(scenario=self.sc.name, seed=self.seed, planner=self.planner, incidents=self.incidents,
-                             status=status, message=message, sim_time_s=round(t_s, 6),
-                             wall_time_s=time.perf_counter() - wall0, egos=[self.records[e] for e in self.ego_ids],
+                             status="ok" if failure is None else "failed", message="" if failure is None else str(failure),
+                             sim_time_s=round(t_s, 6), wall_time_s=wall_s, egos=[self.records[e] for e in self.ego_ids],
                              collisions=self.collisions, log=self.crash.log if self.crash is not None else [],
-                             failed_pid=failed_pid, failed_frozen=frozen, failed_reported=reported, v2x_links=self._v2x_totals(),
+                             failed_pid=None if failure is None else failure.pid,
+                             failed_frozen=failure is not None and failure.frozen,
+                             failed_reported=failure is not None and failure.reported, v2x_links=self._v2x_totals(),
                              attacks_sent=sum(sum(a.sent.values()) for a in self.attackers), drawn=self.drawn,
                              stuck_vehicles=self.stuck)
 
@@ -183,45 +144,57 @@ class Episode:
         return now
 
     def _loop(self) -> float:
-        sim, sc = self.sim, self.sc
-        dt = sc.step_length_s
+        """Step until the scenario's end (or, with ``stop_when_egos_done``, every ego done); the sim time reached (s)."""
+        sc = self.sc
         for step in range(sc.steps):
-            self._step = step
-            t_s = round(step * dt, 6)
-            t0 = time.perf_counter() if self.stages is not None else 0.0
-            self.crash.before_step(t_s, set(sim.vehicle_ids()))
-            t0 = self._lap("crash engine", t0)
-            snap = sim.snapshot()
-            t0 = self._lap("snapshot", t0)
-            index = {vid: i for i, vid in enumerate(snap.ids)}
-            outgoing = self._observations(step, t_s, snap, index)
-            t0 = self._lap("observations (sensing, line of sight, RSU)", t0)
-            for a in [a for a in self.actor_lc if a in index]:
-                if not self.actor_lc.pop(a):
-                    sim.set_lane_change_mode(a, LC_NONE)
-            if outgoing and self.replay is not None:
-                self._ego_metrics(t_s, snap, index, outgoing)
-                self._replay_commands(step, {e for role, e in outgoing if role == "ego"})
-            elif outgoing:
-                replies = self.link.exchange(outgoing, self.seed, step, sc.sim.step_budget_s,
-                                             lambda: self._ego_metrics(t_s, snap, index, outgoing))
-                t0 = self._lap("exchange (encode, MAC, send, answers)", t0)
-                self._v2x_step(t_s, replies, index, snap.boxes)
-                self._apply_plans(t_s, replies, outgoing, index, snap)
-                if self.trace is not None:
-                    self._trace_step(t_s, replies, outgoing, index, snap)
-                t0 = self._lap("channel, metrics, drive", t0)
-            if sc.sim.stop_when_egos_done and all(self.records[e].done for e in self.ego_ids):
+            if not self._step_once(step):
                 break
-            sim.step()
-            t0 = self._lap("SUMO step", t0)
-            self._collisions(round((step + 1) * dt, 6))
-            self._lap("collisions", t0)
             if self.progress:
                 self.progress(step + 1, sc.steps)
         if sc.random_trips is not None:
             self.stuck = self._stuck_background()
-        return round(sim.time_s(), 6)
+        return round(self.sim.time_s(), 6)
+
+    def _step_once(self, step: int) -> bool:
+        """One lockstep step (``docs/architecture.md``); False when every ego is done before SUMO steps."""
+        sim, sc = self.sim, self.sc
+        self._step = step
+        t_s = round(step * sc.step_length_s, 6)
+        t0 = time.perf_counter() if self.stages is not None else 0.0
+        self.crash.before_step(t_s, set(sim.vehicle_ids()))
+        t0 = self._lap("crash engine", t0)
+        snap = sim.snapshot()
+        t0 = self._lap("snapshot", t0)
+        index = {vid: i for i, vid in enumerate(snap.ids)}
+        outgoing = self._observations(step, t_s, snap, index)
+        t0 = self._lap("observations (sensing, line of sight, RSU)", t0)
+        for a in [a for a in self.actor_lc if a in index]:
+            if not self.actor_lc.pop(a):
+                sim.set_lane_change_mode(a, LC_NONE)
+        if outgoing:
+            t0 = self._answer(step, t_s, snap, index, outgoing, t0)
+        if sc.sim.stop_when_egos_done and all(self.records[e].done for e in self.ego_ids):
+            return False
+        sim.step()
+        t0 = self._lap("SUMO step", t0)
+        self._collisions(round((step + 1) * sc.step_length_s, 6))
+        self._lap("collisions", t0)
+        return True
+
+    def _answer(self, step: int, t_s: float, snap: Snapshot, index: dict, outgoing: dict, t0: float) -> float:
+        """Get this step's replies (or, in a replay, the recorded commands) and act on them; returns
+        the time stamp of the stage timing."""
+        if self.replay is not None:
+            self._ego_metrics(t_s, snap, index, outgoing)
+            self._replay_commands(step, {e for role, e in outgoing if role == "ego"})
+            return t0
+        replies = self.link.exchange(outgoing, self.seed, step, self.sc.sim.step_budget_s,
+                                     lambda: self._ego_metrics(t_s, snap, index, outgoing))
+        t0 = self._lap("exchange (encode, MAC, send, answers)", t0)
+        self._v2x_step(t_s, replies, index, snap.boxes)
+        self._apply_plans(t_s, replies, outgoing, index, snap)
+        self.files.trace_step(t_s, replies, outgoing, index, snap, self.sim, self.crash, self.observer)
+        return self._lap("channel, metrics, drive", t0)
 
     def _stuck_background(self) -> int:
         """Background vehicles standing still for STUCK_WAIT_S or more at the end of the episode
@@ -316,12 +289,11 @@ class Episode:
         wp = np.asarray(plan, dtype=float)
         v_cmd = max(0.0, float(np.interp(t_s + self.sc.step_length_s, wp[:, 0], wp[:, 3])))
         self.sim.set_speed(ego_id, v_cmd)
-        if self.commands is not None:
-            self.commands.add(self._step, ego_id, "set_speed", v_cmd)
+        self.files.command(self._step, ego_id, "set_speed", v_cmd)
         lane_to = None
         if path is not None:
             lane_to = self._lateral(ego_id, wp, t_s, np.asarray(path, dtype=float))
-        self._last_drive[ego_id] = (v_cmd, lane_to)
+        self.files.drove(ego_id, v_cmd, lane_to)
         episode_metrics.track_plan(self.records[ego_id], wp, t_s, box)
 
     def _lateral(self, ego_id: str, wp: np.ndarray, t_s: float, path: np.ndarray) -> int | None:
@@ -340,12 +312,11 @@ class Episode:
             lo, hi = sim.edge_car_lanes(sim.road_id(ego_id))  # never onto a sidewalk or bike lane
             if lo <= idx <= hi:
                 sim.change_lane(ego_id, idx, LANE_CHANGE_DURATION_S)
-                if self.commands is not None:
-                    self.commands.add(self._step, ego_id, "change_lane", idx, LANE_CHANGE_DURATION_S)
+                self.files.command(self._step, ego_id, "change_lane", idx, LANE_CHANGE_DURATION_S)
                 return idx
         return None
 
-    # ------------------------------------------------------------------ replay, trace, outputs
+    # ------------------------------------------------------------------ replay
 
     def _replay_commands(self, step: int, driven: set[str]) -> None:
         """Give the egos on the road (``driven``) the commands recorded for this step, in their order
@@ -355,64 +326,6 @@ class Episode:
                 self.sim.set_speed(ego_id, args[0])
             elif command == "change_lane":
                 self.sim.change_lane(ego_id, args[0], args[1])
-
-    def _trace_step(self, t_s: float, replies: dict, outgoing: dict, index: dict, snap: Snapshot) -> None:
-        """One ``trace.csv.gz`` row per ego answered this step (``outputs.TRACE_FIELDS``)."""
-        for (role, e), reply in replies.items():
-            if role != "ego":
-                continue
-            sensor, ego = outgoing[(role, e)], outgoing[(role, e)]["ego"]
-            v2x, react = reply["v2x"], reply["react"]
-            before, calls_before = self._last_stats.get(e, ({}, 0))
-            prev_clipped = before.get("clipped", 0)
-            rejected_new = {k: n - before.get("rejected", {}).get(k, 0) for k, n in v2x["rejected"].items()}
-            self._last_stats[e] = ({"clipped": react["clipped"], "rejected": dict(v2x["rejected"])}, react["calls"])
-            leader = self.sim.leader(e, TRACE_LEADER_LOOKAHEAD_M)
-            hazard = self._nearest_hazard(e, index, snap, float(sensor["route_pos_m"]))
-            v_cmd, lane_to = self._last_drive.get(e, (None, None))
-            self.trace.add({
-                "t_s": t_s, "ego_id": e, "x_m": ego["x_m"], "y_m": ego["y_m"], "speed_mps": ego["speed_mps"],
-                "accel_mps2": ego["accel_mps2"], "lane_id": ego["lane_id"], "route_pos_m": sensor["route_pos_m"],
-                "leader_id": leader[0] if leader else None, "leader_gap_m": round(leader[1], 3) if leader else None,
-                **hazard, "alerts_received": len(sensor["alerts"]), "alerts_accepted_total": v2x["accepted"],
-                "alerts_rejected_new": ";".join(f"{k}:{n}" for k, n in sorted(rejected_new.items()) if n > 0),
-                "hazards_known": v2x["active"], "react_active": int(bool(reply["fused"])),
-                "react_queries_total": react["calls"], "rtf_clipped": int(react["clipped"] > prev_clipped),
-                "planner_latency_s": react["latency_s"], "v_cmd_mps": None if v_cmd is None else round(v_cmd, 4),
-                "lane_change_to": lane_to,
-                "residuals_dxy": " ".join(f"{dx}:{dy}" for dx, dy in react["applied_dxy"])})
-
-    def _nearest_hazard(self, ego_id: str, index: dict, snap: Snapshot, route_pos_m: float) -> dict:
-        """The triggered incident vehicle nearest the ego: its id, footprint gap (m) and, when it
-        stands on a normal edge of the ego's route, how far ahead along the route (front bumpers, m)."""
-        rows = [(v, index[v]) for v in self.crash.wreck_release_s if v in index and v != ego_id]
-        if not rows:
-            return {}
-        gaps = geometry.box_clearance(snap.boxes[index[ego_id]], snap.boxes[[j for _, j in rows]])
-        k = int(np.argmin(gaps))
-        vid = rows[k][0]
-        out = {"hazard_id": vid, "hazard_clearance_m": round(float(gaps[k]), 3)}
-        edge = self.sim.road_id(vid)
-        for e, offset_m in self.observer.route_offsets[ego_id]:
-            if e == edge:
-                out["hazard_ahead_m"] = round(offset_m + self.sim.lane_pos_m(vid) - route_pos_m, 3)
-                break
-        return out
-
-    def _write_outputs(self) -> None:
-        """Write the command log and the trace of the episode (also after a failure: what there is;
-        a file that cannot be written is reported, never raised over the episode's own outcome)."""
-        for log, name in ((self.commands, "commands.csv"), (self.trace, "trace.csv.gz")):
-            if log is None:
-                continue
-            try:
-                log.write(self.folder / name)
-            except OSError as exc:
-                print(f"could not write {self.folder / name}: {exc.strerror or exc}", file=sys.stderr)
-        try:
-            finish_sumo_outputs(self.folder, self.outputs.sumo)  # fcd.csv beside SUMO's fcd.xml
-        except (OSError, ValueError) as exc:
-            print(f"could not write {self.folder}/fcd.csv: {exc}", file=sys.stderr)
 
     # ------------------------------------------------------------------ collisions
 

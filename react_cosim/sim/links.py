@@ -1,6 +1,7 @@
 """The sim host's link to participant processes over Zenoh (sim process): ego planners and RSUs,
-identified by ``(role, id)`` with role ``ego`` or ``rsu``. The in-process link, which calls the
-participants directly, lives in the composition root (``react_cosim.runner``).
+identified by ``(role, id)`` with role ``ego`` or ``rsu``; it implements
+``sim.participants.ParticipantLink``. The in-process and null links live in the composition root
+(``react_cosim.orchestrate.links``).
 
 Every message is authenticated with the participant's own secret (``wire.auth``); the up key of
 each participant is read through a filter that queues only its authentic, new messages, so a
@@ -10,8 +11,8 @@ While it waits, the link tells three cases apart (no wall-clock limit decides a 
 
 * *dead*: a spawned child has exited: the episode fails at once;
 * *frozen*: a spawned child is stopped (read from the process table), or a remote participant
-  has sent no heartbeat for ``liveness_timeout_s``: the episode fails (the runner then kills and
-  respawns a child);
+  has sent no heartbeat for ``liveness_timeout_s``: the episode fails (``forget`` then kills the
+  child, and ``wait`` respawns it before the next episode);
 * *slow but alive*: it waits, up to ``step_budget_s`` per step (``startup_timeout_s`` for hello
   and readiness), bounds no honest participant reaches on a loaded machine.
 
@@ -35,7 +36,7 @@ import time
 from collections import Counter
 
 from react_cosim.scenario import SimSettings
-from react_cosim.sim.records import RoleFailure
+from react_cosim.sim.participants import Pid, RoleFailure, Supervisor
 from react_cosim.wire import auth, keys, messages
 
 REPLY_TYPE = {"ego": "plan", "rsu": "rsu_out"}
@@ -94,15 +95,17 @@ class _Peer:
 class ZenohLink:
     """Talks to participant processes over an open Zenoh session (authenticated lockstep).
 
-    ``creds`` holds every participant's credentials by ``(role, id)``; ``state(pid)`` (optional,
-    for spawned children) answers ``"running"``, ``"stopped"`` or ``"exited"`` from the process
-    table. ``dropped`` counts the messages dropped by reason (they depend on timing: reported in
-    timing.csv and summary.json, never in episodes.csv).
+    ``creds`` holds every participant's credentials by ``(role, id)``; ``supervisor`` (optional,
+    for spawned children: ``orchestrate.processes.RoleProcesses``) tells ``"running"``,
+    ``"stopped"`` or ``"exited"`` from the process table, kills and respawns. ``dropped`` counts
+    the messages dropped by reason (they depend on timing: reported in timing.csv and
+    summary.json, never in episodes.csv).
     """
 
-    def __init__(self, session, creds: dict[tuple[str, str], auth.Credentials], settings: SimSettings, state=None):
+    def __init__(self, session, creds: dict[tuple[str, str], auth.Credentials], settings: SimSettings,
+                 supervisor: Supervisor | None = None):
         self.participants = list(creds)
-        self.settings, self.state = settings, state
+        self.settings, self.supervisor = settings, supervisor
         self.dropped: Counter = Counter()
         self._lock = threading.Lock()
         epoch = time.time_ns()
@@ -115,7 +118,7 @@ class ZenohLink:
     def _check_alive(self, pid: tuple[str, str], waiting_for: str) -> None:
         """Raise RoleFailure for a dead or frozen participant (see the module docstring)."""
         role, name = pid
-        st = self.state(pid) if self.state is not None else None
+        st = self.supervisor.state(pid) if self.supervisor is not None else None
         if st == "exited":
             raise RoleFailure(pid, f"{role} process {name} died ({waiting_for})")
         if st == "stopped":
@@ -180,6 +183,14 @@ class ZenohLink:
 
     # ------------------------------------------------------------------ the participant link
 
+    def wait(self) -> None:
+        """Before an episode: respawn every supervised participant whose process has exited, then
+        wait until every participant not yet seen has said hello."""
+        if self.supervisor is not None:
+            for pid in self.supervisor.respawn_dead():
+                self.hello_seen.discard(pid)
+        self.wait_for_participants()
+
     def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
         """Hand a participant its episode message."""
         self._episode_msg[pid] = msg
@@ -219,8 +230,12 @@ class ZenohLink:
         """Tell a participant that its episode is over (it says hello again)."""
         self.peers[pid].send(messages.make("end", id=pid[1], seed=seed, reason=reason))
 
-    def forget(self, pid: tuple[str, str]) -> None:
-        """After a failure: the participant must say hello again before the next episode."""
+    def forget(self, pid: Pid, reported: bool = False) -> None:
+        """After a failure: a supervised child is killed (dead, frozen, or hung past its budget) and
+        respawned by the next ``wait``, unless it failed the episode itself and lives on
+        (``reported``); the participant must say hello again before the next episode."""
+        if self.supervisor is not None and not reported:
+            self.supervisor.kill(pid)
         self.hello_seen.discard(pid)
         try:
             self.end_episode(pid, -1, "failed")
@@ -231,6 +246,11 @@ class ZenohLink:
         """Ask every participant process to exit."""
         for peer in self.peers.values():
             peer.send(messages.make("shutdown"))
+
+    def drop_counts(self) -> dict[str, int]:
+        """Messages dropped so far, by reason (a copy)."""
+        with self._lock:
+            return dict(self.dropped)
 
     def parts(self) -> list:
         """The publishers and subscribers to undeclare before the session closes."""

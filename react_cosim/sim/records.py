@@ -1,45 +1,18 @@
-"""What one episode produces in the sim process: per-ego records, the episode result, and the
-interface through which the host talks to its participants. Pure.
+"""What one episode produces in the sim process: per-ego records and the episode result. Pure.
+
+(``RoleFailure`` and the participant link's protocol live in ``sim.participants``; ``RoleFailure``
+is importable from here too.)
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
 
 import numpy as np
 
+from react_cosim.sim.participants import RoleFailure
 
-class RoleFailure(Exception):
-    """A participant process (ego or RSU) died, is frozen, or did not answer within its budget;
-    the episode is failed. ``frozen``: the process is alive but stopped (the runner restarts it);
-    ``reported``: the participant failed the episode itself (its planner service is gone, say) and
-    lives on (the runner keeps its process)."""
-
-    def __init__(self, pid, message: str, frozen: bool = False, reported: bool = False):
-        super().__init__(message)
-        self.pid = pid
-        self.frozen = frozen
-        self.reported = reported
-
-
-class ParticipantLink(Protocol):
-    """How the host talks to its participants, ``(role, id)`` with role ``ego`` or ``rsu``: over
-    Zenoh (``react_cosim.sim.links.ZenohLink``) or in-process (``react_cosim.runner.InProcessLink``)."""
-
-    def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
-        """Hand a participant its episode message (``episode`` or ``rsu_episode``)."""
-
-    def begin(self, seed: int) -> None:
-        """Wait until every participant has built its agent for the episode (the clock starts after)."""
-
-    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float | None = None,
-                 while_waiting: Callable[[], None] | None = None) -> dict:
-        """Send every participant its message of this step and return their replies by pid;
-        ``while_waiting`` (sim work that needs no reply) runs once the messages are out."""
-
-    def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
-        """Tell a participant that its episode is over."""
+__all__ = ["EgoRecord", "EpisodeResult", "RoleFailure"]
 
 
 @dataclass

@@ -1,4 +1,5 @@
-"""Replay one episode of a run folder (``react-cosim replay DIR --seed N``; sim process).
+"""What a replay of one episode of a run folder reads and checks (``react-cosim replay DIR --seed
+N``; sim process); ``react_cosim.orchestrate.replay`` composes and runs it.
 
 Wrecks are staged through TraCI at run time and the egos are driven by commands each step, so a
 ``.sumocfg`` cannot replay an episode by itself. The replay reruns the episode through the same
@@ -25,27 +26,9 @@ from pathlib import Path
 from react_cosim.report import provenance
 from react_cosim.report.results import episode_rows
 from react_cosim.scenario import PlannerSettings, Scenario, draw, fields
-from react_cosim.sim.host import Episode, episode_routes
 from react_cosim.sim.outputs import RecordedCommands, ReplayError, episode_folder, read_commands, read_text
 from react_cosim.sim.records import EpisodeResult
-
-
-class NullLink:
-    """A participant link with nobody on it: a replay asks no planner and no RSU."""
-
-    def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
-        """Nothing to hand out."""
-
-    def begin(self, seed: int) -> None:
-        """Nobody to wait for."""
-
-    def exchange(self, outgoing: dict, seed: int, step: int, timeout_s: float | None = None, while_waiting=None) -> dict:
-        """Never called in a replay."""
-        raise RuntimeError("a replay exchanges no messages")
-
-    def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
-        """Nobody to tell."""
-
+from react_cosim.sim.staging import episode_routes
 
 OUTCOME_COLUMNS = ("collided", "collision_time_s", "collision_with")
 
@@ -147,8 +130,23 @@ def _check_inputs(sc: Scenario, run_dir: Path) -> None:
                               "files the run used")
 
 
-def prepare(run_dir: Path, seed: int, gui: bool = False, progress=None) -> tuple[Episode, dict]:
-    """The replay episode of ``seed`` and what the run recorded (ReplayError with the file named)."""
+@dataclass(frozen=True)
+class ReplayInputs:
+    """What a replay of one seed needs from its run folder: the resolved scenario, each ego's planner
+    settings, whether incidents were on, the recorded model hashes, the outcome ``episodes.csv``
+    recorded per ego, the kept route file and the recorded commands."""
+
+    scenario: Scenario
+    planners: dict[str, PlannerSettings]
+    incidents: bool
+    models: dict[str, str]
+    recorded: dict[str, tuple[str, str, str]]
+    routes: Path
+    commands: RecordedCommands
+
+
+def read(run_dir: Path, seed: int) -> ReplayInputs:
+    """The replay inputs of ``seed`` in ``run_dir``, checked (ReplayError with the file named)."""
     run_dir = Path(run_dir)
     text = read_text(run_dir / "run.json", " (is this a run folder?)")
     try:
@@ -156,7 +154,7 @@ def prepare(run_dir: Path, seed: int, gui: bool = False, progress=None) -> tuple
         resolved = ident["resolved"]
         planners = {str(e): fields.from_wire(PlannerSettings, p, f"run.json planners.{e}")
                     for e, p in resolved["planners"].items()}
-        incidents = bool(resolved["incidents"])
+        incidents, models = bool(resolved["incidents"]), dict(resolved["models"])
         sc = scenario_from_record(ident, seed)
     except (ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:  # JSON, settings and shape errors
         raise ReplayError(f"{run_dir}/run.json: not a run record this version reads ({exc})") from None
@@ -169,9 +167,7 @@ def prepare(run_dir: Path, seed: int, gui: bool = False, progress=None) -> tuple
     _check_routes(routes, sc, seed)
     path = folder / "commands.csv"
     commands = RecordedCommands(read_commands(path, {e.ego_id for e in sc.egos}), path)
-    ep = Episode(sc, seed, NullLink(), planners=planners, incidents=incidents, gui=gui, progress=progress,
-                 replay=commands, routes_file=routes)
-    return ep, recorded
+    return ReplayInputs(sc, planners, incidents, models, recorded, routes, commands)
 
 
 def _check_routes(routes: Path, sc: Scenario, seed: int) -> None:
@@ -190,17 +186,11 @@ def _check_routes(routes: Path, sc: Scenario, seed: int) -> None:
                           "(edited, or from another run): the vehicles staged would not be the run's")
 
 
-def replay(run_dir: Path, seed: int, gui: bool = False, progress=None) -> Replay:
-    """Rerun ``seed`` of the run in ``run_dir`` from its kept files and compare the collisions."""
-    ep, recorded = prepare(run_dir, seed, gui, progress)
-    try:
-        result = ep.run()
-    except ReplayError:
-        raise
-    except Exception as exc:  # SUMO refusing a recorded command, for one
-        raise ReplayError(f"the replay of seed {seed} stopped: {' '.join(str(exc).split())[:300] or type(exc).__name__}") from None
+def outcome(inputs: ReplayInputs, result: EpisodeResult) -> Replay:
+    """Compare the replayed episode's collisions with the recorded ones (ReplayError when it failed)."""
+    seed = result.seed
     if result.status != "ok":
         raise ReplayError(f"the replay of seed {seed} failed: {result.message}")
-    diverged = ep.replay.finish()
+    diverged = inputs.commands.finish()
     replayed = {r["ego_id"]: tuple(str(r[k]) for k in OUTCOME_COLUMNS) for r in episode_rows(result)}
-    return Replay(seed, recorded, replayed, result, diverged)
+    return Replay(seed, inputs.recorded, replayed, result, diverged)

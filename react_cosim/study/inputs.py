@@ -28,7 +28,7 @@ def study_inputs(study: spec.Study) -> dict[str, dict[str, str]]:
                 "scenario": sha256_text(_resolved_json(sc)),
                 "network": provenance.file_sha256(str(sc.network)),
                 "buildings": provenance.file_sha256(str(sc.buildings)) if sc.buildings else "",
-                "models": _models_digest(sc, (*study.planners, study.baseline))}
+                "models": _models_digest(sc, (*study.planners, study.baseline), study.vlm_model)}
     return out
 
 
@@ -43,14 +43,17 @@ def _resolved_json(sc) -> str:
     return json.dumps(resolved, sort_keys=True, default=str)
 
 
-def _models_digest(sc, planners) -> str:
-    """SHA-256 over the model weights of the VLM planners among ``planners`` ("" without one)."""
+def _models_digest(sc, planners, vlm_model: str | None = None) -> str:
+    """SHA-256 over the model weights of the VLM planners among ``planners`` ("" without one), as
+    the workers' configurations hash them (``orchestrate.compose.configure``); ``vlm_model``: the
+    study's VLM model (``study --vlm-model``)."""
     if "vlm" not in planners:
         return ""
-    from react_cosim import runner  # noqa: PLC0415
+    from react_cosim.orchestrate.compose import configure  # noqa: PLC0415
+    from react_cosim.study.worker import task_vlm  # noqa: PLC0415
 
     try:
-        hashes = runner.model_hashes(runner.resolve_planners(sc, "vlm", None, None))
+        hashes = configure(sc, "vlm", vlm=task_vlm(vlm_model, "vlm")).identity["resolved"]["models"]
     except Exception as exc:  # a model that cannot be found: its episodes report it; compare what was said
         hashes = {"unavailable": type(exc).__name__}
     return sha256_text(json.dumps(hashes, sort_keys=True))

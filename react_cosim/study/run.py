@@ -183,7 +183,7 @@ def run(study: spec.Study, out: Path, *, jobs: int = 1, resume: bool = False, qu
     process pool; ``dask``: a Dask distributed local cluster on 127.0.0.1), or on the workers of a
     running Dask ``scheduler``; return the summary.
 
-    ``planner_service`` (``runner.planner_service``'s choice: None, ``"start"`` or a running
+    ``planner_service`` (``orchestrate.service.planner_service``'s choice: None, ``"start"`` or a running
     service's ``ServiceInfo``): whether the VLM episodes ask one planner service (started here for
     the first VLM task's settings) instead of a model in every worker; results are the same.
     ``outputs``: ``worker.output_request``'s keywords (``sumo``, ``trace``, ``video``,
@@ -201,13 +201,13 @@ def _run_with_service(study: spec.Study, out: Path, *, jobs: int, resume: bool, 
                       scheduler: cluster.Scheduler | None, planner_service, planner_max_batch: int,
                       outputs: dict | None) -> dict:
     """``run`` inside its SIGTERM handler."""
-    from react_cosim import runner  # noqa: PLC0415 - the service helpers (zenoh), only when a study runs
+    from react_cosim.orchestrate import service  # noqa: PLC0415 - the service helpers (zenoh), only when a study runs
 
     cluster.check_jobs(jobs)
     check_out(out, resume)  # before a service or a cluster starts or anything is written
     spec.check_variants(study)
     vlm = _study_vlm(study) if planner_service is not None and scheduler is None else None
-    with runner.planner_service(planner_service, vlm, planner_max_batch, quiet) as line:
+    with service.planner_service(planner_service, vlm, planner_max_batch, quiet) as line:
         # which service answered the VLM episodes (model hash, device, threads)
         extra = {"planner_service": line} if line else {}
         return _run(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor, scheduler=scheduler,
@@ -215,9 +215,10 @@ def _run_with_service(study: spec.Study, out: Path, *, jobs: int, resume: bool, 
 
 
 def _study_vlm(study: spec.Study):
-    """The VLM settings one service can serve for every VLM task of the study (``runner.service_vlm``;
+    """The VLM settings one service can serve for every VLM task of the study (``service.service_vlm``;
     None when there is no VLM task or the tasks need different models or settings)."""
-    from react_cosim import runner  # noqa: PLC0415
+    from react_cosim.orchestrate import service  # noqa: PLC0415
+    from react_cosim.orchestrate.compose import resolve_planners  # noqa: PLC0415
     from react_cosim.scenario import load  # noqa: PLC0415
 
     wanted, seen = [], set()
@@ -225,8 +226,8 @@ def _study_vlm(study: spec.Study):
         if t.planner == "vlm" and (t.scenario, t.variant.name) not in seen:
             seen.add((t.scenario, t.variant.name))
             sc = load(t.scenario, t.variant.set_args())
-            wanted += runner.vlm_settings(runner.resolve_planners(sc, t.planner, None, None))
-    return runner.service_vlm(wanted)
+            wanted += service.vlm_settings(resolve_planners(sc, t.planner, None, worker.task_vlm(study.vlm_model, t.planner)))
+    return service.service_vlm(wanted)
 
 
 def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, executor: str,
@@ -251,7 +252,7 @@ def _run(study: spec.Study, out: Path, *, jobs: int, resume: bool, quiet: bool, 
             pool = pool or cluster.open_pool(jobs, executor)  # a local pool starts its processes when used
             drops: Counter = Counter()
             lost = _execute(db, todo, pool, quiet, spec.label_maker(v.name for v in study.variants), drops,
-                            window=max(64, 4 * jobs), outputs=outputs)
+                            window=max(64, 4 * jobs), outputs=outputs, vlm_model=study.vlm_model)
             if outputs and outputs.get("trace"):
                 worker.speed_plots(out, db.rows())
             summary = summarize(db, study)
@@ -296,12 +297,14 @@ def _scenario_facts(path: Path) -> tuple[float, str]:
 
 
 def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
-             drops: Counter | None = None, window: int = 64, outputs: dict | None = None) -> list[spec.Task]:
+             drops: Counter | None = None, window: int = 64, outputs: dict | None = None,
+             vlm_model: str | None = None) -> list[spec.Task]:
     """Run the tasks on ``pool``; return those that did not come back (a worker died or raised).
     ``label``: the variant name as shown in the progress bar; ``drops``: gets the planner service
     answers the episodes' clients dropped, by reason (forged, malformed, replayed, a rogue's);
     ``window``: at most this many tasks submitted and not yet back (memory stays bounded). On any
-    exception (Ctrl-C and SIGTERM included) the workers are stopped before it goes on."""
+    exception (Ctrl-C and SIGTERM included) the workers are stopped before it goes on. ``vlm_model``:
+    the study's VLM model (``worker.task_vlm``)."""
     from tqdm import tqdm  # noqa: PLC0415
 
     lost: list[spec.Task] = []
@@ -315,7 +318,8 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
                 try:
                     fut = pool.submit(run_task, str(t.scenario), t.variant.set_args(), t.planner, t.seed,
                                       digests[t.scenario],
-                                      worker.output_request(db.path.parent, t, **outputs) if outputs else None)
+                                      worker.output_request(db.path.parent, t, **outputs) if outputs else None,
+                                      worker.task_vlm(vlm_model, t.planner))
                 except Exception as exc:  # a broken pool (a worker died): not committed, so --resume reruns them
                     rest = [t, *queue]
                     bar.write(f"not run: {len(rest)} more episode(s): the workers cannot take them "

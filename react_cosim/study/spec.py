@@ -67,6 +67,7 @@ class Study:
     baseline: str | None
     variants: tuple[Variant, ...]
     placement: dict | None = None  # {"rsu_candidates": ..., "rsu": ...} of a placement study
+    vlm_model: str | None = None  # the VLM model directory of every vlm planner ('study --vlm-model'); None: the scenarios'
 
 
 def to_record(study: Study) -> str:
@@ -75,7 +76,8 @@ def to_record(study: Study) -> str:
                        "scenarios": [str(p) for p in study.scenarios],
                        "seeds": f"{study.seeds.start}:{study.seeds.stop}", "planners": list(study.planners),
                        "baseline": study.baseline, "variants": [[v.name, [list(o) for o in v.overrides]]
-                                                                for v in study.variants]})
+                                                                for v in study.variants],
+                       **({"vlm_model": study.vlm_model} if study.vlm_model is not None else {})})
 
 
 def from_record(text: str) -> Study:
@@ -85,7 +87,7 @@ def from_record(text: str) -> Study:
     return Study(path=Path(d["path"]), name=d["name"], description=d["description"],
                  scenarios=tuple(Path(p) for p in d["scenarios"]), seeds=range(a, b), planners=tuple(d["planners"]),
                  baseline=d["baseline"], variants=tuple(Variant(n, tuple((k, v) for k, v in o))
-                                                        for n, o in d["variants"]))
+                                                        for n, o in d["variants"]), vlm_model=d.get("vlm_model"))
 
 
 @dataclass(frozen=True)
@@ -133,9 +135,10 @@ def _fail(path: Path, field: str, what: str) -> StudyError:
 
 
 def load(path: str | Path, *, scenarios: list[str] | None = None, planners: list[str] | None = None,
-         seeds: str | None = None) -> Study:
+         seeds: str | None = None, vlm_model: str | None = None) -> Study:
     """Read and validate a study file (or a packaged study by name); the keyword arguments override
-    its fields (command line)."""
+    its fields (command line); ``vlm_model``: the model directory of every vlm planner (made
+    absolute here, '' for the shipped model)."""
     path = packaged.resolve_study(path)
     try:
         data = yaml_io.loads(path.read_text(encoding="utf-8"))
@@ -180,7 +183,7 @@ def load(path: str | Path, *, scenarios: list[str] | None = None, planners: list
                  if "rsu_candidates" in data else None)
     return Study(path=path, name=name, description=desc, scenarios=tuple(files), seeds=seed_range,
                  planners=tuple(plan), baseline=base, variants=tuple(_variants(path, data.get("grid"), data.get("variants"))),
-                 placement=placement)
+                 placement=placement, vlm_model=str(Path(vlm_model).expanduser().resolve()) if vlm_model else vlm_model)
 
 
 def _scenarios(path: Path, items) -> list[Path]:

@@ -74,60 +74,81 @@ def output_request(out: Path, task, sumo: tuple[str, ...] = (), trace: bool = Fa
             "keep_replay": bool(keep_replay)}
 
 
+def task_vlm(vlm_model: str | None, planner: str) -> dict | None:
+    """The VLM overrides of a study task: ``{"model": vlm_model}`` for a ``vlm`` planner when the
+    study sets its model (``study --vlm-model``), else None (the scenario's VLM settings)."""
+    return {"model": vlm_model} if vlm_model is not None and planner == "vlm" else None
+
+
 def run_task(scenario_file: str, overrides: list[str], planner: str, seed: int, digest: str | None = None,
-             outputs: dict | None = None) -> dict:
+             outputs: dict | None = None, vlm: dict | None = None) -> dict:
     """Run one episode and return ``{"rows": episodes.csv rows (dicts of strings), "wall_s": s,
-    "resolved": the resolved scenario}``; a scenario or settings problem comes back as ``error``.
+    "resolved": the resolved scenario, "config_hash": the identity's hash (VLM weights included),
+    "planner_answers_dropped": by reason}``; a scenario, settings or model problem comes back as
+    ``error``.
 
     ``digest``: the coordinator's ``inputs_digest``; a worker whose version of the project or copy of
     the scenario, network or buildings differs (another host) refuses the task rather than run
     another scenario. ``outputs`` (``output_request``): the episode's SUMO outputs, trace, video
     and replay files, written into its folder (started afresh; on another host, at the same path
-    there); they change no row."""
+    there); they change no row. ``vlm``: the task's VLM overrides (``task_vlm``). The episode and
+    its identity are composed as ``react-cosim run`` composes them (``orchestrate.compose``)."""
     init_worker()  # a worker of someone else's cluster has not run our initializer
-    from react_cosim import runner  # noqa: PLC0415 - the worker's heavy imports, after spawn
-    from react_cosim.report import provenance  # noqa: PLC0415
-    from react_cosim.report.results import episode_rows  # noqa: PLC0415
-    from react_cosim.scenario import ScenarioError, load  # noqa: PLC0415
-    from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
-    from react_cosim.sim import setup  # noqa: PLC0415
-    from react_cosim.sim.host import Episode  # noqa: PLC0415
-
     t0 = time.perf_counter()
     here = _scenario_here(scenario_file, digest)
     if here is None:
         return {"error": f"{scenario_file}: not on this worker ({os.uname().nodename}) with the coordinator's "
                          "react-cosim version and scenario, network and buildings files; install the same version "
                          "there, or share the folder"}
+    config = _configure(here, overrides, planner, vlm)
+    if isinstance(config, str):
+        return {"error": config}
+    return {**_run_episode(config, seed, outputs), "wall_s": time.perf_counter() - t0}
+
+
+def _configure(scenario_file: str, overrides: list[str], planner: str, vlm: dict | None):
+    """The task's ``orchestrate.compose.Configuration``, or the problem in one line."""
+    from react_cosim.orchestrate.compose import configure  # noqa: PLC0415 - the worker's heavy imports, after spawn
+    from react_cosim.scenario import ScenarioError, load  # noqa: PLC0415
+    from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
+    from vehicle.vlm.paths import ModelError  # noqa: PLC0415
+
     try:
-        sc = load(here, overrides)
-        planners = runner.resolve_planners(sc, planner, None, None)
-    except (ScenarioError, SettingsError) as exc:
-        return {"error": str(exc)}
+        return configure(load(scenario_file, overrides), planner, vlm=vlm)
+    except (ScenarioError, SettingsError, ModelError) as exc:
+        return str(exc)
+
+
+def _run_episode(config, seed: int, outputs: dict | None) -> dict:
+    """The episode of ``seed`` (in-process), its rows, identity and planner answers dropped."""
+    from react_cosim.orchestrate.compose import compose_episode  # noqa: PLC0415
+    from react_cosim.orchestrate.links import InProcessLink  # noqa: PLC0415
+    from react_cosim.report.results import episode_rows  # noqa: PLC0415
+    from react_cosim.sim import setup  # noqa: PLC0415
     from vehicle.vlm import client as planner_client  # noqa: PLC0415
 
-    link = runner.InProcessLink(setup.credentials(sc, "study"))
+    link = InProcessLink(setup.credentials(config.scenario, "study"))
     drops_before = planner_client.drop_counts()
-    result = Episode(sc, seed, link, planners=planners, **_output_args(outputs)).run()
+    result = compose_episode(config, seed, link, **_output_args(outputs)).run()
     rows = [{k: "" if v is None else str(v) for k, v in r.items()} for r in episode_rows(result)]
-    ident = provenance.identity(sc, planners, True, runner.model_hashes(planners))  # as runner.run's
-    return {"rows": rows, "wall_s": time.perf_counter() - t0, "resolved": ident["resolved"]["scenario"],
-            "config_hash": ident["config_hash"], "planner_answers_dropped": planner_client.drops_since(drops_before)}
+    return {"rows": rows, "resolved": config.identity["resolved"]["scenario"], "config_hash": config.config_hash,
+            "planner_answers_dropped": planner_client.drops_since(drops_before)}
 
 
 def _output_args(outputs: dict | None) -> dict:
-    """``Episode`` keywords for an ``output_request`` (none without one); the folder starts afresh
-    (a rerun task's old files go)."""
+    """``compose_episode`` keywords for an ``output_request`` (none without one); the folder starts
+    afresh (a rerun task's old files go)."""
     if not outputs:
         return {}
     from react_cosim.sim.outputs import OutputOptions  # noqa: PLC0415
+    from react_cosim.sim.staging import EpisodeOptions, EpisodePlace  # noqa: PLC0415
 
     folder = Path(outputs["folder"])
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
     opts = OutputOptions(sumo=tuple(outputs["sumo"]), keep_replay=outputs["keep_replay"], trace=outputs["trace"],
                          video=outputs["video"])
-    return {"outputs": opts, "folder": folder}
+    return {"options": EpisodeOptions(outputs=opts), "place": EpisodePlace(folder=folder)}
 
 
 def speed_plots(out: Path, rows: list[dict]) -> list[Path]:

@@ -12,8 +12,10 @@ import pytest
 import yaml
 from conftest import ROOT
 
-from react_cosim import runner, scenario
+from react_cosim import scenario
 from react_cosim.netimport import osm
+from react_cosim.orchestrate.options import RunOptions
+from react_cosim.orchestrate.run import run
 from react_cosim.world import network
 from react_cosim.world import routing as routes
 
@@ -61,7 +63,7 @@ def test_a_generated_scenario_validates_runs_and_its_incident_triggers(nets, tmp
     assert ("buildings" in data) == (which == "town") and data["rsus"][0]["at"]["edge"] == data["egos"][0]["route"][0]
     assert _cli("validate", out).returncode == 0
     sc = scenario.load(out)
-    runner.run(sc, range(0, 1), tmp_path / "run", planner="nominal", in_process=True, quiet=True)
+    run(RunOptions(sc, range(0, 1), tmp_path / "run", planner="nominal", quiet=True))
     with open(tmp_path / "run" / "episodes.csv", newline="") as f:
         (row,) = list(csv.DictReader(f))
     assert row["status"] == "ok" and row["first_valid_alert_s"] and row["closest_approach_s"]
@@ -142,10 +144,11 @@ def test_a_gridlock_counts_only_stuck_background_vehicles():
     actors and the incident's vehicles are never counted."""
     from types import SimpleNamespace
 
-    from react_cosim.sim.host import Episode
+    from react_cosim.orchestrate.compose import compose_episode, configure
+    from react_cosim.orchestrate.links import InProcessLink
 
     sc = scenario.load(ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml")
-    ep = Episode(sc, 0, runner.InProcessLink({}), planners=runner.resolve_planners(sc, "nominal", None, None))
+    ep = compose_episode(configure(sc, "nominal"), 0, InProcessLink({}))
     ep.sim = SimpleNamespace(waiting_times_s=lambda: {"ego0": 300.0, "van0": 90.0, "inc_x": 70.0, "rt.1": 61.0,
                                                       "rt.2": 59.0, "bg.3": 120.0})
     ep.crash = SimpleNamespace(wreck_release_s={"inc_x": 1.0}, states=[SimpleNamespace(vehicles=[], strikers=["bg.3"])])
@@ -289,12 +292,12 @@ def test_a_calibrated_scene_collides_on_evaluation_seeds_and_not_without_its_inc
     p = _cli("new-scenario", slow_grid, "--seed", 1, "--out", out)
     assert p.returncode == 0, p.stderr
     sc = scenario.load(out)
-    runner.run(sc, range(0, 10), tmp_path / "eval", planner="nominal", in_process=True, quiet=True)
+    run(RunOptions(sc, range(0, 10), tmp_path / "eval", planner="nominal", quiet=True))
     with open(tmp_path / "eval" / "episodes.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 10 and {r["status"] for r in rows} == {"ok"}
     assert sum(r["collided"] == "1" for r in rows) >= 3
-    runner.run(sc, range(0, 3), tmp_path / "free", planner="nominal", in_process=True, quiet=True, incidents=False)
+    run(RunOptions(sc, range(0, 3), tmp_path / "free", planner="nominal", quiet=True, incidents=False))
     with open(tmp_path / "free" / "episodes.csv", newline="") as f:
         assert [r["collided"] for r in csv.DictReader(f)] == ["0", "0", "0"]
 

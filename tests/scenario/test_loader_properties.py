@@ -13,9 +13,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from react_cosim import scenario
-from react_cosim.runner import InProcessLink, resolve_planners
-from react_cosim.sim.host import Episode
-from react_cosim.sim.setup import credentials
+from react_cosim.orchestrate.compose import compose_episode, configure
 
 TREES = {p.name: yaml.safe_load(p.read_text()) for p in SCENARIOS}
 NETWORKS = str(ROOT / "sumo_networks") + "/"
@@ -99,6 +97,5 @@ def test_mutants_that_validate_also_run(tmp_path_factory, case):
         tree["duration_s"] = min(max(tree["duration_s"], 1.0), 4.0)  # a short episode
     sc = _load(_write(tmp_path_factory, tree))
     assume(sc is not None)  # 30 mutants that validate
-    planners = resolve_planners(sc, None, None, None)
-    result = Episode(sc, 0, InProcessLink(credentials(sc, "prop")), planners=planners).run()
+    result = compose_episode(configure(sc), 0).run()
     assert result.status == "ok" and result.sim_time_s <= sc.duration_s + 1e-6

@@ -3,10 +3,8 @@ import pytest
 from conftest import ROOT
 
 from react_cosim import scenario
+from react_cosim.orchestrate.compose import compose_episode, configure
 from react_cosim.report.results import episode_rows
-from react_cosim.runner import InProcessLink, resolve_planners
-from react_cosim.sim.host import Episode
-from react_cosim.sim.setup import credentials
 
 pytestmark = pytest.mark.sumo
 HIGHWAY = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
@@ -14,9 +12,7 @@ DOWNTOWN = ROOT / "scenarios" / "downtown_midblock_crash_hidden_by_van.yaml"
 
 
 def _run(path, seed, incidents=True):
-    sc = scenario.load(path)
-    planners = resolve_planners(sc, None, None, None)
-    return Episode(sc, seed, InProcessLink(credentials(sc, "t")), planners=planners, incidents=incidents).run()
+    return compose_episode(configure(scenario.load(path), incidents=incidents), seed).run()
 
 
 def test_same_seed_same_rows():

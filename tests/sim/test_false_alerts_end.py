@@ -12,7 +12,9 @@ import pytest
 import sumolib
 from conftest import ROOT
 
-from react_cosim import runner, scenario
+from react_cosim import scenario
+from react_cosim.orchestrate.options import RunOptions
+from react_cosim.orchestrate.run import run
 
 DURATION_S = 90  # the wreck clears about 56 s in; the nominal ego then has 30 s to drive on
 
@@ -43,8 +45,8 @@ def grid_scene(tmp_path_factory):
 
 @pytest.mark.sumo
 def test_the_rule_ego_drives_on_after_the_wreck_clears(grid_scene, tmp_path):
-    runner.run(grid_scene, range(0, 1), tmp_path / "nominal", planner="nominal", in_process=True, quiet=True)
-    runner.run(grid_scene, range(0, 1), tmp_path / "rule", planner="rule", in_process=True, quiet=True)
+    run(RunOptions(grid_scene, range(0, 1), tmp_path / "nominal", planner="nominal", quiet=True))
+    run(RunOptions(grid_scene, range(0, 1), tmp_path / "rule", planner="rule", quiet=True))
     nominal, rule = _row(tmp_path / "nominal"), _row(tmp_path / "rule")
     assert nominal["collided"] == rule["collided"] == "0"
     assert float(nominal["progress_m"]) > 250.0  # the scene: the nominal ego gets well past the wreck

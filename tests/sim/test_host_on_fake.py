@@ -1,10 +1,8 @@
 """The sim host's whole loop on the SUMO-free fake adapter: an ego, a stalled car, an RSU."""
 from react_cosim import scenario
+from react_cosim.orchestrate.compose import compose_episode, configure
 from react_cosim.report.results import episode_rows
-from react_cosim.runner import InProcessLink, resolve_planners
 from react_cosim.sim.fake import FakeSim
-from react_cosim.sim.host import Episode
-from react_cosim.sim.setup import credentials
 
 TINY_SCENARIO = """
 version: 1
@@ -24,7 +22,7 @@ def _episode(tmp_path, tiny_net, planner="rule", seed=0):
     path = tmp_path / f"tiny_{planner}.yaml"
     path.write_text(TINY_SCENARIO.format(net=tiny_net, planner=planner))
     sc = scenario.load(path)
-    ep = Episode(sc, seed, InProcessLink(credentials(sc, "t")), planners=resolve_planners(sc, None, None, None), make_sim=FakeSim)
+    ep = compose_episode(configure(sc), seed, make_sim=FakeSim)
     return ep, ep.run()
 
 

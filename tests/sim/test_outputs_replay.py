@@ -11,8 +11,10 @@ import xml.etree.ElementTree as ET
 import pytest
 from conftest import ROOT
 
-from react_cosim import runner, scenario
-from react_cosim.sim import replay
+from react_cosim import scenario
+from react_cosim.orchestrate import replay
+from react_cosim.orchestrate.options import RunOptions
+from react_cosim.orchestrate.run import run
 from react_cosim.sim.outputs import TRACE_FIELDS, OutputOptions, ReplayError, parse_sumo_outputs, read_commands
 
 HIGHWAY = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
@@ -31,8 +33,8 @@ def runs(tmp_path_factory):
     sc = scenario.load(HIGHWAY)
     base = tmp_path_factory.mktemp("plain")
     full = tmp_path_factory.mktemp("outputs")
-    runner.run(sc, range(0, 1), base, planner="nominal", in_process=True, quiet=True, mode="overwrite")
-    runner.run(sc, range(0, 1), full, planner="nominal", in_process=True, quiet=True, mode="overwrite", outputs=ALL)
+    run(RunOptions(sc, range(0, 1), base, planner="nominal", quiet=True, mode="overwrite"))
+    run(RunOptions(sc, range(0, 1), full, planner="nominal", quiet=True, mode="overwrite", outputs=ALL))
     return base, full
 
 
@@ -162,10 +164,10 @@ def test_command_log_values_are_checked(tmp_path):
 def test_overwrite_removes_the_episode_folders_of_the_run_it_replaces(tmp_path):
     sc = scenario.load(HIGHWAY)
     out = tmp_path / "run"
-    runner.run(sc, range(0, 1), out, planner="nominal", in_process=True, quiet=True, incidents=False,
-               outputs=OutputOptions(trace=True))
+    run(RunOptions(sc, range(0, 1), out, planner="nominal", quiet=True, incidents=False,
+               outputs=OutputOptions(trace=True)))
     assert (out / "episodes" / "0" / "trace.csv.gz").exists()
-    runner.run(sc, range(0, 1), out, planner="nominal", in_process=True, quiet=True, incidents=False, mode="overwrite")
+    run(RunOptions(sc, range(0, 1), out, planner="nominal", quiet=True, incidents=False, mode="overwrite"))
     assert not (out / "episodes").exists()
 
 

@@ -4,7 +4,9 @@ import csv
 import pytest
 from conftest import ROOT
 
-from react_cosim import runner, scenario
+from react_cosim import scenario
+from react_cosim.orchestrate.options import RunOptions
+from react_cosim.orchestrate.run import run
 
 pytestmark = pytest.mark.sumo
 STALLED = ROOT / "scenarios" / "downtown_stalled_vehicle_after_right_turn.yaml"
@@ -15,7 +17,7 @@ ATTACK = ROOT / "scenarios" / "highway_rogue_station_attacks_alerts.yaml"
 def _run(path, tmp_path, seeds="0:2", overrides=()):
     sc = scenario.load(path, list(overrides))
     out = tmp_path / "_".join(o.replace("=", "-") for o in overrides) if overrides else tmp_path / "base"
-    s = runner.run(sc, range(*map(int, seeds.split(":"))), out, in_process=True, quiet=True)
+    s = run(RunOptions(sc, range(*map(int, seeds.split(":"))), out, quiet=True))
     return s, list(csv.DictReader(open(out / "episodes.csv")))
 
 

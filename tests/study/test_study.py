@@ -8,7 +8,9 @@ import sys
 import pytest
 from conftest import ROOT
 
-from react_cosim import runner, scenario
+from react_cosim import scenario
+from react_cosim.orchestrate.options import RunOptions, Topology
+from react_cosim.orchestrate.run import run
 from react_cosim.report.results import text_row
 from react_cosim.study import run as study_run
 from react_cosim.study import spec
@@ -88,13 +90,13 @@ def test_rows_equal_react_cosim_run_whatever_the_job_count(tmp_path):
     assert one["travel_time_cost_n"] == 0  # the baseline collided on both seeds: no pair for the cost
     sc = scenario.load(ROOT / "scenarios" / f"{SCENARIO}.yaml")
     for planner in ("nominal", "rule"):
-        runner.run(sc, range(0, 2), tmp_path / f"run_{planner}", planner=planner, in_process=True, quiet=True)
+        run(RunOptions(sc, range(0, 2), tmp_path / f"run_{planner}", planner=planner, quiet=True))
         with open(tmp_path / f"run_{planner}" / "episodes.csv", newline="") as f:
             want = list(csv.DictReader(f))
         got = [r for r in rows["j1"] if r["planner"] == planner]
         assert [text_row(r, want[0]) for r in got] == want
     # one study row against the Zenoh topology (sim, ego and RSU processes over loopback)
-    runner.run(sc, range(1, 2), tmp_path / "zenoh_rule", planner="rule", quiet=True)
+    run(RunOptions(sc, range(1, 2), tmp_path / "zenoh_rule", planner="rule", quiet=True, topology=Topology()))
     with open(tmp_path / "zenoh_rule" / "episodes.csv", newline="") as f:
         (want,) = list(csv.DictReader(f))
     (got,) = [r for r in rows["j1"] if r["planner"] == "rule" and r["seed"] == 1]

@@ -11,7 +11,11 @@ import numpy as np
 import pytest
 from conftest import ROOT, run_cli
 
-from react_cosim import runner, scenario
+from react_cosim import scenario
+from react_cosim.orchestrate import service as orch_service
+from react_cosim.orchestrate.compose import resolve_planners
+from react_cosim.orchestrate.options import RunOptions
+from react_cosim.orchestrate.run import run
 from react_cosim.scenario.settings import VlmSettings
 from react_cosim.wire import keys, planner_wire, zsession
 from vehicle.vlm import client
@@ -144,11 +148,11 @@ def test_episodes_with_the_service_are_byte_identical_to_the_in_ego_model(tmp_pa
     from react_cosim.study.db import ResultsDB
 
     sc = scenario.load(ROOT / "scenarios" / f"{SCENARIO}.yaml")
-    runner.run(sc, range(0, 2), tmp_path / "own", planner="vlm", in_process=True, quiet=True)
-    vlm = runner.service_vlm(runner.vlm_settings(runner.resolve_planners(sc, "vlm", None, None)))
-    with runner.planner_service("start", vlm, 8, True) as line:
+    run(RunOptions(sc, range(0, 2), tmp_path / "own", planner="vlm", quiet=True))
+    vlm = orch_service.service_vlm(orch_service.vlm_settings(resolve_planners(sc, "vlm", None, None)))
+    with orch_service.planner_service("start", vlm, 8, True) as line:
         assert line.startswith("ready ")
-        runner.run(sc, range(0, 2), tmp_path / "served", planner="vlm", in_process=True, quiet=True)
+        run(RunOptions(sc, range(0, 2), tmp_path / "served", planner="vlm", quiet=True))
     own, served = ((tmp_path / d / "episodes.csv").read_bytes() for d in ("own", "served"))
     assert own == served
     assert json.loads((tmp_path / "served" / "summary.json").read_text())["planner_answers_dropped"] == {}

@@ -63,15 +63,17 @@ def test_video_round_trip(tmp_path, fmt):
 def test_run_leaves_video_dumps_and_speed_plot_without_changing_results(tmp_path):
     import imageio.v2 as imageio
 
-    from react_cosim import runner, scenario
+    from react_cosim import scenario
+    from react_cosim.orchestrate.options import RunOptions
+    from react_cosim.orchestrate.run import run
     from react_cosim.report import plots
     from react_cosim.sim.outputs import OutputOptions
 
     sc = scenario.load(HIGHWAY)
     plain, watched, dumps = tmp_path / "plain", tmp_path / "watched", tmp_path / "dumps"
-    runner.run(sc, range(0, 1), plain, planner="nominal", in_process=True, quiet=True)
-    runner.run(sc, range(0, 1), watched, planner="nominal", in_process=True, quiet=True, dump_bev=str(dumps),
-               dump_every=50, outputs=OutputOptions(trace=True, video="mp4"))
+    run(RunOptions(sc, range(0, 1), plain, planner="nominal", quiet=True))
+    run(RunOptions(sc, range(0, 1), watched, planner="nominal", quiet=True, dump_bev=str(dumps),
+               dump_every=50, outputs=OutputOptions(trace=True, video="mp4")))
     assert (plain / "episodes.csv").read_bytes() == (watched / "episodes.csv").read_bytes()
     ep = watched / "episodes" / "0"
     n_frames = imageio.get_reader(ep / "ego0.mp4").count_frames()

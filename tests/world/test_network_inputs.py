@@ -10,7 +10,9 @@ import sumolib
 import yaml
 from conftest import ROOT, TINY_EDGES, TINY_NODES
 
-from react_cosim import runner, scenario
+from react_cosim import scenario
+from react_cosim.orchestrate.options import RunOptions
+from react_cosim.orchestrate.run import run
 from react_cosim.sim.adapter import SumoSim, sumo_options
 from react_cosim.sim.fake import FakeSim
 from react_cosim.world import network
@@ -58,8 +60,8 @@ def test_a_gzip_network_validates_and_runs(tmp_path):
     sc = scenario.load(p)
     assert sc.network.name == "t.net.xml.gz" and sc.family == "intersection"
     assert network.load(str(sc.network)).edges.keys() == network.load(str(net)).edges.keys()
-    out = runner.run(sc, range(0, 1), tmp_path / "run", planner="rule", in_process=True, quiet=True)
-    plain = runner.run(scenario.load(BASE), range(0, 1), tmp_path / "plain", planner="rule", in_process=True, quiet=True)
+    out = run(RunOptions(sc, range(0, 1), tmp_path / "run", planner="rule", quiet=True))
+    plain = run(RunOptions(scenario.load(BASE), range(0, 1), tmp_path / "plain", planner="rule", quiet=True))
     assert out["episodes"] == 1 and out["failed_episodes"] == 0
     assert out["ego_collisions"] == plain["ego_collisions"]  # the same road, read from the .gz by SUMO too
     data["network"] = str(tmp_path / "t.net.xml.zip")
@@ -129,9 +131,7 @@ def test_traffic_light_programs_are_chosen_by_the_scenario():
 @pytest.mark.sumo
 def test_the_chosen_program_runs_in_sumo():
     """The episode host switches the light when the episode starts (SUMO reports the program)."""
-    from react_cosim.runner import InProcessLink, resolve_planners
-    from react_cosim.sim.host import Episode
-    from react_cosim.sim.setup import credentials
+    from react_cosim.orchestrate.compose import compose_episode, configure
 
     seen = {}
 
@@ -141,7 +141,6 @@ def test_the_chosen_program_runs_in_sumo():
             seen.setdefault("programs", (self._api.trafficlight.getProgram("B1"), self._api.trafficlight.getProgram("A1")))
 
     sc = scenario.load(DOWNTOWN, ["traffic_lights={B1: 'off'}", "duration_s=2"])
-    res = Episode(sc, 0, InProcessLink(credentials(sc, "t")), planners=resolve_planners(sc, None, None, None),
-                  make_sim=lambda opts, gui, dims: Watching(opts, dims=dims)).run()
+    res = compose_episode(configure(sc), 0, make_sim=lambda opts, gui, dims: Watching(opts, dims=dims)).run()
     assert res.status == "ok", res.message
     assert seen["programs"] == ("off", "0")

@@ -309,9 +309,9 @@ def test_inputs_cover_the_network_bytes_and_the_vlm_weights(tmp_path, monkeypatc
     key = f"{SCENARIO} [base]"
     first = inputs.study_inputs(st)[key]
     assert first["network"] and first["models"] and set(first) == set(inputs.NAMES)
-    from react_cosim import runner
+    from react_cosim.orchestrate import compose
 
-    monkeypatch.setattr(runner, "model_hashes", lambda planners: {"m": "other weights"})
+    monkeypatch.setattr(compose, "model_hashes", lambda planners: {"m": "other weights"})
     assert inputs.study_inputs(st)[key]["models"] != first["models"]
     monkeypatch.setattr(inputs.provenance, "file_sha256", lambda path: "other bytes")
     assert inputs.study_inputs(st)[key]["network"] != first["network"]
@@ -320,26 +320,24 @@ def test_inputs_cover_the_network_bytes_and_the_vlm_weights(tmp_path, monkeypatc
 
 
 def test_the_worker_puts_the_model_hashes_into_its_config_hash(monkeypatch):
-    """As runner.run does: a study's config_hash changes with the VLM weights (issue 27)."""
-    from react_cosim import runner, scenario
+    """As react-cosim run does: a study's config_hash changes with the VLM weights (issue 27; with
+    real weights in tests/study/test_vlm_weights.py)."""
+    from react_cosim import scenario
+    from react_cosim.orchestrate import compose
     from react_cosim.report import provenance, results
-    from react_cosim.sim import host
     from react_cosim.study import worker
 
     class NoEpisode:
-        def __init__(self, *args, **kw):
-            pass
-
         def run(self):
             return None
 
-    monkeypatch.setattr(host, "Episode", NoEpisode)
+    monkeypatch.setattr(compose, "compose_episode", lambda *args, **kw: NoEpisode())
     monkeypatch.setattr(results, "episode_rows", lambda result: [])
-    monkeypatch.setattr(runner, "model_hashes", lambda planners: {"model_dir": "weights-sha"})
+    monkeypatch.setattr(compose, "model_hashes", lambda planners: {"model_dir": "weights-sha"})
     path = ROOT / "scenarios" / f"{SCENARIO}.yaml"
     got = worker.run_task(str(path), [], "rule", 0)
     sc = scenario.load(path)
-    planners = runner.resolve_planners(sc, "rule", None, None)
+    planners = compose.resolve_planners(sc, "rule")
     assert got["config_hash"] == provenance.identity(sc, planners, True, {"model_dir": "weights-sha"})["config_hash"]
     assert got["config_hash"] != provenance.identity(sc, planners, True, {})["config_hash"]
 

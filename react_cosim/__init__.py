@@ -7,7 +7,8 @@ Subpackages by role, from the bottom layer up (``docs/architecture.md`` has the 
 * ``wire``: messages and named rows, Zenoh keys, DENM codec, signing, the Zenoh session and the participant loop;
 * ``report``: results files, run metrics and statistics, offline trajectory metrics (pure);
 * ``sim``: the sim host process (the SUMO adapter, host loop, observations, crash engine, channel, attackers);
-* ``runner``: the composition root (wires the sim to in-process or spawned participants);
+* ``orchestrate``: the composition root (``compose_episode``, ``run(RunOptions)``; wires the sim to in-process,
+  spawned or joined participants; the planner service's lifecycle);
 * ``learn``: data sets, training and offline evaluation of the VLM planner;
 * ``cli``: the ``react-cosim`` command.
 

@@ -175,23 +175,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     except (spec.StudyError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    given = [args.tls_ca, args.tls_cert, args.tls_key]
-    if any(given) and not all(given):
-        print("error: --tls-ca, --tls-cert and --tls-key go together", file=sys.stderr)
-        return 2
-    scheduler = None
-    if args.scheduler:
-        from react_cosim.study import cluster  # noqa: PLC0415
-        from react_cosim.wire.endpoints import TlsFiles  # noqa: PLC0415
-
-        try:
-            scheduler = cluster.check_scheduler(args.scheduler, args.allow_remote,
-                                                TlsFiles(*given) if all(given) else None)
-        except cluster.ClusterError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-    elif any(given) or args.allow_remote:
-        print("error: --allow-remote and --tls-* apply only with --scheduler", file=sys.stderr)
+    try:
+        scheduler = _scheduler(args)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), st.name)
     if scheduler is not None:
@@ -227,6 +214,25 @@ def cmd_study(args: argparse.Namespace) -> int:
         _pooled(summary)
         print(f"results: {out}/results.duckdb, {out}/summary.json")
     return 1 if summary["not_run"] or any(r["failed"] for r in summary["results"]) else 0
+
+
+def _scheduler(args: argparse.Namespace):
+    """The checked ``--scheduler`` (a ``cluster.Scheduler``) or None; ValueError for options that
+    do not fit (TLS files not given together, remote or TLS options without a scheduler)."""
+    given = [args.tls_ca, args.tls_cert, args.tls_key]
+    if any(given) and not all(given):
+        raise ValueError("--tls-ca, --tls-cert and --tls-key go together")
+    if not args.scheduler:
+        if any(given) or args.allow_remote:
+            raise ValueError("--allow-remote and --tls-* apply only with --scheduler")
+        return None
+    from react_cosim.study import cluster  # noqa: PLC0415
+    from react_cosim.wire.endpoints import TlsFiles  # noqa: PLC0415
+
+    try:
+        return cluster.check_scheduler(args.scheduler, args.allow_remote, TlsFiles(*given) if all(given) else None)
+    except cluster.ClusterError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def _vlm_model(path: str | None) -> str | None:

@@ -77,6 +77,7 @@ def _run_options(args: argparse.Namespace, role: str, sc):
     outputs, problem = (None, problem) if problem else cli_watch.outputs_from_args(args)
     if problem:
         return None, None, None, problem
+    assert seeds is not None and outputs is not None  # no problem: both were made
     mode = "overwrite" if args.overwrite else "resume" if args.resume else "new"
     out = Path(args.out) if args.out else outdir.default_folder(Path.cwd(), sc.name)
     try:

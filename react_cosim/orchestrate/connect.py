@@ -40,6 +40,7 @@ def connect(scenario: Scenario, topology: Topology, quiet: bool = False) -> Iter
             procs = RoleProcesses(creds, endpoint, topology.allow_remote, topology.tls)
             zlink.supervisor = procs
         else:
+            assert topology.secrets_dir is not None  # Topology refuses joined roles without one
             write_credentials(Path(topology.secrets_dir), creds)
             if not quiet:
                 names = ", ".join(f"{r} {i}" for r, i in creds)

@@ -32,7 +32,7 @@ class Progress:
         self.done += 1
         if self.quiet:
             return
-        outcome = "; ".join(f"{e.ego_id} {'COLLIDED at %.1f s' % e.collision_time_s if e.collided else 'no collision'}"
+        outcome = "; ".join(f"{e.ego_id} {'COLLIDED at %.1f s' % (e.collision_time_s or 0.0) if e.collided else 'no collision'}"
                             for e in result.egos) if result.status == "ok" else f"FAILED: {result.message}"
         eta = (time.monotonic() - self.t0) / self.done * (self.total - self.done)
         print(f"\r[{self.done}/{self.total}] {self.who}seed {result.seed}: {outcome} "

@@ -120,11 +120,12 @@ class ServiceWatch:
 
     def __init__(self, info: "planner_client.ServiceInfo", path: Path, start: tuple | None = None, quiet: bool = False):
         self.info, self.path, self.start_args, self.quiet = info, path, start, quiet
-        self.proc: subprocess.Popen | None = None
+        self.proc: _ServerProcess | None = None
         self.restarts = 0
 
     def start(self) -> str:
         """Start the service and wait for its ready line (printed unless quiet); PlannerServerError when it does not start."""
+        assert self.start_args is not None, "only a service started here is started again"
         self.proc = _spawn_planner_server(self.path, *self.start_args)
         line = _wait_ready(self.proc)
         if not self.quiet:
@@ -161,26 +162,32 @@ class ServiceWatch:
             print(counts[-1], file=sys.stderr)
 
 
-def _spawn_planner_server(path: Path, vlm, max_batch: int) -> subprocess.Popen:
+class _ServerProcess(subprocess.Popen):
+    """A started planner service's process, with the last lines of its stderr (``last_words``)."""
+
+    last_words: collections.deque
+
+
+def _spawn_planner_server(path: Path, vlm, max_batch: int) -> _ServerProcess:
     """Spawn ``planner-server --service-file path``; its stderr is read from the start (kept: the last lines)."""
     cmd = [sys.executable, "-m", "react_cosim.cli", "planner-server", "--service-file", str(path),
            "--model", vlm.model, "--dtype", vlm.dtype, "--attn", vlm.attn, "--device", vlm.device,
            "--threads", str(vlm.threads), "--max-new-tokens", str(vlm.max_new_tokens), "--max-batch", str(max_batch),
            "--parent-pid", str(os.getpid())]
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = _ServerProcess(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     proc.last_words = collections.deque(maxlen=20)
     threading.Thread(target=_drain, args=(proc.stderr, proc.last_words), daemon=True).start()
     return proc
 
 
-def _wait_ready(proc: subprocess.Popen) -> str:
+def _wait_ready(proc: _ServerProcess) -> str:
     """The service's ``ready`` line (the model loaded and warmed up); PlannerServerError with its
     last words if it exits first or is not ready within PLANNER_READY_WAIT_S."""
     lines: queue.Queue = queue.Queue()
 
     def read() -> None:
-        for line in proc.stdout:
+        for line in proc.stdout or ():
             lines.put(line)
         lines.put(None)
 

@@ -74,6 +74,8 @@ class EpisodeOutputs:
         """Write the command log and the trace (also after a failure: what there is), and finish
         SUMO's outputs; a file that cannot be written is reported, never raised over the
         episode's own outcome."""
+        if self.folder is None:  # no outputs asked for: nothing to write
+            return
         for log, name in ((self.commands, "commands.csv"), (self.trace, "trace.csv.gz")):
             if log is None:
                 continue

@@ -70,9 +70,9 @@ class Episode:
         names = list(trusted_rsu_names(scenario)) if scenario.rsus else []
         self.attackers = [RogueStation(a, seed, names, rng_for(seed, f"attacker:{a.attacker_id}"))
                           for a in scenario.attackers]
-        self.sim = None
-        self.crash: CrashEngine | None = None
-        self.observer: Observer | None = None
+        self.sim: SumoSim = None  # type: ignore[assignment]  # the adapter (any make_sim's), None until staged
+        self.crash: CrashEngine = None  # type: ignore[assignment]  # None until staged
+        self.observer: Observer = None  # type: ignore[assignment]  # None until staged
         self.actor_lc: dict[str, bool] = {}
         self.stuck: int | None = None  # stuck background vehicles at the end (demand.random_trips only)
 
@@ -321,6 +321,8 @@ class Episode:
     def _replay_commands(self, step: int, driven: set[str]) -> None:
         """Give the egos on the road (``driven``) the commands recorded for this step, in their order
         (replay mode; ``outputs.RecordedCommands`` refuses a step that does not fit)."""
+        if self.replay is None:
+            return
         for ego_id, command, args in self.replay.for_step(step, driven):
             if command == "set_speed":
                 self.sim.set_speed(ego_id, args[0])

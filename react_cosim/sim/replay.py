@@ -39,8 +39,8 @@ class Replay:
     strings of ``collided``, ``collision_time_s`` and ``collision_with``."""
 
     seed: int
-    recorded: dict[str, tuple[str, str, str]]
-    replayed: dict[str, tuple[str, str, str]]
+    recorded: dict[str, tuple[str, ...]]
+    replayed: dict[str, tuple[str, ...]]
     result: EpisodeResult
     diverged: dict[str, int] = dataclasses.field(default_factory=dict)  # ego -> first step off the recorded commands
 
@@ -50,7 +50,7 @@ class Replay:
         return self.recorded == self.replayed and not self.diverged
 
 
-def _recorded(run_dir: Path, seed: int) -> dict[str, tuple[str, str, str]]:
+def _recorded(run_dir: Path, seed: int) -> dict[str, tuple[str, ...]]:
     path = run_dir / "episodes.csv"
     text = read_text(path)
     try:
@@ -76,7 +76,7 @@ def _decode(tp, v, where: str):
         if v is None and type(None) in args:
             return None
         return _decode(next(a for a in args if a is not type(None)), v, where)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if any("kind" in f.metadata for f in dataclasses.fields(tp)):  # settings: validated as on the wire
             return fields.from_wire(tp, v, where)
         return tp(**_field_values(tp, v, where))
@@ -140,7 +140,7 @@ class ReplayInputs:
     planners: dict[str, PlannerSettings]
     incidents: bool
     models: dict[str, str]
-    recorded: dict[str, tuple[str, str, str]]
+    recorded: dict[str, tuple[str, ...]]
     routes: Path
     commands: RecordedCommands
 

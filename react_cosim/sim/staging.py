@@ -81,9 +81,11 @@ def _routes(sc: Scenario, seed: int, opts: EpisodeOptions, place: EpisodePlace, 
     if place.routes_file is not None:
         return place.routes_file
     keep = opts.outputs.keep_replay
-    routes = (place.folder if keep else tmp_dir) / "episode.rou.xml"
+    if keep and place.folder is None:
+        raise ValueError("episode outputs need the episode's folder")
+    routes = (place.folder if keep and place.folder is not None else tmp_dir) / "episode.rou.xml"
     routes.write_text(episode_routes(sc, seed, tmp_dir), encoding="utf-8")
-    if keep:  # the run's own SUMO options, without its output files
+    if keep and place.folder is not None:  # the run's own SUMO options, without its output files
         save_configuration(sumo_options(Path(sc.network).resolve(), sc.step_length_s, seed,
                                         [Path(sc.buildings).resolve()] if sc.buildings else None, routes.resolve()),
                            place.folder / "replay.sumocfg")
@@ -96,6 +98,8 @@ def _start_sumo(sc: Scenario, seed: int, opts: EpisodeOptions, place: EpisodePla
     add = [sc.buildings] if (sc.buildings and opts.gui) else None
     options_extra: list[str] = []
     if opts.outputs.any():
+        if place.folder is None:
+            raise ValueError("episode outputs need the episode's folder")
         place.folder.mkdir(parents=True, exist_ok=True)
         options_extra = sumo_output_options(place.folder, opts.outputs.sumo, ego_ids)
     routes = _routes(sc, seed, opts, place, tmp_dir)
@@ -113,7 +117,7 @@ def start_participants(link: ParticipantLink, sc: Scenario, seed: int, planners:
         link.start_episode(("rsu", r.rsu_id), rsu_episode_message(sc, r, seed))
     for e in sc.egos:
         fmt = opts.outputs.video
-        video = {"path": str((folder / f"{e.ego_id}.{fmt}").resolve()), "format": fmt} if fmt else None
+        video = {"path": str((folder / f"{e.ego_id}.{fmt}").resolve()), "format": fmt} if fmt and folder else None
         link.start_episode(("ego", e.ego_id), episode_message(sc, e, seed, planners[e.ego_id],
                                                               opts.dump_dir, opts.record, opts.dump_every, video))
     link.begin(seed)

@@ -4,7 +4,6 @@ the DuckDB file as it arrives; then the paired summary per scenario, variant and
 from __future__ import annotations
 
 import contextlib
-import functools
 import itertools
 import json
 import signal
@@ -14,11 +13,14 @@ from collections import Counter
 from pathlib import Path
 
 import react_cosim
-from react_cosim.report import metrics, outdir, provenance, stats
+from react_cosim.report import outdir, provenance
 from react_cosim.study import cluster, inputs, spec, worker
 from react_cosim.study.db import DB_FILE, DatabaseError, ResultsDB
+from react_cosim.study.summary import scenario_facts, summarize
 from react_cosim.study.worker import inputs_digest, run_task
 from react_cosim.wire import auth
+
+__all__ = ["StudyRunError", "Terminated", "check_out", "open_folder", "run", "summarize"]
 
 
 class StudyRunError(RuntimeError):
@@ -281,19 +283,7 @@ def _write_summary(out: Path, summary: dict) -> None:
 def _longest_first(todo: list[spec.Task]) -> list[spec.Task]:
     """Longer scenarios first (by their duration), so that the pool does not end waiting on one long
     episode; the order changes no result."""
-    return sorted(todo, key=lambda t: -_scenario_facts(t.scenario)[0])
-
-
-@functools.lru_cache(maxsize=256)
-def _scenario_facts(path: Path) -> tuple[float, str]:
-    """(duration s, network family) of a scenario file, read once; (0, 'other') when it does not load."""
-    from react_cosim.scenario import load  # noqa: PLC0415
-
-    try:
-        sc = load(path)
-    except Exception:  # check_variants or the worker reports the problem
-        return 0.0, "other"
-    return sc.duration_s, sc.family
+    return sorted(todo, key=lambda t: -scenario_facts(t.scenario)[0])
 
 
 def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
@@ -364,67 +354,3 @@ def _execute(db: ResultsDB, todo: list[spec.Task], pool, quiet: bool, label=str,
     finally:
         bar.close()
     return lost
-
-
-def summarize(db: ResultsDB, study: spec.Study) -> dict:
-    """Per scenario file, variant and planner (the baseline's row first, ``role`` baseline): collision
-    rate (Wilson), mean minimum clearance and alert lead time (seeded bootstrap intervals, which
-    stay at or above 0 like the values; over the episodes that
-    have one: no vehicle within range, or no valid alert, leaves the value empty, and ``_n`` counts
-    those included) and, for the planners
-    against the baseline on the same seeds and egos, CRR with its score interval, the McNemar test
-    and the travel-time cost."""
-    out = []
-    rows = db.rows()
-    base = {(r["scenario_file"], r["variant"], r["seed"], r["ego_id"]): r for r in rows
-            if r["role"] == "baseline" and r["status"] == "ok"}
-    groups: dict[tuple, list[dict]] = {}
-    for r in rows:  # the baseline's rows first in each scenario and variant, then the planners'
-        groups.setdefault((r["scenario_file"], r["variant"], r["role"] != "baseline", r["planner"]), []).append(r)
-    pooled: dict[tuple, list[stats.PairedCounts]] = {}
-    families = _families(study)
-    for (sc, var, compared, planner), rs in sorted(groups.items()):
-        ok = [r for r in rs if r["status"] == "ok"]
-        k = sum(1 for r in ok if r["collided"])
-        item = {"scenario": sc, "variant": var, "planner": planner, "role": "planner" if compared else "baseline",
-                "episodes": len(ok), "failed": len(rs) - len(ok),
-                "collision_rate": round(k / len(ok), 6) if ok else None,
-                "collision_rate_ci95": [round(x, 4) for x in stats.wilson(k, len(ok))] if ok else None}
-        item.update(_mean_item("mean_min_clearance_m", [r["min_clearance_m"] for r in ok if r["min_clearance_m"] is not None],
-                               lower=0.0))
-        item.update(_mean_item("mean_alert_lead_time_s",
-                               [r["alert_lead_time_s"] for r in ok if r["alert_lead_time_s"] is not None], lower=0.0))
-        matched = [(r, base[key]) for r in ok if compared and (key := (sc, var, r["seed"], r["ego_id"])) in base]
-        pairs = [(bool(r["collided"]), bool(b["collided"])) for r, b in matched]
-        if pairs:
-            counts = stats.PairedCounts.from_outcomes(pairs)
-            item["baseline"] = study.baseline
-            item.update({f"paired_{k}" if k == "pairs" else k: v for k, v in stats.crr_summary(counts).items()})
-            item.update(_mean_item("travel_time_cost", metrics.travel_time_costs(matched)))
-            for group in (families.get(sc, "other"), "all"):
-                key = (group, var, planner)
-                pooled.setdefault(key, []).append(counts)  # one stratum per scenario
-        out.append(item)
-    pooled_out = [{"family": g, "variant": v, "planner": p, "baseline": study.baseline, **stats.crr_summary(c)}
-                  for (g, v, p), c in sorted(pooled.items())]
-    return {"study": study.name, "seeds": f"{study.seeds.start}:{study.seeds.stop}", "baseline": study.baseline,
-            "results": out, "pooled": pooled_out,
-            "pooled_method": "CRR over the paired seeds of the family's (or all) scenarios: 1 - a ratio of sums of "
-                             "collisions; its interval is the score interval of a ratio common to the scenarios, "
-                             "stratified by scenario (Tang-Tang-Chan numerators and variances summed over "
-                             "scenarios); McNemar's exact test on the summed discordant pairs"}
-
-
-def _mean_item(name: str, values: list[float], lower: float | None = None) -> dict:
-    """``{name: mean, name_ci95: [lo, hi], name_n: count}`` (rounded), or ``{name_n: 0}``; ``lower``:
-    a bound of the values that the interval respects (``stats.mean_ci``)."""
-    m = stats.mean_ci(values, lower)
-    if m is None:
-        return {f"{name}_n": 0}
-    return {name: round(m[0], 4), f"{name}_ci95": None if m[1] is None else [round(x, 4) for x in m[1]],
-            f"{name}_n": len(values)}
-
-
-def _families(study: spec.Study) -> dict[str, str]:
-    """Scenario file stem -> network family."""
-    return {path.stem: _scenario_facts(path)[1] for path in study.scenarios}

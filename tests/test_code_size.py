@@ -12,14 +12,6 @@ MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 80
 MAX_P90_FUNCTION_LINES = 25
 
-# TEMPORARY ALLOWANCE: modules being split in other branches of issue 27 while this check was written.
-# They may exceed the limits until those branches are merged; the lead empties this set after merging.
-PENDING_SPLIT = {
-    "react_cosim/runner.py",
-    "react_cosim/sim/host.py",
-    "react_cosim/cli/__init__.py",
-}
-
 
 def _modules() -> list[Path]:
     return sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py") if "__pycache__" not in p.parts)
@@ -71,24 +63,16 @@ def _figures(mods: dict[str, int], funcs: dict[str, int]) -> str:
 
 def test_no_module_over_the_limit():
     mods = module_lines()
-    over = {k: v for k, v in mods.items() if v > MAX_MODULE_LINES and k not in PENDING_SPLIT}
+    over = {k: v for k, v in mods.items() if v > MAX_MODULE_LINES}
     assert not over, f"modules over {MAX_MODULE_LINES} lines: {over}" + _figures(mods, function_lines())
 
 
 def test_no_function_over_the_limit():
     funcs = function_lines()
-    over = {k: v for k, v in funcs.items() if v > MAX_FUNCTION_LINES and k.split(":")[0] not in PENDING_SPLIT}
+    over = {k: v for k, v in funcs.items() if v > MAX_FUNCTION_LINES}
     assert not over, f"functions over {MAX_FUNCTION_LINES} lines: {over}" + _figures(module_lines(), funcs)
 
 
 def test_function_length_p90():
     funcs = function_lines()
     assert p90(list(funcs.values())) <= MAX_P90_FUNCTION_LINES, _figures(module_lines(), funcs)
-
-
-def test_the_pending_allowance_names_only_modules_that_need_it():
-    """An entry of PENDING_SPLIT whose module is within every limit (or gone) is stale: remove it."""
-    mods, funcs = module_lines(), function_lines()
-    needed = {k for k in PENDING_SPLIT if mods.get(k, 0) > MAX_MODULE_LINES
-              or any(v > MAX_FUNCTION_LINES for f, v in funcs.items() if f.split(":")[0] == k)}
-    assert needed == PENDING_SPLIT, f"no longer needed in PENDING_SPLIT: {sorted(PENDING_SPLIT - needed)}"

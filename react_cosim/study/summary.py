@@ -1,6 +1,6 @@
-"""A study's summary from its results database: per scenario file, variant and planner the collision
-rate, clearance and alert lead time with their intervals, and CRR against the baseline on paired
-seeds, per scenario and pooled per network family (``report.stats``, ``report.metrics``)."""
+"""A study's paired summary (coordinating process): per scenario file, variant and planner the
+collision rate, clearance, lead time and, against the baseline, CRR, McNemar and the travel-time
+cost; pooled per network family. Also what a scenario file says about itself (duration, family)."""
 from __future__ import annotations
 
 import functools

@@ -70,7 +70,7 @@ def build(scenarios: list, seeds: range, out: Path, *, every_steps: int = 3, val
 
 def merge(out: Path, val_every: int) -> dict:
     """parts/*.jsonl -> train.jsonl / val.jsonl (sorted, so the files are deterministic)."""
-    rows = {"train": [], "val": []}
+    rows: dict[str, list[str]] = {"train": [], "val": []}
     for part in sorted((out / "parts").glob("*.jsonl")):
         for line in part.read_text(encoding="utf-8").splitlines():
             if line.strip():

@@ -75,5 +75,5 @@ def evaluate(data_dir, model_dir: str, split: str = "val", ablate: str = "none",
             "minADE_1s_m": round(float(np.mean(a1)), 3), "minADE_2s_m": round(float(np.mean(a2)), 3),
             "minFDE_m": round(float(np.mean(fd)), 3), "mIOU": round(100 * float(np.mean(ious)), 2),
             "VPQ": round(metrics.vpq(tubes), 2), "format_failure_rate": round(fails / len(samples), 4),
-            "latency_ms_p50": round(percentile(lat, 50), 2), "latency_ms_p95": round(percentile(lat, 95), 2),
+            "latency_ms_p50": round(percentile(lat, 50) or 0.0, 2), "latency_ms_p95": round(percentile(lat, 95) or 0.0, 2),
             "wall_s": round(time.perf_counter() - t0, 1)}

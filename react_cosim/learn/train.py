@@ -19,6 +19,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -217,7 +218,7 @@ def _model_to_train(cfg: TrainConfig, ckpt: Path | None, train_s: list[dict]):
     ``cfg.preset`` seeded with ``cfg.seed``); with ``cfg.lora`` wrapped in LoRA adapters."""
     if ckpt is not None:
         tokenizer = vm.PreTrainedTokenizerFast.from_pretrained(str(ckpt))
-        model = vm.AutoModelForImageTextToText.from_pretrained(str(ckpt))
+        model: Any = vm.AutoModelForImageTextToText.from_pretrained(str(ckpt))
     elif cfg.base:
         base = vm.resolve_model_dir(cfg.base)
         tokenizer = vm.PreTrainedTokenizerFast.from_pretrained(str(base))
@@ -256,7 +257,8 @@ class _Loop:
         self.cfg, self.model, self.tokenizer, self.processor, self.opt = cfg, model, tokenizer, processor, opt
         self.enc, self.pairs, self.weights = enc, pairs, weights
         self.val_pick, self.val_pairs, self.seq_len, self.out = val_pick, val_pairs, seq_len, out
-        self.step, self.log = 0, []
+        self.step = 0
+        self.log: list[dict] = []
         self.order_rng = seeds.training_order_rng(cfg.seed)
         self.perm, self.pos = self.epoch_order(), 0
         self.loss_avg: float | None = None
@@ -327,6 +329,7 @@ class _Loop:
     def evaluate(self) -> dict:
         """The log entry of this step (train loss, learning rate, wall time, and the validation
         figures when there is a validation split), appended to ``train_log.jsonl``."""
+        assert self.loss_avg is not None  # evaluated after a step
         entry = {"step": self.step, "train_loss": round(self.loss_avg, 4), "lr": lr_at(self.cfg, self.step - 1),
                  "wall_s": round(time.perf_counter() - self.t_start, 1)}
         if self.val_pick:
@@ -342,7 +345,7 @@ class _Loop:
 def _training_data(provenance: list[dict], cfg: TrainConfig) -> dict:
     """The record a model card quotes: every data set's scenarios, networks and seeds, the union of
     them, and the base model's own record when it was fine-tuned from one of ours."""
-    rec = {"data_sets": provenance,
+    rec: dict = {"data_sets": provenance,
            "scenarios": sorted({s for p in provenance for s in p["scenarios"]}),
            "networks": sorted({n for p in provenance for n in p["networks"].values()}),
            "seeds": [p["seeds"] for p in provenance]}

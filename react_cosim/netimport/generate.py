@@ -169,7 +169,7 @@ def lane_links(net_file: str, route: list[str]) -> dict[tuple[int, int], set[int
     pairs = {(a, b): k for k, (a, b) in enumerate(zip(route, route[1:]))}
     out: dict[tuple[int, int], set[int]] = {}
     for c in network.parse_xml(net_file).getroot().iter("connection"):
-        k = pairs.get((c.get("from"), c.get("to")))
+        k = pairs.get((c.get("from", ""), c.get("to", "")))
         if k is not None:
             out.setdefault((k, int(c.get("fromLane", "-1"))), set()).add(int(c.get("toLane", "-1")))
     return out

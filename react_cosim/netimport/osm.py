@@ -150,11 +150,11 @@ def pbf_to_osm(src: Path, dst: Path) -> Path:
     writer = osmium.SimpleWriter(str(dst), overwrite=True)
     try:
         for obj in osmium.FileProcessor(str(src)):
-            if obj.is_node():
+            if obj.is_node():  # type: ignore[union-attr]  # a plain FileProcessor yields no changesets
                 writer.add_node(obj)
-            elif obj.is_way():
+            elif obj.is_way():  # type: ignore[union-attr]
                 writer.add_way(obj)
-            elif obj.is_relation():
+            elif obj.is_relation():  # type: ignore[union-attr]
                 writer.add_relation(obj)
     except RuntimeError as exc:  # osmium's error for a damaged or foreign file
         raise NetImportError(f"{src}: cannot be read as OpenStreetMap PBF ({exc})") from None

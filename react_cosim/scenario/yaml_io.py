@@ -34,7 +34,7 @@ class YamlError(ValueError):
     """The text is not acceptable YAML for this project (the message says why and where)."""
 
 
-class StrictLoader(yaml.SafeLoader):  # type: ignore[misc]  # PyYAML ships no types
+class StrictLoader(yaml.SafeLoader):
     """Safe loader with the limits of the module docstring."""
 
     def __init__(self, stream: str) -> None:
@@ -85,7 +85,8 @@ StrictLoader.yaml_implicit_resolvers = {
 StrictLoader.add_implicit_resolver("tag:yaml.org,2002:int", _INT, list("-+0123456789"))
 StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
 StrictLoader.add_constructor("tag:yaml.org,2002:int", StrictLoader.construct_yaml_int)
-StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, StrictLoader.construct_yaml_map)
+StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,  # type: ignore[type-var]  # the stubs
+                             StrictLoader.construct_yaml_map)  # bind the constructor type to SafeConstructor
 
 
 def loads(text: str) -> Any:

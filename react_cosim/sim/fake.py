@@ -75,7 +75,7 @@ class FakeSim:
             speed = v.get("departSpeed", "0")
             route = routes[v.get("route")]
             out.append((float(v.get("depart", "0")), _Vehicle(
-                v.get("id"), route, v.get("type", "DEFAULT_VEHTYPE"), int(lane) if lane.isdigit() else 0,
+                v.get("id", ""), route, v.get("type", "DEFAULT_VEHTYPE"), int(lane) if lane.isdigit() else 0,
                 float(v.get("departPos", "0")), self.lanes[f"{route[0]}_0"].max_speed_mps if speed == "max"
                 else float(speed))))
         return sorted(out, key=lambda d: d[0])

@@ -5,10 +5,17 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
+from typing import Protocol
 
 from react_cosim.report import metrics, stats
 from react_cosim.study import spec
-from react_cosim.study.db import ResultsDB
+
+
+class RowSource(Protocol):
+    """Where the summary reads its episode rows: a ``ResultsDB``, or place's join of a step's rows."""
+
+    def rows(self) -> list[dict]:
+        """Every episode row (column -> typed value)."""
 
 
 @functools.lru_cache(maxsize=256)
@@ -23,7 +30,7 @@ def scenario_facts(path: Path) -> tuple[float, str]:
     return sc.duration_s, sc.family
 
 
-def summarize(db: ResultsDB, study: spec.Study) -> dict:
+def summarize(db: RowSource, study: spec.Study) -> dict:
     """Per scenario file, variant and planner (the baseline's row first, ``role`` baseline): collision
     rate (Wilson), mean minimum clearance and alert lead time (seeded bootstrap intervals, which
     stay at or above 0 like the values; over the episodes that

@@ -31,7 +31,7 @@ class FairBacklog:
             raise ValueError(f"per_client {per_client}, total {total}: expected at least 1")
         self.per_client = int(per_client)
         self.total = int(total)
-        self._waiting: OrderedDict[str, deque] = OrderedDict()
+        self._waiting: OrderedDict[str, deque[object]] = OrderedDict()
         self._size = 0
         self._ready = threading.Condition()
 
@@ -62,7 +62,7 @@ class FairBacklog:
                     return None
                 self._ready.wait(left)
             client, mine = next(iter(self._waiting.items()))
-            item = mine.popleft()
+            item: object = mine.popleft()
             self._size -= 1
             if mine:
                 self._waiting.move_to_end(client)

@@ -16,7 +16,8 @@ from typing import Iterable, cast
 import zenoh
 
 from react_cosim.wire import endpoints, fair
-from react_cosim.wire.endpoints import SessionError, TlsFiles
+from react_cosim.wire.endpoints import SessionError as SessionError  # re-exported: callers catch it here
+from react_cosim.wire.endpoints import TlsFiles
 
 DEFAULT_HOST = "127.0.0.1"
 

@@ -9,6 +9,7 @@ import math
 from typing import Union, overload
 
 import numpy as np
+import numpy.typing as npt
 
 from react_cosim.world.spatial import SegmentGrid
 
@@ -247,18 +248,18 @@ def polyline_lengths(poly: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(seg)])
 
 
-def polyline_point_at(poly: np.ndarray, s_m: np.ndarray, cum_m: np.ndarray | None = None) -> np.ndarray:
+def polyline_point_at(poly: npt.ArrayLike, s_m: npt.ArrayLike, cum_m: np.ndarray | None = None) -> np.ndarray:
     """Points (K, 2) at arc lengths ``s_m`` (K,) along ``poly``; extrapolated past both ends.
     ``cum_m``: ``polyline_lengths(poly)`` when the caller has it already."""
-    poly = np.asarray(poly, dtype=float)
-    s_m = np.atleast_1d(np.asarray(s_m, dtype=float))
-    cum = polyline_lengths(poly) if cum_m is None else cum_m
-    if len(poly) < 2 or cum[-1] <= 0:
-        return np.repeat(poly[:1], len(s_m), axis=0)
-    i = np.minimum(np.maximum(np.searchsorted(cum, s_m, side="right") - 1, 0), len(poly) - 2)
+    pl = np.asarray(poly, dtype=float)
+    s = np.atleast_1d(np.asarray(s_m, dtype=float))
+    cum = polyline_lengths(pl) if cum_m is None else cum_m
+    if len(pl) < 2 or cum[-1] <= 0:
+        return np.repeat(pl[:1], len(s), axis=0)
+    i = np.minimum(np.maximum(np.searchsorted(cum, s, side="right") - 1, 0), len(pl) - 2)
     seg_len = np.maximum(cum[i + 1] - cum[i], 1e-9)
-    t = (s_m - cum[i]) / seg_len
-    pts: np.ndarray = poly[i] + t[:, None] * (poly[i + 1] - poly[i])
+    t = (s - cum[i]) / seg_len
+    pts: np.ndarray = pl[i] + t[:, None] * (pl[i + 1] - pl[i])
     return pts
 
 

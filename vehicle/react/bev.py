@@ -130,10 +130,10 @@ def _paint(base: np.ndarray, agents_px: np.ndarray, ego_px: np.ndarray, cfg: Bev
     int32 corners), then the axis overlay. The one drawing path."""
     img = base.copy()
     if len(agents_px):
-        cv2.fillPoly(img, agents_px, AGENT_RGB)                  # one call for all boxes
+        cv2.fillPoly(img, agents_px, AGENT_RGB)  # type: ignore[call-overload]  # (N, 4, 2) int32: N polygons; the stubs want a list
     if cfg.draw_hazard and hazards_px is not None and len(hazards_px):
-        cv2.polylines(img, hazards_px, True, HAZARD_RGB, 1)
-    cv2.fillPoly(img, ego_px, EGO_RGB)
+        cv2.polylines(img, hazards_px, True, HAZARD_RGB, 1)  # type: ignore[call-overload]  # as above
+    cv2.fillPoly(img, ego_px, EGO_RGB)  # type: ignore[call-overload]  # as above
     img[_axis_mask(cfg)] = AXIS_RGB
     return img
 

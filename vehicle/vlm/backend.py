@@ -10,10 +10,21 @@ is and counted apart, in ``answers_without_reasoning``.
 """
 from __future__ import annotations
 
+from typing import Protocol
+
+import numpy as np
+
 from react_cosim.scenario.settings import VlmSettings
 from vehicle.react import prompt
 from vehicle.vlm import chat, client
 from vehicle.vlm.paths import resolve_model_dir, weights_sha256
+
+
+class _Generates(Protocol):
+    """What answers a REACT query: the in-ego runner or the planner-service client."""
+
+    def generate(self, prompt: str, bev_pair: np.ndarray) -> tuple[str, int, float]:
+        """(answer text, generated tokens, wall ms) for one query."""
 
 
 class VlmPlanner:
@@ -29,7 +40,7 @@ class VlmPlanner:
         service = client.configured()
         if service is not None:
             sha = weights_sha256(resolve_model_dir(self.opts.model))
-            self.runner = client.get_client(service, client.want_of(self.opts, m_residuals, sha))
+            self.runner: _Generates = client.get_client(service, client.want_of(self.opts, m_residuals, sha))
         else:
             from vehicle.vlm import model as vm  # noqa: PLC0415 - torch only for a model of its own
 

@@ -26,7 +26,7 @@ from transformers import (  # noqa: E402
 try:  # transformers >= 5.2x: the PIL backend needs no torchvision (the default backend does)
     from transformers import SmolVLMImageProcessorPil as _ImageProcessor
 except ImportError:  # pragma: no cover - older transformers
-    from transformers import SmolVLMImageProcessor as _ImageProcessor
+    from transformers import SmolVLMImageProcessor as _ImageProcessor  # type: ignore[assignment]
 
 from react_cosim.scenario.settings import VlmSettings  # noqa: E402
 from vehicle.vlm import chat, decode, fixed_shape, grammar  # noqa: E402
@@ -101,7 +101,7 @@ def smolvlm2_500m_config(tokenizer=None) -> SmolVLMConfig:
 
 def _config(p: dict, vocab: int, tokenizer, image_px: int) -> SmolVLMConfig:
     ids = _special_ids(tokenizer) if tokenizer is not None else {"pad": 2, "bos": 1, "eos": 0, "image": 3}
-    return SmolVLMConfig(
+    return SmolVLMConfig(  # type: ignore[call-arg]  # token ids go to the text config through **kwargs
         vision_config=dict(hidden_size=p["v_hidden"], intermediate_size=p.get("v_mlp", 2 * p["v_hidden"]),
                            num_hidden_layers=p["v_layers"], num_attention_heads=p["v_heads"], image_size=image_px,
                            patch_size=p["patch"]),
@@ -151,7 +151,7 @@ class VlmRunner:
         self._allowed: dict = {}
         self.pad_id = int(tokenizer.pad_token_id)
         self.image_id = int(tokenizer.convert_tokens_to_ids(chat.IMAGE))
-        self.decoder = (shared.decoder.with_limits(opts.max_new_tokens) if shared is not None
+        self.decoder: fixed_shape.FixedShapeDecoder = (shared.decoder.with_limits(opts.max_new_tokens) if shared is not None
                         else fixed_shape.FixedShapeDecoder(model, opts.max_new_tokens, FEED_WIDTH))
 
     @classmethod

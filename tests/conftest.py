@@ -23,6 +23,16 @@ def run_cli(*args, timeout=300, env=None):
                           text=True, timeout=timeout, env=env)
 
 
+STUDY_SCENARIO = "intersection_crash_just_past_t_junction_exit"
+
+
+def study_text(name: str, seeds: str = "0:2", planners: str = "rule", scenario: str = STUDY_SCENARIO) -> str:
+    """A small study file's text: one scenario, ``seeds`` ("A:B"), ``planners`` (comma-separated)
+    against the nominal baseline."""
+    return (f"version: 1\nname: {name}\nscenarios: [{scenario}]\nseeds: \"{seeds}\"\nplanners: [{planners}]\n"
+            "baseline: nominal\n")
+
+
 TINY_NODES = '<nodes><node id="a" x="0" y="0"/><node id="b" x="400" y="0"/></nodes>\n'
 TINY_EDGES = '<edges><edge id="e0" from="a" to="b" numLanes="2" speed="20"/></edges>\n'
 

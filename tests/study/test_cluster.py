@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, STUDY_SCENARIO, study_text
 from pki import make_pki
 
 from react_cosim.study import cluster, spec
@@ -20,14 +20,8 @@ from react_cosim.study import run as study_run
 from react_cosim.study.db import ResultsDB
 from react_cosim.wire.endpoints import TlsFiles
 
-SCENARIO = "intersection_crash_just_past_t_junction_exit"
-STUDY = f"""version: 1
-name: on_a_scheduler
-scenarios: [{SCENARIO}]
-seeds: "0:2"
-planners: [rule]
-baseline: nominal
-"""
+SCENARIO = STUDY_SCENARIO
+STUDY = study_text("on_a_scheduler")
 TLS = TlsFiles(__file__, __file__, __file__)  # files that exist; contents unused by the address check
 
 

@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, STUDY_SCENARIO, study_text
 
 from react_cosim import scenario
 from react_cosim.orchestrate.options import RunOptions, Topology
@@ -16,14 +16,8 @@ from react_cosim.study import run as study_run
 from react_cosim.study import spec
 from react_cosim.study.db import ResultsDB
 
-SCENARIO = "intersection_crash_just_past_t_junction_exit"
-STUDY = f"""version: 1
-name: tiny
-scenarios: [{SCENARIO}]
-seeds: "0:2"
-planners: [rule]
-baseline: nominal
-"""
+SCENARIO = STUDY_SCENARIO
+STUDY = study_text("tiny")
 
 
 def _study(tmp_path, text=STUDY):

@@ -16,20 +16,14 @@ from pathlib import Path
 
 import psutil
 import pytest
-from conftest import ROOT
+from conftest import ROOT, STUDY_SCENARIO, study_text
 
 from react_cosim.study import cluster, inputs, spec
 from react_cosim.study import run as study_run
 from react_cosim.study.db import ResultsDB
 
-SCENARIO = "intersection_crash_just_past_t_junction_exit"
-STUDY = f"""version: 1
-name: tiny
-scenarios: [{SCENARIO}]
-seeds: "0:2"
-planners: [rule]
-baseline: nominal
-"""
+SCENARIO = STUDY_SCENARIO
+STUDY = study_text("tiny")
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "HF_HUB_OFFLINE": "1"}
 
 

@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, STUDY_SCENARIO, study_text
 
 from react_cosim import scenario
 from react_cosim.orchestrate import compose
@@ -16,14 +16,8 @@ from react_cosim.study import spec, worker
 from react_cosim.study.db import ResultsDB
 from vehicle.vlm.paths import shipped_model_dir
 
-SCENARIO = "intersection_crash_just_past_t_junction_exit"
-STUDY = f"""version: 1
-name: weights
-scenarios: [{SCENARIO}]
-seeds: "0:1"
-planners: [vlm]
-baseline: nominal
-"""
+SCENARIO = STUDY_SCENARIO
+STUDY = study_text("weights", "0:1", planners="vlm")
 ENV_KEYS = {"HF_HUB_OFFLINE": "1", "PYTHONPATH": str(ROOT)}
 
 

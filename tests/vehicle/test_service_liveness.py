@@ -300,31 +300,42 @@ def _flood(endpoint: str, service_id: str, stop: threading.Event, sent: list) ->
         zsession.close_all(session, [])
 
 
-@pytest.mark.slow
-def test_a_flood_of_rogue_queries_on_the_service_key_does_not_stop_the_run(tmp_path, reference):
-    srv, endpoint, service_file = _external_service(tmp_path)
+def _run_flooded(tmp_path, flooders: list, *service_args) -> tuple:
+    """One seed of the highway run against an external service while ``flooders`` (functions of
+    (service info, stop event, list of counts sent)) flood its key, each in a thread: (process,
+    its stderr, processes left behind, run folder, counts sent)."""
+    srv, endpoint, service_file = _external_service(tmp_path, *service_args)
     info = client.read_service_file(service_file)
     stop, sent = threading.Event(), []
-    flooders = [threading.Thread(target=_flood, args=(endpoint, info.service_id, stop, sent), daemon=True)
-                for _ in range(2)]
-    for f in flooders:
-        f.start()
+    threads = [threading.Thread(target=f, args=(info, stop, sent), daemon=True) for f in flooders]
+    for t in threads:
+        t.start()
     out = tmp_path / "flooded"
     try:
+        time.sleep(2.0)  # the flood is under way before the run asks anything
         proc = _run(["--seeds", "0:1", "--planner", "vlm", "--planner-server", endpoint, "--planner-service-file",
                      service_file], out)
         lines = _read(proc)
-        left = _finish(proc, 300)  # bounds the test only (the old run had not finished after 417 s)
+        left = _finish(proc, 500)  # bounds the test only (the old run had not finished after 417 s)
     finally:
         stop.set()
-        for f in flooders:
-            f.join(30)
+        for t in threads:
+            t.join(30)
         srv.terminate()
-        srv.wait(30)
-    err = "".join(lines)
+        srv.wait(60)
+    assert len(sent) == len(flooders), sent
+    return proc, "".join(lines), left, out, sent
+
+
+@pytest.mark.slow
+def test_a_flood_of_rogue_queries_on_the_service_key_does_not_stop_the_run(tmp_path, reference):
+    def rogue(info, stop, sent):
+        _flood(info.endpoint, info.service_id, stop, sent)
+
+    proc, err, left, out, sent = _run_flooded(tmp_path, [rogue, rogue])
     assert proc.returncode == 0 and "Traceback" not in err, err[-3000:]
     assert _rows(out) == reference[:1] and not left
-    assert len(sent) == 2 and min(sent) > 1000, sent
+    assert min(sent) > 1000, sent
 
 
 def _authentic_flood(info, stop: threading.Event, sent: list) -> None:
@@ -356,24 +367,7 @@ def test_a_flood_of_authentic_queries_from_one_client_does_not_starve_the_run(tm
     dropped at overflow, and the run did not finish. Now queries are taken round robin over
     clients, at most 32 waiting per client: the run gives the unflooded rows."""
     stats = tmp_path / "service-stats.json"
-    srv, endpoint, service_file = _external_service(tmp_path, "--stats-file", stats)
-    info = client.read_service_file(service_file)
-    stop, sent = threading.Event(), []
-    flooder = threading.Thread(target=_authentic_flood, args=(info, stop, sent), daemon=True)
-    flooder.start()
-    out = tmp_path / "flooded"
-    try:
-        time.sleep(2.0)  # the flood fills the service's queue before the run asks anything
-        proc = _run(["--seeds", "0:1", "--planner", "vlm", "--planner-server", endpoint, "--planner-service-file",
-                     service_file], out)
-        lines = _read(proc)
-        left = _finish(proc, 500)  # bounds the test only
-    finally:
-        stop.set()
-        flooder.join(30)
-        srv.terminate()
-        srv.wait(60)
-    err = "".join(lines)
+    proc, err, left, out, _ = _run_flooded(tmp_path, [_authentic_flood], "--stats-file", stats)
     assert proc.returncode == 0 and "Traceback" not in err, err[-3000:]
     assert _rows(out) == reference[:1] and not left
     counts = json.loads(stats.read_text())

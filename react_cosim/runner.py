@@ -47,7 +47,7 @@ class InProcessLink:
     def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
         """Build the participant's agent from its episode message (RoleFailure when its planner
         service is gone, as over Zenoh)."""
-        with _episode_errors(pid, f"getting ready for seed {msg['seed']}"):
+        with _episode_errors(pid, f"getting ready for seed {msg.seed}"):
             self.agents[pid] = self.FACTORIES[pid[0]](msg, self.creds[pid])
 
     def begin(self, seed: int) -> None:

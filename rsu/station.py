@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from react_cosim.scenario import fields
-from react_cosim.scenario.settings import DetectionSettings
 from react_cosim.wire import denm, messages, signing
 from react_cosim.wire.auth import Credentials
 from rsu.detector import Detector
@@ -13,31 +11,26 @@ from rsu.detector import Detector
 class Station:
     """Built from an ``rsu_episode`` message; ``step(obs)`` returns the signed alerts to send."""
 
-    def __init__(self, msg: dict, creds: Credentials):
+    def __init__(self, msg: messages.RsuEpisode, creds: Credentials):
         self.msg = msg
-        self.rsu_id = msg["rsu_id"]
-        self.station_id = int(msg["station_id"])
-        self.pos = (float(msg["x_m"]), float(msg["y_m"]), float(msg["z_m"]))
-        self.heading = float(msg["heading_rad"])
-        self.repeat_s = float(msg["repeat_interval_s"])
-        self.validity_s = float(msg["validity_s"])
-        self.relevance_m = float(msg["relevance_distance_m"])
+        rsu = self.rsu = msg.rsu
+        self.rsu_id = rsu.rsu_id
+        self.station_id = int(rsu.station_id)
+        self.pos = (float(rsu.x_m), float(rsu.y_m), float(rsu.height_m))
+        self.heading = float(rsu.heading_rad)
         self.key = signing.private_key(bytes.fromhex(creds.key_seed_hex))
-        self.detector = Detector(fields.from_wire(DetectionSettings, msg["detection"], "rsu_episode.detection"),
-                                 np.random.default_rng([int(msg["seed"]), self.station_id]), float(msg["step_length_s"]))
+        self.detector = Detector(rsu.detection, np.random.default_rng([int(msg.seed), self.station_id]),
+                                 float(msg.step_length_s))
 
-    def reply(self, obs: dict) -> dict:
+    def reply(self, obs: messages.RsuObs) -> messages.RsuOut:
         """The participant interface: the ``rsu_out`` message answering one ``rsu_obs`` message."""
-        return messages.make("rsu_out", rsu_id=self.rsu_id, seed=obs["seed"], step=obs["step"], alerts=self.step(obs))
+        return messages.RsuOut(rsu_id=self.rsu_id, seed=obs.seed, step=obs.step, alerts=self.step(obs))
 
-    def step(self, obs: dict) -> list[str]:
-        """The signed alerts (DENM JSON text) to send after this observation."""
-        t = float(obs["t_s"])
-        self.detector.update(t, obs["vehicles"], obs["collisions"])
-        out = []
-        for ev, term in self.detector.due(t, self.repeat_s):
-            out.append(self.alert(ev, t, term).decode("utf-8"))
-        return out
+    def step(self, obs: messages.RsuObs) -> tuple[bytes, ...]:
+        """The signed alerts (DENM bytes) to send after this observation."""
+        t = float(obs.t_s)
+        self.detector.update(t, obs.vehicles, obs.collisions)
+        return tuple(self.alert(ev, t, term) for ev, term in self.detector.due(t, float(self.rsu.repeat_interval_s)))
 
     def alert(self, ev, t_s: float, termination: bool) -> bytes:
         """One signed DENM for an event (a termination message when the hazard is gone)."""
@@ -52,8 +45,8 @@ class Station:
             "reference_time_s": round(t_s if termination else ev.last_seen_s, 6),
             "generation_time_s": round(t_s, 6),
             "t_h_s": max(0.0, round(ev.t_h_s - (t_s - ev.detection_time_s), 3)) if ev.cause == denm.CAUSE_COLLISION_RISK else 0.0,
-            "validity_s": self.validity_s,
-            "relevance_distance_m": self.relevance_m, "traffic_direction_rad": round(ev.direction_rad, 5),
+            "validity_s": float(self.rsu.validity_s),
+            "relevance_distance_m": float(self.rsu.relevance_distance_m), "traffic_direction_rad": round(ev.direction_rad, 5),
             "termination": bool(termination),
         }
-        return denm.encode(body, signing.sign(self.key, denm.canonical(body)))
+        return denm.sign_and_encode(body, self.key.sign)

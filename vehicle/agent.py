@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from react_cosim.scenario import fields
-from react_cosim.scenario.settings import LABEL_PLANNERS, PlannerSettings, RecordSettings, V2xSettings
+from react_cosim.scenario.settings import LABEL_PLANNERS, PlannerSettings
 from react_cosim.wire import messages, rows
 from react_cosim.wire.auth import Credentials
+from react_cosim.wire.messages import Sensor
 from vehicle import planners
 from vehicle.react import backends as react
 from vehicle.react import prompt, rtf
@@ -32,19 +32,19 @@ BEV_HISTORY_S = 1.0
 class EgoAgent:
     """Validates the alerts in each sensor message, then plans (see module docstring)."""
 
-    def __init__(self, episode_msg: dict, creds: Credentials):
+    def __init__(self, episode_msg: messages.Episode, creds: Credentials):
         self.msg = episode_msg
-        self.ego_id = episode_msg["ego_id"]
-        self.seed = episode_msg["seed"]
-        self.dt = float(episode_msg["step_length_s"])
-        self.settings = fields.from_wire(PlannerSettings, episode_msg["planner"], "episode.planner")
+        self.ego_id = episode_msg.ego_id
+        self.seed = episode_msg.seed
+        self.dt = float(episode_msg.step_length_s)
+        self.settings: PlannerSettings = episode_msg.planner
         self.planner = planners.make_stack(episode_msg, self.settings)
         self.backend = planners.make_backend(self.settings)
         latency = self.settings.latency_s
         self.latency_s = float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
         self.delay_steps = int(round(self.latency_s / self.dt))
-        self.alerts = AlertValidator(creds.trusted_keys, RoutePosition(episode_msg["route"]),
-                                     fields.from_wire(V2xSettings, episode_msg["v2x"], "episode.v2x"))
+        self.alerts = AlertValidator(creds.trusted_keys, RoutePosition(episode_msg.route),
+                                     episode_msg.v2x)
         self.history = react.History()
         self.pending: deque = deque()
         self.current = None
@@ -52,10 +52,10 @@ class EgoAgent:
         self.stats = {"calls": 0, "active_steps": 0, "deadline_misses": 0, "wall_ms_sum": 0.0, "wall_ms_max": 0.0,
                       "clipped": 0, "format_failures": 0, "answers_without_reasoning": 0, "wall_ms_new": [], "latency_s": self.latency_s,
                       "applied_dxy": []}
-        self.dump_dir = episode_msg.get("dump_dir")
-        self.dump_every = max(1, int(episode_msg.get("dump_every", 5)))
+        self.dump_dir = episode_msg.dump_dir
+        self.dump_every = max(1, int(episode_msg.dump_every))
         self.recorder, self.labeler = self._recording(episode_msg)
-        video = episode_msg.get("video")
+        video = episode_msg.video
         self.video = None
         if video:
             from vehicle.watch import EpisodeVideo  # noqa: PLC0415
@@ -70,14 +70,14 @@ class EgoAgent:
         self._bev_cfg = None
         self._road = None
 
-    def _recording(self, episode_msg: dict):
+    def _recording(self, episode_msg: messages.Episode):
         """The training-sample recorder and, when another planner labels the samples (DAgger-style
         data), that planner's backend; (None, None) without recording."""
-        if episode_msg.get("record") is None or self.backend is None:
+        if episode_msg.record is None or self.backend is None:
             return None, None
         from vehicle.recorder import Recorder  # noqa: PLC0415
 
-        record = fields.from_wire(RecordSettings, episode_msg["record"], "episode.record")
+        record = episode_msg.record
         labeler = None
         if record.label and record.label != self.settings.name:
             if record.label not in LABEL_PLANNERS:
@@ -85,18 +85,18 @@ class EgoAgent:
             labeler = planners.make_backend(replace(self.settings, name=record.label))
         return Recorder(episode_msg, record), labeler
 
-    def reply(self, msg: dict) -> dict:
+    def reply(self, msg: messages.Sensor) -> messages.Plan:
         """The participant interface: the reply to one per-step message (a ``sensor`` message)."""
         return self.sensor_reply(msg)
 
-    def sensor_reply(self, sensor: dict) -> dict:
+    def sensor_reply(self, sensor: messages.Sensor) -> messages.Plan:
         """The ``plan`` message answering one ``sensor`` message."""
-        t = float(sensor["t_s"])
-        ego = sensor["ego"]
-        path = np.asarray(sensor["path"], dtype=float).reshape(-1, 2)
-        route_pos, route_index = float(sensor["route_pos_m"]), int(sensor["route_index"])
+        t = float(sensor.t_s)
+        ego = sensor.ego
+        path = np.asarray(sensor.path, dtype=float).reshape(-1, 2)
+        route_pos, route_index = float(sensor.route_pos_m), int(sensor.route_index)
         box = (ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["length_m"], ego["width_m"])
-        for payload in sensor["alerts"]:
+        for payload in sensor.alerts:
             self.alerts.ingest(payload, t, (ego["x_m"], ego["y_m"]), route_pos, route_index, path, box)
         self.alerts.expire(t)
         self.history.add(t, ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["speed_mps"])
@@ -118,19 +118,13 @@ class EgoAgent:
                       f"{' '.join(str(exc).split())[:200] or type(exc).__name__}", file=sys.stderr, flush=True)
                 self.dump_dir = None
                 self._close_video()
-        return messages.make("plan", ego_id=self.ego_id, seed=self.seed, step=sensor["step"], waypoints=wps,
+        return messages.Plan(ego_id=self.ego_id, seed=self.seed, step=sensor.step, waypoints=wps,
                              fused=self.fused, v2x=self.alerts.stats(), react=dict(self.stats))
 
     def _react(self, sensor, nominal, path, route_pos, route_index):
-        t = float(sensor["t_s"])
-        ego = sensor["ego"]
-        ahead_of = {}
-
-        def usable(body) -> bool:
-            ahead_of[id(body)] = self.alerts.ahead_m(body, route_pos, route_index, path)
-            return ahead_of[id(body)] is not None
-
-        hazards = [(body, ahead_of[id(body)]) for body in self.alerts.events(usable)]
+        t = float(sensor.t_s)
+        ego = sensor.ego
+        hazards = self.alerts.hazards_ahead(route_pos, route_index, path)  # ahead_m once per step
         if not hazards:
             self.pending.clear()
             self.current = None
@@ -141,11 +135,11 @@ class EgoAgent:
         pts = rtf.nominal_points(nominal, t, (ego["x_m"], ego["y_m"]), times)
         ctx = react.build_context(sensor, hazards, self.history, pts, times)
         nearest = min(hazards, key=lambda h: h[1])
-        drv = self.msg["driver"]
+        drv = self.msg.driver
         width_m = float(ego.get("lane_width_m", 3.2))
         left, right = int(ego.get("lanes_left", 0)), int(ego.get("lanes_right", 0))
         lanes = react.lane_view(path, (nearest[0]["event_x_m"], nearest[0]["event_y_m"]), float(nearest[1]),
-                                sensor["visible"], width_m, left, right, float(self.msg["sensing_range_m"]))
+                                sensor.visible, width_m, left, right, float(self.msg.sensing_range_m))
         st = react.QueryState(speed_mps=float(ego["speed_mps"]), hazard_ahead_m=float(nearest[1]),
                               brake_limit_mps2=float(drv["brake_limit_mps2"]),
                               t_h_s=float(nearest[0]["t_h_s"]), lanes=lanes)
@@ -162,7 +156,7 @@ class EgoAgent:
         self.stats["wall_ms_max"] = round(max(self.stats["wall_ms_max"], wall_ms), 3)
         if self.latency_s > 0 and wall_ms > self.latency_s * 1e3:
             self.stats["deadline_misses"] += 1
-        step = int(sensor["step"])
+        step = int(sensor.step)
         self.pending.append((step + self.delay_steps, dw))
         while self.pending and self.pending[0][0] <= step:
             self.current = self.pending.popleft()[1]
@@ -186,60 +180,60 @@ class EgoAgent:
 
     # -------------------------------------------------------------- --dump-bev
 
-    def _remember(self, sensor: dict) -> None:
-        ego = sensor["ego"]
+    def _remember(self, sensor: Sensor) -> None:
+        ego = sensor.ego
         box = np.array([ego["x_m"], ego["y_m"], ego["yaw_rad"], ego["length_m"], ego["width_m"]])
-        agents = np.array(rows.columns(sensor["visible"], rows.BOX_SPEED_KEYS[:5]), dtype=float).reshape(-1, 5)
-        self._seen.append((float(sensor["t_s"]), box, agents))
-        while self._seen and self._seen[0][0] < float(sensor["t_s"]) - BEV_HISTORY_S:
+        agents = np.array(rows.columns(sensor.visible, rows.BOX_SPEED_KEYS[:5]), dtype=float).reshape(-1, 5)
+        self._seen.append((float(sensor.t_s), box, agents))
+        while self._seen and self._seen[0][0] < float(sensor.t_s) - BEV_HISTORY_S:
             self._seen.popleft()
 
-    def _bev_pair(self, sensor: dict) -> np.ndarray:
+    def _bev_pair(self, sensor: Sensor) -> np.ndarray:
         """(2, S, S, 3) uint8: the BEV now and ``dt_s`` ago (the nearest remembered frame)."""
         from vehicle.react import bev  # noqa: PLC0415 - opencv only when a BEV is needed
 
         if self._bev_cfg is None:
             self._bev_cfg = bev.BevConfig(draw_hazard=self.settings.bev_draw_hazard)
-            self._road = bev.road_raster(self.msg["network"], self.msg.get("buildings"), self._bev_cfg.m_per_px)
+            self._road = bev.road_raster(self.msg.network, self.msg.buildings, self._bev_cfg.m_per_px)
         cfg = self._bev_cfg
-        t = float(sensor["t_s"])
+        t = float(sensor.t_s)
         past = min(self._seen, key=lambda r: abs(r[0] - (t - cfg.dt_s)))
         now = self._seen[-1]
         hazards = None
         if cfg.draw_hazard:
-            yaw = float(sensor["ego"]["yaw_rad"])
+            yaw = float(sensor.ego["yaw_rad"])
             hazards = np.array([[b["event_x_m"], b["event_y_m"], yaw, *bev.HAZARD_BOX_M] for b in self.alerts.events()],
                                dtype=float).reshape(-1, 5)
         return bev.render_pair((now[1], now[2]), (past[1], past[2]), cfg, self._road, hazards)
 
-    def _watch(self, sensor: dict, nominal: list, wps: list) -> None:
+    def _watch(self, sensor: Sensor, nominal: list, wps: list) -> None:
         """This step's annotated view: into the video, and every ``dump_every`` steps into the dumps."""
         from vehicle import watch  # noqa: PLC0415 - opencv (and imageio) only when asked for
         from vehicle.react import annotate  # noqa: PLC0415
 
-        step = int(sensor["step"])
+        step = int(sensor.step)
         dump = self.dump_dir is not None and step % self.dump_every == 0
         if self.video is None and not dump:
             return
         pair = self._pair if self._pair is not None else self._bev_pair(sensor)
-        ego = sensor["ego"]
+        ego = sensor.ego
         cfg = self._bev_cfg
         ov = watch.overlay(self, nominal, wps if self.fused else None)
         pose = (float(ego["x_m"]), float(ego["y_m"]), float(ego["yaw_rad"]))
         text, prompt_text = self._dump_text(sensor)
-        view = annotate.annotated(pair, cfg, pose, float(sensor["t_s"]), ov, text,
+        view = annotate.annotated(pair, cfg, pose, float(sensor.t_s), ov, text,
                                   title=f"{self.settings.name} planner, seed {self.seed}, {self.ego_id}")
         if dump:
-            folder = Path(self.dump_dir) / str(self.msg.get("scenario", "run")) / self.settings.name / f"seed{self.seed}" / self.ego_id
+            folder = Path(self.dump_dir) / str(self.msg.scenario) / self.settings.name / f"seed{self.seed}" / self.ego_id
             watch.save_dump(folder, step, pair, view, prompt_text)
         if self.video is not None:
             self._last_view = (view, sensor)
             self.video.add(self._video_frame(view, sensor))
 
-    def _dump_text(self, sensor: dict) -> tuple[list[str], str | None]:
+    def _dump_text(self, sensor: Sensor) -> tuple[list[str], str | None]:
         """(lines beside the panels, the prompt file's text or None): the query's answer and prompt
         when REACT queried the backend this step, else the ego's state."""
-        ego, st = sensor["ego"], self.alerts.stats()
+        ego, st = sensor.ego, self.alerts.stats()
         lines = [f"speed {float(ego['speed_mps']):.1f} m/s, lane {ego['lane_id']}",
                  f"alerts accepted {st['accepted']}, hazards known {st['active']}",
                  "REACT fused plan" if self.fused else "nominal plan driven"]
@@ -252,7 +246,7 @@ class EgoAgent:
                 + f"\n\n[{self.backend.name} answer]\n{answer}\n")
         return lines + ["", f"{self.backend.name} answer:", *answer.splitlines()], text
 
-    def _video_frame(self, view: np.ndarray, sensor: dict, collision: str | None = None) -> np.ndarray:
+    def _video_frame(self, view: np.ndarray, sensor: Sensor, collision: str | None = None) -> np.ndarray:
         from vehicle import watch  # noqa: PLC0415
         from vehicle.react import annotate  # noqa: PLC0415
 

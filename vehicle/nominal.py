@@ -29,6 +29,7 @@ import numpy as np
 
 from react_cosim.scenario.settings import PlannerSettings
 from react_cosim.wire import rows
+from react_cosim.wire.messages import Episode, Sensor
 from react_cosim.world import geometry
 
 WAYPOINT_DT_S = 0.25
@@ -61,14 +62,14 @@ class StackConfig:
     seed: int
 
     @classmethod
-    def from_episode(cls, msg: dict, p: "PlannerSettings") -> "StackConfig":
+    def from_episode(cls, msg: Episode, p: "PlannerSettings") -> "StackConfig":
         """From an ``episode`` message (step length, driver noise, seed) and its planner settings."""
-        d = msg["driver"]
-        return cls(step_length_s=float(msg["step_length_s"]), desired_speed_mps=p.desired_speed_mps,
+        d = msg.driver
+        return cls(step_length_s=float(msg.step_length_s), desired_speed_mps=p.desired_speed_mps,
                    time_headway_s=p.time_headway_s, min_gap_m=p.min_gap_m, max_accel_mps2=p.max_accel_mps2,
                    comfort_decel_mps2=p.comfort_decel_mps2, horizon_s=p.horizon_s,
                    reaction_time_s=float(d["reaction_time_s"]), brake_limit_mps2=float(d["brake_limit_mps2"]),
-                   accel_noise_std_mps2=float(d["accel_noise_std_mps2"]), seed=int(msg["seed"]))
+                   accel_noise_std_mps2=float(d["accel_noise_std_mps2"]), seed=int(msg.seed))
 
 
 def idm_accel(v: float, v0: float, gap_m: float | None, v_lead: float, cfg: StackConfig) -> float:
@@ -82,17 +83,17 @@ def idm_accel(v: float, v0: float, gap_m: float | None, v_lead: float, cfg: Stac
     return cfg.max_accel_mps2 * (free - (s_star / max(gap_m, 0.1)) ** 2)
 
 
-def find_leader(sensor: dict, path: np.ndarray, cum_m: np.ndarray | None = None) -> tuple[float, float, str] | None:
+def find_leader(sensor: Sensor, path: np.ndarray, cum_m: np.ndarray | None = None) -> tuple[float, float, str] | None:
     """Nearest visible road user on the ego's path: ``(gap_m, speed_along_path_mps, id)`` or None.
 
     ``path`` starts at the ego's front bumper; a road user counts when its box centre lies within
     half the two widths (+0.3 m) of the path. Its speed is projected on the path direction.
     ``cum_m``: ``geometry.polyline_lengths(path)`` when the caller has it already.
     """
-    vis = sensor["visible"]
+    vis = sensor.visible
     if not vis or len(path) < 2:
         return None
-    ego = sensor["ego"]
+    ego = sensor.ego
     arr = np.asarray(rows.columns(vis), dtype=float)  # cx, cy, yaw, L, W, speed
     cum = geometry.polyline_lengths(path) if cum_m is None else cum_m
     s, lat = geometry.polyline_project(path, arr[:, :2], cum)
@@ -126,14 +127,14 @@ def emergency_accel(v: float, gap_m: float, v_lead: float, cfg: StackConfig) -> 
     return -1.2 * need if need > cfg.comfort_decel_mps2 else math.inf
 
 
-def crossing_traffic(sensor: dict, x_m: float, y_m: float) -> bool:
+def crossing_traffic(sensor: Sensor, x_m: float, y_m: float) -> bool:
     """Whether a visible road user crossing the ego's way (heading at least CROSSING_MIN_DEG away
     from the ego's) and moving (STOPPED_MPS or faster) is within IN_JUNCTION_M of the point
     (x_m, y_m) (m), or heads for it and would reach it within YIELD_GAP_S. Road users standing
     still are left to car following (one on the ego's path is its leader): one waiting at its own
     line for the ego must not make the ego wait for it in turn."""
-    ego_yaw = float(sensor["ego"]["yaw_rad"])
-    for r in sensor["visible"]:
+    ego_yaw = float(sensor.ego["yaw_rad"])
+    for r in sensor.visible:
         if float(r["speed_mps"]) < STOPPED_MPS:
             continue
         dx, dy = x_m - float(r["x_m"]), y_m - float(r["y_m"])
@@ -169,11 +170,11 @@ class NominalStack:
         self._rng = np.random.default_rng([cfg.seed, 7919])
         self._halted_at: set[tuple[float, float]] = set()  # stop lines (junction middles, m) already halted at
 
-    def desired_accel(self, sensor: dict, path: np.ndarray, cum_m: np.ndarray | None = None) -> float:
+    def desired_accel(self, sensor: Sensor, path: np.ndarray, cum_m: np.ndarray | None = None) -> float:
         """Acceleration command (m/s^2) from what is seen now, before delay and clipping.
         ``cum_m``: ``geometry.polyline_lengths(path)`` when the caller has it already."""
         cfg = self.cfg
-        ego = sensor["ego"]
+        ego = sensor.ego
         v = float(ego["speed_mps"])
         limit = float(ego["speed_limit_mps"])
         target = min(cfg.desired_speed_mps or limit, limit)
@@ -184,21 +185,21 @@ class NominalStack:
         else:
             acc = min(idm_accel(v, v0, leader[0], leader[1], cfg), emergency_accel(v, leader[0], leader[1], cfg))
         acc = min(acc, (target - v) / cfg.step_length_s)
-        tls = sensor.get("tls")
+        tls = sensor.tls
         if tls:
             dist, state = float(tls["dist_m"]), str(tls["state"])
             stop_gap = dist - STOP_LINE_MARGIN_M
             if state in ("r", "u") or (state == "y" and v * v / (2.0 * max(stop_gap, 0.1)) <= YELLOW_GO_DECEL_MPS2):
                 acc = min(acc, idm_accel(v, v0, max(stop_gap, 0.1), 0.0, cfg))
-        for dist, v_lim in ((lim["dist_m"], lim["speed_mps"]) for lim in sensor["limits"]):
+        for dist, v_lim in ((lim["dist_m"], lim["speed_mps"]) for lim in sensor.limits):
             if v > v_lim:
                 acc = min(acc, (v_lim * v_lim - v * v) / (2.0 * max(float(dist), 1.0)))
-        rw = sensor.get("right_of_way")
+        rw = sensor.right_of_way
         if rw:
             acc = min(acc, self._give_way_accel(sensor, rw, v, v0))
         return acc
 
-    def _give_way_accel(self, sensor: dict, rw: dict, v: float, v0: float) -> float:
+    def _give_way_accel(self, sensor: Sensor, rw: dict, v: float, v0: float) -> float:
         """The acceleration (m/s^2) that stops the ego at the line of a link that gives way, or +inf
         when it may go (see the module docstring)."""
         cfg = self.cfg
@@ -214,12 +215,12 @@ class NominalStack:
             return math.inf  # too late to stop before the junction: clear it
         return stop_here if crossing_traffic(sensor, float(rw["x_m"]), float(rw["y_m"])) else math.inf
 
-    def plan(self, sensor: dict) -> list[list[float]]:
+    def plan(self, sensor: Sensor) -> list[list[float]]:
         """Waypoints ``[t_s, x_m, y_m, speed_mps]`` (box centre, map frame) over the horizon."""
         cfg = self.cfg
         dt = cfg.step_length_s
-        ego = sensor["ego"]
-        path = np.asarray(sensor["path"], dtype=float).reshape(-1, 2)
+        ego = sensor.ego
+        path = np.asarray(sensor.path, dtype=float).reshape(-1, 2)
         cum = geometry.polyline_lengths(path)
         a_des = self.desired_accel(sensor, path, cum)
         self._pending.append(a_des)
@@ -231,7 +232,7 @@ class NominalStack:
         a_held = _clip(a_des, lo, hi)
         # roll out: queued commands first, then hold the newest command
         accels = [a_now, *self._pending]
-        t0 = float(sensor["t_s"])
+        t0 = float(sensor.t_s)
         v = float(ego["speed_mps"])
         s = 0.0
         times, speeds, dists = [], [], []

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.scenario.settings import RecordSettings
+from react_cosim.wire.messages import Episode, Sensor
 from vehicle.react import bev, prompt
 from vehicle.vlm import chat
 
@@ -21,13 +22,13 @@ from vehicle.vlm import chat
 class Recorder:
     """Writes the recorded REACT queries of one ego-episode (see the module docstring)."""
 
-    def __init__(self, episode_msg: dict, options: RecordSettings):
+    def __init__(self, episode_msg: Episode, options: RecordSettings):
         self.dir = Path(options.dir)
         self.every = max(1, options.every_steps)
         self.msg = episode_msg
-        self.seed = int(episode_msg["seed"])
-        self.ego = episode_msg["ego_id"]
-        self.scenario = episode_msg.get("scenario", "run")
+        self.seed = int(episode_msg.seed)
+        self.ego = episode_msg.ego_id
+        self.scenario = episode_msg.scenario
         (self.dir / "bev").mkdir(parents=True, exist_ok=True)
         (self.dir / "parts").mkdir(parents=True, exist_ok=True)
         self.path = self.dir / "parts" / f"{self.scenario}_seed{self.seed}_{self.ego}.jsonl"
@@ -39,18 +40,18 @@ class Recorder:
         self.n_queries += 1
         return (self.n_queries - 1) % self.every == 0
 
-    def add(self, sensor: dict, ctx: prompt.Context, pair: np.ndarray, backend, dw, driver: str | None = None) -> None:
+    def add(self, sensor: Sensor, ctx: prompt.Context, pair: np.ndarray, backend, dw, driver: str | None = None) -> None:
         """Record one REACT query (call it when ``due()``): ``backend``'s answer ``dw`` (None means
         keep the nominal plan) and reasoning; ``driver``: the planner that drives the ego when it is
         not ``backend`` (states from another policy, labelled by the reference planner)."""
-        sid = f"{self.scenario}_s{self.seed}_{self.ego}_k{int(sensor['step']):05d}"
+        sid = f"{self.scenario}_s{self.seed}_{self.ego}_k{int(sensor.step):05d}"
         residuals = [[0.0, 0.0] for _ in ctx.nominal] if dw is None else [[float(a), float(b)] for a, b in dw]
         names = [f"bev/{sid}_t0.png", f"bev/{sid}_t1.png"]
         bev.save_png(self.dir / names[0], pair[0])
         bev.save_png(self.dir / names[1], pair[1])
         reason = getattr(backend, "reason", "") or ""
-        rec = {"id": sid, "scenario": self.scenario, "seed": self.seed, "ego_id": self.ego, "step": int(sensor["step"]),
-               "t_s": float(sensor["t_s"]), "instruction": prompt.INSTRUCTION.format(dt=0.5, tick=10.0),
+        rec = {"id": sid, "scenario": self.scenario, "seed": self.seed, "ego_id": self.ego, "step": int(sensor.step),
+               "t_s": float(sensor.t_s), "instruction": prompt.INSTRUCTION.format(dt=0.5, tick=10.0),
                "prompt_full": prompt.build(ctx, "full"), "prompt_compact": prompt.build(ctx, "compact"),
                "reasoning": reason, "residuals": [[round(a, 3), round(b, 3)] for a, b in residuals],
                "target": chat.target_text(reason, residuals), "reference_planner": backend.name,

@@ -37,8 +37,7 @@ from react_cosim.world import geometry
 PATH_MATCH_M = 8.0  # an event this close to the path ahead lies on it
 SAME_EVENT_M = 10.0  # two RSUs reporting the same cause this close together report one event
 OWN_MARGIN_M = 1.0  # a stationary-vehicle event this close around the ego's footprint reports the ego
-REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated",
-           "own_vehicle")
+REASONS = denm.REJECTION_REASONS  # the one list (``wire.denm``), also the keys ``plan.v2x.rejected`` may carry
 
 
 def on_footprint(point_xy: tuple[float, float], box: tuple, margin_m: float = OWN_MARGIN_M) -> bool:
@@ -86,6 +85,8 @@ class AlertValidator:
         self.terminations = 0
         self.rejected = {r: 0 for r in REASONS}
         self.first_valid_t_s: float | None = None
+        self._where: tuple | None = None  # (route position, route index, path) the cached distances hold for
+        self._ahead: dict[tuple[int, int], tuple[dict, float | None]] = {}  # action id -> (body, ahead_m) there
 
     def ingest(self, payload, t_now_s: float, ego_xy: tuple[float, float], ego_route_pos_m: float,
                route_index: int, path_xy: np.ndarray | None = None, ego_box: tuple | None = None) -> str:
@@ -102,9 +103,10 @@ class AlertValidator:
 
     def _check(self, payload, t_now, ego_xy, ego_pos, route_index, path_xy, ego_box=None) -> str:
         try:
-            body, sig = denm.decode(payload)
+            alert = denm.decode(payload)
         except denm.DenmError:
             return "malformed"
+        body = alert.body
         if abs(body["generation_time_s"] - t_now) > self.s.max_age_s:
             return "stale"
         if math.hypot(body["event_x_m"] - ego_xy[0], body["event_y_m"] - ego_xy[1]) > body["relevance_distance_m"]:
@@ -112,7 +114,7 @@ class AlertValidator:
         key = self.keys.get(body["signer"])
         if key is None:
             return "unknown_key"
-        if not signing.verify(key, sig, denm.canonical(body)):
+        if not signing.verify(key, alert.signature, alert.signed):
             return "bad_signature"
         rid = (body["station_id"], body["sequence"], body["reference_time_s"], body["termination"])
         action = (body["station_id"], body["sequence"])
@@ -131,7 +133,7 @@ class AlertValidator:
         if (ego_box is not None and body["cause"] == denm.CAUSE_STATIONARY_VEHICLE
                 and on_footprint((body["event_x_m"], body["event_y_m"]), ego_box)):
             return "own_vehicle"
-        ahead = self.ahead_m(body, ego_pos, route_index, path_xy)
+        ahead = self._ahead_here(action, body, ego_pos, route_index, path_xy)
         if ahead is None:
             return "not_ahead"
         if abs(body["reference_time_s"] + body["t_h_s"] - t_now) >= self.s.delta_t_s:
@@ -154,6 +156,36 @@ class AlertValidator:
         if ahead is None or not (-self.s.behind_margin_m <= ahead <= self.s.lookahead_m):
             return None
         return ahead
+
+    def _ahead_here(self, action: tuple[int, int], body: dict, ego_route_pos_m: float, route_index: int,
+                    path_xy: np.ndarray | None) -> float | None:
+        """``ahead_m`` of one hazard where the ego is this step, computed once per step (the
+        alert's acceptance and the planner's query share it)."""
+        where = self._where
+        if where is None or where[0] != ego_route_pos_m or where[1] != route_index or where[2] is not path_xy:
+            self._where, self._ahead = (ego_route_pos_m, route_index, path_xy), {}
+        hit = self._ahead.get(action)
+        if hit is not None and hit[0] is body:
+            return hit[1]
+        ahead = self.ahead_m(body, ego_route_pos_m, route_index, path_xy)
+        self._ahead[action] = (body, ahead)
+        return ahead
+
+    def hazards_ahead(self, ego_route_pos_m: float, route_index: int,
+                      path_xy: np.ndarray | None) -> list[tuple[dict, float]]:
+        """``(body, ahead_m)`` of every event (``events``) that lies ahead on the route, with its
+        distance (m) from the ego's front bumper; ``path_xy`` (P, 2) must be the array given to
+        ``ingest`` this step for the distances found at acceptance to be reused."""
+        ahead_of: dict[int, float] = {}
+
+        def usable(body: dict) -> bool:
+            action = (body["station_id"], body["sequence"])
+            ahead = self._ahead_here(action, body, ego_route_pos_m, route_index, path_xy)
+            if ahead is not None:
+                ahead_of[id(body)] = ahead
+            return ahead is not None
+
+        return [(body, ahead_of[id(body)]) for body in self.events(usable)]
 
     def events(self, usable=None) -> list[dict]:
         """The active hazards, one per event: in the order they were first accepted, a hazard is

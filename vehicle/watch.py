@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from react_cosim.wire.messages import Sensor
 from vehicle.react import annotate, bev
 
 VIDEO_COLLISION_HOLD_FRAMES = 10  # the last frame repeated, captioned with the collision
@@ -67,10 +68,10 @@ def overlay(agent, nominal: list, fused: list | None) -> annotate.Overlay:
                             fused_xy=np.asarray(fused, dtype=float)[:, 1:3] if fused is not None else None)
 
 
-def caption(sensor: dict, agent, collision: str | None = None) -> list[tuple[str, bool]]:
+def caption(sensor: Sensor, agent, collision: str | None = None) -> list[tuple[str, bool]]:
     """The video's caption items ``(text, alarm)``."""
     st = agent.alerts.stats()
-    items = [(f"t {float(sensor['t_s']):6.1f} s", False), (f"{float(sensor['ego']['speed_mps']) * 3.6:5.1f} km/h", False),
+    items = [(f"t {float(sensor.t_s):6.1f} s", False), (f"{float(sensor.ego['speed_mps']) * 3.6:5.1f} km/h", False),
              (f"alerts accepted {st['accepted']}, hazards {st['active']}", st["active"] > 0),
              ("REACT active" if agent.fused else "nominal plan", agent.fused)]
     if collision:

@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from react_cosim.scenario.fields import integer, nested, number, text
 from react_cosim.scenario.settings import ChannelSettings, DetectionSettings, PlannerSettings, SimSettings, V2xSettings
 
 FAMILIES = ("intersection", "highway", "downtown", "other")
@@ -146,21 +147,25 @@ class Incident:
 
 @dataclass(frozen=True)
 class Rsu:
-    """A roadside unit: map position of its antenna, sensing and radio reach, alert settings."""
+    """A roadside unit: map position of its antenna (m), heading (rad, counter-clockwise from +x),
+    sensing and radio reach (m), detection and alert settings. The fields with a spec are the
+    RSU's settings: the ``rsu_episode`` message carries this dataclass (``fields.to_wire`` /
+    ``fields.from_wire``), so each property is declared here alone; ``key_file`` and ``channel``
+    stay with the sim (the key seed reaches the RSU with its credentials)."""
 
-    rsu_id: str
-    station_id: int
-    x_m: float
-    y_m: float
-    height_m: float
-    heading_rad: float
-    sensing_radius_m: float
-    comm_range_m: float
-    detection: DetectionSettings
-    repeat_interval_s: float
-    validity_s: float
-    relevance_distance_m: float
-    key_file: Path | None
+    rsu_id: str = text("rsu0")
+    station_id: int = integer(1000, lo=0, hi=2**32 - 1)
+    x_m: float = number(0.0)
+    y_m: float = number(0.0)
+    height_m: float = number(6.0, lo=0, hi=100)
+    heading_rad: float = number(0.0, lo=-7.0, hi=7.0)  # read from the scenario's heading_deg (-360..360)
+    sensing_radius_m: float = number(150.0, lo=0, lo_open=True, hi=2000)
+    comm_range_m: float = number(500.0, lo=0, lo_open=True, hi=10000)
+    detection: DetectionSettings = nested(DetectionSettings)
+    repeat_interval_s: float = number(0.5, lo=0.05, hi=60)
+    validity_s: float = number(10.0, lo=0, lo_open=True, hi=3600)
+    relevance_distance_m: float = number(800.0, lo=0, lo_open=True, hi=20000)
+    key_file: Path | None = None
     channel: ChannelSettings | None = None  # its own channel settings; None: the scenario's
 
 

@@ -6,6 +6,7 @@ them; it never holds a trusted key. Deterministic per seed.
 """
 from __future__ import annotations
 
+import base64
 import json
 from collections import deque
 
@@ -52,7 +53,12 @@ class RogueStation:
                 "termination": False}
 
     def _signed(self, body: dict) -> bytes:
-        return denm.encode(body, signing.sign(self.key, denm.canonical(body)))
+        """A signed alert written by the rogue station's own encoder: the body's fields in its own
+        order rather than the canonical one (these exact bytes feed its truncations and bit flips,
+        so the rogue scenarios' results do not depend on how a genuine RSU lays out its alerts)."""
+        sig = signing.sign(self.key, denm.canonical(body))
+        return json.dumps({"schema": denm.SCHEMA, "type": "denm", "body": body,
+                           "sig": base64.b64encode(sig).decode("ascii")}, separators=(",", ":")).encode("utf-8")
 
     def _make(self, kind: str, t_s: float, target_xy: tuple[float, float]) -> bytes:
         ahead = (target_xy[0] + 60.0, target_xy[1])
@@ -61,7 +67,7 @@ class RogueStation:
         if kind in ("forged", "replayed"):  # a replay with nothing captured yet is sent as a forgery
             body = self._body(t_s, ahead, self.trusted_names[0])
             if self.captured:
-                genuine, _ = denm.decode(self.captured[-1][1])
+                genuine = denm.decode(self.captured[-1][1]).body
                 body = dict(genuine, generation_time_s=round(t_s, 6), reference_time_s=round(t_s, 6),
                             cause=denm.CAUSE_ACCIDENT)
             return self._signed(body)

@@ -268,21 +268,20 @@ class Episode:
             if role != "ego":
                 continue
             rec, i = self.records[pid], index[pid]
-            rec.v2x, rec.react = reply["v2x"], reply["react"]
+            rec.v2x, rec.react = reply.v2x, reply.react
             rec.wall_ms.extend(float(w) for w in rec.react.get("wall_ms_new", ()))
-            rec.progress_m = float(outgoing[(role, pid)]["route_pos_m"])
+            rec.progress_m = float(outgoing[(role, pid)].route_pos_m)
             if self.crash.active_hazards():
-                episode_metrics.frame_metrics(rec, i, reply["waypoints"], t_s, snap.boxes, snap.speeds_mps)
-            self._drive(pid, reply["waypoints"], t_s, snap.boxes[i],
-                        outgoing[(role, pid)]["path"] if reply["fused"] else None)
+                episode_metrics.frame_metrics(rec, i, reply.waypoints, t_s, snap.boxes, snap.speeds_mps)
+            self._drive(pid, reply.waypoints, t_s, snap.boxes[i], outgoing[(role, pid)].path if reply.fused else None)
 
     def _v2x_step(self, t_s: float, replies: dict, index: dict, boxes: np.ndarray) -> None:
         """Put this step's RSU alerts and attacker transmissions on the channel."""
         for r in self.sc.rsus:
             reply = replies.get(("rsu", r.rsu_id))
-            if not reply or not reply["alerts"]:
+            if not reply or not reply.alerts:
                 continue
-            payloads = [a.encode("utf-8") for a in reply["alerts"]]
+            payloads = list(reply.alerts)  # DENM bytes, as the RSU signed them
             self._broadcast(t_s, r.rsu_id, (r.x_m, r.y_m), r.comm_range_m, payloads, index, boxes)
             for att in self.attackers:
                 if math.hypot(att.spec.x_m - r.x_m, att.spec.y_m - r.y_m) <= r.comm_range_m:
@@ -361,22 +360,22 @@ class Episode:
         for (role, e), reply in replies.items():
             if role != "ego":
                 continue
-            sensor, ego = outgoing[(role, e)], outgoing[(role, e)]["ego"]
-            v2x, react = reply["v2x"], reply["react"]
+            sensor, ego = outgoing[(role, e)], outgoing[(role, e)].ego
+            v2x, react = reply.v2x, reply.react
             before, calls_before = self._last_stats.get(e, ({}, 0))
             prev_clipped = before.get("clipped", 0)
             rejected_new = {k: n - before.get("rejected", {}).get(k, 0) for k, n in v2x["rejected"].items()}
             self._last_stats[e] = ({"clipped": react["clipped"], "rejected": dict(v2x["rejected"])}, react["calls"])
             leader = self.sim.leader(e, TRACE_LEADER_LOOKAHEAD_M)
-            hazard = self._nearest_hazard(e, index, snap, float(sensor["route_pos_m"]))
+            hazard = self._nearest_hazard(e, index, snap, float(sensor.route_pos_m))
             v_cmd, lane_to = self._last_drive.get(e, (None, None))
             self.trace.add({
                 "t_s": t_s, "ego_id": e, "x_m": ego["x_m"], "y_m": ego["y_m"], "speed_mps": ego["speed_mps"],
-                "accel_mps2": ego["accel_mps2"], "lane_id": ego["lane_id"], "route_pos_m": sensor["route_pos_m"],
+                "accel_mps2": ego["accel_mps2"], "lane_id": ego["lane_id"], "route_pos_m": sensor.route_pos_m,
                 "leader_id": leader[0] if leader else None, "leader_gap_m": round(leader[1], 3) if leader else None,
-                **hazard, "alerts_received": len(sensor["alerts"]), "alerts_accepted_total": v2x["accepted"],
+                **hazard, "alerts_received": len(sensor.alerts), "alerts_accepted_total": v2x["accepted"],
                 "alerts_rejected_new": ";".join(f"{k}:{n}" for k, n in sorted(rejected_new.items()) if n > 0),
-                "hazards_known": v2x["active"], "react_active": int(bool(reply["fused"])),
+                "hazards_known": v2x["active"], "react_active": int(bool(reply.fused)),
                 "react_queries_total": react["calls"], "rtf_clipped": int(react["clipped"] > prev_clipped),
                 "planner_latency_s": react["latency_s"], "v_cmd_mps": None if v_cmd is None else round(v_cmd, 4),
                 "lane_change_to": lane_to,

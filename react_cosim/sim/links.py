@@ -39,7 +39,6 @@ from react_cosim.sim.records import RoleFailure
 from react_cosim.wire import auth, keys, messages
 
 REPLY_TYPE = {"ego": "plan", "rsu": "rsu_out"}
-ID_FIELD = {"ego": "ego_id", "rsu": "rsu_id"}
 POLL_S = 0.25
 TELL_AFTER_S = 15.0  # say what the sim waits for when a wait gets long
 GAP_S = 5.0          # heartbeats (every 1 s) or the sim's own polling this far apart: a pause; resend
@@ -64,23 +63,25 @@ class _Peer:
         self.down = zsession.Outbox(session, keys.down(creds.run_id, *self.pid))
         self.up = zsession.Inbox(session, keys.up(creds.run_id, *self.pid), accept=self._accept)
 
-    def send(self, msg: dict) -> None:
-        self.down.put(messages.encode(auth.seal(self.creds, msg, self.epoch, self.out_seq.next(), "down")))
+    def send(self, msg: messages.Message) -> None:
+        self.down.put(messages.seal(msg, self.creds, self.epoch, self.out_seq.next(), "down"))
 
-    def _count(self, reason: str) -> None:
+    def _count(self, reason: str, exc: Exception | None = None) -> None:
         with self._lock:
             self.dropped[reason] += 1
+            first = self.dropped[reason] == 1
+        if first and isinstance(exc, messages.SchemaMismatch):  # say it once, in one line
+            print(f"{self.pid[0]} {self.pid[1]}: {exc}", file=sys.stderr, flush=True)
 
     def _accept(self, raw: bytes):
         c = self.creds
         try:
-            msg = messages.decode(raw)
-            auth.open_envelope(c, msg, "up", self.in_seq)
+            msg = messages.unseal(raw, c, "up", self.in_seq)
         except Exception as exc:  # never let an exception out of Zenoh's callback
-            self._count(auth.drop_reason(exc))
+            self._count(auth.drop_reason(exc), exc)
             return None
-        if msg.get("role") not in (None, c.role) or msg.get("id") not in (None, c.pid) \
-                or msg.get(ID_FIELD[c.role], c.pid) != c.pid:
+        role, ident = msg.sender()
+        if role not in (None, c.role) or ident not in (None, c.pid):
             self._count("misaddressed")
             return None
         now = time.monotonic()
@@ -88,7 +89,7 @@ class _Peer:
             self.gaps += 1
         self.last_alive = now
         self.heard = True
-        return None if msg["type"] == "alive" else msg
+        return None if isinstance(msg, messages.Alive) else msg
 
 
 class ZenohLink:
@@ -165,9 +166,9 @@ class ZenohLink:
                 continue
             if match(msg):
                 return msg
-            if msg["type"] == "failed" and seed is not None and msg["seed"] == seed:
-                raise RoleFailure(pid, f"{pid[0]} {pid[1]}: {msg['reason']} ({waiting_for})", reported=True)
-            if msg["type"] != "hello":
+            if isinstance(msg, messages.Failed) and seed is not None and msg.seed == seed:
+                raise RoleFailure(pid, f"{pid[0]} {pid[1]}: {msg.reason} ({waiting_for})", reported=True)
+            if not isinstance(msg, messages.Hello):
                 with self._lock:
                     self.dropped["stale"] += 1
 
@@ -175,12 +176,12 @@ class ZenohLink:
         """Block until every participant not yet seen has said hello (RoleFailure naming a missing one)."""
         budget = self.settings.startup_timeout_s if timeout_s is None else timeout_s
         for pid in sorted(set(self.participants) - self.hello_seen):
-            self._wait_for(pid, lambda m: m["type"] == "hello", budget, "waiting for it to connect")
+            self._wait_for(pid, lambda m: isinstance(m, messages.Hello), budget, "waiting for it to connect")
             self.hello_seen.add(pid)
 
     # ------------------------------------------------------------------ the participant link
 
-    def start_episode(self, pid: tuple[str, str], msg: dict) -> None:
+    def start_episode(self, pid: tuple[str, str], msg: messages.Message) -> None:
         """Hand a participant its episode message."""
         self._episode_msg[pid] = msg
         self.peers[pid].send(msg)
@@ -188,7 +189,7 @@ class ZenohLink:
     def begin(self, seed: int) -> None:
         """Wait until every participant has built its agent for ``seed`` (the clock starts after)."""
         for pid in self.participants:
-            self._wait_for(pid, lambda m: m["type"] == "ready" and m["seed"] == seed, self.settings.startup_timeout_s,
+            self._wait_for(pid, lambda m: isinstance(m, messages.Ready) and m.seed == seed, self.settings.startup_timeout_s,
                            f"getting ready for seed {seed}", resend=self._resender(pid, self._episode_msg.get(pid)),
                            seed=seed)
 
@@ -206,18 +207,18 @@ class ZenohLink:
         replies = {}
         for p in outgoing:
             role = p[0]
-            replies[p] = self._wait_for(p, lambda m: m["type"] == REPLY_TYPE[role] and m["seed"] == seed
-                                        and m["step"] == step, budget, f"step {step} of seed {seed}",
+            replies[p] = self._wait_for(p, lambda m: m.TYPE == REPLY_TYPE[role] and m.seed == seed
+                                        and m.step == step, budget, f"step {step} of seed {seed}",
                                         resend=self._resender(p, outgoing[p]), seed=seed)
         return replies
 
-    def _resender(self, pid: tuple[str, str], msg: dict | None):
+    def _resender(self, pid: tuple[str, str], msg: messages.Message | None):
         """A callable that sends ``msg`` to ``pid`` again (None when there is nothing to resend)."""
         return None if msg is None else (lambda: self.peers[pid].send(msg))
 
     def end_episode(self, pid: tuple[str, str], seed: int, reason: str) -> None:
         """Tell a participant that its episode is over (it says hello again)."""
-        self.peers[pid].send(messages.make("end", id=pid[1], seed=seed, reason=reason))
+        self.peers[pid].send(messages.End(id=pid[1], seed=seed, reason=reason))
 
     def forget(self, pid: tuple[str, str]) -> None:
         """After a failure: the participant must say hello again before the next episode."""
@@ -230,7 +231,7 @@ class ZenohLink:
     def shutdown(self) -> None:
         """Ask every participant process to exit."""
         for peer in self.peers.values():
-            peer.send(messages.make("shutdown"))
+            peer.send(messages.Shutdown())
 
     def parts(self) -> list:
         """The publishers and subscribers to undeclare before the session closes."""

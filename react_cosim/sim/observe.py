@@ -43,7 +43,7 @@ class Observer:
 
     # ------------------------------------------------------------------ ego
 
-    def sensor(self, step: int, t_s: float, ego_id: str, i: int, snap: Snapshot, alerts: list[bytes]) -> dict:
+    def sensor(self, step: int, t_s: float, ego_id: str, i: int, snap: Snapshot, alerts: list[bytes]) -> messages.Sensor:
         """The ``sensor`` message of ego ``ego_id`` (row ``i`` of the snapshot)."""
         sim = self.sim
         box = snap.boxes[i]
@@ -55,13 +55,12 @@ class Observer:
                 tls = {"dist_m": round(float(tl.dist_m), 3), "state": tl.state}
             break
         route_index, route_pos = self._route_pos(ego_id, lane_id, lane_pos)
-        return messages.make("sensor", ego_id=ego_id, seed=self.seed, step=step, t_s=round(t_s, 6),
-                             ego=self._ego_state(ego_id, box, float(snap.speeds_mps[i]), lane_id, lane_pos),
-                             path=self._path_ahead(links, lane_id, lane_pos, self.range_m + PATH_AHEAD_EXTRA_M),
-                             visible=self._visible(i, snap), tls=tls, limits=self._limits(links, lane_id, lane_pos),
-                             right_of_way=self._right_of_way(links, lane_id, lane_pos),
-                             alerts=[a.decode("utf-8", "surrogateescape") for a in alerts],
-                             route_index=route_index, route_pos_m=route_pos)
+        return messages.Sensor(ego_id=ego_id, seed=self.seed, step=step, t_s=round(t_s, 6),
+                               ego=self._ego_state(ego_id, box, float(snap.speeds_mps[i]), lane_id, lane_pos),
+                               path=self._path_ahead(links, lane_id, lane_pos, self.range_m + PATH_AHEAD_EXTRA_M),
+                               visible=self._visible(i, snap), tls=tls, limits=self._limits(links, lane_id, lane_pos),
+                               right_of_way=self._right_of_way(links, lane_id, lane_pos), alerts=tuple(alerts),
+                               route_index=route_index, route_pos_m=route_pos)
 
     def _visible(self, i: int, snap: Snapshot) -> list[dict]:
         """Road users within sensing range and line of sight of the ego's eye point, in snapshot order."""
@@ -146,7 +145,7 @@ class Observer:
 
     # ------------------------------------------------------------------ RSU
 
-    def rsu_obs(self, step: int, t_s: float, rsu, snap: Snapshot, new_pairs: list[tuple[str, str]]) -> dict:
+    def rsu_obs(self, step: int, t_s: float, rsu, snap: Snapshot, new_pairs: list[tuple[str, str]]) -> messages.RsuObs:
         """What one RSU senses: road users within its sensing radius and new collisions there."""
         boxes = snap.boxes
         d = np.hypot(boxes[:, 0] - rsu.x_m, boxes[:, 1] - rsu.y_m)
@@ -154,8 +153,8 @@ class Observer:
                 for j in np.nonzero(d <= rsu.sensing_radius_m)[0]]
         inside = {r["id"] for r in rows}
         cols = [[a, b] for a, b in new_pairs if a in inside or b in inside]
-        return messages.make("rsu_obs", rsu_id=rsu.rsu_id, seed=self.seed, step=step, t_s=round(t_s, 6),
-                             vehicles=rows, collisions=cols)
+        return messages.RsuObs(rsu_id=rsu.rsu_id, seed=self.seed, step=step, t_s=round(t_s, 6),
+                               vehicles=rows, collisions=cols)
 
     def _rsu_row(self, vid: str, b: np.ndarray, speed_mps: float) -> dict:
         sim = self.sim

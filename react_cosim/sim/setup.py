@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import secrets
 
-from react_cosim.scenario import Ego, PlannerSettings, RecordSettings, Scenario, fields
+from react_cosim.scenario import Ego, PlannerSettings, RecordSettings, Rsu, Scenario
 from react_cosim.scenario import conditions as conditions_mod
 from react_cosim.sim.demand import VTYPE_PARAMS, background_departures
 from react_cosim.wire import auth, messages, signing
@@ -92,19 +92,15 @@ def route_offsets(scenario: Scenario, route: tuple[str, ...]) -> list[list]:
     return [[e, round(off, 3)] for e, off in zip(route, routing.edge_offsets_m(net, route))]
 
 
-def rsu_episode_message(scenario: Scenario, rsu, seed: int) -> dict:
-    """The ``rsu_episode`` message: the RSU's placement, alert settings and detection settings
-    (its signing key comes with its credentials, never in a message; see docs/protocol.md)."""
-    return messages.make("rsu_episode", rsu_id=rsu.rsu_id, seed=seed, station_id=rsu.station_id, x_m=rsu.x_m,
-                         y_m=rsu.y_m, z_m=rsu.height_m, heading_rad=rsu.heading_rad,
-                         repeat_interval_s=rsu.repeat_interval_s, validity_s=rsu.validity_s,
-                         relevance_distance_m=rsu.relevance_distance_m, step_length_s=scenario.step_length_s,
-                         detection=fields.to_wire(rsu.detection))
+def rsu_episode_message(scenario: Scenario, rsu: Rsu, seed: int) -> messages.RsuEpisode:
+    """The ``rsu_episode`` message: the RSU's settings (its signing key comes with its
+    credentials, never in a message; see docs/protocol.md)."""
+    return messages.RsuEpisode(rsu=rsu, seed=seed, step_length_s=scenario.step_length_s)
 
 
 def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: PlannerSettings,
                     dump_dir: str | None = None, record: RecordSettings | None = None, dump_every: int = 5,
-                    video: dict | None = None) -> dict:
+                    video: dict | None = None) -> messages.Episode:
     """The ``episode`` message for one ego: its planner settings (the scenario's with the run's
     overrides applied), this seed's driver noise, its route (for alert validation) and the
     validation settings (the trusted RSU keys come with its credentials); ``record`` makes the ego write its REACT queries as
@@ -112,13 +108,12 @@ def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: PlannerSet
     BEV dumps every ``dump_every`` steps, ``video`` (``{path, format}``) for an episode video."""
     cond = conditions_mod.get(scenario.conditions)
     driver = cond.sample_driver(rng_for(seed, f"driver:{ego.ego_id}"))
-    return messages.make("episode", ego_id=ego.ego_id, seed=seed, step_length_s=scenario.step_length_s,
-                         sensing_range_m=cond.sensing_range_m, planner=fields.to_wire(planner),
-                         record=fields.to_wire(record) if record is not None else None,
-                         driver={"reaction_time_s": driver.reaction_time_s,
-                                 "brake_limit_mps2": driver.brake_limit_mps2,
-                                 "accel_noise_std_mps2": driver.accel_noise_std_mps2},
-                         route=route_offsets(scenario, ego.route),
-                         v2x=fields.to_wire(scenario.v2x), scenario=scenario.name, network=str(scenario.network),
-                         buildings=str(scenario.buildings) if scenario.buildings else None, dump_dir=dump_dir,
-                         dump_every=int(dump_every), video=video)
+    return messages.Episode(ego_id=ego.ego_id, seed=seed, step_length_s=scenario.step_length_s,
+                            sensing_range_m=cond.sensing_range_m, planner=planner, record=record,
+                            driver={"reaction_time_s": driver.reaction_time_s,
+                                    "brake_limit_mps2": driver.brake_limit_mps2,
+                                    "accel_noise_std_mps2": driver.accel_noise_std_mps2},
+                            route=route_offsets(scenario, ego.route),
+                            v2x=scenario.v2x, scenario=scenario.name, network=str(scenario.network),
+                            buildings=str(scenario.buildings) if scenario.buildings else None, dump_dir=dump_dir,
+                            dump_every=int(dump_every), video=video)

@@ -130,13 +130,32 @@ def open_envelope(creds: "Credentials", msg: dict, direction: str, guard: "Seque
     guard.accept(msg.get("epoch"), msg.get("seq"))
 
 
+def frame_mac(creds: "Credentials", direction: str, data: bytes) -> bytes:
+    """HMAC-SHA256 (32 bytes) of a message frame ``data`` as sent, for ``creds``' participant and
+    ``direction`` (``wire.messages.seal``): run id, role, id and direction, then the frame's bytes."""
+    if direction not in DIRECTIONS:
+        raise ValueError(f"direction {direction}: expected down or up")
+    context = "\n".join((creds.run_id, creds.role, creds.pid, direction, "")).encode("utf-8")
+    return hmac.new(creds.secret, context + data, hashlib.sha256).digest()
+
+
+def check_frame_mac(creds: "Credentials", direction: str, data: bytes, mac: bytes) -> None:
+    """Raise AuthError unless ``mac`` is the frame MAC of ``data`` (``frame_mac``)."""
+    if not hmac.compare_digest(mac, frame_mac(creds, direction, data)):
+        raise AuthError("bad MAC")
+
+
 def describe_drops(counts: dict) -> str:
     """Dropped-message counts by reason in words: ``malformed 2, unauthenticated 4`` (sorted by reason)."""
     return ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
 
 
 def drop_reason(exc: Exception) -> str:
-    """How a dropped message is counted: ``replayed``, ``unauthenticated`` or ``malformed``."""
+    """How a dropped message is counted: ``replayed``, ``unauthenticated``, ``malformed`` or the
+    reason the error names itself (``drop_reason``: ``wrong_schema`` for a peer of another schema)."""
+    named = getattr(exc, "drop_reason", None)
+    if isinstance(named, str):
+        return named
     if isinstance(exc, AuthError):
         return "replayed" if "replay" in str(exc) else "unauthenticated"
     return "malformed"

@@ -1,8 +1,13 @@
 """Hazard alerts shaped after the ETSI DENM (Decentralized Environmental Notification Message).
 
-Wire form (JSON, schema 1)::
+Wire form (JSON, schema 1), bytes end to end (never a ``str``)::
 
     {"schema": 1, "type": "denm", "body": {...}, "sig": "<base64 Ed25519 over canonical body>"}
+
+The body inside the payload *is* its canonical encoding (sorted keys, compact separators), so it is
+serialised once: ``encode`` signs those bytes and splices them into the payload, and ``decode``
+hands the very bytes it found back (``Alert.signed``) for the signature check, without
+serialising the body again.
 
 ``body`` fields (units in names): ``station_id`` and ``sequence`` (the DENM actionID), ``signer``
 (key name), ``cause`` / ``sub_cause`` (ETSI cause codes: 2 accident, 94 stationary vehicle,
@@ -14,8 +19,9 @@ latest observation; a repetition is an update with a new reference time), ``gene
 ``t_h_s`` (seconds until the hazard from reference time: 0 = has occurred), ``validity_s``,
 ``relevance_distance_m``, ``traffic_direction_rad`` and ``termination``.
 
-The canonical body encoding (sorted keys, compact separators) is what is signed. Pure: standard
-library only; signing itself lives in ``signing``.
+``REJECTION_REASONS`` is the one list of the reasons an ego drops an alert (``vehicle.v2x`` counts
+them, ``plan.v2x.rejected`` carries them). Pure: standard library only; signing itself lives in
+``signing``.
 """
 from __future__ import annotations
 
@@ -23,7 +29,7 @@ import base64
 import binascii
 import json
 import math
-from typing import Any
+from typing import Any, Callable, NamedTuple
 
 SCHEMA = 1
 MAX_BYTES = 4096
@@ -31,6 +37,15 @@ CAUSE_ACCIDENT = 2
 CAUSE_STATIONARY_VEHICLE = 94
 CAUSE_COLLISION_RISK = 97
 CAUSES = (CAUSE_ACCIDENT, CAUSE_STATIONARY_VEHICLE, CAUSE_COLLISION_RISK)
+
+REJECTION_REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead",
+                     "outdated", "own_vehicle")
+"""Why an ego drops an alert, in the order of its checks (``vehicle.v2x``): the only keys of
+``plan.v2x.rejected`` (``wire.rows``) and of the ``rejected_by_reason`` column."""
+
+_HEAD = b'{"schema":1,"type":"denm","body":'
+_MID = b',"sig":"'
+_TAIL = b'"}'
 
 # field -> allowed python types
 BODY_FIELDS: dict[str, tuple] = {
@@ -46,6 +61,15 @@ BODY_FIELDS: dict[str, tuple] = {
 
 class DenmError(ValueError):
     """Malformed alert payload."""
+
+
+class Alert(NamedTuple):
+    """A decoded alert: its checked ``body``, the 64-byte ``signature`` and the exact bytes
+    ``signed`` that the signature must cover (the body as it lies in the payload)."""
+
+    body: dict[str, Any]
+    signature: bytes
+    signed: bytes
 
 
 def canonical(body: dict) -> bytes:
@@ -78,23 +102,33 @@ def check_body(body: Any) -> dict:
     return body
 
 
-def encode(body: dict, signature: bytes) -> bytes:
-    """Wire bytes of a signed alert."""
-    return json.dumps({"schema": SCHEMA, "type": "denm", "body": body,
-                       "sig": base64.b64encode(signature).decode("ascii")},
-                      separators=(",", ":"), allow_nan=False).encode("utf-8")
+def encode(body: dict[str, Any], signature: bytes) -> bytes:
+    """Wire bytes of an alert whose ``signature`` covers ``canonical(body)``."""
+    return frame(canonical(body), signature)
 
 
-def decode(payload: Any) -> tuple[dict, bytes]:
-    """Parse wire bytes (or str) into ``(body, signature)``; raise DenmError when malformed."""
-    if isinstance(payload, str):
-        payload = payload.encode("utf-8", "surrogatepass")
+def frame(signed: bytes, signature: bytes) -> bytes:
+    """Wire bytes from the canonical body bytes ``signed`` and their 64-byte signature."""
+    return _HEAD + signed + _MID + base64.b64encode(signature) + _TAIL
+
+
+def sign_and_encode(body: dict[str, Any], sign: Callable[[bytes], bytes]) -> bytes:
+    """Wire bytes of ``body`` signed by ``sign`` (bytes -> 64-byte signature): the body is
+    serialised once, and those bytes are both signed and sent."""
+    signed = canonical(body)
+    return frame(signed, sign(signed))
+
+
+def decode(payload: Any) -> Alert:
+    """Parse wire bytes into an ``Alert``; raise DenmError when malformed (a ``str`` is malformed:
+    alerts are bytes end to end)."""
     if not isinstance(payload, (bytes, bytearray)):
-        raise DenmError(f"payload is {type(payload).__name__}")
+        raise DenmError(f"payload is {type(payload).__name__}, expected bytes")
+    payload = bytes(payload)
     if len(payload) > MAX_BYTES:
         raise DenmError(f"payload of {len(payload)} bytes exceeds {MAX_BYTES}")
     try:
-        msg = json.loads(bytes(payload).decode("utf-8"), parse_constant=_no_constants)
+        msg = json.loads(payload.decode("utf-8"), parse_constant=_no_constants)
     except (UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise DenmError(f"not valid JSON: {exc}") from None
     if not isinstance(msg, dict) or msg.get("schema") != SCHEMA or msg.get("type") != "denm":
@@ -108,9 +142,10 @@ def decode(payload: Any) -> tuple[dict, bytes]:
         raise DenmError("signature is not base64") from None
     if len(sig) != 64:
         raise DenmError("signature is not 64 bytes")
-    if base64.b64encode(sig).decode("ascii") != msg["sig"]:
-        raise DenmError("signature is not in canonical base64")  # no malleable re-encodings
-    return body, sig
+    tail = _MID + msg["sig"].encode("ascii") + _TAIL
+    if base64.b64encode(sig).decode("ascii") != msg["sig"] or not (payload.startswith(_HEAD) and payload.endswith(tail)):
+        raise DenmError("signature is not in canonical base64, or the payload is not laid out as a DENM")
+    return Alert(body, sig, payload[len(_HEAD):len(payload) - len(tail)])
 
 
 def _no_constants(name: str) -> Any:

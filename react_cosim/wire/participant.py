@@ -27,7 +27,7 @@ import sys
 import threading
 import time
 from collections import Counter
-from typing import Callable
+from typing import Any, Callable
 
 from react_cosim.wire import auth, keys, messages, zsession
 
@@ -49,25 +49,25 @@ class Channel:
         self.up = zsession.Outbox(session, keys.up(creds.run_id, creds.role, creds.pid))
         self.inbox = zsession.Inbox(session, keys.down(creds.run_id, creds.role, creds.pid), accept=self._accept)
 
-    def send(self, msg: dict) -> None:
+    def send(self, msg: messages.Message) -> None:
         """Sign and publish one message."""
-        c = self.creds
         with self._send_lock:
-            self.up.put(messages.encode(auth.seal(c, msg, self.epoch, self.out_seq.next(), "up")))
+            self.up.put(messages.seal(msg, self.creds, self.epoch, self.out_seq.next(), "up"))
 
     def _accept(self, raw: bytes):
         """The decoded message when it is authentic and new; None (counted) otherwise."""
         try:
-            msg = messages.decode(raw)
-            auth.open_envelope(self.creds, msg, "down", self.in_seq)
+            return messages.unseal(raw, self.creds, "down", self.in_seq)
         except Exception as exc:  # never let an exception out of Zenoh's callback
-            self._count(auth.drop_reason(exc))
+            self._count(auth.drop_reason(exc), exc)
             return None
-        return msg
 
-    def _count(self, reason: str) -> None:
+    def _count(self, reason: str, exc: Exception | None = None) -> None:
         with self._count_lock:  # not the send lock: a blocked send must never hold up Zenoh's receiving thread
             self.dropped[reason] += 1
+            first = self.dropped[reason] == 1
+        if first and isinstance(exc, messages.SchemaMismatch):  # say it once, in one line
+            print(f"{self.creds.role} {self.creds.pid}: {exc}", file=sys.stderr, flush=True)
 
     def close(self, session) -> None:
         """Undeclare the subscriber and publisher, then close the session."""
@@ -75,7 +75,7 @@ class Channel:
 
 
 def serve(creds: auth.Credentials, connect: list[str], *, episode_type: str, step_type: str,
-          make_agent: Callable[[dict, auth.Credentials], object], reply: Callable[[object, dict], dict],
+          make_agent: Callable[[Any, auth.Credentials], object], reply: Callable[[Any, Any], messages.Message],
           parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False, tls=None,
           episode_errors: tuple[type[BaseException], ...] = ()) -> int:
     """Run one participant until shutdown; returns the exit code. ``episode_errors``: exceptions of
@@ -102,7 +102,7 @@ def serve(creds: auth.Credentials, connect: list[str], *, episode_type: str, ste
 
 
 def _heartbeat(ch: Channel, stop: threading.Event) -> None:
-    msg = messages.make("alive", role=ch.creds.role, id=ch.creds.pid)
+    msg = messages.Alive(role=ch.creds.role, id=ch.creds.pid)
     while not stop.is_set():
         try:
             ch.send(msg)
@@ -146,7 +146,7 @@ class _Episode:
     def __init__(self, agent, seed: int):
         self.agent, self.seed = agent, seed
         self.last_step: int | None = None
-        self.last_reply: dict | None = None
+        self.last_reply: messages.Message | None = None
 
 
 def _loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> None:
@@ -160,7 +160,7 @@ def _loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> None:
 
 def _serve_loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> "_Episode | None":
     """Answer messages until shutdown; return the unfinished episode (or None)."""
-    hello = messages.make("hello", role=ch.creds.role, id=ch.creds.pid, pid=os.getpid())
+    hello = messages.Hello(role=ch.creds.role, id=ch.creds.pid, pid=os.getpid())
     ep = None
     last_msg, last_hello = time.monotonic(), 0.0
     while True:
@@ -176,28 +176,28 @@ def _serve_loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> "_Episode 
                 return ep
             continue
         last_msg = time.monotonic()
-        mtype = msg["type"]
+        mtype = msg.TYPE
         if mtype == "shutdown":
             return ep
         if mtype == role.episode_type:
             ep = _on_episode(ch, role, ep, msg)
-        elif mtype == role.step_type and ep is not None and msg["seed"] == ep.seed:
+        elif mtype == role.step_type and ep is not None and msg.seed == ep.seed:
             ep = _on_step(ch, role, ep, msg)
-        elif mtype == "end":
+        elif isinstance(msg, messages.End):
             if ep is not None:
-                _close(ep.agent, msg["reason"])
+                _close(ep.agent, msg.reason)
             ep = None
         else:
             ch.dropped["stale"] += 1
 
 
-def _on_episode(ch: Channel, role: _Role, ep: "_Episode | None", msg: dict) -> "_Episode | None":
+def _on_episode(ch: Channel, role: _Role, ep: "_Episode | None", msg: Any) -> "_Episode | None":
     """Build the agent for the episode message's seed and say ``ready`` (again, without rebuilding,
     for a resent message of the current episode before any step); ``failed`` when building it
     raises an episode-fatal error."""
-    seed = msg["seed"]
+    seed = msg.seed
     if ep is not None and ep.seed == seed and ep.last_step is None:
-        ch.send(messages.make("ready", role=ch.creds.role, id=ch.creds.pid, seed=seed))
+        ch.send(messages.Ready(role=ch.creds.role, id=ch.creds.pid, seed=seed))
         return ep
     if ep is not None:
         _close(ep.agent, "")
@@ -206,14 +206,14 @@ def _on_episode(ch: Channel, role: _Role, ep: "_Episode | None", msg: dict) -> "
     except role.episode_errors as exc:
         _fail(ch, seed, exc)
         return None
-    ch.send(messages.make("ready", role=ch.creds.role, id=ch.creds.pid, seed=seed))
+    ch.send(messages.Ready(role=ch.creds.role, id=ch.creds.pid, seed=seed))
     return _Episode(agent, seed)
 
 
-def _on_step(ch: Channel, role: _Role, ep: "_Episode", msg: dict) -> "_Episode | None":
+def _on_step(ch: Channel, role: _Role, ep: "_Episode", msg: Any) -> "_Episode | None":
     """Answer one step (the same reply again for the step just answered; older steps are stale);
     ``failed`` (and the episode dropped) when the agent raises an episode-fatal error."""
-    step = msg["step"]
+    step = msg.step
     if ep.last_step is not None and step <= ep.last_step:
         if step == ep.last_step:
             ch.send(ep.last_reply)
@@ -235,4 +235,4 @@ def _fail(ch: Channel, seed: int, exc: BaseException) -> None:
     """Tell the sim that this participant's episode ``seed`` failed, in one line."""
     reason = " ".join(str(exc).split())[:300] or type(exc).__name__
     print(f"{ch.creds.role} {ch.creds.pid}: episode of seed {seed} failed: {reason}", file=sys.stderr, flush=True)
-    ch.send(messages.make("failed", role=ch.creds.role, id=ch.creds.pid, seed=seed, reason=reason))
+    ch.send(messages.Failed(role=ch.creds.role, id=ch.creds.pid, seed=seed, reason=reason))

@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from react_cosim.wire.denm import REJECTION_REASONS
+
 NUM = (int, float)
 OPT_NUM = (int, float, type(None))
 OPT_STR = (str, type(None))
@@ -90,9 +92,8 @@ def columns(rows: list[dict], keys: tuple[str, ...] = BOX_SPEED_KEYS) -> list[li
     return [[row[k] for k in keys] for row in rows]
 
 
-ALERT_REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead", "outdated",
-                 "own_vehicle")
-"""Why an ego drops an alert (``vehicle.v2x``); the only keys of ``plan.v2x.rejected``."""
+ALERT_REASONS = REJECTION_REASONS
+"""Why an ego drops an alert (``wire.denm.REJECTION_REASONS``); the only keys of ``plan.v2x.rejected``."""
 MAX_COUNT = 10**9
 
 

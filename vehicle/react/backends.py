@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from react_cosim.wire import rows as wire_rows
+from react_cosim.wire.messages import Sensor
 from react_cosim.world import geometry
 from vehicle.react import prompt
 
@@ -96,18 +97,18 @@ class History:
         return out
 
 
-def build_context(sensor: dict, hazards: list, history: History, nominal_pts: np.ndarray, times: np.ndarray) -> prompt.Context:
+def build_context(sensor: Sensor, hazards: list, history: History, nominal_pts: np.ndarray, times: np.ndarray) -> prompt.Context:
     """C_t = {H_val, N_eff, S_ego} in the ego frame (plus the nominal plan points).
 
     ``hazards``: rows ``(body, ahead_m)`` of valid alerts with their distance along the route."""
-    ego = sensor["ego"]
+    ego = sensor.ego
     ex, ey, yaw = ego["x_m"], ego["y_m"], ego["yaw_rad"]
-    t0 = float(sensor["t_s"])
+    t0 = float(sensor.t_s)
     hz = []
     for body, ahead in hazards:
         x, y = prompt.to_ego_frame(body["event_x_m"], body["event_y_m"], ex, ey, yaw)
         hz.append((body["cause"], x, y, body["reference_time_s"] + body["t_h_s"] - t0, ahead))
-    path = np.asarray(sensor["path"], dtype=float).reshape(-1, 2)
+    path = np.asarray(sensor.path, dtype=float).reshape(-1, 2)
     wps = []
     if len(path) >= 2:
         total = geometry.polyline_lengths(path)[-1]

@@ -12,7 +12,10 @@ import math
 import re
 from dataclasses import dataclass
 
-CAUSE_NAMES = {2: "accident", 94: "stationary vehicle", 97: "collision risk"}
+from react_cosim.wire import denm
+
+CAUSE_NAMES = {denm.CAUSE_ACCIDENT: "accident", denm.CAUSE_STATIONARY_VEHICLE: "stationary vehicle",
+               denm.CAUSE_COLLISION_RISK: "collision risk"}
 INSTRUCTION = ("You are the co-pilot of the ego vehicle. A roadside unit reports the hazards below. Using the two "
                "bird's-eye views (now and {dt:.1f} s ago; ego red, heading up, axis ticks every {tick:.0f} m), the "
                "navigation waypoints and the ego history, output corrections to the nominal plan so that the ego "

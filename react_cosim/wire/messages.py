@@ -32,7 +32,7 @@ from react_cosim.wire import auth, rows, specs
 from react_cosim.wire.specs import REQUIRED, check_waypoints
 
 __all__ = ["SCHEMA", "MAX_BYTES", "Message", "MessageError", "SchemaMismatch", "TYPES", "check_waypoints", "seal",
-           "unseal", "encode", "decode"]
+           "unseal", "encode", "decode", "raw_frame"]
 
 SCHEMA = 5  # 5: typed messages in a binary frame, DENMs as raw bytes, rsu_episode.rsu, sensor.privileged
 # 4: plan.react.answers_without_reasoning; 3: plan.react.latency_s and applied_dxy, episode.dump_every and video
@@ -264,8 +264,14 @@ def encode(msg: Message, epoch: int = 0, seq: int = 0, mac: Callable[[bytes], by
         else:
             header[f.name] = specs.to_json(f, v)
     header["epoch"], header["seq"] = epoch, seq
+    return raw_frame(header, b"".join(blob), mac)
+
+
+def raw_frame(header: dict[str, Any], blob: bytes = b"", mac: Callable[[bytes], bytes] | None = None) -> bytes:
+    """A frame of any JSON ``header`` (unchecked: ``encode`` builds the real ones; tests forge
+    with this) followed by ``blob`` and ``mac(frame without MAC)`` (zeros without one)."""
     head = json.dumps(header, separators=(",", ":"), allow_nan=False).encode("utf-8")
-    body = _PREFIX.pack(MAGIC, SCHEMA, len(head)) + head + b"".join(blob)
+    body = _PREFIX.pack(MAGIC, SCHEMA, len(head)) + head + blob
     return body + (mac(body) if mac is not None else bytes(MAC_BYTES))
 
 

@@ -1,4 +1,6 @@
 """DENM codec and signing, alert validation by reason, fuzzing, channel model, RSU detection."""
+import base64
+import json
 import random
 import tracemalloc
 
@@ -42,11 +44,36 @@ def ingest(v, payload, t=10.2, ego=(20.0, 0.0), pos=20.0, idx=0):
 
 def test_round_trip_and_signature():
     b = body()
-    got, sig = denm.decode(signed(b))
+    got, sig, signed_bytes = denm.decode(signed(b))
     assert got == b
-    assert signing.verify(KEY.public_key(), sig, denm.canonical(got))
+    assert signed_bytes == denm.canonical(got)  # the body in the payload is its canonical form: serialised once
+    assert signing.verify(KEY.public_key(), sig, signed_bytes)
     assert not signing.verify(KEY.public_key(), sig, denm.canonical(dict(got, event_x_m=101.0)))
     assert signed(b) == signed(b)  # Ed25519 is deterministic
+    assert denm.sign_and_encode(b, KEY.sign) == signed(b)
+
+
+def test_alerts_are_bytes_end_to_end():
+    """A DENM is bytes: text (even the same JSON) is malformed, and a payload whose body is laid out
+    otherwise than it was signed fails its signature check."""
+    with pytest.raises(denm.DenmError):
+        denm.decode(signed(body()).decode("utf-8"))
+    b = body()
+    reordered = b'{"schema":1,"type":"denm","body":' + json.dumps(b, separators=(",", ":")).encode()
+    sig = signing.sign(KEY, denm.canonical(b))
+    alert = denm.decode(reordered + b',"sig":"' + base64.b64encode(sig) + b'"}')
+    assert alert.body == b and not signing.verify(KEY.public_key(), alert.signature, alert.signed)
+
+
+def test_one_list_of_rejection_reasons():
+    """The validator counts, the plan message carries and the results columns show one list."""
+    from react_cosim.wire import rows
+    from vehicle import v2x
+
+    assert v2x.REASONS is denm.REJECTION_REASONS and rows.ALERT_REASONS is denm.REJECTION_REASONS
+    v = validator()
+    assert tuple(v.rejected) == denm.REJECTION_REASONS
+    rows.check_v2x_stats(v.stats())
 
 
 def test_rsu_frame():
@@ -303,15 +330,22 @@ def test_an_ended_alert_stops_acting_in_the_ego():
 
 
 def _station(**detection):
-    from react_cosim.scenario import fields
+    from react_cosim.scenario import Rsu
     from react_cosim.wire.auth import Credentials
+    from react_cosim.wire.messages import RsuEpisode
     from rsu.station import Station
 
-    msg = {"rsu_id": "rsu0", "station_id": 1000, "x_m": 100.0, "y_m": 8.0, "z_m": 6.0, "heading_rad": 0.0,
-           "repeat_interval_s": 0.5, "validity_s": 10.0, "relevance_distance_m": 500.0, "seed": 0, "step_length_s": 0.1,
-           "detection": fields.to_wire(DetectionSettings(**detection))}
+    rsu = Rsu(rsu_id="rsu0", station_id=1000, x_m=100.0, y_m=8.0, height_m=6.0, heading_rad=0.0, repeat_interval_s=0.5,
+              validity_s=10.0, relevance_distance_m=500.0, detection=DetectionSettings(**detection))
+    msg = RsuEpisode(rsu=rsu, seed=0, step_length_s=0.1)
     creds = Credentials("run", "rsu", "rsu0", "00" * 32, key_seed_hex=signing.derive_private_seed("test:rsu0").hex())
     return Station(msg, creds)
+
+
+def _obs(t_s, vehicles):
+    from react_cosim.wire.messages import RsuObs
+
+    return RsuObs(rsu_id="rsu0", seed=0, step=int(round(t_s * 10)), t_s=t_s, vehicles=vehicles, collisions=[])
 
 
 def test_station_to_ego_a_false_stationary_alert_ends_and_the_hazard_goes():
@@ -325,8 +359,8 @@ def test_station_to_ego_a_false_stationary_alert_ends_and_the_hazard_goes():
         t = round(k * 0.1, 6)
         speed = 0.0 if t < 1.0 else 5.0
         x += speed * 0.1
-        for payload in st.step({"t_s": t, "vehicles": [_row("car", x, speed)], "collisions": []}):
-            kinds.append(v.ingest(payload.encode(), t, (20.0, 0.0), 20.0, 0, None, (20.0, 0.0, 0.0, 4.6, 1.8)))
+        for payload in st.step(_obs(t, [_row("car", x, speed)])):
+            kinds.append(v.ingest(payload, t, (20.0, 0.0), 20.0, 0, None, (20.0, 0.0, 0.0, 4.6, 1.8)))
         if t >= 1.0:
             assert v.events() == [], t
     assert kinds == ["accepted", "accepted", "terminated"]  # at 0.3 s, 0.8 s, then the termination at 1.0 s
@@ -343,8 +377,8 @@ def test_station_a_predicted_conflict_that_no_crash_follows_is_terminated():
                                              "w2c_0", None, None, 100.0))
         north = make_row(RSU_VEHICLE_FIELDS, ("n", 100.0, -20.0 + 10.0 * t, np.pi / 2, 4.6, 1.8, 10.0, "s2c", 0, 10.0 * t,
                                               None, None, "s2c_0", None, None, 100.0))
-        for payload in st.step({"t_s": t, "vehicles": [east, north], "collisions": []}):
-            b, _ = denm.decode(payload.encode())
+        for payload in st.step(_obs(t, [east, north])):
+            b = denm.decode(payload).body
             sent.append((t, b["cause"], b["termination"]))
     assert sent[0][1:] == (denm.CAUSE_COLLISION_RISK, False)
     terms = [t for t, _, term in sent if term]

@@ -30,33 +30,34 @@ def _hostile(endpoint: str, stop: threading.Event, sent: list) -> None:
     outs = {k: zsession.Outbox(session, k) for k in
             [keys.up("react", "ego", "ego0"), keys.up("react", "rsu", "rsu0"), keys.down("react", "ego", "ego0"),
              keys.down("react", "rsu", "rsu0")]}
-    plan = {"schema": messages.SCHEMA, "type": "plan", "ego_id": "ego0", "seed": 0, "step": 0, "fused": False,
-            "waypoints": [[0.0, 0.0, 0.0, 30.0], [5.0, 150.0, 0.0, 30.0]], "epoch": 1, "mac": "0" * 64,
+    plan = {"type": "plan", "ego_id": "ego0", "seed": 0, "step": 0, "fused": False,
+            "waypoints": [[0.0, 0.0, 0.0, 30.0], [5.0, 150.0, 0.0, 30.0]], "epoch": 1,
             "v2x": {"accepted": 777, "terminations": 0, "rejected": {"stale": 5}, "first_valid_t_s": 1.0, "active": 1},
             "react": {"wall_ms_new": 5}}
+
+    def mac(c):
+        return lambda data: c * 32
     deadline = time.monotonic() + 90
     n = 0
     try:
         while not stop.is_set() and time.monotonic() < deadline and n < 400000:
             for step in range(0, 1200, 7):
                 forged = {**plan, "step": step, "seq": n}
-                outs[keys.up("react", "ego", "ego0")].put(messages.encode(forged))
+                outs[keys.up("react", "ego", "ego0")].put(messages.raw_frame(forged))
                 outs[keys.up("react", "rsu", "rsu0")].put(messages.encode(
-                    {"schema": messages.SCHEMA, "type": "rsu_out", "rsu_id": "rsu0", "seed": 0, "step": step,
-                     "alerts": ["{}"], "epoch": 1, "seq": n, "mac": "1" * 64}))
-                outs[keys.down("react", "ego", "ego0")].put(messages.encode(
-                    {"schema": messages.SCHEMA, "type": "shutdown", "epoch": 10**19, "seq": n, "mac": "2" * 64}))
+                    messages.RsuOut(rsu_id="rsu0", seed=0, step=step, alerts=(b"{}",)), 1, n, mac(b"1")))
+                outs[keys.down("react", "ego", "ego0")].put(messages.encode(messages.Shutdown(), 10**19, n, mac(b"2")))
                 outs[keys.down("react", "rsu", "rsu0")].put(b"\x00" * 16)
-                fake = {"epoch": 10**19, "seq": n, "mac": "3" * 64}  # the sim impersonated
-                outs[keys.down("react", "ego", "ego0")].put(messages.encode(
-                    {"schema": messages.SCHEMA, "type": "sensor", "ego_id": "ego0", "seed": 0, "step": step, **fake}))
-                outs[keys.down("react", "rsu", "rsu0")].put(messages.encode(
-                    {"schema": messages.SCHEMA, "type": "rsu_obs", "rsu_id": "rsu0", "seed": 0, "step": step, "t_s": 0.0,
-                     "vehicles": [], "collisions": [["ego0", "car0"]], **fake}))
-                n += 6
-            outs[keys.down("react", "ego", "ego0")].put(messages.encode(
-                {"schema": messages.SCHEMA, "type": "episode", "ego_id": "ego0", "seed": 0, "epoch": 10**19, "seq": n,
-                 "mac": "4" * 64}))
+                outs[keys.down("react", "ego", "ego0")].put(messages.raw_frame(  # the sim impersonated
+                    {"type": "sensor", "ego_id": "ego0", "seed": 0, "step": step, "epoch": 10**19, "seq": n}, b"", mac(b"3")))
+                outs[keys.down("react", "rsu", "rsu0")].put(messages.encode(messages.RsuObs(
+                    rsu_id="rsu0", seed=0, step=step, t_s=0.0, vehicles=[], collisions=[["ego0", "car0"]]), 10**19, n,
+                    mac(b"3")))
+                outs[keys.down("react", "ego", "ego0")].put(json.dumps(  # a peer of the old schema
+                    {"schema": 4, "type": "shutdown", "epoch": 10**19, "seq": n, "mac": "5" * 64}).encode())
+                n += 7
+            outs[keys.down("react", "ego", "ego0")].put(messages.raw_frame(
+                {"type": "episode", "ego_id": "ego0", "seed": 0, "epoch": 10**19, "seq": n}, b"", mac(b"4")))
             time.sleep(0.01)
     finally:
         sent.append(n)

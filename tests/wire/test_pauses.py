@@ -14,7 +14,7 @@ import psutil
 import pytest
 from conftest import ROOT
 
-from react_cosim.scenario import SimSettings
+from react_cosim.scenario import Rsu, SimSettings
 from react_cosim.sim import links
 from react_cosim.sim.links import ZenohLink
 from react_cosim.sim.records import RoleFailure
@@ -43,20 +43,18 @@ class _Counting:
         type(self).built += 1
 
     def reply(self, obs: dict) -> dict:
-        if obs["seed"] == 7 and obs["step"] == 3:
+        if obs.seed == 7 and obs.step == 3:
             raise _ServiceGone("planner service svc-x at tcp/127.0.0.1:1 is gone")
         type(self).replies += 1
-        return messages.make("rsu_out", rsu_id="r0", seed=obs["seed"], step=obs["step"], alerts=[f"n{type(self).replies}"])
+        return messages.RsuOut(rsu_id="r0", seed=obs.seed, step=obs.step, alerts=(f"n{type(self).replies}".encode(),))
 
 
-def _rsu_episode(seed: int) -> dict:
-    return messages.make("rsu_episode", rsu_id="r0", seed=seed, station_id=1, x_m=0.0, y_m=0.0, z_m=6.0,
-                         heading_rad=0.0, repeat_interval_s=0.5, validity_s=10.0, relevance_distance_m=800.0,
-                         detection={}, step_length_s=0.1)
+def _rsu_episode(seed: int) -> messages.RsuEpisode:
+    return messages.RsuEpisode(rsu=Rsu(rsu_id="r0", station_id=1), seed=seed, step_length_s=0.1)
 
 
-def _obs(seed: int, step: int) -> dict:
-    return messages.make("rsu_obs", rsu_id="r0", seed=seed, step=step, t_s=step * 0.1, vehicles=[], collisions=[])
+def _obs(seed: int, step: int) -> messages.RsuObs:
+    return messages.RsuObs(rsu_id="r0", seed=seed, step=step, t_s=step * 0.1, vehicles=[], collisions=[])
 
 
 @pytest.fixture
@@ -89,9 +87,9 @@ def test_resent_messages_are_answered_again_without_rebuilding_or_asking_twice(l
     lk.begin(4)
     first = lk.exchange({PID: _obs(4, 0)}, 4, 0)[PID]
     lk.peers[PID].send(_obs(4, 0))  # the same step again: the same reply, the agent is not asked again
-    again = lk._wait_for(PID, lambda m: m["type"] == "rsu_out" and m["step"] == 0, 30, "resent step")
-    assert again["alerts"] == first["alerts"] == ["n1"]
-    assert lk.exchange({PID: _obs(4, 1)}, 4, 1)[PID]["alerts"] == ["n2"]
+    again = lk._wait_for(PID, lambda m: m.TYPE == "rsu_out" and m.step == 0, 30, "resent step")
+    assert again.alerts == first.alerts == (b"n1",)
+    assert lk.exchange({PID: _obs(4, 1)}, 4, 1)[PID].alerts == (b"n2",)
     assert _Counting.built == 1 and _Counting.replies == 2
 
 
@@ -108,7 +106,7 @@ def test_a_pause_seen_in_the_heartbeats_resends_the_awaited_message(link, monkey
     monkeypatch.setattr(links, "FIRST_SAFETY_RESEND_S", 1e6)  # only the pause may resend
     peer.gaps += 1  # what _accept counts when two heartbeats come GAP_S apart
     replies = lk.exchange({PID: _obs(5, 0)}, 5, 0, timeout_s=30)
-    assert lost and replies[PID]["step"] == 0 and peer.gaps_handled == peer.gaps
+    assert lost and replies[PID].step == 0 and peer.gaps_handled == peer.gaps
 
 
 def test_a_participant_fails_its_episode_itself_and_lives_on(link):
@@ -127,7 +125,7 @@ def test_a_participant_fails_its_episode_itself_and_lives_on(link):
     lk.wait_for_participants(timeout_s=30)  # hello again: the process lives on
     lk.start_episode(PID, _rsu_episode(8))
     lk.begin(8)
-    assert lk.exchange({PID: _obs(8, 0)}, 8, 0)[PID]["step"] == 0
+    assert lk.exchange({PID: _obs(8, 0)}, 8, 0)[PID].step == 0
 
 
 def _cli(*args, timeout=600):

@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from react_cosim.scenario import SimSettings
+from react_cosim.scenario import Rsu, SimSettings
 from react_cosim.sim.links import ZenohLink
 from react_cosim.sim.records import RoleFailure
 from react_cosim.wire import auth, keys, messages, zsession
@@ -21,17 +21,15 @@ class _Echo:
         self.msg = msg
 
     def reply(self, obs: dict) -> dict:
-        return messages.make("rsu_out", rsu_id="r0", seed=obs["seed"], step=obs["step"], alerts=[f"step {obs['step']}"])
+        return messages.RsuOut(rsu_id="r0", seed=obs.seed, step=obs.step, alerts=(f"step {obs.step}".encode(),))
 
 
-def _rsu_episode(seed: int) -> dict:
-    return messages.make("rsu_episode", rsu_id="r0", seed=seed, station_id=1, x_m=0.0, y_m=0.0, z_m=6.0,
-                         heading_rad=0.0, repeat_interval_s=0.5, validity_s=10.0, relevance_distance_m=800.0,
-                         detection={}, step_length_s=0.1)
+def _rsu_episode(seed: int) -> messages.RsuEpisode:
+    return messages.RsuEpisode(rsu=Rsu(rsu_id="r0", station_id=1), seed=seed, step_length_s=0.1)
 
 
-def _obs(seed: int, step: int) -> dict:
-    return messages.make("rsu_obs", rsu_id="r0", seed=seed, step=step, t_s=step * 0.1, vehicles=[], collisions=[])
+def _obs(seed: int, step: int) -> messages.RsuObs:
+    return messages.RsuObs(rsu_id="r0", seed=seed, step=step, t_s=step * 0.1, vehicles=[], collisions=[])
 
 
 @pytest.fixture
@@ -61,7 +59,7 @@ def test_hello_ready_and_lockstep_replies(link):
     lk.begin(4)
     for step in range(3):
         replies = lk.exchange({PID: _obs(4, step)}, 4, step)
-        assert replies[PID]["alerts"] == [f"step {step}"] and replies[PID]["step"] == step
+        assert replies[PID].alerts == (f"step {step}".encode(),) and replies[PID].step == step
     assert sum(lk.dropped.values()) == 0
 
 
@@ -81,17 +79,17 @@ def test_forged_replayed_and_flooded_replies_are_dropped_and_counted(link):
     spy.close()
     replays = list(captured)  # genuine messages seen on the wire so far
     forger = zsession.Outbox(session, up)
-    fake = messages.make("rsu_out", rsu_id="r0", seed=1, step=2, alerts=["forged"])
-    forger.put(messages.encode({**fake, "epoch": 1, "seq": 10**9, "mac": "0" * 64}))            # no secret
-    wrong = auth.sign(bytes(32), "t", "rsu", "r0", {**fake, "epoch": 1, "seq": 10**9}, "up")
-    forger.put(messages.encode(wrong))                                                        # another secret
+    fake = messages.RsuOut(rsu_id="r0", seed=1, step=2, alerts=(b"forged",))
+    forger.put(messages.encode(fake, 1, 10**9))                                               # no secret
+    wrong = auth.Credentials("t", "rsu", "r0", "00" * 32)
+    forger.put(messages.seal(fake, wrong, 1, 10**9, "up"))                                    # another secret
     for raw in replays:
         forger.put(raw)                                                                       # replays
     for _ in range(2000):
         forger.put(b"x")                                                                      # a flood
     replies = lk.exchange({PID: _obs(1, 2)}, 1, 2)
     forger.close()
-    assert replies[PID]["alerts"] == ["step 2"] and replays
+    assert replies[PID].alerts == (b"step 2",) and replays
     assert lk.dropped["unauthenticated"] == 2 and lk.dropped["malformed"] == 2000
     assert lk.dropped["replayed"] >= 1
 
@@ -103,11 +101,11 @@ def test_a_forged_message_to_the_participant_is_not_obeyed(link):
     lk.start_episode(PID, _rsu_episode(2))
     lk.begin(2)
     forger = zsession.Outbox(session, keys.down("t", *PID))
-    forger.put(messages.encode({**_obs(2, 0), "epoch": 1, "seq": 1, "mac": "f" * 64}))
-    forger.put(messages.encode({**_rsu_episode(9), "epoch": 10**20, "seq": 1, "mac": "f" * 64}))
+    forger.put(messages.encode(_obs(2, 0), 1, 1, lambda data: b"f" * 32))
+    forger.put(messages.encode(_rsu_episode(9), 10**20, 1, lambda data: b"f" * 32))
     forger.close()
     replies = lk.exchange({PID: _obs(2, 0)}, 2, 0)
-    assert replies[PID]["seed"] == 2 and replies[PID]["alerts"] == ["step 0"]
+    assert replies[PID].seed == 2 and replies[PID].alerts == (b"step 0",)
 
 
 def test_a_silent_participant_fails_by_liveness_not_by_its_slowness(link):
@@ -120,8 +118,8 @@ def test_a_silent_participant_fails_by_liveness_not_by_its_slowness(link):
 
 
 def test_reflected_and_garbled_messages_neither_cut_off_nor_crash_the_participant(link):
-    """A participant's own messages copied onto its down key (the MAC covers the direction), a MAC
-    that is not hex and a type that is not a string are dropped; the lockstep goes on."""
+    """A participant's own messages copied onto its down key (the MAC covers the direction), a
+    wrong MAC, a type that is not a string and an old-schema message are dropped; the lockstep goes on."""
     lk, session, _ = link
     lk.wait_for_participants()
     lk.start_episode(PID, _rsu_episode(5))
@@ -135,8 +133,9 @@ def test_reflected_and_garbled_messages_neither_cut_off_nor_crash_the_participan
     down = zsession.Outbox(session, keys.down("t", *PID))
     for raw in list(captured):
         down.put(raw)                                                    # reflected back to the participant
-    down.put(messages.encode({**_obs(5, 0), "epoch": 1, "seq": 1, "mac": "é" * 64}))
-    down.put(b'{"schema": 2, "type": [1], "mac": "' + b"0" * 64 + b'"}')
+    down.put(messages.encode(_obs(5, 0), 1, 1, lambda data: "é".encode() * 16))
+    down.put(messages.raw_frame({"type": [1], "epoch": 1, "seq": 2}))
+    down.put(b'{"schema": 4, "type": "rsu_obs", "mac": "' + b"0" * 64 + b'"}')  # a peer of the old schema
     down.close()
     for step in range(3):
-        assert lk.exchange({PID: _obs(5, step)}, 5, step)[PID]["alerts"] == [f"step {step}"]
+        assert lk.exchange({PID: _obs(5, step)}, 5, step)[PID].alerts == (f"step {step}".encode(),)

@@ -94,7 +94,7 @@ def _decode(tp, v, where: str):
             return None
         return _decode(next(a for a in args if a is not type(None)), v, where)
     if dataclasses.is_dataclass(tp):
-        if any("kind" in f.metadata for f in dataclasses.fields(tp)):  # settings: validated as on the wire
+        if all("kind" in f.metadata for f in dataclasses.fields(tp)):  # settings: validated as on the wire
             return fields.from_wire(tp, v, where)
         return tp(**_field_values(tp, v, where))
     if origin is tuple:

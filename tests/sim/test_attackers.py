@@ -93,7 +93,7 @@ def test_replay_sends_exactly_the_captured_payload():
 def test_replay_without_capture_is_a_forgery_in_the_trusted_name():
     st = station(kinds=("replayed",))
     (_, _, p), = run(st, 1.0, 1.1)
-    body, sig = denm.decode(p)
+    body, sig, _ = denm.decode(p)
     assert body["signer"] == "rsu0"
     assert not signing.verify(KEY.public_key(), sig, denm.canonical(body))
 

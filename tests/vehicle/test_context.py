@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from react_cosim.wire.messages import Sensor
 from react_cosim.wire.rows import VISIBLE_FIELDS, make_row
 from vehicle.react.backends import HISTORY_DT_S, HISTORY_S, N_WAYPOINTS, WAYPOINT_SPACING_M, History, build_context, lane_view
 
@@ -18,7 +19,8 @@ EGO = {"x_m": 10.0, "y_m": 5.0, "yaw_rad": math.pi / 2, "speed_mps": 8.0, "accel
 
 def sensor(path_len=100.0):
     """Ego at (10, 5) heading north (+y); path straight north from it."""
-    return {"t_s": T0, "ego": dict(EGO), "path": [[10.0, 5.0], [10.0, 5.0 + path_len]], "visible": []}
+    return Sensor(ego_id="ego0", seed=0, step=100, t_s=T0, ego=dict(EGO), path=[[10.0, 5.0], [10.0, 5.0 + path_len]],
+                  visible=[], tls=None, limits=[], alerts=(), route_index=0, route_pos_m=5.0)
 
 
 def driven_history(t_from=7.0, t_to=T0, v=8.0):

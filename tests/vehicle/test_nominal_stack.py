@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from react_cosim.wire.messages import Sensor
 from react_cosim.wire.rows import VISIBLE_FIELDS, make_row
 from vehicle.nominal import NominalStack, StackConfig, find_leader, idm_accel
 
@@ -25,13 +26,14 @@ def sensor(visible=(), speed=10.0, limit=15.0, path=None):
            "width_m": 2.0, "lane_id": "e0_0", "lane_index": 0, "lane_pos_m": 50.0, "speed_limit_mps": limit}
     if path is None:
         path = [[EGO_LEN / 2, 0.0], [200.0, 0.0]]
-    return {"t_s": 10.0, "ego": ego, "path": path, "visible": list(visible), "tls": None, "limits": []}
+    return Sensor(ego_id="ego0", seed=0, step=100, t_s=10.0, ego=ego, path=path, visible=list(visible), tls=None, limits=[],
+                  alerts=(), route_index=0, route_pos_m=50.0)
 
 
 def test_find_leader_nearest_on_path_ignores_beside_and_behind():
     s = sensor([vis("far", 60.0, 0.0), vis("beside", 20.0, 4.0), vis("behind", -10.0, 0.0),
                 vis("near", 30.0, 0.5, yaw=0.5, speed=10.0)])
-    path = np.asarray(s["path"])
+    path = np.asarray(s.path)
     gap, v_along, vid = find_leader(s, path)
     assert vid == "near"
     # rear bumper at 30 - 2 = 28 m from the origin, 28 - 2.25 m along the path from the front bumper

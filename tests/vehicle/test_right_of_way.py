@@ -17,8 +17,7 @@ JUNCTION = (40.0, 0.0)  # the middle of the ego's way through the junction, 40 m
 
 
 def with_row(s, state="m", dist=15.0):
-    s["right_of_way"] = {"dist_m": dist, "state": state, "x_m": JUNCTION[0], "y_m": JUNCTION[1]}
-    return s
+    return dataclasses.replace(s, right_of_way={"dist_m": dist, "state": state, "x_m": JUNCTION[0], "y_m": JUNCTION[1]})
 
 
 def test_crossing_traffic_counts_only_road_users_crossing_and_near():

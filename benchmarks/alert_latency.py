@@ -38,8 +38,8 @@ def rsu(endpoint: str, rate_hz: float, count: int) -> None:
                 "edge": "e1", "lane_index": 0, "lane_pos_m": 50.0, "detection_time_s": 10.0,
                 "reference_time_s": t_sim, "generation_time_s": t_sim, "t_h_s": 0.0, "validity_s": 10.0,
                 "relevance_distance_m": 800.0, "traffic_direction_rad": 0.0, "termination": False}
-        alert = denm.encode(body, signing.sign(key, denm.canonical(body))).decode()
-        out.put(json.dumps({"t_pub_ns": time.time_ns(), "t_sim": t_sim, "alert": alert}).encode())
+        alert = denm.sign_and_encode(body, key.sign)  # bytes end to end: a JSON line, then the DENM as it was signed
+        out.put(json.dumps({"t_pub_ns": time.time_ns(), "t_sim": t_sim}).encode() + b"\n" + alert)
         time.sleep(1.0 / rate_hz)
     out.put(b"done")
     time.sleep(0.5)
@@ -63,8 +63,9 @@ def vehicle(endpoint: str) -> None:
             break
     while raw is not None and raw != b"done":
         if raw != b"warmup":
-            msg = json.loads(raw)
-            results.append(v.ingest(msg["alert"], msg["t_sim"], (20.0, 0.0), 20.0, 0))
+            head, alert = raw.split(b"\n", 1)
+            msg = json.loads(head)
+            results.append(v.ingest(alert, msg["t_sim"], (20.0, 0.0), 20.0, 0))
             lat.append((time.time_ns() - msg["t_pub_ns"]) / 1e6)
         raw = inbox.get(30)
     print(json.dumps({"latency_ms": lat, "results": results}))

@@ -105,14 +105,13 @@ def in_process(sc, seeds, incidents: bool, stages: dict, captured: list) -> tupl
 def wire_cost_ms(msgs: list) -> float:
     """Mean ms to encode, sign, decode and verify one sensor message."""
     c = auth.Credentials("bench", "ego", "ego0", auth.new_secret_hex())
+    guard = auth.Sequence()
     t0 = time.perf_counter()
     n = 0
     for _ in range(20):
-        for k, m in enumerate(msgs):
-            raw = messages.encode(auth.sign(c.secret, "bench", "ego", "ego0", {**m, "epoch": 1, "seq": n}, "down"))
-            back = messages.decode(raw)
-            auth.verify(c.secret, "bench", "ego", "ego0", back, "down")
+        for m in msgs:
             n += 1
+            messages.unseal(messages.seal(m, c, 1, n, "down"), c, "down", guard)
     return (time.perf_counter() - t0) / max(n, 1) * 1e3
 
 

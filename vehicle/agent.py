@@ -32,7 +32,7 @@ BEV_HISTORY_S = 1.0
 class EgoAgent:
     """Validates the alerts in each sensor message, then plans (see module docstring)."""
 
-    def __init__(self, episode_msg: messages.Episode, creds: Credentials):
+    def __init__(self, episode_msg: messages.EgoEpisode, creds: Credentials):
         self.msg = episode_msg
         self.ego_id = episode_msg.ego_id
         self.seed = episode_msg.seed
@@ -70,7 +70,7 @@ class EgoAgent:
         self._bev_cfg = None
         self._road = None
 
-    def _recording(self, episode_msg: messages.Episode):
+    def _recording(self, episode_msg: messages.EgoEpisode):
         """The training-sample recorder and, when another planner labels the samples (DAgger-style
         data), that planner's backend; (None, None) without recording."""
         if episode_msg.record is None or self.backend is None:

@@ -29,7 +29,7 @@ import numpy as np
 
 from react_cosim.scenario.settings import PlannerSettings
 from react_cosim.wire import rows
-from react_cosim.wire.messages import Episode, Sensor
+from react_cosim.wire.messages import EgoEpisode, Sensor
 from react_cosim.world import geometry
 
 WAYPOINT_DT_S = 0.25
@@ -62,7 +62,7 @@ class StackConfig:
     seed: int
 
     @classmethod
-    def from_episode(cls, msg: Episode, p: "PlannerSettings") -> "StackConfig":
+    def from_episode(cls, msg: EgoEpisode, p: "PlannerSettings") -> "StackConfig":
         """From an ``episode`` message (step length, driver noise, seed) and its planner settings."""
         d = msg.driver
         return cls(step_length_s=float(msg.step_length_s), desired_speed_mps=p.desired_speed_mps,

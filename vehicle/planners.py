@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Callable, Protocol
 
 from react_cosim.scenario.settings import PLANNERS, PlannerSettings
-from react_cosim.wire.messages import Episode
+from react_cosim.wire.messages import EgoEpisode
 from vehicle.nominal import NominalStack, StackConfig
 from vehicle.react import prompt
 from vehicle.react.backends import AlertBrake, QueryState, RulePlanner
@@ -55,7 +55,7 @@ def make_backend(settings: PlannerSettings) -> Backend | None:
     return _REGISTRY[settings.name](settings)
 
 
-def make_stack(episode_msg: Episode, settings: PlannerSettings) -> NominalStack:
+def make_stack(episode_msg: EgoEpisode, settings: PlannerSettings) -> NominalStack:
     """The nominal AD stack for an ``episode`` message."""
     return NominalStack(StackConfig.from_episode(episode_msg, settings))
 

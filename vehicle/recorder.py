@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.scenario.settings import RecordSettings
-from react_cosim.wire.messages import Episode, Sensor
+from react_cosim.wire.messages import EgoEpisode, Sensor
 from vehicle.react import bev, prompt
 from vehicle.vlm import chat
 
@@ -22,7 +22,7 @@ from vehicle.vlm import chat
 class Recorder:
     """Writes the recorded REACT queries of one ego-episode (see the module docstring)."""
 
-    def __init__(self, episode_msg: Episode, options: RecordSettings):
+    def __init__(self, episode_msg: EgoEpisode, options: RecordSettings):
         self.dir = Path(options.dir)
         self.every = max(1, options.every_steps)
         self.msg = episode_msg

@@ -100,7 +100,7 @@ def rsu_episode_message(scenario: Scenario, rsu: Rsu, seed: int) -> messages.Rsu
 
 def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: PlannerSettings,
                     dump_dir: str | None = None, record: RecordSettings | None = None, dump_every: int = 5,
-                    video: dict | None = None) -> messages.Episode:
+                    video: dict | None = None) -> messages.EgoEpisode:
     """The ``episode`` message for one ego: its planner settings (the scenario's with the run's
     overrides applied), this seed's driver noise, its route (for alert validation) and the
     validation settings (the trusted RSU keys come with its credentials); ``record`` makes the ego write its REACT queries as
@@ -108,7 +108,7 @@ def episode_message(scenario: Scenario, ego: Ego, seed: int, planner: PlannerSet
     BEV dumps every ``dump_every`` steps, ``video`` (``{path, format}``) for an episode video."""
     cond = conditions_mod.get(scenario.conditions)
     driver = cond.sample_driver(rng_for(seed, f"driver:{ego.ego_id}"))
-    return messages.Episode(ego_id=ego.ego_id, seed=seed, step_length_s=scenario.step_length_s,
+    return messages.EgoEpisode(ego_id=ego.ego_id, seed=seed, step_length_s=scenario.step_length_s,
                             sensing_range_m=cond.sensing_range_m, planner=planner, record=record,
                             driver={"reaction_time_s": driver.reaction_time_s,
                                     "brake_limit_mps2": driver.brake_limit_mps2,

@@ -1,10 +1,12 @@
 """Authenticated messages between the sim and each participant. Pure (standard library).
 
-Every message on the bus carries ``seq`` (a counter of its sender on that link, strictly
-increasing) and ``mac``: HMAC-SHA256, with the secret of that participant alone, over the run id,
-the participant's role and id, and the message without its ``mac`` (type, seed, step, seq and
-body, as canonical JSON). A message therefore cannot be forged without the secret, moved to
-another participant, run, step or seed, or replayed (its ``seq`` is not above the last one seen).
+Every message frame on the bus (``wire.messages``) carries its sender's ``epoch`` and ``seq`` (a
+counter of its sender on that link, strictly increasing) and ends in a MAC (``frame_mac``):
+HMAC-SHA256, with the secret of that participant alone, over the run id, the participant's role
+and id, the direction and the frame's bytes as sent. A message therefore cannot be forged without
+the secret, moved to another participant, run, step, seed or direction, or replayed (its ``seq``
+is not above the last one seen). ``sign``/``verify`` do the same for the planner service's JSON
+headers (``wire.planner_wire``).
 
 Secrets are 32 random bytes per participant and run. They never travel on the bus: a spawned
 participant reads its ``Credentials`` from an inherited pipe, a separately started one from a file
@@ -117,17 +119,6 @@ def verify(secret: bytes, run_id: str, role: str, pid: str, msg: dict, direction
     want = hmac.new(secret, _canonical(run_id, role, pid, direction, msg), hashlib.sha256).hexdigest()
     if not hmac.compare_digest(mac, want):
         raise AuthError("bad MAC")
-
-
-def seal(creds: "Credentials", msg: dict, epoch: int, seq: int, direction: str) -> dict:
-    """``msg`` stamped with the sender's ``epoch`` and ``seq`` and signed for ``direction``."""
-    return sign(creds.secret, creds.run_id, creds.role, creds.pid, {**msg, "epoch": epoch, "seq": seq}, direction)
-
-
-def open_envelope(creds: "Credentials", msg: dict, direction: str, guard: "Sequence") -> None:
-    """Check a decoded message's MAC for ``direction`` and that it is new (``guard``); AuthError otherwise."""
-    verify(creds.secret, creds.run_id, creds.role, creds.pid, msg, direction)
-    guard.accept(msg.get("epoch"), msg.get("seq"))
 
 
 def frame_mac(creds: "Credentials", direction: str, data: bytes) -> bytes:

@@ -48,7 +48,7 @@ _MID = b',"sig":"'
 _TAIL = b'"}'
 
 # field -> allowed python types
-BODY_FIELDS: dict[str, tuple] = {
+BODY_FIELDS: dict[str, tuple[type, ...]] = {
     "station_id": (int,), "sequence": (int,), "signer": (str,), "cause": (int,), "sub_cause": (int,),
     "event_x_m": (float, int), "event_y_m": (float, int), "event_z_m": (float, int),
     "x_h_m": (float, int), "y_h_m": (float, int), "z_h_m": (float, int),
@@ -72,12 +72,12 @@ class Alert(NamedTuple):
     signed: bytes
 
 
-def canonical(body: dict) -> bytes:
+def canonical(body: dict[str, Any]) -> bytes:
     """The bytes that are signed: sorted keys, compact, no NaN."""
     return json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode("utf-8")
 
 
-def check_body(body: Any) -> dict:
+def check_body(body: Any) -> dict[str, Any]:
     """Validate field names, types and ranges of a body; return it or raise DenmError."""
     if not isinstance(body, dict):
         raise DenmError("body is not an object")

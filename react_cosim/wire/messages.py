@@ -117,7 +117,7 @@ class Failed(Message):
 
 
 @dataclass(**_KW)
-class Episode(Message):
+class EgoEpisode(Message):
     """An ego's episode: its planner settings, driver noise, route and validation settings."""
 
     TYPE: ClassVar[str] = "episode"
@@ -239,7 +239,7 @@ def _registry(*classes: type[Message]) -> dict[str, type[Message]]:
     return out
 
 
-TYPES = _registry(Hello, Ready, Alive, Failed, Episode, Sensor, Plan, RsuEpisode, RsuObs, RsuOut, End, Shutdown)
+TYPES = _registry(Hello, Ready, Alive, Failed, EgoEpisode, Sensor, Plan, RsuEpisode, RsuObs, RsuOut, End, Shutdown)
 """Every message type by its wire name."""
 
 
@@ -307,7 +307,7 @@ def decode(payload: Any, check_mac: Callable[[bytes, bytes], None] | None = None
         raise MessageError(f"expected a '{expected_type}' message, got type {mtype!r}")
     msg = _fields(cls, header, raw[_PREFIX.size + n:-MAC_BYTES])
     epoch, seq = header.get("epoch"), header.get("seq")
-    if any(isinstance(v, bool) or not isinstance(v, int) for v in (epoch, seq)):
+    if type(epoch) is not int or type(seq) is not int:
         raise MessageError("frame lacks an integer epoch and seq")
     return Decoded(msg, epoch, seq)
 

@@ -1,5 +1,6 @@
 """One home for every setting: defaults, limits, and the same reader for files and the wire."""
 import dataclasses
+import json
 import math
 
 import pytest
@@ -24,8 +25,8 @@ ALL = (SimSettings, DetectionSettings, V2xSettings, ChannelSettings, VlmSettings
 def test_every_field_has_a_spec_and_round_trips_through_json(cls):
     obj = cls()
     assert all("kind" in f.metadata for f in dataclasses.fields(cls))
-    wire = messages.encode({"schema": messages.SCHEMA, "type": "shutdown", "x": fields.to_wire(obj)})
-    back = fields.from_wire(cls, messages.decode(wire)["x"], "x")
+    wire = messages.raw_frame({"type": "shutdown", "x": fields.to_wire(obj)})  # the JSON of a frame's header
+    back = fields.from_wire(cls, json.loads(wire[8:-messages.MAC_BYTES])["x"], "x")
     assert back == obj
     with pytest.raises(dataclasses.FrozenInstanceError):
         obj.__setattr__(dataclasses.fields(cls)[0].name, None)

@@ -32,7 +32,7 @@ def samples():
     return [
         m.Hello(role="ego", id="ego0", pid=123), m.Ready(role="rsu", id="rsu0", seed=4), m.Alive(role="ego", id="ego0"),
         m.Failed(role="ego", id="ego0", seed=4, reason="planner service gone"),
-        m.Episode(ego_id="ego0", seed=4, step_length_s=0.1, planner=PlannerSettings(name="rule"),
+        m.EgoEpisode(ego_id="ego0", seed=4, step_length_s=0.1, planner=PlannerSettings(name="rule"),
                   driver={"reaction_time_s": 0.5, "brake_limit_mps2": 6.0, "accel_noise_std_mps2": 0.1},
                   sensing_range_m=80.0, route=[["e0", 0.0], ["e1", 101.25]], v2x=V2xSettings(), scenario="s",
                   network="/n.net.xml", buildings=None, dump_dir=None, dump_every=5, video=None,

@@ -25,7 +25,7 @@ import struct
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, NamedTuple
 
-from react_cosim.scenario.fields import flag, integer, number, text
+from react_cosim.scenario.fields import choice, flag, integer, number, text
 from react_cosim.scenario.model import Rsu
 from react_cosim.scenario.settings import PlannerSettings, RecordSettings, V2xSettings
 from react_cosim.wire import auth, rows, specs
@@ -70,13 +70,10 @@ class Message:
 
 
 def _role() -> Any:
-    return dataclasses.field(metadata={"kind": "choice", "choices": ROLES})
+    return choice(REQUIRED, ROLES)
 
 
-_KW = {"frozen": True, "kw_only": True}
-
-
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class Hello(Message):
     """The participant process is up (every 0.2 s while it has no episode)."""
 
@@ -86,7 +83,7 @@ class Hello(Message):
     pid: int = integer(REQUIRED, lo=0)  # OS process id
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class Ready(Message):
     """The participant has built its agent for episode ``seed``."""
 
@@ -96,7 +93,7 @@ class Ready(Message):
     seed: int = integer(REQUIRED)
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class Alive(Message):
     """A heartbeat (every second, from a thread of its own)."""
 
@@ -105,7 +102,7 @@ class Alive(Message):
     id: str = text(REQUIRED)
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class Failed(Message):
     """The participant cannot go on with episode ``seed`` (its planner service is gone, say)."""
 
@@ -116,7 +113,7 @@ class Failed(Message):
     reason: str = text(REQUIRED, allow_empty=True)
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class EgoEpisode(Message):
     """An ego's episode: its planner settings, driver noise, route and validation settings."""
 
@@ -138,7 +135,7 @@ class EgoEpisode(Message):
     record: RecordSettings | None = specs.settings(RecordSettings, optional=True)
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class Sensor(Message):
     """What one ego may see at one step (``sim.observe``); map frame, m, rad, s.
 
@@ -164,7 +161,7 @@ class Sensor(Message):
     privileged: dict[str, Any] | None = specs.json_object(optional=True)
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class Plan(Message):
     """An ego's answer to one ``sensor``: waypoints ``[t_s, x_m, y_m, speed_mps]``, whether REACT
     fused them, and its cumulative alert and REACT statistics."""
@@ -179,7 +176,7 @@ class Plan(Message):
     react: dict[str, Any] = specs.react_stats()
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class RsuEpisode(Message):
     """An RSU's episode: its settings (``scenario.Rsu``, without key file and channel)."""
 
@@ -189,7 +186,7 @@ class RsuEpisode(Message):
     step_length_s: float = number(REQUIRED, lo=0, lo_open=True)
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class RsuObs(Message):
     """What one RSU senses at one step: road users in its radius and new collisions ``[a, b]``."""
 
@@ -202,7 +199,7 @@ class RsuObs(Message):
     collisions: list[Any] = specs.json_list()
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class RsuOut(Message):
     """The signed DENMs an RSU sends after one observation (raw bytes each)."""
 
@@ -213,7 +210,7 @@ class RsuOut(Message):
     alerts: tuple[bytes, ...] = specs.alerts()
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class End(Message):
     """The episode is over for participant ``id`` (arrived, collided, time up, failed)."""
 
@@ -223,7 +220,7 @@ class End(Message):
     reason: str = text(REQUIRED, allow_empty=True)
 
 
-@dataclass(**_KW)
+@dataclass(frozen=True, kw_only=True)
 class Shutdown(Message):
     """The participant process is to exit."""
 

@@ -395,3 +395,21 @@ def test_an_update_that_arrives_after_its_termination_does_not_bring_the_hazard_
     assert ingest(v, signed(body(cause=94, reference_time_s=10.5, termination=True))) == "terminated"
     assert ingest(v, signed(body(cause=94, reference_time_s=10.4))) == "replay" and v.events() == []
     assert ingest(v, signed(body(cause=94, reference_time_s=10.6, generation_time_s=10.6)), t=10.7) == "accepted"
+
+
+def test_ahead_m_is_computed_once_per_step(monkeypatch):
+    """The distance along the route found when an alert is accepted is the one the planner's query
+    uses in the same step; the next step (the ego moved) computes it once again."""
+    v = validator()
+    calls = []
+    real = AlertValidator.ahead_m
+    monkeypatch.setattr(AlertValidator, "ahead_m", lambda self, *a: calls.append(a[1]) or real(self, *a))
+    path = np.array([[20.0, 0.0], [200.0, 0.0]])
+    assert v.ingest(signed(body()), 10.2, (20.0, 0.0), 20.0, 0, path) == "accepted"
+    (hazard, ahead), = v.hazards_ahead(20.0, 0, path)
+    assert hazard["event_x_m"] == 100.0 and ahead == pytest.approx(110.0 - 20.0) and calls == [20.0]
+    next_path = path + [1.0, 0.0]
+    (_, ahead), = v.hazards_ahead(21.0, 0, next_path)
+    assert ahead == pytest.approx(89.0) and calls == [20.0, 21.0]
+    v.hazards_ahead(21.0, 0, next_path)
+    assert calls == [20.0, 21.0]

@@ -63,7 +63,7 @@ def test_hello_ready_and_lockstep_replies(link):
     assert sum(lk.dropped.values()) == 0
 
 
-def test_forged_replayed_and_flooded_replies_are_dropped_and_counted(link):
+def test_forged_replayed_and_flooded_replies_are_dropped_and_counted(link, capsys):
     lk, session, creds = link
     lk.wait_for_participants()
     lk.start_episode(PID, _rsu_episode(1))
@@ -87,11 +87,17 @@ def test_forged_replayed_and_flooded_replies_are_dropped_and_counted(link):
         forger.put(raw)                                                                       # replays
     for _ in range(2000):
         forger.put(b"x")                                                                      # a flood
+    for seq in range(3):                                                                      # an old peer
+        forger.put(b'{"schema":4,"type":"rsu_out","rsu_id":"r0","seed":1,"step":2,"alerts":[],"seq":%d}' % seq)
     replies = lk.exchange({PID: _obs(1, 2)}, 1, 2)
     forger.close()
     assert replies[PID].alerts == (b"step 2",) and replays
     assert lk.dropped["unauthenticated"] == 2 and lk.dropped["malformed"] == 2000
     assert lk.dropped["replayed"] >= 1
+    assert lk.dropped["wrong_schema"] == 3
+    said = [line for line in capsys.readouterr().err.splitlines() if "schema" in line]
+    assert said == ["rsu r0: a peer speaks wire schema 4, this react-cosim speaks schema 5: "
+                    "run the same react-cosim version on every host"]  # once, in one line
 
 
 def test_a_forged_message_to_the_participant_is_not_obeyed(link):

@@ -10,6 +10,7 @@ import numpy as np
 
 from react_cosim.sim.adapter import Snapshot
 from react_cosim.sim.outputs import CommandLog, OutputOptions, TraceWriter, finish_sumo_outputs
+from react_cosim.wire import messages
 from react_cosim.world import geometry
 
 TRACE_LEADER_LOOKAHEAD_M = 200.0
@@ -46,25 +47,25 @@ class EpisodeOutputs:
             if role == "ego":
                 self.trace.add(self._row(t_s, e, reply, outgoing[(role, e)], index, snap, sim, crash, observer))
 
-    def _row(self, t_s: float, e: str, reply: dict, sensor: dict, index: dict, snap: Snapshot, sim, crash,
-             observer) -> dict:
+    def _row(self, t_s: float, e: str, reply: messages.Plan, sensor: messages.Sensor, index: dict, snap: Snapshot,
+             sim, crash, observer) -> dict:
         """The trace row of ego ``e`` at ``t_s`` from its sensor message and its reply."""
-        ego = sensor["ego"]
-        v2x, react = reply["v2x"], reply["react"]
+        ego = sensor.ego
+        v2x, react = reply.v2x, reply.react
         before, calls_before = self._last_stats.get(e, ({}, 0))
         prev_clipped = before.get("clipped", 0)
         rejected_new = {k: n - before.get("rejected", {}).get(k, 0) for k, n in v2x["rejected"].items()}
         self._last_stats[e] = ({"clipped": react["clipped"], "rejected": dict(v2x["rejected"])}, react["calls"])
         leader = sim.leader(e, TRACE_LEADER_LOOKAHEAD_M)
-        hazard = nearest_hazard(e, index, snap, float(sensor["route_pos_m"]), sim, crash, observer)
+        hazard = nearest_hazard(e, index, snap, float(sensor.route_pos_m), sim, crash, observer)
         v_cmd, lane_to = self._last_drive.get(e, (None, None))
         return {
             "t_s": t_s, "ego_id": e, "x_m": ego["x_m"], "y_m": ego["y_m"], "speed_mps": ego["speed_mps"],
-            "accel_mps2": ego["accel_mps2"], "lane_id": ego["lane_id"], "route_pos_m": sensor["route_pos_m"],
+            "accel_mps2": ego["accel_mps2"], "lane_id": ego["lane_id"], "route_pos_m": sensor.route_pos_m,
             "leader_id": leader[0] if leader else None, "leader_gap_m": round(leader[1], 3) if leader else None,
-            **hazard, "alerts_received": len(sensor["alerts"]), "alerts_accepted_total": v2x["accepted"],
+            **hazard, "alerts_received": len(sensor.alerts), "alerts_accepted_total": v2x["accepted"],
             "alerts_rejected_new": ";".join(f"{k}:{n}" for k, n in sorted(rejected_new.items()) if n > 0),
-            "hazards_known": v2x["active"], "react_active": int(bool(reply["fused"])),
+            "hazards_known": v2x["active"], "react_active": int(bool(reply.fused)),
             "react_queries_total": react["calls"], "rtf_clipped": int(react["clipped"] > prev_clipped),
             "planner_latency_s": react["latency_s"], "v_cmd_mps": None if v_cmd is None else round(v_cmd, 4),
             "lane_change_to": lane_to,

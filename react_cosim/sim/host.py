@@ -241,21 +241,20 @@ class Episode:
             if role != "ego":
                 continue
             rec, i = self.records[pid], index[pid]
-            rec.v2x, rec.react = reply["v2x"], reply["react"]
+            rec.v2x, rec.react = reply.v2x, reply.react
             rec.wall_ms.extend(float(w) for w in rec.react.get("wall_ms_new", ()))
-            rec.progress_m = float(outgoing[(role, pid)]["route_pos_m"])
+            rec.progress_m = float(outgoing[(role, pid)].route_pos_m)
             if self.crash.active_hazards():
-                episode_metrics.frame_metrics(rec, i, reply["waypoints"], t_s, snap.boxes, snap.speeds_mps)
-            self._drive(pid, reply["waypoints"], t_s, snap.boxes[i],
-                        outgoing[(role, pid)]["path"] if reply["fused"] else None)
+                episode_metrics.frame_metrics(rec, i, reply.waypoints, t_s, snap.boxes, snap.speeds_mps)
+            self._drive(pid, reply.waypoints, t_s, snap.boxes[i], outgoing[(role, pid)].path if reply.fused else None)
 
     def _v2x_step(self, t_s: float, replies: dict, index: dict, boxes: np.ndarray) -> None:
         """Put this step's RSU alerts and attacker transmissions on the channel."""
         for r in self.sc.rsus:
             reply = replies.get(("rsu", r.rsu_id))
-            if not reply or not reply["alerts"]:
+            if not reply or not reply.alerts:
                 continue
-            payloads = [a.encode("utf-8") for a in reply["alerts"]]
+            payloads = list(reply.alerts)  # DENM bytes, as the RSU signed them
             self._broadcast(t_s, r.rsu_id, (r.x_m, r.y_m), r.comm_range_m, payloads, index, boxes)
             for att in self.attackers:
                 if math.hypot(att.spec.x_m - r.x_m, att.spec.y_m - r.y_m) <= r.comm_range_m:

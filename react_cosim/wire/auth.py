@@ -1,10 +1,12 @@
 """Authenticated messages between the sim and each participant. Pure (standard library).
 
-Every message on the bus carries ``seq`` (a counter of its sender on that link, strictly
-increasing) and ``mac``: HMAC-SHA256, with the secret of that participant alone, over the run id,
-the participant's role and id, and the message without its ``mac`` (type, seed, step, seq and
-body, as canonical JSON). A message therefore cannot be forged without the secret, moved to
-another participant, run, step or seed, or replayed (its ``seq`` is not above the last one seen).
+Every message frame on the bus (``wire.messages``) carries its sender's ``epoch`` and ``seq`` (a
+counter of its sender on that link, strictly increasing) and ends in a MAC (``frame_mac``):
+HMAC-SHA256, with the secret of that participant alone, over the run id, the participant's role
+and id, the direction and the frame's bytes as sent. A message therefore cannot be forged without
+the secret, moved to another participant, run, step, seed or direction, or replayed (its ``seq``
+is not above the last one seen). ``sign``/``verify`` do the same for the planner service's JSON
+headers (``wire.planner_wire``).
 
 Secrets are 32 random bytes per participant and run. They never travel on the bus: a spawned
 participant reads its ``Credentials`` from an inherited pipe, a separately started one from a file
@@ -119,15 +121,19 @@ def verify(secret: bytes, run_id: str, role: str, pid: str, msg: dict, direction
         raise AuthError("bad MAC")
 
 
-def seal(creds: "Credentials", msg: dict, epoch: int, seq: int, direction: str) -> dict:
-    """``msg`` stamped with the sender's ``epoch`` and ``seq`` and signed for ``direction``."""
-    return sign(creds.secret, creds.run_id, creds.role, creds.pid, {**msg, "epoch": epoch, "seq": seq}, direction)
+def frame_mac(creds: "Credentials", direction: str, data: bytes) -> bytes:
+    """HMAC-SHA256 (32 bytes) of a message frame ``data`` as sent, for ``creds``' participant and
+    ``direction`` (``wire.messages.seal``): run id, role, id and direction, then the frame's bytes."""
+    if direction not in DIRECTIONS:
+        raise ValueError(f"direction {direction}: expected down or up")
+    context = "\n".join((creds.run_id, creds.role, creds.pid, direction, "")).encode("utf-8")
+    return hmac.new(creds.secret, context + data, hashlib.sha256).digest()
 
 
-def open_envelope(creds: "Credentials", msg: dict, direction: str, guard: "Sequence") -> None:
-    """Check a decoded message's MAC for ``direction`` and that it is new (``guard``); AuthError otherwise."""
-    verify(creds.secret, creds.run_id, creds.role, creds.pid, msg, direction)
-    guard.accept(msg.get("epoch"), msg.get("seq"))
+def check_frame_mac(creds: "Credentials", direction: str, data: bytes, mac: bytes) -> None:
+    """Raise AuthError unless ``mac`` is the frame MAC of ``data`` (``frame_mac``)."""
+    if not hmac.compare_digest(mac, frame_mac(creds, direction, data)):
+        raise AuthError("bad MAC")
 
 
 def describe_drops(counts: dict) -> str:
@@ -136,7 +142,11 @@ def describe_drops(counts: dict) -> str:
 
 
 def drop_reason(exc: Exception) -> str:
-    """How a dropped message is counted: ``replayed``, ``unauthenticated`` or ``malformed``."""
+    """How a dropped message is counted: ``replayed``, ``unauthenticated``, ``malformed`` or the
+    reason the error names itself (``drop_reason``: ``wrong_schema`` for a peer of another schema)."""
+    named = getattr(exc, "drop_reason", None)
+    if isinstance(named, str):
+        return named
     if isinstance(exc, AuthError):
         return "replayed" if "replay" in str(exc) else "unauthenticated"
     return "malformed"

@@ -48,7 +48,7 @@ def rsu(endpoint: str, rate_hz: float, count: int) -> None:
 
 def vehicle(endpoint: str) -> None:
     from react_cosim.scenario.settings import V2xSettings  # noqa: PLC0415
-    from vehicle.v2x import AlertValidator, RoutePosition  # noqa: PLC0415
+    from react_cosim.vehicle.v2x import AlertValidator, RoutePosition  # noqa: PLC0415
 
     s = zsession.open_session(connect=[endpoint])
     inbox = zsession.Inbox(s, "bench/ego0/down")

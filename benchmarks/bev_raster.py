@@ -17,7 +17,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from vehicle.react import bev
+from react_cosim.vehicle.react import bev
 
 NET = ROOT / "sumo_networks" / "downtown" / "downtown.net.xml"
 POLY = ROOT / "sumo_networks" / "downtown" / "downtown.poly.xml"

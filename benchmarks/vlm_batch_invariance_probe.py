@@ -25,7 +25,7 @@ import torch  # noqa: E402
 from vlm_latency import sample  # noqa: E402
 
 from react_cosim.scenario.settings import VlmSettings  # noqa: E402
-from vehicle.vlm import model as vm  # noqa: E402
+from react_cosim.vehicle.vlm import model as vm  # noqa: E402
 
 
 def main() -> int:

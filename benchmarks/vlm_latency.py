@@ -28,8 +28,8 @@ import torch
 
 from react_cosim.report.results import percentile
 from react_cosim.scenario.settings import VlmSettings
-from vehicle.react import prompt
-from vehicle.vlm import model as vm
+from react_cosim.vehicle.react import prompt
+from react_cosim.vehicle.vlm import model as vm
 
 
 def sample(data: str | None):

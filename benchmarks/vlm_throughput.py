@@ -69,7 +69,7 @@ def make_data(out: Path) -> Path:
 
 def batched(queries: list) -> None:
     from react_cosim.scenario.settings import VlmSettings  # noqa: PLC0415
-    from vehicle.vlm import model as vm  # noqa: PLC0415
+    from react_cosim.vehicle.vlm import model as vm  # noqa: PLC0415
 
     runner = vm.get_runner(VlmSettings())
     runner.generate_many(queries[:16])  # warm up
@@ -89,8 +89,8 @@ def batched(queries: list) -> None:
 
 def _client(info_json: str, queries: list, out) -> None:
     from react_cosim.scenario.settings import VlmSettings  # noqa: PLC0415
-    from vehicle.vlm import client  # noqa: PLC0415
-    from vehicle.vlm.paths import shipped_model_dir, weights_sha256  # noqa: PLC0415
+    from react_cosim.vehicle.vlm import client  # noqa: PLC0415
+    from react_cosim.vehicle.vlm.paths import shipped_model_dir, weights_sha256  # noqa: PLC0415
 
     info = client.ServiceInfo.from_json(info_json, "benchmark")
     c = client.ServiceClient(info, client.want_of(VlmSettings(), 6, weights_sha256(shipped_model_dir())))
@@ -106,7 +106,7 @@ def _client(info_json: str, queries: list, out) -> None:
 def service(queries: list, clients: list[int]) -> None:
     from react_cosim.orchestrate import service  # noqa: PLC0415
     from react_cosim.scenario.settings import VlmSettings  # noqa: PLC0415
-    from vehicle.vlm import client  # noqa: PLC0415
+    from react_cosim.vehicle.vlm import client  # noqa: PLC0415
 
     print("\n2. the planner service over Zenoh (loopback), K client processes asking one query after another")
     with service.planner_service("start", VlmSettings(), 16, quiet=True) as line:
@@ -208,7 +208,7 @@ def _agree(a: dict, b: dict) -> tuple[bool, str]:
 def episodes(baseline_commit: str, tmp: Path, own_model_baseline: bool = True, study: Path = STUDY) -> bool:
     """Part 3; False when this checkout's in-ego and served episodes differ (same code, same model:
     they must not)."""
-    from vehicle.vlm.paths import shipped_model_dir  # noqa: PLC0415
+    from react_cosim.vehicle.vlm.paths import shipped_model_dir  # noqa: PLC0415
 
     scenarios, seeds = _study_scenarios(study)
     model = shipped_model_dir()

@@ -15,4 +15,4 @@ Subpackages by role, from the bottom layer up (``docs/architecture.md`` has the 
 The ego role lives in the top-level ``vehicle`` package and the roadside unit in ``rsu``.
 """
 
-__version__ = "0.2.0"  # CHANGELOG.md; pyproject.toml reads it
+__version__ = "0.3.0"  # CHANGELOG.md; pyproject.toml reads it

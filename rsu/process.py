@@ -1,9 +1,9 @@
 """The RSU role's process (``react-cosim rsu``): a ``Station`` behind the shared participant loop."""
 from __future__ import annotations
 
+from react_cosim.rsu.station import Station
 from react_cosim.wire.auth import Credentials
 from react_cosim.wire.participant import serve as serve_participant
-from rsu.station import Station
 
 
 def serve(creds: Credentials, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,

@@ -1,10 +1,10 @@
 """One RSU for one episode: detector + DENM building + signing (no I/O)."""
 from __future__ import annotations
 
+from react_cosim.rsu.detector import Detector
 from react_cosim.wire import denm, messages, signing
 from react_cosim.wire.auth import Credentials
 from react_cosim.world import seeds
-from rsu.detector import Detector
 
 
 class Station:

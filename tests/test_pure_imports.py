@@ -8,11 +8,12 @@ from conftest import ROOT
 HEAVY = ["libsumo", "traci", "sumolib", "zenoh", "torch", "transformers"]
 PACKAGES = ("react_cosim", "vehicle", "rsu")
 # modules that import a heavy dependency when loaded (zenoh, torch), and the CLI entry that runs on import
-NOT_PURE = {"react_cosim.wire.zsession", "react_cosim.wire.participant", "react_cosim.orchestrate.links", "react_cosim.orchestrate.connect",
-            "react_cosim.orchestrate.service", "react_cosim.orchestrate.run", "react_cosim.orchestrate.replay",
-            "react_cosim.learn.train", "react_cosim.learn.evaluate", "vehicle.vlm.model", "vehicle.vlm.backend",
-            "vehicle.vlm.fixed_shape", "vehicle.vlm.decode", "vehicle.vlm.service", "vehicle.vlm.client",
-            "vehicle.process", "rsu.process", "react_cosim.cli.__main__"}
+NOT_PURE = {"react_cosim.wire.zsession", "react_cosim.wire.participant", "react_cosim.orchestrate.links",
+            "react_cosim.orchestrate.connect", "react_cosim.orchestrate.service", "react_cosim.orchestrate.run",
+            "react_cosim.orchestrate.replay", "react_cosim.learn.train", "react_cosim.learn.evaluate",
+            "react_cosim.vehicle.vlm.model", "react_cosim.vehicle.vlm.backend", "react_cosim.vehicle.vlm.fixed_shape",
+            "react_cosim.vehicle.vlm.decode", "react_cosim.vehicle.vlm.service", "react_cosim.vehicle.vlm.client",
+            "react_cosim.vehicle.process", "react_cosim.rsu.process", "react_cosim.cli.__main__"}
 
 
 def _modules() -> list[str]:
@@ -21,13 +22,14 @@ def _modules() -> list[str]:
         for path in sorted((ROOT / pkg).rglob("*.py")):
             rel = path.relative_to(ROOT).with_suffix("")
             name = ".".join(rel.parts).removesuffix(".__init__")
-            out.append(name)
+            out.append(name if pkg == "react_cosim" else f"react_cosim.{name}")  # vehicle/, rsu/: installed inside
     return out
 
 
 def test_every_subpackage_is_searched():
     mods = _modules()
-    assert {"react_cosim.world.geometry", "vehicle.vlm.grammar", "vehicle.react.bev", "rsu.detector"} <= set(mods)
+    assert {"react_cosim.world.geometry", "react_cosim.vehicle.vlm.grammar", "react_cosim.vehicle.react.bev",
+            "react_cosim.rsu.detector"} <= set(mods)
 
 
 def test_pure_modules_do_not_import_heavy_dependencies():

@@ -6,5 +6,13 @@ backends) and training-sample recording (``recorder``); ``process`` is its Zenoh
 the model runtime (torch and transformers are imported there only).
 
 May import ``react_cosim.world``, ``.scenario``, ``.wire`` and ``.report``; never
-``react_cosim.sim`` or ``rsu``.
+``react_cosim.sim`` or ``react_cosim.rsu``.
+
+The folder stays at the top level of the checkout and installs as ``react_cosim.vehicle``
+(``package-dir`` in pyproject.toml). From the repository root it is also importable as plain
+``vehicle``, which would load every module (and the planner registry) a second time: that name is
+refused.
 """
+if __name__ != "react_cosim.vehicle":
+    raise ImportError(f"the package {__name__!r} is react_cosim.vehicle: import react_cosim.vehicle (the folder "
+                      f"vehicle/ is installed under the project's name; reinstall with pip install -e . if that fails)")

@@ -14,17 +14,21 @@ import time
 from collections import deque
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from react_cosim.scenario.settings import LABEL_PLANNERS, PlannerSettings
+from react_cosim.vehicle import planners
+from react_cosim.vehicle.react import backends as react
+from react_cosim.vehicle.react import prompt, rtf
+from react_cosim.vehicle.v2x import AlertValidator, RoutePosition
 from react_cosim.wire import messages, rows
 from react_cosim.wire.auth import Credentials
 from react_cosim.wire.messages import Sensor
-from vehicle import planners
-from vehicle.react import backends as react
-from vehicle.react import prompt, rtf
-from vehicle.v2x import AlertValidator, RoutePosition
+
+if TYPE_CHECKING:  # opencv is imported only when a BEV is drawn
+    from react_cosim.vehicle.react.bev import BevConfig, RoadRaster
 
 BEV_HISTORY_S = 1.0
 
@@ -58,24 +62,24 @@ class EgoAgent:
         video = episode_msg.video
         self.video = None
         if video:
-            from vehicle.watch import EpisodeVideo  # noqa: PLC0415
+            from react_cosim.vehicle.watch import EpisodeVideo  # noqa: PLC0415
 
             self.video = EpisodeVideo(video["path"], video["format"], 1.0 / self.dt)
         self.needs_bev = bool(self.dump_dir or self.video or self.recorder
                               or (self.backend is not None and self.backend.needs_bev))
         self._pair = None          # this step's BEV pair, once rendered
         self._query = None         # this step's REACT query (context, answer), for the dumps
-        self._last_view = None     # the video's last frame, held on a collision
+        self._last_view: tuple[np.ndarray, Sensor] | None = None  # the video's last frame, held on a collision
         self._seen: deque = deque()
-        self._bev_cfg = None
-        self._road = None
+        self._bev_cfg: BevConfig | None = None
+        self._road: RoadRaster | None = None
 
     def _recording(self, episode_msg: messages.EgoEpisode):
         """The training-sample recorder and, when another planner labels the samples (DAgger-style
         data), that planner's backend; (None, None) without recording."""
         if episode_msg.record is None or self.backend is None:
             return None, None
-        from vehicle.recorder import Recorder  # noqa: PLC0415
+        from react_cosim.vehicle.recorder import Recorder  # noqa: PLC0415
 
         record = episode_msg.record
         labeler = None
@@ -190,12 +194,13 @@ class EgoAgent:
 
     def _bev_pair(self, sensor: Sensor) -> np.ndarray:
         """(2, S, S, 3) uint8: the BEV now and ``dt_s`` ago (the nearest remembered frame)."""
-        from vehicle.react import bev  # noqa: PLC0415 - opencv only when a BEV is needed
+        from react_cosim.vehicle.react import bev  # noqa: PLC0415 - opencv only when a BEV is needed
 
         if self._bev_cfg is None:
             self._bev_cfg = bev.BevConfig(draw_hazard=self.settings.bev_draw_hazard)
             self._road = bev.road_raster(self.msg.network, self.msg.buildings, self._bev_cfg.m_per_px)
-        cfg = self._bev_cfg
+        cfg, road = self._bev_cfg, self._road
+        assert road is not None  # drawn with the configuration
         t = float(sensor.t_s)
         past = min(self._seen, key=lambda r: abs(r[0] - (t - cfg.dt_s)))
         now = self._seen[-1]
@@ -204,12 +209,12 @@ class EgoAgent:
             yaw = float(sensor.ego["yaw_rad"])
             hazards = np.array([[b["event_x_m"], b["event_y_m"], yaw, *bev.HAZARD_BOX_M] for b in self.alerts.events()],
                                dtype=float).reshape(-1, 5)
-        return bev.render_pair((now[1], now[2]), (past[1], past[2]), cfg, self._road, hazards)
+        return bev.render_pair((now[1], now[2]), (past[1], past[2]), cfg, road, hazards)
 
     def _watch(self, sensor: Sensor, nominal: list, wps: list) -> None:
         """This step's annotated view: into the video, and every ``dump_every`` steps into the dumps."""
-        from vehicle import watch  # noqa: PLC0415 - opencv (and imageio) only when asked for
-        from vehicle.react import annotate  # noqa: PLC0415
+        from react_cosim.vehicle import watch  # noqa: PLC0415 - opencv (and imageio) only when asked for
+        from react_cosim.vehicle.react import annotate  # noqa: PLC0415
 
         step = int(sensor.step)
         dump = self.dump_dir is not None and step % self.dump_every == 0
@@ -218,12 +223,14 @@ class EgoAgent:
         pair = self._pair if self._pair is not None else self._bev_pair(sensor)
         ego = sensor.ego
         cfg = self._bev_cfg
+        assert cfg is not None  # set by the first BEV pair
         ov = watch.overlay(self, nominal, wps if self.fused else None)
         pose = (float(ego["x_m"]), float(ego["y_m"]), float(ego["yaw_rad"]))
         text, prompt_text = self._dump_text(sensor)
         view = annotate.annotated(pair, cfg, pose, float(sensor.t_s), ov, text,
                                   title=f"{self.settings.name} planner, seed {self.seed}, {self.ego_id}")
         if dump:
+            assert self.dump_dir is not None  # dump is set only with a dump folder
             folder = Path(self.dump_dir) / str(self.msg.scenario) / self.settings.name / f"seed{self.seed}" / self.ego_id
             watch.save_dump(folder, step, pair, view, prompt_text)
         if self.video is not None:
@@ -247,8 +254,8 @@ class EgoAgent:
         return lines + ["", f"{self.backend.name} answer:", *answer.splitlines()], text
 
     def _video_frame(self, view: np.ndarray, sensor: Sensor, collision: str | None = None) -> np.ndarray:
-        from vehicle import watch  # noqa: PLC0415
-        from vehicle.react import annotate  # noqa: PLC0415
+        from react_cosim.vehicle import watch  # noqa: PLC0415
+        from react_cosim.vehicle.react import annotate  # noqa: PLC0415
 
         return np.concatenate([view, annotate.caption_strip(view.shape[1], watch.caption(sensor, self, collision))], 0)
 
@@ -258,7 +265,7 @@ class EgoAgent:
             return
         try:
             if reason.startswith("collided") and self._last_view is not None:
-                from vehicle.watch import VIDEO_COLLISION_HOLD_FRAMES  # noqa: PLC0415
+                from react_cosim.vehicle.watch import VIDEO_COLLISION_HOLD_FRAMES  # noqa: PLC0415
 
                 frame = self._video_frame(*self._last_view, collision=reason)
                 for _ in range(VIDEO_COLLISION_HOLD_FRAMES):

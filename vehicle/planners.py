@@ -1,6 +1,6 @@
 """The planner registry of the ego role: one ``Backend`` protocol, one factory per planner name.
 
-Every planner drives on the nominal AD stack (``vehicle.nominal``); a REACT backend adds residual
+Every planner drives on the nominal AD stack (``react_cosim.vehicle.nominal``); a REACT backend adds residual
 corrections while a valid hazard is active. The names are ``react_cosim.scenario.settings.PLANNERS``
 (the one list); each registers here once, and a name that is not in that list, or registered
 twice, is refused. ``vlm`` imports torch and transformers only when it is built.
@@ -10,11 +10,11 @@ from __future__ import annotations
 from typing import Callable, Protocol
 
 from react_cosim.scenario.settings import PLANNERS, PlannerSettings
+from react_cosim.vehicle.nominal import NominalStack, StackConfig
+from react_cosim.vehicle.react import prompt
+from react_cosim.vehicle.react.backends import AlertBrake, QueryState, RulePlanner
+from react_cosim.vehicle.react.rtf import M_RESIDUALS
 from react_cosim.wire.messages import EgoEpisode
-from vehicle.nominal import NominalStack, StackConfig
-from vehicle.react import prompt
-from vehicle.react.backends import AlertBrake, QueryState, RulePlanner
-from vehicle.react.rtf import M_RESIDUALS
 
 
 class Backend(Protocol):
@@ -61,7 +61,7 @@ def make_stack(episode_msg: EgoEpisode, settings: PlannerSettings) -> NominalSta
 
 
 def _vlm(settings: PlannerSettings) -> Backend:
-    from vehicle.vlm.backend import VlmPlanner  # noqa: PLC0415 - torch only for the VLM planner
+    from react_cosim.vehicle.vlm.backend import VlmPlanner  # noqa: PLC0415 - torch only for the VLM planner
 
     return VlmPlanner(settings.vlm, M_RESIDUALS)
 

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import sys
 
+from react_cosim.vehicle.agent import EgoAgent
+from react_cosim.vehicle.vlm import client as planner_client
 from react_cosim.wire.auth import Credentials, describe_drops
 from react_cosim.wire.participant import serve as serve_participant
-from vehicle.agent import EgoAgent
-from vehicle.vlm import client as planner_client
 
 
 def serve(creds: Credentials, connect: list[str], parent_pid: int | None = None, idle_exit_s: float = 600.0,

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.scenario.settings import RecordSettings
+from react_cosim.vehicle.react import bev, prompt
+from react_cosim.vehicle.vlm import chat
 from react_cosim.wire.messages import EgoEpisode, Sensor
-from vehicle.react import bev, prompt
-from vehicle.vlm import chat
 
 
 class Recorder:

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from react_cosim.vehicle.react import annotate, bev
 from react_cosim.wire.messages import Sensor
-from vehicle.react import annotate, bev
 
 VIDEO_COLLISION_HOLD_FRAMES = 10  # the last frame repeated, captioned with the collision
 GIF_EVERY = 2                     # a GIF keeps every 2nd frame, at half size (Pillow holds all frames until it closes)

@@ -112,9 +112,9 @@ def cmd_participant(args: argparse.Namespace) -> int:
     if problem or tls_problem:
         return _fail(problem or tls_problem)
     if role == "ego":
-        from vehicle.process import serve  # noqa: PLC0415
+        from react_cosim.vehicle.process import serve  # noqa: PLC0415
     else:
-        from rsu.process import serve  # noqa: PLC0415
+        from react_cosim.rsu.process import serve  # noqa: PLC0415
     if args.secret_fd is None:  # started by hand: say what it does while it waits
         print(f"{role} {name}: connecting to the sim at {args.connect} (run '{creds.run_id}'); waiting for episodes "
               f"(exits after {args.idle_exit_s:.0f} s without any)", file=sys.stderr, flush=True)

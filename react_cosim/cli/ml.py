@@ -37,7 +37,7 @@ def vlm_overrides(args: argparse.Namespace) -> dict:
 
 def check_vlm(model: str) -> str | None:
     """Fail fast (before any episode) when the model directory cannot be used ('' = the shipped model)."""
-    from vehicle.vlm.paths import ModelError, resolve_model_dir  # noqa: PLC0415
+    from react_cosim.vehicle.vlm.paths import ModelError, resolve_model_dir  # noqa: PLC0415
 
     try:
         resolve_model_dir(model)

@@ -1,4 +1,4 @@
-"""``react-cosim planner-server``: the VLM planner service alone (``vehicle.vlm.service``), and the
+"""``react-cosim planner-server``: the VLM planner service alone (``react_cosim.vehicle.vlm.service``), and the
 ``--planner-server`` options that ``run`` and ``study`` share. torch is imported only by the server."""
 from __future__ import annotations
 
@@ -70,8 +70,8 @@ def service_choice(args: argparse.Namespace):
         raise ValueError(f"--planner-max-batch {args.planner_max_batch}: expected at least 1")
     if not args.planner_server:
         return "start"
+    from react_cosim.vehicle.vlm import client  # noqa: PLC0415
     from react_cosim.wire import endpoints  # noqa: PLC0415
-    from vehicle.vlm import client  # noqa: PLC0415
 
     endpoints.check(args.planner_server, getattr(args, "allow_remote", False))
     info = client.read_service_file(Path(args.planner_service_file))
@@ -82,9 +82,9 @@ def cmd_planner_server(args: argparse.Namespace) -> int:
     """``planner-server``: load, warm up, print one ``ready ...`` line, serve until Ctrl-C / SIGTERM."""
     from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
     from react_cosim.scenario.settings import VlmSettings  # noqa: PLC0415
+    from react_cosim.vehicle.vlm import client  # noqa: PLC0415
+    from react_cosim.vehicle.vlm.paths import ModelError, resolve_model_dir  # noqa: PLC0415
     from react_cosim.wire import endpoints  # noqa: PLC0415
-    from vehicle.vlm import client  # noqa: PLC0415
-    from vehicle.vlm.paths import ModelError, resolve_model_dir  # noqa: PLC0415
 
     try:
         if min(args.max_batch, args.threads, args.workers) < 1:
@@ -105,8 +105,8 @@ def cmd_planner_server(args: argparse.Namespace) -> int:
     except (ValueError, ModelError, SettingsError, OSError) as exc:
         print(f"error: planner-server: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    from react_cosim.vehicle.vlm import service  # noqa: PLC0415
     from react_cosim.wire.endpoints import SessionError  # noqa: PLC0415
-    from vehicle.vlm import service  # noqa: PLC0415
 
     stop = threading.Event()
     if args.parent_pid:

@@ -243,7 +243,7 @@ def _vlm_model(path: str | None) -> str | None:
     """``--vlm-model``: the model directory, checked (ValueError saying why it cannot be used)."""
     if path is None:
         return None
-    from vehicle.vlm.paths import ModelError, resolve_model_dir  # noqa: PLC0415
+    from react_cosim.vehicle.vlm.paths import ModelError, resolve_model_dir  # noqa: PLC0415
 
     try:
         resolve_model_dir(path)

@@ -1,7 +1,7 @@
 """``react-cosim dataset``: build a chain-of-thought SFT data set from the closed loop. No torch.
 
 Each scenario runs on the given seeds with a reference planner (``rule`` by default); its egos
-record every ``every_steps``-th REACT query (see ``vehicle.recorder``): several frames around each
+record every ``every_steps``-th REACT query (see ``react_cosim.vehicle.recorder``): several frames around each
 hazard encounter per episode, as the paper augments. With ``label`` set, ``planner`` (e.g. ``vlm``)
 drives and the ``label`` planner answers every recorded frame: the states a learned planner
 really visits, with the reference's answers (DAgger-style data aggregation). The result under
@@ -46,7 +46,7 @@ def build(scenarios: list, seeds: range, out: Path, *, every_steps: int = 3, val
     driver = {}
     if planner == "vlm":  # the driving model's own training record (read first: a bad one fails at once)
         from react_cosim.learn.lineage import model_record  # noqa: PLC0415
-        from vehicle.vlm.paths import resolve_model_dir  # noqa: PLC0415
+        from react_cosim.vehicle.vlm.paths import resolve_model_dir  # noqa: PLC0415
         model_dir = resolve_model_dir((vlm or {}).get("model", ""))
         driver = {"driving_vlm": {**(vlm or {}), "model_dir": str(model_dir), "training_data": model_record(model_dir)}}
     out.mkdir(parents=True, exist_ok=True)

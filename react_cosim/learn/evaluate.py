@@ -20,7 +20,7 @@ from react_cosim.learn.train import load_pairs
 from react_cosim.report import metrics
 from react_cosim.report.results import percentile
 from react_cosim.scenario.settings import VlmSettings
-from vehicle.vlm import model as vm
+from react_cosim.vehicle.vlm import model as vm
 
 ABLATIONS = ("none", "bev", "hazard", "nav", "ego")
 

@@ -26,9 +26,9 @@ import torch
 
 from react_cosim.learn import dataset, lineage
 from react_cosim.scenario.settings import VlmSettings
+from react_cosim.vehicle.vlm import chat
+from react_cosim.vehicle.vlm import model as vm
 from react_cosim.world import seeds
-from vehicle.vlm import chat
-from vehicle.vlm import model as vm
 
 
 @dataclass(frozen=True)

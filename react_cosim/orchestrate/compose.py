@@ -27,8 +27,8 @@ def resolve_planners(scenario: Scenario, planner: str | None = None, latency_s: 
 
 def model_hashes(planners: Mapping[str, PlannerSettings]) -> dict[str, str]:
     """SHA-256 of the weights (``*.safetensors``, in name order, joined by commas) of every VLM
-    model the egos use, by model directory (``vehicle.vlm.paths.ModelError`` for a missing one)."""
-    from vehicle.vlm.paths import resolve_model_dir  # noqa: PLC0415 - only for VLM planners (no torch here)
+    model the egos use, by model directory (``react_cosim.vehicle.vlm.paths.ModelError`` for a missing one)."""
+    from react_cosim.vehicle.vlm.paths import resolve_model_dir  # noqa: PLC0415 - only for VLM planners (no torch here)
 
     out = {}
     for p in planners.values():

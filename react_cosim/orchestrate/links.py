@@ -7,11 +7,11 @@ from __future__ import annotations
 import contextlib
 import sys
 
-from react_cosim.sim.participants import Pid, RoleFailure
+from react_cosim.rsu.station import Station
+from react_cosim.sim.participants import EpisodeMessage, Pid, RoleFailure
+from react_cosim.vehicle.agent import EgoAgent
+from react_cosim.vehicle.vlm import client as planner_client
 from react_cosim.wire.auth import Credentials
-from rsu.station import Station
-from vehicle.agent import EgoAgent
-from vehicle.vlm import client as planner_client
 
 
 class InProcessLink:
@@ -27,7 +27,7 @@ class InProcessLink:
     def wait(self) -> None:
         """Every participant lives in this process: nothing to wait for."""
 
-    def start_episode(self, pid: Pid, msg: dict) -> None:
+    def start_episode(self, pid: Pid, msg: EpisodeMessage) -> None:
         """Build the participant's agent from its episode message (RoleFailure when its planner
         service is gone, as over Zenoh)."""
         with _episode_errors(pid, f"getting ready for seed {msg.seed}"):
@@ -75,7 +75,7 @@ class NullLink:
     def wait(self) -> None:
         """Nobody to wait for."""
 
-    def start_episode(self, pid: Pid, msg: dict) -> None:
+    def start_episode(self, pid: Pid, msg: EpisodeMessage) -> None:
         """Nothing to hand out."""
 
     def begin(self, seed: int) -> None:

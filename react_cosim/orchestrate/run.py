@@ -23,7 +23,7 @@ from react_cosim.sim.outputs import episode_folder
 from react_cosim.sim.participants import ParticipantLink, RoleFailure
 from react_cosim.sim.records import EgoRecord, EpisodeResult
 from react_cosim.sim.staging import EpisodeOptions, EpisodePlace
-from vehicle.vlm import client as planner_client
+from react_cosim.vehicle.vlm import client as planner_client
 
 
 def run(opts: RunOptions) -> dict:

@@ -17,8 +17,8 @@ import threading
 import time
 from pathlib import Path
 
+from react_cosim.vehicle.vlm import client as planner_client
 from react_cosim.wire import zsession
-from vehicle.vlm import client as planner_client
 
 
 class PlannerServerError(RuntimeError):

@@ -14,7 +14,7 @@ from react_cosim.scenario.fields import choice, flag, from_wire, integer, nested
 
 PLANNERS = ("nominal", "alert_brake", "rule", "vlm")
 """Every ego planner name: ``nominal`` (no REACT), the REACT backends ``alert_brake``, ``rule`` and
-``vlm``. The implementations register under these names in ``vehicle.planners``."""
+``vlm``. The implementations register under these names in ``react_cosim.vehicle.planners``."""
 LABEL_PLANNERS = ("alert_brake", "rule")
 """Planners that can label recorded samples (``react-cosim dataset --label``): the transparent ones."""
 LOSS_MODELS = ("bernoulli", "gilbert_elliott")
@@ -38,7 +38,7 @@ class SimSettings:
 @wire
 @dataclass(frozen=True)
 class DetectionSettings:
-    """Incident detection in the RSU (``rsu.detector``)."""
+    """Incident detection in the RSU (``react_cosim.rsu.detector``)."""
 
     stationary_delay_s: float = number(2.0, lo=0, hi=120)
     delay_s: float = number(0.0, lo=0, hi=60)
@@ -50,7 +50,7 @@ class DetectionSettings:
 @wire
 @dataclass(frozen=True)
 class V2xSettings:
-    """Alert validation in the ego (``vehicle.v2x``). Which RSU keys it trusts is read beside
+    """Alert validation in the ego (``react_cosim.vehicle.v2x``). Which RSU keys it trusts is read beside
     these (``v2x.trusted``, a list of RSU ids) because it refers to the scenario's RSUs."""
 
     max_age_s: float = number(1.0, lo=0, lo_open=True, hi=60)
@@ -78,7 +78,7 @@ class ChannelSettings:
 @wire
 @dataclass(frozen=True)
 class VlmSettings:
-    """The VLM backend (``vehicle.vlm``). ``model`` '' means the shipped react-tiny."""
+    """The VLM backend (``react_cosim.vehicle.vlm``). ``model`` '' means the shipped react-tiny."""
 
     model: str = text("", allow_empty=True)
     dtype: str = choice("fp32", VLM_DTYPES)   # int8: dynamic quantization of Linear layers, CPU only

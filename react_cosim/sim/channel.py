@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
+from typing import Any
 
 from react_cosim.scenario.settings import ChannelSettings
 from react_cosim.world.seeds import rng_for
@@ -88,7 +89,7 @@ class Channel:
 
     def totals(self, senders: set[str] | None = None, receiver: str | None = None) -> dict:
         """Summed stats over links (optionally only from the given senders, to one receiver)."""
-        tot = {"sent": 0, "out_of_range": 0, "lost": 0, "delivered": 0, "undelivered": 0}
+        tot: dict[str, Any] = {"sent": 0, "out_of_range": 0, "lost": 0, "delivered": 0, "undelivered": 0}
         lat = []
         for (snd, rcv), st in self.stats.items():
             if (senders is not None and snd not in senders) or (receiver is not None and rcv != receiver):

@@ -26,10 +26,11 @@ from react_cosim.sim.crash_engine import CrashEngine
 from react_cosim.sim.episode_outputs import EpisodeOutputs
 from react_cosim.sim.modes import LC_EGO, LC_NONE, SPEED_NO_CHECKS
 from react_cosim.sim.observe import Observer
-from react_cosim.sim.participants import ParticipantLink, RoleFailure
+from react_cosim.sim.participants import ParticipantLink, Pid, RoleFailure
 from react_cosim.sim.records import EgoRecord, EpisodeResult
 from react_cosim.sim.setup import trusted_rsu_names
 from react_cosim.sim.staging import EpisodeOptions, EpisodePlace, Staged, build_world, episode_routes, start_participants
+from react_cosim.wire import messages
 from react_cosim.world import geometry
 from react_cosim.world.seeds import rng_for
 
@@ -207,7 +208,8 @@ class Episode:
         """This step's messages by participant; also departures and arrivals."""
         active = {e for e in self.ego_ids if e in index and not self.records[e].done}
         delivered = self.channel.due(t_s, active)
-        outgoing = {("rsu", r.rsu_id): self.observer.rsu_obs(step, t_s, r, snap, self.new_pairs) for r in self.sc.rsus}
+        outgoing: dict[Pid, messages.Message] = {("rsu", r.rsu_id): self.observer.rsu_obs(step, t_s, r, snap, self.new_pairs)
+                                                 for r in self.sc.rsus}
         for e in self.ego_ids:
             rec = self.records[e]
             if rec.done:

@@ -36,7 +36,7 @@ import time
 from collections import Counter
 
 from react_cosim.scenario import SimSettings
-from react_cosim.sim.participants import Pid, RoleFailure, Supervisor
+from react_cosim.sim.participants import EpisodeMessage, Pid, RoleFailure, Supervisor
 from react_cosim.wire import auth, keys, messages
 
 REPLY_TYPE = {"ego": "plan", "rsu": "rsu_out"}
@@ -192,7 +192,7 @@ class ZenohLink:
                 self.hello_seen.discard(pid)
         self.wait_for_participants()
 
-    def start_episode(self, pid: tuple[str, str], msg: messages.Message) -> None:
+    def start_episode(self, pid: tuple[str, str], msg: EpisodeMessage) -> None:
         """Hand a participant its episode message."""
         self._episode_msg[pid] = msg
         self.peers[pid].send(msg)

@@ -17,9 +17,12 @@ The composition root drives every one of them the same way, never asking which i
 """
 from __future__ import annotations
 
-from typing import Callable, Protocol
+from typing import Callable, Protocol, Union
+
+from react_cosim.wire import messages
 
 Pid = tuple[str, str]  # (role, id): role "ego" or "rsu"
+EpisodeMessage = Union[messages.EgoEpisode, messages.RsuEpisode]  # what starts a participant's episode
 
 
 class RoleFailure(Exception):
@@ -43,7 +46,7 @@ class ParticipantLink(Protocol):
         """Before an episode: block until every participant is there (a restarted one has said
         hello again); RoleFailure naming one that is not."""
 
-    def start_episode(self, pid: Pid, msg: dict) -> None:
+    def start_episode(self, pid: Pid, msg: EpisodeMessage) -> None:
         """Hand a participant its episode message (``episode`` or ``rsu_episode``)."""
 
     def begin(self, seed: int) -> None:

@@ -4,6 +4,7 @@ hand each ego and RSU process its settings, route and keys. Pure (no libsumo).
 from __future__ import annotations
 
 import secrets
+from collections.abc import Sequence
 
 from react_cosim.scenario import Ego, PlannerSettings, RecordSettings, Rsu, Scenario
 from react_cosim.scenario import conditions as conditions_mod
@@ -13,7 +14,7 @@ from react_cosim.world import network, routing
 from react_cosim.world.seeds import rng_for
 
 
-def routes_xml(scenario: Scenario, seed: int, cond, trips: list[tuple[str, float, list[str]]] = ()) -> str:
+def routes_xml(scenario: Scenario, seed: int, cond, trips: Sequence[tuple[str, float, list[str]]] = ()) -> str:
     """SUMO route file of one episode: vehicle types, background demand (the flows' vehicles, and
     ``trips``: ``(id, departure s, edges)`` from ``demand.random_trips``), actors and egos.
 

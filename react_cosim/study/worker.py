@@ -111,7 +111,7 @@ def _configure(scenario_file: str, overrides: list[str], planner: str, vlm: dict
     from react_cosim.orchestrate.compose import configure  # noqa: PLC0415 - the worker's heavy imports, after spawn
     from react_cosim.scenario import ScenarioError, load  # noqa: PLC0415
     from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
-    from vehicle.vlm.paths import ModelError  # noqa: PLC0415
+    from react_cosim.vehicle.vlm.paths import ModelError  # noqa: PLC0415
 
     try:
         return configure(load(scenario_file, overrides), planner, vlm=vlm)
@@ -125,7 +125,7 @@ def _run_episode(config, seed: int, outputs: dict | None) -> dict:
     from react_cosim.orchestrate.links import InProcessLink  # noqa: PLC0415
     from react_cosim.report.results import episode_rows  # noqa: PLC0415
     from react_cosim.sim import setup  # noqa: PLC0415
-    from vehicle.vlm import client as planner_client  # noqa: PLC0415
+    from react_cosim.vehicle.vlm import client as planner_client  # noqa: PLC0415
 
     link = InProcessLink(setup.credentials(config.scenario, "study"))
     drops_before = planner_client.drop_counts()

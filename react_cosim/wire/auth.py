@@ -24,6 +24,7 @@ import stat
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Mapping
 
 SECRET_BYTES = 32
 
@@ -43,7 +44,7 @@ class Credentials:
     pid: str
     secret_hex: str
     key_seed_hex: str = ""
-    trusted_keys: dict = field(default_factory=dict)
+    trusted_keys: dict[str, str] = field(default_factory=dict)
 
     @property
     def secret(self) -> bytes:
@@ -98,20 +99,20 @@ DIRECTIONS = ("down", "up")  # sim -> participant, participant -> sim
 _HEX64 = re.compile(r"[0-9a-f]{64}")
 
 
-def _canonical(run_id: str, role: str, pid: str, direction: str, msg: dict) -> bytes:
+def _canonical(run_id: str, role: str, pid: str, direction: str, msg: dict[str, Any]) -> bytes:
     if direction not in DIRECTIONS:
         raise ValueError(f"direction {direction}: expected down or up")
     body = {k: v for k, v in msg.items() if k != "mac"}
     return "\n".join((run_id, role, pid, direction, json.dumps(body, sort_keys=True, separators=(",", ":")))).encode("utf-8")
 
 
-def sign(secret: bytes, run_id: str, role: str, pid: str, msg: dict, direction: str) -> dict:
+def sign(secret: bytes, run_id: str, role: str, pid: str, msg: dict[str, Any], direction: str) -> dict[str, Any]:
     """``msg`` with its ``mac`` set (``epoch`` and ``seq`` must already be in it); ``direction`` is
     ``down`` (sim to participant) or ``up``, so a message cannot be reflected the other way."""
     return {**msg, "mac": hmac.new(secret, _canonical(run_id, role, pid, direction, msg), hashlib.sha256).hexdigest()}
 
 
-def verify(secret: bytes, run_id: str, role: str, pid: str, msg: dict, direction: str) -> None:
+def verify(secret: bytes, run_id: str, role: str, pid: str, msg: dict[str, Any], direction: str) -> None:
     """Raise AuthError unless ``msg`` carries a valid MAC for this participant and direction."""
     mac = msg.get("mac")
     if not isinstance(mac, str) or not _HEX64.fullmatch(mac):
@@ -136,7 +137,7 @@ def check_frame_mac(creds: "Credentials", direction: str, data: bytes, mac: byte
         raise AuthError("bad MAC")
 
 
-def describe_drops(counts: dict) -> str:
+def describe_drops(counts: Mapping[str, int]) -> str:
     """Dropped-message counts by reason in words: ``malformed 2, unauthenticated 4`` (sorted by reason)."""
     return ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
 
@@ -171,11 +172,12 @@ class Sequence:
             self._out += 1
             return self._out
 
-    def accept(self, epoch, seq) -> None:
+    def accept(self, epoch: object, seq: object) -> None:
         """Take an incoming ``(epoch, seq)``; AuthError when it is not newer than the last one accepted."""
         with self._lock:
             if any(isinstance(v, bool) or not isinstance(v, int) for v in (epoch, seq)):
                 raise AuthError("replayed or out-of-order message (no epoch or seq)")
+            assert isinstance(epoch, int) and isinstance(seq, int)  # checked just above
             if epoch < self._epoch or (epoch == self._epoch and seq <= self._last_in):
                 raise AuthError("replayed or out-of-order message")
             self._epoch, self._last_in = epoch, seq

@@ -27,9 +27,10 @@ import sys
 import threading
 import time
 from collections import Counter
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 from react_cosim.wire import auth, keys, messages, zsession
+from react_cosim.wire.endpoints import TlsFiles
 
 HEARTBEAT_S = 1.0
 HELLO_S = 0.2
@@ -39,11 +40,11 @@ ORPHAN_GRACE_S = 5.0  # the loop's own exit gets this long once the parent is go
 class Channel:
     """One participant's side of its link: signs what it sends, checks what it receives."""
 
-    def __init__(self, session, creds: auth.Credentials):
+    def __init__(self, session: zsession.Session, creds: auth.Credentials) -> None:
         self.creds = creds
         self.epoch = time.time_ns()  # a later process of the same participant has a larger epoch
         self.out_seq, self.in_seq = auth.Sequence(), auth.Sequence()
-        self.dropped: Counter = Counter()
+        self.dropped: Counter[str] = Counter()
         self._send_lock = threading.Lock()
         self._count_lock = threading.Lock()
         self.up = zsession.Outbox(session, keys.up(creds.run_id, creds.role, creds.pid))
@@ -54,7 +55,7 @@ class Channel:
         with self._send_lock:
             self.up.put(messages.seal(msg, self.creds, self.epoch, self.out_seq.next(), "up"))
 
-    def _accept(self, raw: bytes):
+    def _accept(self, raw: bytes) -> messages.Message | None:
         """The decoded message when it is authentic and new; None (counted) otherwise."""
         try:
             return messages.unseal(raw, self.creds, "down", self.in_seq)
@@ -69,14 +70,14 @@ class Channel:
         if first and isinstance(exc, messages.SchemaMismatch):  # say it once, in one line
             print(f"{self.creds.role} {self.creds.pid}: {exc}", file=sys.stderr, flush=True)
 
-    def close(self, session) -> None:
+    def close(self, session: zsession.Session) -> None:
         """Undeclare the subscriber and publisher, then close the session."""
         zsession.close_all(session, [self.inbox, self.up])
 
 
 def serve(creds: auth.Credentials, connect: list[str], *, episode_type: str, step_type: str,
           make_agent: Callable[[Any, auth.Credentials], object], reply: Callable[[Any, Any], messages.Message],
-          parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False, tls=None,
+          parent_pid: int | None = None, idle_exit_s: float = 600.0, allow_remote: bool = False, tls: TlsFiles | None = None,
           episode_errors: tuple[type[BaseException], ...] = ()) -> int:
     """Run one participant until shutdown; returns the exit code. ``episode_errors``: exceptions of
     the agent that fail its episode (a ``failed`` message with the error's text) instead of the process."""
@@ -121,7 +122,7 @@ def _watch_parent(parent_pid: int, stop: threading.Event) -> None:
             return
 
 
-def _close(agent, reason: str) -> None:
+def _close(agent: object, reason: str) -> None:
     """Let an agent finish what it writes (an episode video) when its episode ends."""
     close = getattr(agent, "close", None)
     if close is not None:
@@ -134,7 +135,8 @@ def _close(agent, reason: str) -> None:
 class _Role:
     """What a participant loop serves: message types, agent factory and reply, episode-fatal errors."""
 
-    def __init__(self, episode_type: str, step_type: str, make_agent, reply, episode_errors: tuple):
+    def __init__(self, episode_type: str, step_type: str, make_agent: Callable[[Any, auth.Credentials], object],
+                 reply: Callable[[Any, Any], messages.Message], episode_errors: tuple[type[BaseException], ...]) -> None:
         self.episode_type, self.step_type = episode_type, step_type
         self.make_agent, self.reply, self.episode_errors = make_agent, reply, episode_errors
 
@@ -143,13 +145,13 @@ class _Episode:
     """The participant's current episode: its agent and seed, and the step last answered with its
     reply (kept to answer a resent step again without asking the agent twice)."""
 
-    def __init__(self, agent, seed: int):
+    def __init__(self, agent: object, seed: int) -> None:
         self.agent, self.seed = agent, seed
         self.last_step: int | None = None
         self.last_reply: messages.Message | None = None
 
 
-def _loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> None:
+def _loop(ch: Channel, role: _Role, parent_pid: int | None, idle_exit_s: float) -> None:
     ep = None
     try:
         ep = _serve_loop(ch, role, parent_pid, idle_exit_s)
@@ -158,7 +160,7 @@ def _loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> None:
             _close(ep.agent, "shutdown")
 
 
-def _serve_loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> "_Episode | None":
+def _serve_loop(ch: Channel, role: _Role, parent_pid: int | None, idle_exit_s: float) -> "_Episode | None":
     """Answer messages until shutdown; return the unfinished episode (or None)."""
     hello = messages.Hello(role=ch.creds.role, id=ch.creds.pid, pid=os.getpid())
     ep = None
@@ -181,7 +183,7 @@ def _serve_loop(ch: Channel, role: _Role, parent_pid, idle_exit_s) -> "_Episode 
             return ep
         if mtype == role.episode_type:
             ep = _on_episode(ch, role, ep, msg)
-        elif mtype == role.step_type and ep is not None and msg.seed == ep.seed:
+        elif mtype == role.step_type and ep is not None and cast(Any, msg).seed == ep.seed:  # the role's step type has a seed
             ep = _on_step(ch, role, ep, msg)
         elif isinstance(msg, messages.End):
             if ep is not None:
@@ -216,6 +218,7 @@ def _on_step(ch: Channel, role: _Role, ep: "_Episode", msg: Any) -> "_Episode | 
     step = msg.step
     if ep.last_step is not None and step <= ep.last_step:
         if step == ep.last_step:
+            assert ep.last_reply is not None  # set together with last_step
             ch.send(ep.last_reply)
         else:
             ch.dropped["stale"] += 1

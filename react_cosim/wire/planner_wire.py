@@ -16,6 +16,7 @@ import hashlib
 import json
 import struct
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -40,7 +41,7 @@ class Query:
     seq: int
     prompt: str
     bev_pair: np.ndarray  # (2, S, S, 3) uint8
-    want: dict
+    want: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -51,16 +52,16 @@ class Answer:
     seq: int
     text: str
     n_tokens: int
-    served_by: dict  # model_sha256, device, threads, max_batch
+    served_by: dict[str, Any]  # model_sha256, device, threads, max_batch
     error: str = ""
 
 
-def _pack(header: dict, body: bytes = b"") -> bytes:
+def _pack(header: dict[str, Any], body: bytes = b"") -> bytes:
     raw = json.dumps(header, sort_keys=True, separators=(",", ":")).encode("utf-8")
     return struct.pack(">I", len(raw)) + raw + body
 
 
-def _unpack(payload: bytes) -> tuple[dict, bytes]:
+def _unpack(payload: bytes) -> tuple[dict[str, Any], bytes]:
     if len(payload) < 4:
         raise WireError("shorter than its length prefix")
     (n,) = struct.unpack(">I", payload[:4])
@@ -75,14 +76,14 @@ def _unpack(payload: bytes) -> tuple[dict, bytes]:
     return header, payload[4 + n:]
 
 
-def _int(h: dict, key: str) -> int:
+def _int(h: dict[str, Any], key: str) -> int:
     v = h.get(key)
     if isinstance(v, bool) or not isinstance(v, int):
         raise WireError(f"'{key}' is not an integer")
     return v
 
 
-def _str(h: dict, key: str) -> str:
+def _str(h: dict[str, Any], key: str) -> str:
     v = h.get(key)
     if not isinstance(v, str):
         raise WireError(f"'{key}' is not a string")
@@ -90,7 +91,7 @@ def _str(h: dict, key: str) -> str:
 
 
 def encode_query(secret: bytes, service_id: str, client: str, epoch: int, seq: int, prompt: str,
-                 bev_pair: np.ndarray, want: dict) -> bytes:
+                 bev_pair: np.ndarray, want: dict[str, Any]) -> bytes:
     """A signed query of ``client`` for ``service_id`` (``bev_pair`` (2, S, S, 3) uint8)."""
     bev = np.ascontiguousarray(bev_pair, dtype=np.uint8)
     if bev.ndim != 4 or bev.shape[0] != 2 or bev.shape[3] != 3:
@@ -101,7 +102,7 @@ def encode_query(secret: bytes, service_id: str, client: str, epoch: int, seq: i
     return _pack(auth.sign(secret, service_id, ROLE, client, header, "up"), body)
 
 
-def decode_query(payload: bytes, secret: bytes, service_id: str, guards: dict) -> Query:
+def decode_query(payload: bytes, secret: bytes, service_id: str, guards: dict[str, auth.Sequence]) -> Query:
     """Check and decode a query: WireError when malformed, auth.AuthError when forged or replayed
     (``guards``: client id -> ``auth.Sequence``, updated)."""
     header, body = _unpack(payload)
@@ -126,7 +127,7 @@ def decode_query(payload: bytes, secret: bytes, service_id: str, guards: dict) -
     return Query(client, epoch, seq, _str(header, "prompt"), bev, want)
 
 
-def encode_answer(secret: bytes, service_id: str, query: Query, text: str, n_tokens: int, served_by: dict,
+def encode_answer(secret: bytes, service_id: str, query: Query, text: str, n_tokens: int, served_by: dict[str, Any],
                   error: str = "") -> bytes:
     """The signed answer to ``query``."""
     header = {"v": VERSION, "type": "answer", "client": query.client, "epoch": query.epoch, "seq": query.seq,

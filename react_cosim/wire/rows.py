@@ -17,12 +17,12 @@ NUM = (int, float)
 OPT_NUM = (int, float, type(None))
 OPT_STR = (str, type(None))
 
-VISIBLE_FIELDS: dict[str, tuple] = {
+VISIBLE_FIELDS: dict[str, tuple[type, ...]] = {
     "id": (str,), "x_m": NUM, "y_m": NUM, "yaw_rad": NUM, "length_m": NUM, "width_m": NUM, "speed_mps": NUM,
 }
 """``sensor.visible[i]``: a road user the ego's onboard sensors see."""
 
-RSU_VEHICLE_FIELDS: dict[str, tuple] = {
+RSU_VEHICLE_FIELDS: dict[str, tuple[type, ...]] = {
     **VISIBLE_FIELDS,
     "edge": (str,),               # the edge it is on, or the next edge of its route inside a junction
     "lane_index": (int,),
@@ -37,13 +37,13 @@ RSU_VEHICLE_FIELDS: dict[str, tuple] = {
 """``rsu_obs.vehicles[i]``: a road user inside the RSU's sensing radius."""
 
 
-TLS_FIELDS: dict[str, tuple] = {"dist_m": NUM, "state": (str,)}
+TLS_FIELDS: dict[str, tuple[type, ...]] = {"dist_m": NUM, "state": (str,)}
 """``sensor.tls``: the next traffic light within 150 m (or null): distance (m) and signal state."""
 
-LIMIT_FIELDS: dict[str, tuple] = {"dist_m": NUM, "speed_mps": NUM}
+LIMIT_FIELDS: dict[str, tuple[type, ...]] = {"dist_m": NUM, "speed_mps": NUM}
 """``sensor.limits[i]``: a speed limit that starts ``dist_m`` ahead of the front bumper."""
 
-RIGHT_OF_WAY_FIELDS: dict[str, tuple] = {"dist_m": NUM, "state": (str,), "x_m": NUM, "y_m": NUM}
+RIGHT_OF_WAY_FIELDS: dict[str, tuple[type, ...]] = {"dist_m": NUM, "state": (str,), "x_m": NUM, "y_m": NUM}
 """``sensor.right_of_way``: the ego's next junction when its link there must give way (or null):
 distance to the stop line (m), SUMO's link state (``m`` minor, ``=`` right before left, ``s`` stop,
 ``w`` all-way stop, ``o`` dark traffic light) and the middle of the link's way through the
@@ -54,14 +54,14 @@ class RowError(ValueError):
     """A row does not match its schema."""
 
 
-def make_row(fields: dict[str, tuple], values: tuple) -> dict:
+def make_row(fields: dict[str, tuple[type, ...]], values: tuple[Any, ...]) -> dict[str, Any]:
     """A row dict from values given in the schema's key order."""
     if len(values) != len(fields):
         raise RowError(f"expected {len(fields)} values, got {len(values)}")
     return dict(zip(fields, values))
 
 
-def check_rows(rows: Any, fields: dict[str, tuple], where: str) -> None:
+def check_rows(rows: Any, fields: dict[str, tuple[type, ...]], where: str) -> None:
     """Raise RowError naming the first row, key and problem that breaks the schema."""
     if not isinstance(rows, list):
         raise RowError(f"{where} must be a list")
@@ -87,7 +87,7 @@ BOX_SPEED_KEYS = ("x_m", "y_m", "yaw_rad", "length_m", "width_m", "speed_mps")
 """Columns of ``columns(rows)``'s default: the box (centre, yaw, size) and the speed."""
 
 
-def columns(rows: list[dict], keys: tuple[str, ...] = BOX_SPEED_KEYS) -> list[list]:
+def columns(rows: list[dict[str, Any]], keys: tuple[str, ...] = BOX_SPEED_KEYS) -> list[list[Any]]:
     """The values of ``keys`` of each row, as a table (N rows, len(keys) columns)."""
     return [[row[k] for k in keys] for row in rows]
 

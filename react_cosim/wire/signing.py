@@ -14,7 +14,7 @@ from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
 
-from react_cosim.scenario.keyfile import load_private_key_file  # noqa: F401 - re-exported
+from react_cosim.scenario.keyfile import load_private_key_file as load_private_key_file  # re-exported
 
 
 def derive_private_seed(label: str) -> bytes:

@@ -11,7 +11,7 @@ import json
 import queue
 import socket
 import threading
-from typing import Iterable, cast
+from typing import Any, Callable, Generic, Iterable, Protocol, TypeVar, cast, overload
 
 import zenoh
 
@@ -21,12 +21,29 @@ from react_cosim.wire.endpoints import TlsFiles
 
 DEFAULT_HOST = "127.0.0.1"
 
+Session = zenoh.Session
+"""An open Zenoh session (``open_session``): how other modules name its type without importing zenoh."""
+
+_T = TypeVar("_T")
+
+
+class _Undeclarable(Protocol):
+    """A Zenoh subscriber, publisher or queryable."""
+
+    def undeclare(self) -> object: ...
+
+
+class _Closable(Protocol):
+    """An ``Inbox``, ``Outbox``, ``Queryable`` or anything else that closes itself."""
+
+    def close(self) -> None: ...
+
 
 def free_port(host: str = DEFAULT_HOST) -> int:
     """A TCP port that is free right now on ``host``."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((host, 0))
-        return s.getsockname()[1]
+        return cast(int, s.getsockname()[1])  # typeshed types the address as Any
 
 
 def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
@@ -42,7 +59,7 @@ def make_config(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_r
     connect = [check_endpoint(e, allow_remote) for e in connect]
     if any(e.startswith("tls/") for e in [*listen, *connect]) and tls is None:
         raise ValueError("a tls/ endpoint needs --tls-ca, --tls-cert and --tls-key")
-    conf = zenoh.Config()
+    conf = cast(zenoh.Config, zenoh.Config())  # the stub's typing.Self is Any under python_version 3.10
     conf.insert_json5("mode", json.dumps("peer"))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
@@ -56,7 +73,7 @@ def make_config(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_r
     return conf
 
 
-def config_summary(conf: "zenoh.Config") -> dict:
+def config_summary(conf: "zenoh.Config") -> dict[str, Any]:
     """The settings that matter for loopback-only operation, read back from a config."""
     return {k: json.loads(conf.get_json(k)) for k in
             ("mode", "scouting/multicast/enabled", "listen/endpoints", "connect/endpoints")}
@@ -76,7 +93,7 @@ def open_session(listen: Iterable[str] = (), connect: Iterable[str] = (), allow_
         raise SessionError(f"cannot open a Zenoh session (listen {list(listen)}, connect {list(connect)}): {reason}") from None
 
 
-def _take(q: queue.Queue, timeout_s: float | None):
+def _take(q: queue.Queue[_T], timeout_s: float | None) -> _T | None:
     """The oldest item of ``q``, waiting up to ``timeout_s`` (s; None waits forever); None when none came."""
     try:
         return q.get(timeout=timeout_s)
@@ -84,7 +101,7 @@ def _take(q: queue.Queue, timeout_s: float | None):
         return None
 
 
-def _undeclare(entity) -> None:
+def _undeclare(entity: _Undeclarable) -> None:
     """Undeclare a Zenoh subscriber, publisher or queryable, ignoring any error (it may be gone)."""
     try:
         entity.undeclare()
@@ -92,7 +109,7 @@ def _undeclare(entity) -> None:
         pass
 
 
-class Inbox:
+class Inbox(Generic[_T]):
     """Subscribe to one key; what ``accept(payload bytes)`` returns (None: drop) lands in a bounded
     queue (oldest kept). By default the raw bytes are queued.
 
@@ -101,15 +118,27 @@ class Inbox:
     ``get(timeout_s)`` returns the next item or None. Overflow drops new items and counts them.
     """
 
-    def __init__(self, session: "zenoh.Session", key: str, maxsize: int = 10000, accept=None):
-        self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
+    @overload
+    def __init__(self: Inbox[bytes], session: "zenoh.Session", key: str, maxsize: int = 10000,
+                 accept: None = None) -> None: ...
+    @overload
+    def __init__(self, session: "zenoh.Session", key: str, maxsize: int = 10000, *,
+                 accept: Callable[[bytes], _T | None]) -> None: ...
+    @overload
+    def __init__(self, session: "zenoh.Session", key: str, maxsize: int,
+                 accept: Callable[[bytes], _T | None]) -> None: ...
+
+    def __init__(self, session: "zenoh.Session", key: str, maxsize: int = 10000,
+                 accept: Callable[[bytes], _T | None] | None = None) -> None:
+        self.queue: queue.Queue[_T] = queue.Queue(maxsize=maxsize)
         self.dropped = 0
         self._accept = accept
         self._sub = session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: "zenoh.Sample") -> None:
         raw = sample.payload.to_bytes()
-        item = raw if self._accept is None else self._accept(raw)
+        # without ``accept`` the inbox is an ``Inbox[bytes]`` (the overloads of ``__init__`` say so)
+        item = cast(_T, raw) if self._accept is None else self._accept(raw)
         if item is None:
             return
         try:
@@ -117,7 +146,7 @@ class Inbox:
         except queue.Full:
             self.dropped += 1
 
-    def get(self, timeout_s: float | None) -> bytes | None:
+    def get(self, timeout_s: float | None) -> _T | None:
         """The oldest queued payload, waiting up to ``timeout_s`` (s; None waits forever); None when none came."""
         return _take(self.queue, timeout_s)
 
@@ -142,17 +171,17 @@ class Outbox:
         _undeclare(self._pub)
 
 
-def close_all(session: "zenoh.Session", parts: Iterable) -> None:
+def close_all(session: "zenoh.Session", parts: Iterable[_Closable]) -> None:
     """Undeclare publishers/subscribers, then close the session (never from atexit)."""
     for p in parts:
         p.close()
     try:
-        session.close()
+        session.close()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Session.close unannotated
     except Exception:
         pass
 
 
-class Queryable:
+class Queryable(Generic[_T]):
     """Answer queries on one key later, from any thread. ``accept(payload bytes)`` runs on Zenoh's
     thread as each query arrives (None: drop it at once, unanswered), so that only what it accepts
     (authentic queries) is queued: a flood of others cannot fill the queue. Accepted queries wait
@@ -161,8 +190,8 @@ class Queryable:
     key cannot starve the others. ``get`` gives ``(accepted item, Pending reply)``; a query that
     finds no room is dropped unanswered and counted in ``dropped`` (by reason)."""
 
-    def __init__(self, session: "zenoh.Session", key: str, accept, maxsize: int = 1024,
-                 client_of=lambda item: "", per_client: int | None = None):
+    def __init__(self, session: "zenoh.Session", key: str, accept: Callable[[bytes], _T | None], maxsize: int = 1024,
+                 client_of: Callable[[_T], str] = lambda item: "", per_client: int | None = None) -> None:
         self.queue = fair.FairBacklog(per_client or maxsize, maxsize)
         self.dropped: dict[str, int] = {}
         self._accept = accept
@@ -173,18 +202,18 @@ class Queryable:
         payload = query.payload.to_bytes() if query.payload is not None else b""
         item = self._accept(payload)
         if item is None:
-            query.drop()
+            query.drop()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Query.drop unannotated
             return
         why = self.queue.put(self._client_of(item), (item, Pending(query)))
         if why:
             self.dropped[why] = self.dropped.get(why, 0) + 1
-            query.drop()
+            query.drop()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Query.drop unannotated
 
-    def get(self, timeout_s: float | None) -> tuple[object, "Pending"] | None:
+    def get(self, timeout_s: float | None) -> tuple[_T, "Pending"] | None:
         """The next (item, pending reply) in round-robin order over clients, waiting up to
         ``timeout_s`` (s); None when none came."""
         item = self.queue.get(timeout_s)
-        return item if item is None else cast("tuple[object, Pending]", item)
+        return item if item is None else cast("tuple[_T, Pending]", item)
 
     def close(self) -> None:
         """Undeclare the queryable, ignoring any error."""
@@ -204,13 +233,13 @@ class Pending:
             try:
                 q.reply(q.key_expr, payload)
             finally:
-                q.drop()
+                q.drop()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Query.drop unannotated
 
     def drop(self) -> None:
         """Finish the query without a reply."""
         q, self._query = self._query, None
         if q is not None:
-            q.drop()
+            q.drop()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Query.drop unannotated
 
 
 class Asking:
@@ -219,7 +248,7 @@ class Asking:
     queryable has finished answering (or after ``timeout_s``)."""
 
     def __init__(self, session: "zenoh.Session", key: str, payload: bytes, timeout_s: float):
-        self.replies: queue.Queue = queue.Queue()
+        self.replies: queue.Queue[bytes] = queue.Queue()
         self.finished = threading.Event()
         session.get(key, zenoh.handlers.Callback(self._on_reply, self.finished.set), payload=payload,
                     timeout=timeout_s, target=zenoh.QueryTarget.ALL, consolidation=zenoh.ConsolidationMode.NONE)
@@ -244,7 +273,7 @@ def ask(session: "zenoh.Session", key: str, payload: bytes, timeout_s: float) ->
     return out
 
 
-def declare_token(session: "zenoh.Session", key: str):
+def declare_token(session: "zenoh.Session", key: str) -> "zenoh.LivelinessToken":
     """A liveliness token on ``key`` (alive while the session and the token live)."""
     return session.liveliness().declare_token(key)
 

@@ -56,13 +56,13 @@ NOMINAL_STACK_KEY = 7919  # the nominal stack's second entropy word (a prime, ch
 
 
 def nominal_stack_rng(seed: int) -> np.random.Generator:
-    """The nominal AD stack's stream of one ego in one episode (``vehicle.nominal``):
+    """The nominal AD stack's stream of one ego in one episode (``react_cosim.vehicle.nominal``):
     ``default_rng([seed, 7919])``."""
     return np.random.default_rng([int(seed), NOMINAL_STACK_KEY])
 
 
 def detector_rng(seed: int, station_id: int) -> np.random.Generator:
-    """An RSU detector's stream (missed and late detections) in one episode (``rsu.station``):
+    """An RSU detector's stream (missed and late detections) in one episode (``react_cosim.rsu.station``):
     ``default_rng([seed, station_id])``, one per RSU station id."""
     return np.random.default_rng([int(seed), int(station_id)])
 

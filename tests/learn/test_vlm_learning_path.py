@@ -21,9 +21,9 @@ def test_micro_model_learning_path(tmp_path):
     from react_cosim.learn.train import TrainConfig, load_pairs, train
     from react_cosim.scenario import load
     from react_cosim.scenario.settings import VlmSettings
-    from vehicle.react import prompt
-    from vehicle.vlm import chat
-    from vehicle.vlm import model as vm
+    from react_cosim.vehicle.react import prompt
+    from react_cosim.vehicle.vlm import chat
+    from react_cosim.vehicle.vlm import model as vm
 
     data = tmp_path / "data"
     man = dataset.build([load(SCEN)], range(100000, 100002), data, every_steps=4, val_every=2, quiet=True)
@@ -67,7 +67,7 @@ def test_micro_model_learning_path(tmp_path):
 
 @pytest.mark.slow
 def test_vlm_planner_closed_loop_with_the_shipped_model(tmp_path):
-    from vehicle.vlm.paths import shipped_model_dir
+    from react_cosim.vehicle.vlm.paths import shipped_model_dir
 
     if not (shipped_model_dir() / "model.safetensors").is_file():
         pytest.fail("the shipped react-tiny model is missing from the package")
@@ -87,8 +87,8 @@ def test_vlm_planner_clear_error_for_a_missing_or_hub_model(tmp_path):
 
 
 def test_tokenizer_numbers_are_single_tokens_and_answers_need_few_decisions():
-    from vehicle.vlm import chat
-    from vehicle.vlm import model as vm
+    from react_cosim.vehicle.vlm import chat
+    from react_cosim.vehicle.vlm import model as vm
 
     target = chat.target_text("left free shift stop", [(-0.36, 3.2), (-1.43, 3.2), (-3.21, 3.2), (-5.7, 3.2),
                                                        (-8.9, 3.2), (-12.8, -3.2)])

@@ -7,12 +7,12 @@ import tracemalloc
 import numpy as np
 import pytest
 
+from react_cosim.rsu.detector import Detector
 from react_cosim.scenario.settings import ChannelSettings, DetectionSettings, V2xSettings
 from react_cosim.sim.channel import Channel
+from react_cosim.vehicle.v2x import AlertValidator, RoutePosition
 from react_cosim.wire import denm, signing
 from react_cosim.wire.rows import RSU_VEHICLE_FIELDS, make_row
-from rsu.detector import Detector
-from vehicle.v2x import AlertValidator, RoutePosition
 
 KEY = signing.private_key(signing.derive_private_seed("test:rsu0"))
 OTHER = signing.private_key(signing.derive_private_seed("test:rogue"))
@@ -67,8 +67,8 @@ def test_alerts_are_bytes_end_to_end():
 
 def test_one_list_of_rejection_reasons():
     """The validator counts, the plan message carries and the results columns show one list."""
+    from react_cosim.vehicle import v2x
     from react_cosim.wire import rows
-    from vehicle import v2x
 
     assert v2x.REASONS is denm.REJECTION_REASONS and rows.ALERT_REASONS is denm.REJECTION_REASONS
     v = validator()
@@ -330,10 +330,10 @@ def test_an_ended_alert_stops_acting_in_the_ego():
 
 
 def _station(**detection):
+    from react_cosim.rsu.station import Station
     from react_cosim.scenario import Rsu
     from react_cosim.wire.auth import Credentials
     from react_cosim.wire.messages import RsuEpisode
-    from rsu.station import Station
 
     rsu = Rsu(rsu_id="rsu0", station_id=1000, x_m=100.0, y_m=8.0, height_m=6.0, heading_rad=0.0, repeat_interval_s=0.5,
               validity_s=10.0, relevance_distance_m=500.0, detection=DetectionSettings(**detection))

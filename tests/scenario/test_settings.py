@@ -66,7 +66,7 @@ def test_overrides_replace_only_what_is_given_and_are_validated():
 
 
 def test_planner_names_are_listed_once_and_all_registered():
-    from vehicle import planners
+    from react_cosim.vehicle import planners
 
     assert planners.registered() == settings.PLANNERS
     with pytest.raises(ValueError, match="registered already"):

@@ -7,8 +7,8 @@ from react_cosim.scenario import Attacker
 from react_cosim.scenario.model import ATTACK_KINDS
 from react_cosim.scenario.settings import V2xSettings
 from react_cosim.sim.attackers import RogueStation
+from react_cosim.vehicle.v2x import AlertValidator, RoutePosition
 from react_cosim.wire import denm, signing
-from vehicle.v2x import AlertValidator, RoutePosition
 
 KEY = signing.private_key(signing.derive_private_seed("test:rsu0"))
 EGO_XY = (20.0, 0.0)

@@ -14,7 +14,7 @@ from react_cosim import scenario
 from react_cosim.orchestrate import compose
 from react_cosim.study import spec, worker
 from react_cosim.study.db import ResultsDB
-from vehicle.vlm.paths import shipped_model_dir
+from react_cosim.vehicle.vlm.paths import shipped_model_dir
 
 SCENARIO = STUDY_SCENARIO
 STUDY = study_text("weights", "0:1", planners="vlm")

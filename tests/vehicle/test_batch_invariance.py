@@ -35,8 +35,8 @@ def recorded(tmp_path_factory):
 @pytest.mark.slow  # about 4 minutes on 2 cores: in CI's slow run, so that the default run stays under 12 minutes
 def test_every_answer_is_the_same_alone_and_in_any_batch(recorded):
     from react_cosim.scenario.settings import VlmSettings
-    from vehicle.vlm import chat, decode, fixed_shape
-    from vehicle.vlm import model as vm
+    from react_cosim.vehicle.vlm import chat, decode, fixed_shape
+    from react_cosim.vehicle.vlm import model as vm
 
     runner = vm.get_runner(VlmSettings())
     alone = [runner.generate_many([q], digests=True)[0] for q in recorded]

@@ -1,7 +1,7 @@
 """The BEV pair and the single frame are drawn by one path: the pair's frames equal two single renders."""
 import numpy as np
 
-from vehicle.react import bev
+from react_cosim.vehicle.react import bev
 
 
 def test_pair_frames_equal_single_renders_anchored_at_now():

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from react_cosim.vehicle.react.backends import HISTORY_DT_S, HISTORY_S, N_WAYPOINTS, WAYPOINT_SPACING_M, History, build_context, lane_view
 from react_cosim.wire.messages import Sensor
 from react_cosim.wire.rows import VISIBLE_FIELDS, make_row
-from vehicle.react.backends import HISTORY_DT_S, HISTORY_S, N_WAYPOINTS, WAYPOINT_SPACING_M, History, build_context, lane_view
 
 T0 = 10.0
 EGO = {"x_m": 10.0, "y_m": 5.0, "yaw_rad": math.pi / 2, "speed_mps": 8.0, "accel_mps2": 0.0, "length_m": 4.5,

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
+from react_cosim.vehicle.nominal import NominalStack, StackConfig, find_leader, idm_accel
 from react_cosim.wire.messages import Sensor
 from react_cosim.wire.rows import VISIBLE_FIELDS, make_row
-from vehicle.nominal import NominalStack, StackConfig, find_leader, idm_accel
 
 CFG = StackConfig(step_length_s=0.1, desired_speed_mps=None, time_headway_s=1.5, min_gap_m=2.5,
                   max_accel_mps2=2.0, comfort_decel_mps2=3.0, horizon_s=3.0, reaction_time_s=0.0,
@@ -118,7 +118,7 @@ def test_plan_stopped_leader_ahead_slows_down():
 
 
 def test_scalar_clip_is_numpys_clip():
-    from vehicle.nominal import _clip
+    from react_cosim.vehicle.nominal import _clip
 
     for x in (-9.0, -3.0, -0.0, 0.0, 0.4, 2.0, 5.5, math.inf, -math.inf, np.float64(1.25), 3):
         assert repr(_clip(x, -3.0, 2.0)) == repr(float(np.clip(x, -3.0, 2.0)))

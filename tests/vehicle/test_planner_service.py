@@ -17,9 +17,9 @@ from react_cosim.orchestrate.compose import resolve_planners
 from react_cosim.orchestrate.options import RunOptions
 from react_cosim.orchestrate.run import run
 from react_cosim.scenario.settings import VlmSettings
+from react_cosim.vehicle.vlm import client
+from react_cosim.vehicle.vlm.paths import shipped_model_dir, weights_sha256
 from react_cosim.wire import keys, planner_wire, zsession
-from vehicle.vlm import client
-from vehicle.vlm.paths import shipped_model_dir, weights_sha256
 
 SCENARIO = "intersection_crash_just_past_t_junction_exit"
 
@@ -33,7 +33,7 @@ def _queries(n: int) -> list:
 @pytest.fixture(scope="module")
 def service():
     """A service in this process (one batching worker thread), on a free loopback port."""
-    from vehicle.vlm.service import PlannerService
+    from react_cosim.vehicle.vlm.service import PlannerService
 
     info = client.new_service(f"tcp/127.0.0.1:{zsession.free_port()}")
     svc = PlannerService(VlmSettings(), max_batch=4, max_wait_ms=2.0)
@@ -54,7 +54,7 @@ def _want(sha: str | None = None) -> dict:
 
 
 def test_answers_are_the_in_ego_models_and_forgeries_are_dropped(service, monkeypatch):
-    from vehicle.vlm import model as vm
+    from react_cosim.vehicle.vlm import model as vm
 
     svc, info = service
     own = vm.get_runner(VlmSettings())

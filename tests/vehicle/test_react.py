@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from react_cosim.report import metrics
-from vehicle.react import backends as react
-from vehicle.react import bev, prompt, rtf
+from react_cosim.vehicle.react import backends as react
+from react_cosim.vehicle.react import bev, prompt, rtf
 
 CFG = bev.BevConfig()  # 64 x 64, 1 m/px, ego pixel (32, 48)
 

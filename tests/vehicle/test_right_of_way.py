@@ -10,7 +10,7 @@ import numpy as np
 from conftest import ROOT, run_cli
 from test_nominal_stack import CFG, sensor, vis
 
-from vehicle.nominal import NominalStack, crossing_traffic
+from react_cosim.vehicle.nominal import NominalStack, crossing_traffic
 
 PATH = np.array([[2.25, 0.0], [200.0, 0.0]])
 JUNCTION = (40.0, 0.0)  # the middle of the ego's way through the junction, 40 m ahead (map frame, m)

@@ -19,9 +19,9 @@ import pytest
 from conftest import ROOT
 
 from react_cosim.scenario.settings import VlmSettings
+from react_cosim.vehicle.vlm import client
+from react_cosim.vehicle.vlm.paths import shipped_model_dir, weights_sha256
 from react_cosim.wire import keys, planner_wire, zsession
-from vehicle.vlm import client
-from vehicle.vlm.paths import shipped_model_dir, weights_sha256
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.sumo]
 HIGHWAY = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"  # vlm queries from about 86 s on
@@ -35,7 +35,7 @@ def _want() -> dict:
 
 def _serve_in_thread(info):
     """A planner service in this process on ``info``'s endpoint: (stop event, thread, session)."""
-    from vehicle.vlm.service import PlannerService
+    from react_cosim.vehicle.vlm.service import PlannerService
 
     svc = PlannerService(VlmSettings(), max_batch=2, max_wait_ms=1.0)
     session = zsession.open_session(listen=[info.endpoint])

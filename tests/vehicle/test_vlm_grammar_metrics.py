@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from react_cosim.report import metrics
-from vehicle.react import prompt
-from vehicle.vlm import chat, grammar
-from vehicle.vlm.paths import ModelError, resolve_model_dir
+from react_cosim.vehicle.react import prompt
+from react_cosim.vehicle.vlm import chat, grammar
+from react_cosim.vehicle.vlm.paths import ModelError, resolve_model_dir
 
 
 def test_automaton_accepts_exactly_the_grammar():

@@ -2,9 +2,9 @@
 for (``answers_without_reasoning``), apart from the unusable ones (``format_failures``); the count
 reaches episodes.csv and summary.json for a VLM run only, and changes no other column."""
 from react_cosim.report import metrics, results
-from vehicle.react import prompt
-from vehicle.vlm import backend as vlm_backend
-from vehicle.vlm import chat
+from react_cosim.vehicle.react import prompt
+from react_cosim.vehicle.vlm import backend as vlm_backend
+from react_cosim.vehicle.vlm import chat
 
 ZEROS = [(0.0, 0.0)] * 6
 CTX = prompt.Context(hazards=((1, 30.0, 0.0, 0.0, 30.0),), waypoints=((10.0, 0.0),), history=((0.0, 0.0, 0.0, 10.0),),

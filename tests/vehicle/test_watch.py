@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from vehicle.react import annotate, bev
-from vehicle.watch import VIDEO_COLLISION_HOLD_FRAMES, EpisodeVideo
+from react_cosim.vehicle.react import annotate, bev
+from react_cosim.vehicle.watch import VIDEO_COLLISION_HOLD_FRAMES, EpisodeVideo
 
 HIGHWAY = ROOT / "scenarios" / "highway_truck_hides_rear_end_on_curve.yaml"
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from vehicle.react.bev import AGENT_RGB, AXIS_RGB, EGO_RGB, HAZARD_BOX_M, HAZARD_RGB, BevConfig, map_to_bev
+from react_cosim.vehicle.react.bev import AGENT_RGB, AXIS_RGB, EGO_RGB, HAZARD_BOX_M, HAZARD_RGB, BevConfig, map_to_bev
 
 SCALE = 4                      # panel pixels per model pixel
 NOMINAL_RGB = (0, 200, 255)

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from react_cosim.vehicle.react import prompt
 from react_cosim.wire import rows as wire_rows
 from react_cosim.wire.messages import Sensor
 from react_cosim.world import geometry
-from vehicle.react import prompt
 
 BRAKE_MPS2 = 3.5
 STOP_MARGIN_M = 8.0

@@ -1,5 +1,5 @@
 """The VLM runtime of the ego process (``--planner vlm``): a SmolVLM-architecture model through
-transformers. May import the bottom layers of ``react_cosim`` and ``vehicle.react``; the learning
+transformers. May import the bottom layers of ``react_cosim`` and ``react_cosim.vehicle.react``; the learning
 path (``react_cosim.learn``) imports it, never the other way round.
 
 Pure modules (no torch / transformers): ``grammar`` (the answer grammar and its token masks),

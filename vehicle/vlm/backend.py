@@ -1,8 +1,8 @@
 """``--planner vlm``: the REACT backend that asks a SmolVLM-architecture model for the residuals.
 
 It imports torch / transformers (through ``model``) only when the ego runs the model itself; with
-a planner service configured (``vehicle.vlm.client``) it asks the service instead. Per query: the
-aligned prompt (``vehicle.react.prompt``, variant from the options) and the BEV pair (2, S, S, 3) go to
+a planner service configured (``react_cosim.vehicle.vlm.client``) it asks the service instead. Per query: the
+aligned prompt (``react_cosim.vehicle.react.prompt``, variant from the options) and the BEV pair (2, S, S, 3) go to
 the model; its grammar-constrained answer is parsed strictly; an unusable answer falls back to the
 nominal plan (``None``) and is counted in ``format_failures``. An answer that parses but lacks the
 reasoning line the prompt asks for (no line, or a blank one, before the residuals) is used as it
@@ -15,9 +15,9 @@ from typing import Protocol
 import numpy as np
 
 from react_cosim.scenario.settings import VlmSettings
-from vehicle.react import prompt
-from vehicle.vlm import chat, client
-from vehicle.vlm.paths import resolve_model_dir, weights_sha256
+from react_cosim.vehicle.react import prompt
+from react_cosim.vehicle.vlm import chat, client
+from react_cosim.vehicle.vlm.paths import resolve_model_dir, weights_sha256
 
 
 class _Generates(Protocol):
@@ -42,7 +42,7 @@ class VlmPlanner:
             sha = weights_sha256(resolve_model_dir(self.opts.model))
             self.runner: _Generates = client.get_client(service, client.want_of(self.opts, m_residuals, sha))
         else:
-            from vehicle.vlm import model as vm  # noqa: PLC0415 - torch only for a model of its own
+            from react_cosim.vehicle.vlm import model as vm  # noqa: PLC0415 - torch only for a model of its own
 
             self.runner = vm.get_runner(self.opts, m_residuals)
         self.format_failures = 0

@@ -10,7 +10,7 @@ with ``IMG = <fake_token_around_image><global-img>`` + ``<image>`` x image_seq_l
 """
 from __future__ import annotations
 
-from vehicle.react import prompt
+from react_cosim.vehicle.react import prompt
 
 BOS = "<|im_start|>"
 EOU = "<end_of_utterance>"

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from vehicle.vlm import chat, fixed_shape
+from react_cosim.vehicle.vlm import chat, fixed_shape
 
 
 @dataclass

@@ -11,7 +11,7 @@ is one forward pass less).
 
 A character automaton walks the answer; ``TokenTable`` caches, per automaton state, which
 vocabulary tokens keep the text a valid prefix. A decoder that only picks allowed tokens therefore
-always produces text that ``vehicle.react.prompt.parse_residuals`` accepts (up to the +-60 m range
+always produces text that ``react_cosim.vehicle.react.prompt.parse_residuals`` accepts (up to the +-60 m range
 check). Works with any tokenizer whose tokens can be decoded to strings one by one.
 """
 from __future__ import annotations

@@ -29,7 +29,7 @@ except ImportError:  # pragma: no cover - older transformers
     from transformers import SmolVLMImageProcessor as _ImageProcessor  # type: ignore[assignment]
 
 from react_cosim.scenario.settings import VlmSettings  # noqa: E402
-from vehicle.vlm import chat, decode, fixed_shape, grammar  # noqa: E402
+from react_cosim.vehicle.vlm import chat, decode, fixed_shape, grammar  # noqa: E402
 
 FEED_WIDTH = 8  # most tokens fed per sequence and decode pass (longer forced text takes more passes)
 
@@ -128,7 +128,7 @@ def image_processor(image_px: int):
 
 # ---------------------------------------------------------------- loading
 
-from vehicle.vlm.paths import ModelError, resolve_model_dir, shipped_model_dir  # noqa: E402,F401 - re-exported
+from react_cosim.vehicle.vlm.paths import ModelError, resolve_model_dir, shipped_model_dir  # noqa: E402,F401 - re-exported
 
 
 class VlmRunner:

@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.scenario.settings import VlmSettings
+from react_cosim.vehicle.vlm import model as vm
+from react_cosim.vehicle.vlm.client import ServiceInfo, want_of
+from react_cosim.vehicle.vlm.paths import resolve_model_dir, weights_sha256
 from react_cosim.wire import auth, keys, planner_wire, zsession
-from vehicle.vlm import model as vm
-from vehicle.vlm.client import ServiceInfo, want_of
-from vehicle.vlm.paths import resolve_model_dir, weights_sha256
 
 DEFAULT_MAX_BATCH = 16
 DEFAULT_MAX_WAIT_MS = 5.0

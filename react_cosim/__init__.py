@@ -12,7 +12,16 @@ Subpackages by role, from the bottom layer up (``docs/architecture.md`` has the 
 * ``learn``: data sets, training and offline evaluation of the VLM planner;
 * ``cli``: the ``react-cosim`` command.
 
-The ego role lives in the top-level ``vehicle`` package and the roadside unit in ``rsu``.
+The ego role (``react_cosim.vehicle``) and the roadside unit (``react_cosim.rsu``) keep their
+top-level folders ``vehicle/`` and ``rsu/`` in the checkout; an install puts them inside this
+package (``package-dir`` in pyproject.toml). When this package is imported from a checkout (its
+folder has no ``vehicle/`` but the checkout has), the checkout is searched too, so that
+``python -m react_cosim.cli`` from the checkout works with any install, editable or not.
 """
+from pathlib import Path as _Path
 
 __version__ = "0.3.0"  # CHANGELOG.md; pyproject.toml reads it
+
+_HERE = _Path(__file__).resolve().parent
+if not (_HERE / "vehicle").is_dir() and (_HERE.parent / "vehicle" / "__init__.py").is_file():
+    __path__.append(str(_HERE.parent))  # a checkout: react_cosim.vehicle and react_cosim.rsu beside it

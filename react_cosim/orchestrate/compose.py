@@ -28,14 +28,13 @@ def resolve_planners(scenario: Scenario, planner: str | None = None, latency_s: 
 def model_hashes(planners: Mapping[str, PlannerSettings]) -> dict[str, str]:
     """SHA-256 of the weights (``*.safetensors``, in name order, joined by commas) of every VLM
     model the egos use, by model directory (``react_cosim.vehicle.vlm.paths.ModelError`` for a missing one)."""
-    from react_cosim.vehicle.vlm.paths import resolve_model_dir  # noqa: PLC0415 - only for VLM planners (no torch here)
+    from react_cosim.vehicle.vlm.paths import resolve_model_dir, weights_sha256  # noqa: PLC0415 - VLM planners only
 
     out = {}
     for p in planners.values():
         if p.name == "vlm":
             d = resolve_model_dir(p.vlm.model)
-            weights = sorted(Path(d).glob("*.safetensors"))
-            out[str(d)] = ",".join(provenance.file_sha256(str(w)) for w in weights)
+            out[str(d)] = weights_sha256(Path(d))  # every weights file the model loads (.safetensors, .bin, .pt)
     return out
 
 

@@ -20,6 +20,7 @@ import fcntl
 import json
 import os
 import shutil
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,6 +58,22 @@ def point_latest(folder: Path) -> None:
 _HELD: dict[str, "Lock"] = {}  # the folders this process holds, by real path
 
 
+LOCK_TRIES = 50       # a lock found held is tried again this often before the folder counts as taken ...
+LOCK_RETRY_S = 0.002  # ... this long apart: another process's ``busy`` probe holds it for an instant
+
+
+def _flock_retrying(fd: int) -> None:
+    """An exclusive, non-blocking flock on ``fd``, tried ``LOCK_TRIES`` times (OSError: still held)."""
+    for attempt in range(LOCK_TRIES):
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return
+        except OSError as exc:
+            if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN) or attempt == LOCK_TRIES - 1:
+                raise
+            time.sleep(LOCK_RETRY_S)
+
+
 class Lock:
     """An exclusive ``flock`` on ``<folder>/.lock`` (released on ``release()`` or process exit).
     Refused as well inside a folder that another process holds (a run's ``baseline_*`` folder
@@ -71,7 +88,7 @@ class Lock:
         except OSError as exc:
             raise OutputError(f"{self.folder}: cannot use it as the output folder ({exc.strerror})") from None
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            _flock_retrying(fd)
         except OSError as exc:
             os.close(fd)
             if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
@@ -98,10 +115,8 @@ class Lock:
 
 def busy(folder: Path) -> bool:
     """True when another process holds ``folder``'s lock (a folder this process holds is not busy).
-
-    The lock is probed (taken and given back at once) only when the kernel's lock table lists a
-    lock on a file with that inode number: a probe holds the lock for an instant, and a run that
-    locked the same folder in that instant would be refused, so free folders are never probed."""
+    The lock is probed: taken and given back at once (``Lock`` retries a lock it finds held for
+    such an instant)."""
     path = Path(folder) / ".lock"
     if os.path.realpath(folder) in _HELD or not path.is_file():
         return False
@@ -110,31 +125,11 @@ def busy(folder: Path) -> bool:
     except OSError:
         return False
     try:
-        if not _maybe_locked(os.fstat(fd).st_ino):
-            return False
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as exc:
         return exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES)
     finally:
         os.close(fd)  # closing the descriptor gives back a lock it got
-    return False
-
-
-def _maybe_locked(inode: int, table: str = "/proc/locks") -> bool:
-    """False only when the kernel's lock table (Linux ``/proc/locks``: ``N: FLOCK ADVISORY WRITE
-    PID MAJ:MIN:INODE START END``) lists no lock on a file with this inode number; True when it
-    does, or when the table cannot be read (another system: probe as before). Only the inode
-    number is compared: the device numbers there and in ``stat`` differ on some file systems."""
-    try:
-        with open(table, encoding="ascii", errors="replace") as f:
-            lines = f.read().splitlines()
-    except OSError:
-        return True
-    for line in lines:
-        fields = line.split()
-        dev_inode = next((x for x in fields if x.count(":") == 2), "")
-        if dev_inode.rsplit(":", 1)[-1] == str(inode):
-            return True
     return False
 
 

@@ -8,7 +8,7 @@ from enum import IntFlag
 
 
 class SpeedCheck(IntFlag):
-    """Bits of ``react_cosim.vehicle.setSpeedMode``: which checks SUMO applies to a speed set through TraCI."""
+    """Bits of TraCI's ``vehicle.setSpeedMode``: which checks SUMO applies to a speed set through TraCI."""
 
     SAFE_SPEED = 1                     # keep a safe gap to the leader
     MAX_ACCEL = 2                      # respect the vehicle type's maximum acceleration
@@ -27,7 +27,7 @@ SPEED_NO_CHECKS = SpeedCheck.IGNORE_JUNCTION_RIGHT_OF_WAY
 
 def lane_change_mode(*, strategic: int = 0, cooperative: int = 0, speed_gain: int = 0, keep_right: int = 0,
                      traci_safety: int = 0, sublane: int = 0) -> int:
-    """The ``react_cosim.vehicle.setLaneChangeMode`` integer from its six two-bit fields.
+    """The TraCI ``vehicle.setLaneChangeMode`` integer from its six two-bit fields.
 
     ``strategic``, ``cooperative``, ``speed_gain``, ``keep_right``: 0 off, 1 only where it does not
     conflict with a TraCI request, 2 even against one. ``traci_safety`` (how a TraCI lane-change

@@ -42,7 +42,7 @@ CAUSES = (CAUSE_ACCIDENT, CAUSE_STATIONARY_VEHICLE, CAUSE_COLLISION_RISK)
 
 REJECTION_REASONS = ("malformed", "stale", "out_of_area", "unknown_key", "bad_signature", "replay", "not_ahead",
                      "outdated", "own_vehicle")
-"""Why an ego drops an alert, in the order of its checks (``vehicle.v2x``): the only keys of
+"""Why an ego drops an alert (``react_cosim.vehicle.v2x``; the order of its checks is in docs/protocol.md): the only keys of
 ``plan.v2x.rejected`` (``wire.rows``) and of the ``rejected_by_reason`` column."""
 
 _HEAD = b'{"schema":1,"type":"denm","body":'

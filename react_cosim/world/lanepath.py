@@ -1,6 +1,6 @@
 """The centre line a vehicle will drive along: its lane, then the next junction and lanes. Pure.
 
-``links`` are rows as TraCI's ``react_cosim.vehicle.getNextLinks`` returns them (approached lane at index 0,
+``links`` are rows as TraCI's ``vehicle.getNextLinks`` returns them (approached lane at index 0,
 internal junction lane at index 4); ``lane_shape`` maps a lane id to its (x, y) points.
 """
 from __future__ import annotations

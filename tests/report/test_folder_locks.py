@@ -2,6 +2,7 @@
 folder is written under its parent's lock, so a second run into that folder, or an --overwrite of
 the parent that would remove a baseline another run writes, is refused with one line and nothing
 is touched. Another process's lock is simulated by holding ``outdir.Lock`` in this test process."""
+import errno
 import hashlib
 import os
 import subprocess
@@ -77,17 +78,36 @@ def test_the_folders_this_process_holds_are_not_busy_for_it(tmp_path):
     assert not outdir.busy(tmp_path / "a")
 
 
-def test_a_free_folder_is_looked_at_without_taking_its_lock(tmp_path, monkeypatch):
-    """The probe used to take a free folder's lock for an instant, so a run locking that folder in
-    the same instant was refused ("another run is writing"). A folder whose lock no process holds
-    is now never probed; one held by another process still is busy."""
+def test_a_lock_held_for_an_instant_is_tried_again(tmp_path, monkeypatch):
+    """Another process's busy() probe holds a folder's lock for an instant; a run locking that
+    folder in the same instant used to be refused ("another run is writing"). Lock now tries
+    again: held three times, then free, the folder is locked; held every time, it is refused."""
+    real_flock, held = outdir.fcntl.flock, []
+
+    def flock(fd, op):
+        if len(held) < held_for:
+            held.append(op)
+            raise BlockingIOError(errno.EWOULDBLOCK, "held")
+        return real_flock(fd, op)
+
+    monkeypatch.setattr(outdir.fcntl, "flock", flock)
+    monkeypatch.setattr(outdir, "LOCK_RETRY_S", 0.0)
+    held_for = 3
+    lock = outdir.Lock(tmp_path / "a")
+    assert len(held) == 3
+    lock.release()
+    held.clear()
+    held_for = outdir.LOCK_TRIES
+    with pytest.raises(outdir.OutputError, match="another run is writing"):
+        outdir.Lock(tmp_path / "b")
+    assert len(held) == outdir.LOCK_TRIES
+
+
+def test_busy_tells_a_free_folder_from_one_another_process_holds(tmp_path):
     free = tmp_path / "free"
     free.mkdir()
     (free / ".lock").write_text("")
-    taken = []
-    real_flock = outdir.fcntl.flock
-    monkeypatch.setattr(outdir.fcntl, "flock", lambda fd, op: (taken.append(op), real_flock(fd, op))[1])
-    assert not outdir.busy(free) and taken == []
+    assert not outdir.busy(free)
     held = tmp_path / "held"
     held.mkdir()
     holder = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDWR | "
@@ -95,15 +115,7 @@ def test_a_free_folder_is_looked_at_without_taking_its_lock(tmp_path, monkeypatc
                                str(held / ".lock")], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline() == "held\n"
-        assert outdir.busy(held) and taken
+        assert outdir.busy(held)
     finally:
         holder.kill()
         holder.wait(30)
-
-
-def test_the_lock_table_is_read_by_inode_number(tmp_path):
-    table = tmp_path / "locks"
-    table.write_text("1: FLOCK  ADVISORY  WRITE 4242 fe:00:2146474 0 EOF\n2: -> FLOCK  ADVISORY  WRITE 77 fe:00:99 0 EOF\n")
-    assert outdir._maybe_locked(2146474, str(table)) and outdir._maybe_locked(99, str(table))
-    assert not outdir._maybe_locked(214647, str(table))
-    assert outdir._maybe_locked(5, str(tmp_path / "no such table"))  # unreadable: probe as before

@@ -309,7 +309,10 @@ def test_ctrl_c_during_the_incident_check_is_one_line_and_writes_nothing(slow_gr
     out = tmp_path / "cut.yaml"
     p = subprocess.Popen([sys.executable, "-m", "react_cosim.cli", "new-scenario", str(slow_grid), "--seed", "0",
                           "--check-incident", "50", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                         text=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                         # SIGINT as in a terminal: a test runner started in the background by a shell
+                         # without job control inherits SIGINT ignored, and so would the command
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         for _ in range(200):  # until the check has started (its first line), bounded in lines
             line = p.stdout.readline()

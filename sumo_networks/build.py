@@ -7,7 +7,10 @@ Usage::
     python sumo_networks/build.py --out DIR  # write the generated files under DIR instead
 
 Generated per family: ``<name>.net.xml``, ``<name>.sumocfg`` and, for downtown, ``downtown.poly.xml``
-(buildings as polygons, which the co-simulation uses to block line of sight at corners).
+(buildings as polygons, which the co-simulation uses to block line of sight at corners). Besides
+the families, ``arterial`` is a netgenerate recipe too: a straight three-lane road each way (two
+700 m edges per direction, 100 km/h, no traffic lights), the generated multi-lane network of the
+benchmark scenes (family ``other``).
 SUMO's own header comment (date, options) is stripped so that the output is byte-stable.
 """
 from __future__ import annotations
@@ -23,6 +26,13 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 FAMILIES = ("intersection", "highway", "downtown")
+GENERATED = ("arterial",)  # netgenerate recipes that are no family of their own
+
+# Arterial recipe: a netgenerate grid of 3 x 1 junctions, i.e. one straight road of two 700 m edges.
+ARTERIAL_NODES = 3
+ARTERIAL_EDGE_M = 700.0
+ARTERIAL_LANES = 3
+ARTERIAL_SPEED_MPS = 27.78
 
 # Downtown grid recipe: 5 x 5 signalized junctions = 4 x 4 blocks of 150 m, two lanes per direction.
 DOWNTOWN_GRID_NODES = 5
@@ -102,6 +112,14 @@ def build_downtown(out: Path) -> None:
     (out / "downtown.poly.xml").write_text(downtown_buildings_xml(), encoding="utf-8")
 
 
+def build_arterial(out: Path) -> None:
+    """netgenerate the arterial: a straight road, ARTERIAL_LANES lanes each way, no traffic lights."""
+    _run([_tool("netgenerate"), "--grid", "--grid.x-number", str(ARTERIAL_NODES), "--grid.y-number", "1",
+          "--grid.length", str(ARTERIAL_EDGE_M), "--default.lanenumber", str(ARTERIAL_LANES),
+          "--default.speed", str(ARTERIAL_SPEED_MPS), "--no-turnarounds", "true",
+          "--output-file", str(out / "arterial.net.xml"), "--no-warnings", "true"])
+
+
 def downtown_buildings_xml() -> str:
     """One building polygon per block, set back BUILDING_SETBACK_M from the street centre lines."""
     rows = []
@@ -125,10 +143,13 @@ def downtown_buildings_xml() -> str:
 def build_all(out_root: Path) -> list[Path]:
     """Build every family under out_root/<family>/ and return the generated file paths."""
     written = []
-    for fam in FAMILIES:
+    for fam in FAMILIES + GENERATED:
         out = out_root / fam
         out.mkdir(parents=True, exist_ok=True)
-        if fam == "downtown":
+        if fam == "arterial":
+            build_arterial(out)
+            cfg = _sumocfg(fam)
+        elif fam == "downtown":
             build_downtown(out)
             written.append(out / "downtown.poly.xml")
             cfg = _sumocfg(fam, "downtown.poly.xml")

@@ -64,9 +64,10 @@ def integer(default: int, *, lo: int | None = None, hi: int | None = None, stric
                  required=required)
 
 
-def choice(default: str | None, choices: tuple[str, ...], *, key: str | None = None, required: bool = False) -> Any:
+def choice(default: str | None, choices: tuple[str, ...], *, key: str | None = None, required: bool = False,
+           omit_if_default: bool = False) -> Any:
     """One string of ``choices``."""
-    return _spec(default, "choice", choices=tuple(choices), key=key, required=required)
+    return _spec(default, "choice", choices=tuple(choices), key=key, required=required, omit_if_default=omit_if_default)
 
 
 def text(default: str | None, *, allow_empty: bool = False, key: str | None = None, required: bool = False) -> Any:

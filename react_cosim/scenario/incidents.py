@@ -31,7 +31,7 @@ from react_cosim.world import routing
 SCRIPTED = tuple(f.name for f in dataclasses.fields(Incident) if f.name != "region")
 """The fields a scripted incident reads (every one but ``region``)."""
 DRAWN = ("incident_id", "region", "duration_s", "trigger", "vehicles_per_lane", "victim", "pull_out_ahead_m",
-         "occluder")
+         "occluder", "clearance")
 """The fields a drawn incident reads, besides its ``type`` (one type or ``{type: weight}``)."""
 DRAWN_REQUIRED = ("id", "type", "region", "duration_s")
 

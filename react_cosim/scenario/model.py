@@ -24,6 +24,7 @@ INCIDENT_TYPES = ("stalled_vehicle", "rear_end", "side_impact", "pileup")
 DRAWN_TYPES = ("stalled_vehicle", "rear_end", "pileup")  # the types a region may draw (they need no actor)
 VTYPES = ("passenger", "van", "truck")
 ATTACK_KINDS = ("forged", "unknown_key", "replayed", "stale", "out_of_area", "malformed")
+CLEARANCES = ("remove", "drive_away")  # how an incident's vehicles leave when its duration_s is over
 DEPART_LANES = ("best", "random", "free")  # a flow's depart lane, when not a lane index
 
 MAX_TIME_S = 86400.0   # no time in a scenario lies beyond a day
@@ -91,6 +92,12 @@ class Actor:
     # its speed as a share of the lanes' limits (SUMO's speedFactor); None: its type's. Left out of the
     # resolved record while None, so scenarios without it keep the config_hash they had before it existed
     speed_factor: float | None = number(None, lo=0.3, hi=1.5, omit_if_default=True)
+    # a driver of its own (SUMO's tau and actionStepLength, s): the time headway it keeps and how often
+    # it decides (a reaction delay); and its braking limit (m/s^2, SUMO's decel and emergencyDecel:
+    # worn brakes). None: its type's. Omitted from the resolved record while None
+    tau_s: float | None = number(None, lo=0.1, hi=5, omit_if_default=True)
+    action_step_s: float | None = number(None, lo=0.1, hi=2, omit_if_default=True)
+    max_decel_mps2: float | None = number(None, lo=1, hi=10, omit_if_default=True)
 
 
 @dataclass(frozen=True)
@@ -198,6 +205,9 @@ class Incident:
     striker_depart_pos_m: float = _pos()
     pull_out_ahead_m: float = number(9.0, lo=1, hi=200)
     region: IncidentRegion | None = special(None)
+    # once duration_s is over: remove its vehicles, or let them drive away on their route (a
+    # breakdown that is fixed). Omitted from the resolved record while remove (the former behaviour)
+    clearance: str = choice("remove", CLEARANCES, omit_if_default=True)
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,10 @@ class ChannelSettings:
     ge_p_bad_to_good: float = number(0.3, lo=0, hi=1)
     ge_loss_good: float = number(0.0, lo=0, hi=1)
     ge_loss_bad: float = number(0.8, lo=0, hi=1)
+    # on top of the loss above: the probability that a termination DENM (the hazard is gone) is lost,
+    # drawn from a stream of its own so the other messages' fate is unchanged. Omitted from the
+    # resolved record while 0 (scenarios without it keep their config_hash)
+    termination_loss_p: float = number(0.0, lo=0, hi=1, omit_if_default=True)
 
 
 @wire

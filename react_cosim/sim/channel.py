@@ -2,7 +2,9 @@
 
 Loss is Bernoulli (probability ``loss_p`` per message) or Gilbert-Elliott: a two-state Markov
 chain per link (good/bad, transition probabilities per message) with a loss probability in each
-state, which produces bursts. Every random draw comes from a generator seeded by
+state, which produces bursts. A termination DENM (the RSU's word that its hazard is gone) may be
+lost on top of that with ``termination_loss_p``, from a stream of its own per link, so that the
+other messages meet the same fate as without it. Every random draw comes from a generator seeded by
 ``(episode seed, sender, receiver)``, so delivery is deterministic per seed. Pure numpy.
 """
 from __future__ import annotations
@@ -12,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from react_cosim.scenario.settings import ChannelSettings
+from react_cosim.wire import denm
 from react_cosim.world.seeds import rng_for
 
 
@@ -37,6 +40,7 @@ class Channel:
         self.seed = seed
         self._rngs: dict = {}
         self._bad: dict = {}
+        self._term_rngs: dict = {}
         self._queue: list = []  # (deliver_t, counter, receiver, payload)
         self._n = 0
         self.stats: dict[tuple[str, str], LinkStats] = {}
@@ -65,13 +69,27 @@ class Channel:
             self._bad[link] = (u_state >= sp.ge_p_bad_to_good) if bad else (u_state < sp.ge_p_good_to_bad)
         else:
             p = sp.loss_p
-        if u_loss < p:
+        if u_loss < p or self._termination_lost(link, sp, payload):
             st.lost += 1
             return False
         latency = max(0.0, sp.latency_s + sp.jitter_s * jitter)
         self._n += 1
         heapq.heappush(self._queue, (t_s + latency, self._n, sender, receiver, payload, latency))
         return True
+
+    def _termination_lost(self, link: tuple[str, str], sp: ChannelSettings, payload: bytes) -> bool:
+        """Whether ``payload``, when it is a termination DENM, is lost (``termination_loss_p``);
+        drawn from the link's own termination stream, only where that probability is set."""
+        if sp.termination_loss_p <= 0.0:
+            return False
+        try:
+            if not denm.decode(payload).body["termination"]:
+                return False
+        except denm.DenmError:
+            return False
+        if link not in self._term_rngs:
+            self._term_rngs[link] = rng_for(self.seed, f"v2x-termination:{link[0]}->{link[1]}")
+        return float(self._term_rngs[link].random()) < sp.termination_loss_p
 
     def due(self, t_s: float, receivers: set[str] | None = None) -> dict[str, list[bytes]]:
         """Messages whose delivery time is <= t_s, by receiver, in delivery order. Messages for a

@@ -4,7 +4,8 @@ Works through the SUMO adapter's named queries and commands (``SumoSim`` or ``Fa
 An incident triggers at a sim time or when an ego comes within ``distance_m`` (along its route)
 of the incident location, so that every seed meets the hazard. Its vehicles become *wrecks*:
 held at speed 0 with lane changes off, blocking their lanes for ``duration_s``, then removed
-(the lanes clear). A vehicle that collides with a wreck becomes a wreck too (pile-up). An
+(the lanes clear), or, with ``clearance: drive_away``, set free to drive on along their routes (a
+breakdown that is fixed). A vehicle that collides with a wreck becomes a wreck too (pile-up). An
 optional *occluder* actor hides the incident from a following ego and swerves to another lane at
 the last moment, as the lead truck does in the REACT paper's problem statement.
 """
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from react_cosim.scenario import Incident, Scenario
-from react_cosim.sim.modes import LC_NONE, LC_TRACI_SAFE, SPEED_ALL_CHECKS, SPEED_NO_CHECKS
+from react_cosim.sim.modes import LC_NONE, LC_SUMO_DEFAULT, LC_TRACI_SAFE, SPEED_ALL_CHECKS, SPEED_NO_CHECKS
 from react_cosim.world import geometry, lanepath
 
 STRIKER_SPEED_MPS = 12.0
@@ -196,11 +197,22 @@ class CrashEngine:
         st.cleared = True
         self.log.append((t_s, f"incident {st.spec.incident_id} cleared"))
         present = set(self.sim.vehicle_ids())
+        drive_away = st.spec.clearance == "drive_away"
         for vid, rel in list(self.wreck_release_s.items()):
             if rel <= t_s + 1e-9:
                 del self.wreck_release_s[vid]
                 if vid in present and not self._is_ego(vid):
-                    self.sim.remove(vid)
+                    if drive_away:
+                        self._set_free(vid)
+                    else:
+                        self.sim.remove(vid)
+
+    def _set_free(self, vid: str) -> None:
+        """Hand a held vehicle back to SUMO's driver model: it drives on along its route."""
+        self.sim.set_speed_mode(vid, SPEED_ALL_CHECKS)
+        self.sim.set_lane_change_mode(vid, LC_SUMO_DEFAULT)
+        self.sim.release_speed(vid)
+        self.sim.set_color(vid, (90, 160, 90, 255))
 
     def _is_ego(self, vid: str) -> bool:
         return any(e.ego_id == vid for e in self.scenario.egos)

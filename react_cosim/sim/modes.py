@@ -46,3 +46,5 @@ LC_TRACI_SAFE = lane_change_mode(traci_safety=1)
 """No lane changes of its own; TraCI requests avoid immediate collisions (256)."""
 LC_EGO = lane_change_mode(strategic=1, traci_safety=2, sublane=1)
 """The ego: strategic changes only (no overtaking); TraCI requests respect others' gaps (1537)."""
+LC_SUMO_DEFAULT = lane_change_mode(strategic=1, cooperative=1, speed_gain=1, keep_right=1, traci_safety=2, sublane=1)
+"""SUMO's default for its own drivers (1621): every lane-change motive, TraCI requests respect others' gaps."""

@@ -6,7 +6,7 @@ from __future__ import annotations
 import secrets
 from collections.abc import Sequence
 
-from react_cosim.scenario import Ego, PlannerSettings, RecordSettings, Rsu, Scenario
+from react_cosim.scenario import Actor, Ego, PlannerSettings, RecordSettings, Rsu, Scenario
 from react_cosim.scenario import conditions as conditions_mod
 from react_cosim.sim.demand import VTYPE_PARAMS, background_departures
 from react_cosim.wire import auth, messages, signing
@@ -28,6 +28,9 @@ def routes_xml(scenario: Scenario, seed: int, cond, trips: Sequence[tuple[str, f
             color += ' speedFactor="1.0" speedDev="0"'  # professional drivers keep to the limit
         rows.append(f'    <vType id="{name}" length="{length}" width="{width}" maxSpeed="{vmax}" accel="{acc}" '
                     f'decel="{decel}" emergencyDecel="{edec}" minGap="{gap}" guiShape="{shape}"{color}/>')
+    for a in scenario.actors:  # an actor with a driver of its own gets a type of its own
+        if _own_driver(a):
+            rows.append(_own_vtype(a, cond))
     for f in scenario.flows:
         rows.append(f'    <route id="route_{f.flow_id}" edges="{" ".join(f.route)}"/>')
     for a in scenario.actors:
@@ -42,7 +45,7 @@ def routes_xml(scenario: Scenario, seed: int, cond, trips: Sequence[tuple[str, f
         vehicles.append((depart_s, f'    <vehicle id="{vid}" type="passenger" depart="{depart_s!r}" departLane="best" '
                          f'departSpeed="max" insertionChecks="all"><route edges="{" ".join(edges)}"/></vehicle>'))
     for a in scenario.actors:
-        vehicles.append((a.depart_s, f'    <vehicle id="{a.actor_id}" type="{a.vtype}" route="route_{a.actor_id}" '
+        vehicles.append((a.depart_s, f'    <vehicle id="{a.actor_id}" type="{_actor_vtype(a)}" route="route_{a.actor_id}" '
                          f'depart="{a.depart_s!r}" departLane="{a.depart_lane}" departPos="{a.depart_pos_m!r}" '
                          f'departSpeed="{a.depart_speed_mps!r}"{_speed_factor(a.speed_factor)} insertionChecks="all" '
                          'color="60,60,200"/>'))
@@ -54,6 +57,32 @@ def routes_xml(scenario: Scenario, seed: int, cond, trips: Sequence[tuple[str, f
     rows.extend(v[1] for v in vehicles)
     rows.append("</routes>")
     return "\n".join(rows) + "\n"
+
+
+def _own_driver(a: Actor) -> bool:
+    """Whether an actor sets a driver of its own (tau_s, action_step_s or max_decel_mps2)."""
+    return a.tau_s is not None or a.action_step_s is not None or a.max_decel_mps2 is not None
+
+
+def _actor_vtype(a: Actor) -> str:
+    """The vehicle type an actor drives: its own (``_own_vtype``) when it sets a driver of its own."""
+    return f"actor_{a.actor_id}" if _own_driver(a) else a.vtype
+
+
+def _own_vtype(a: Actor, cond) -> str:
+    """The ``vType`` of an actor with a driver of its own: its type's parameters, with SUMO's ``tau``
+    (its time headway, s), ``actionStepLength`` (how often it decides, s) and ``decel`` and
+    ``emergencyDecel`` (its braking limit, m/s^2) where the actor sets them."""
+    length, width, vmax, acc, dec, edec, gap, shape = VTYPE_PARAMS[a.vtype]
+    dec = min(dec, cond.background_decel_mps2)
+    if a.max_decel_mps2 is not None:
+        dec = edec = a.max_decel_mps2
+    extra = (f' tau="{a.tau_s!r}"' if a.tau_s is not None else "") + (
+        f' actionStepLength="{a.action_step_s!r}"' if a.action_step_s is not None else "")
+    if a.vtype in ("van", "truck"):
+        extra += ' speedFactor="1.0" speedDev="0"'
+    return (f'    <vType id="{_actor_vtype(a)}" length="{length}" width="{width}" maxSpeed="{vmax}" accel="{acc}" '
+            f'decel="{dec!r}" emergencyDecel="{edec!r}" minGap="{gap}" guiShape="{shape}"{extra}/>')
 
 
 def _speed_factor(factor: float | None) -> str:

@@ -20,7 +20,7 @@ def test_list_names_the_packaged_scenarios_from_any_folder(tmp_path):
     p = _cli(tmp_path, "list")
     assert p.returncode == 0, p.stderr
     names = [line for line in p.stdout.splitlines() if line and not line.startswith((" ", "("))]
-    assert len(names) == len(SCENARIOS) == 12 and NAME in names
+    assert len(names) == len(SCENARIOS) == 20 and NAME in names  # 12, and issue 28's eight benchmark scenes
 
 
 @pytest.mark.sumo

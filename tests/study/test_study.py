@@ -9,10 +9,10 @@ import pytest
 from conftest import ROOT, STUDY_SCENARIO, study_text
 
 from react_cosim import scenario
-from react_cosim.scenario.settings import BOUND_PLANNERS, PLANNERS
 from react_cosim.orchestrate.options import RunOptions, Topology
 from react_cosim.orchestrate.run import run
 from react_cosim.report.results import text_row
+from react_cosim.scenario.settings import BOUND_PLANNERS, PLANNERS
 from react_cosim.study import run as study_run
 from react_cosim.study import spec
 from react_cosim.study.db import ResultsDB

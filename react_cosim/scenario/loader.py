@@ -156,9 +156,9 @@ def _read_head(data: dict[str, Any], top: dict[str, Any], path: Path, problems: 
     net_path = _file(data, "network", base, ".net.xml", problems)
     buildings = _file(data, "buildings", base, ".poly.xml", problems) if "buildings" in data else None
     duration, step = top["duration_s"], top["step_length_s"]
-    if duration and step and duration / step > 200000:
+    if duration and step and duration / step > 200000:  # an infinite ratio (a subnormal step) too
         err("duration_s", "expected at most 200000 steps (duration_s / step_length_s)")
-    if duration and step and int(round(duration / step)) < 1:
+    elif duration and step and int(round(duration / step)) < 1:
         err("duration_s", f"expected at least one step of step_length_s ({step} s), got {duration}")
     seeds = parse_seed_range(top["seeds"])
     if "seeds" in data:

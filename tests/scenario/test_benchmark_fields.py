@@ -39,3 +39,11 @@ def test_defaults_stay_out_of_the_resolved_record():
     assert "max_decel_mps2" not in text and "action_step_s" not in text
     text = str(provenance.identity(scenario.load(SCENE), {}, True, {})["resolved"])
     assert "'clearance': 'drive_away'" in text and "'termination_loss_p': 1.0" in text
+
+
+def test_a_subnormal_step_length_is_refused_in_one_line():
+    """Found by the loader's property test once the new scenes joined its trees: a step length of
+    1e-308 s made duration / step infinite, and rounding it raised OverflowError."""
+    with pytest.raises(scenario.ScenarioError) as exc:
+        scenario.load(SCENE, ["step_length_s=1.1125369292536007e-308"])
+    assert exc.value.problems == ["duration_s: expected at most 200000 steps (duration_s / step_length_s)"]

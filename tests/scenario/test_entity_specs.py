@@ -35,7 +35,7 @@ def test_values_reads_file_keys_into_fields_with_defaults_required_keys_and_limi
     assert got["depart_lane"] == fields.default(Actor, "depart_lane") == 0 and got["lane_changes"] is True
     problems.clear()
     fields.values(Actor, {"id": "a", "colour": 1}, "actors[0]", problems)
-    assert problems[0].startswith("actors[0].colour: unknown key; allowed keys here: depart_lane, depart_pos_m,")
+    assert problems[0].startswith("actors[0].colour: unknown key; allowed keys here: action_step_s, depart_lane, depart_pos_m,")
     assert problems[1:] == ["actors[0].depart_s: required key is missing", "actors[0].route: required key is missing"]
 
 

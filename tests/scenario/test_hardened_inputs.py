@@ -128,7 +128,7 @@ def test_long_override_is_refused():
 def test_every_packaged_scenario_still_validates():
     p = _cli("validate", *sorted((ROOT / "scenarios").glob("*.yaml")))
     assert p.returncode == 0, p.stderr
-    assert os.linesep.join(p.stdout.splitlines()).count("ok ") == 12
+    assert os.linesep.join(p.stdout.splitlines()).count("ok ") == 20  # 12, and issue 28's eight benchmark scenes
 
 
 def test_a_key_file_of_another_algorithm_and_odd_digits_in_set_are_clean_errors(tmp_path):

@@ -45,7 +45,8 @@ class EgoAgent:
         self.planner = planners.make_stack(episode_msg, self.settings)
         self.backend = planners.make_backend(self.settings)
         latency = self.settings.latency_s
-        self.latency_s = float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
+        self.bound = bool(getattr(self.backend, "privileged", False))  # a privileged bound: zero latency, every step
+        self.latency_s = 0.0 if self.bound else float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
         self.delay_steps = int(round(self.latency_s / self.dt))
         self.alerts = AlertValidator(creds.trusted_keys, RoutePosition(episode_msg.route),
                                      episode_msg.v2x)
@@ -129,24 +130,19 @@ class EgoAgent:
         t = float(sensor.t_s)
         ego = sensor.ego
         hazards = self.alerts.hazards_ahead(route_pos, route_index, path)  # ahead_m once per step
-        if not hazards:
+        if not hazards and not self.bound:
             self.pending.clear()
             self.current = None
             return nominal
-        self.stats["active_steps"] += 1
+        self.stats["active_steps"] += int(bool(hazards))
         w0 = time.perf_counter()
         times = rtf.residual_times(t)
         pts = rtf.nominal_points(nominal, t, (ego["x_m"], ego["y_m"]), times)
         ctx = react.build_context(sensor, hazards, self.history, pts, times)
-        nearest = min(hazards, key=lambda h: h[1])
         drv = self.msg.driver
         width_m = float(ego.get("lane_width_m", 3.2))
         left, right = int(ego.get("lanes_left", 0)), int(ego.get("lanes_right", 0))
-        lanes = react.lane_view(path, (nearest[0]["event_x_m"], nearest[0]["event_y_m"]), float(nearest[1]),
-                                sensor.visible, width_m, left, right, float(self.msg.sensing_range_m))
-        st = react.QueryState(speed_mps=float(ego["speed_mps"]), hazard_ahead_m=float(nearest[1]),
-                              brake_limit_mps2=float(drv["brake_limit_mps2"]),
-                              t_h_s=float(nearest[0]["t_h_s"]), lanes=lanes)
+        st = self._query_state(sensor, hazards, path, width_m, left, right)
         pair = self._bev_pair(sensor) if self.needs_bev else None
         self._pair = pair
         st.bev_pair = pair
@@ -181,6 +177,24 @@ class EgoAgent:
         self.stats["applied_dxy"] = [[round(float(dx), 3), round(float(dy), 3)] for dx, dy in self.current]
         self.fused = True
         return rows
+
+    def _query_state(self, sensor: Sensor, hazards: list, path: np.ndarray, width_m: float, left: int,
+                     right: int) -> react.QueryState:
+        """What the backend sees besides the context: the nearest valid hazard (none for a bound
+        queried without an alert) and, for a privileged bound, the ground truth."""
+        ego = sensor.ego
+        nearest = min(hazards, key=lambda h: h[1]) if hazards else None
+        hazard_xy = (nearest[0]["event_x_m"], nearest[0]["event_y_m"]) if nearest else (ego["x_m"], ego["y_m"])
+        ahead_m = float(nearest[1]) if nearest else float("inf")
+        lanes = react.lane_view(path, hazard_xy, ahead_m, sensor.visible, width_m, left, right,
+                                float(self.msg.sensing_range_m))
+        box = (float(ego["x_m"]), float(ego["y_m"]), float(ego["yaw_rad"]), float(ego["length_m"]), float(ego["width_m"]))
+        return react.QueryState(speed_mps=float(ego["speed_mps"]), hazard_ahead_m=ahead_m,
+                                brake_limit_mps2=float(self.msg.driver["brake_limit_mps2"]),
+                                t_h_s=float(nearest[0]["t_h_s"]) if nearest else 0.0, lanes=lanes,
+                                privileged=sensor.privileged if self.bound else None,
+                                ego_box=box if self.bound else None,
+                                alert_accepted=self.alerts.first_valid_t_s is not None)
 
     # -------------------------------------------------------------- --dump-bev
 

@@ -13,6 +13,7 @@ from react_cosim.scenario.settings import PLANNERS, PlannerSettings
 from react_cosim.vehicle.nominal import NominalStack, StackConfig
 from react_cosim.vehicle.react import prompt
 from react_cosim.vehicle.react.backends import AlertBrake, QueryState, RulePlanner
+from react_cosim.vehicle.react.bound import BoundPlanner
 from react_cosim.vehicle.react.rtf import M_RESIDUALS
 from react_cosim.wire.messages import EgoEpisode
 
@@ -70,3 +71,5 @@ register("nominal", lambda s: None)
 register("alert_brake", lambda s: AlertBrake())
 register("rule", lambda s: RulePlanner())
 register("vlm", _vlm)
+register("alert_oracle", lambda s: BoundPlanner("alert_oracle"))
+register("oracle", lambda s: BoundPlanner("oracle"))

@@ -12,13 +12,13 @@ from typing import Any
 
 from react_cosim.scenario.fields import choice, flag, from_wire, integer, nested, number, text, to_wire, wire
 
-PLANNERS = ("nominal", "alert_brake", "rule", "vlm")
-"""Every ego planner name: ``nominal`` (no REACT), the REACT backends ``alert_brake``, ``rule`` and
-``vlm``. The implementations register under these names in ``react_cosim.vehicle.planners``."""
 BOUND_PLANNERS = ("alert_oracle", "oracle")
 """The benchmark's privileged bounds (never REACT): ``oracle`` knows every road user and the
-incident from its trigger time, ``alert_oracle`` the same from the ego's first accepted alert.
-(They join ``PLANNERS`` once they are registered in ``react_cosim.vehicle.planners``.)"""
+incident from its trigger time, ``alert_oracle`` the same from the ego's first accepted alert
+(``react_cosim.vehicle.react.bound``)."""
+PLANNERS = ("nominal", "alert_brake", "rule", "vlm", *BOUND_PLANNERS)
+"""Every ego planner name: ``nominal`` (no REACT), the REACT backends ``alert_brake``, ``rule`` and
+``vlm``, and the bounds. The implementations register under these names in ``react_cosim.vehicle.planners``."""
 LABEL_PLANNERS = ("alert_brake", "rule")
 """Planners that can label recorded samples (``react-cosim dataset --label``): the transparent ones."""
 LOSS_MODELS = ("bernoulli", "gilbert_elliott")

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.scenario import PlannerSettings, Scenario, draw
+from react_cosim.scenario.settings import BOUND_PLANNERS
 from react_cosim.sim import episode_metrics
 from react_cosim.sim.adapter import Snapshot, SumoSim
 from react_cosim.sim.attackers import RogueStation
@@ -25,7 +26,7 @@ from react_cosim.sim.channel import Channel
 from react_cosim.sim.crash_engine import CrashEngine
 from react_cosim.sim.episode_outputs import EpisodeOutputs
 from react_cosim.sim.modes import LC_EGO, LC_NONE, SPEED_NO_CHECKS
-from react_cosim.sim.observe import Observer
+from react_cosim.sim.observe import Observer, Truth
 from react_cosim.sim.participants import ParticipantLink, Pid, RoleFailure
 from react_cosim.sim.records import EgoRecord, EpisodeResult
 from react_cosim.sim.setup import trusted_rsu_names
@@ -210,21 +211,34 @@ class Episode:
         delivered = self.channel.due(t_s, active)
         outgoing: dict[Pid, messages.Message] = {("rsu", r.rsu_id): self.observer.rsu_obs(step, t_s, r, snap, self.new_pairs)
                                                  for r in self.sc.rsus}
+        truth = None
         for e in self.ego_ids:
             rec = self.records[e]
             if rec.done:
                 continue
             if e in index:
+                bound = self.planners[e].name in BOUND_PLANNERS
+                if bound and truth is None:
+                    truth = self._truth()
                 i = index[e]
                 if rec.departed_s is None:
                     rec.departed_s = t_s
                     self.sim.set_speed_mode(e, SPEED_NO_CHECKS)
                     self.sim.set_lane_change_mode(e, LC_EGO)
-                outgoing[("ego", e)] = self.observer.sensor(step, t_s, e, i, snap, delivered.get(e, []))
+                outgoing[("ego", e)] = self.observer.sensor(step, t_s, e, i, snap, delivered.get(e, []),
+                                                            truth if bound else None)
             elif rec.departed_s is not None:
                 rec.done, rec.arrived, rec.arrival_time_s = True, True, t_s
                 self.link.end_episode(("ego", e), self.seed, "arrived")
         return outgoing
+
+    def _truth(self) -> Truth:
+        """This step's incidents for a privileged bound: the triggered, not yet cleared ones (from
+        their trigger time) and the ids of every wreck, victim and striker."""
+        active = [st for st in self.crash.states if st.triggered_s is not None and not st.cleared]
+        ids = set(self.crash.wreck_release_s) | {v for st in active for v in st.vehicles + st.strikers}
+        return Truth(tuple({"id": st.spec.incident_id, "type": st.spec.type, "trigger_t_s": round(float(st.triggered_s or 0.0), 6)}
+                           for st in active), frozenset(ids))
 
     def _ego_metrics(self, t_s: float, snap: Snapshot, index: dict, outgoing: dict) -> None:
         """Clearance and closest approach to the hazard of every ego sent a sensor message this

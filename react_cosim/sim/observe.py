@@ -10,6 +10,7 @@ Rows are named (``react_cosim.wire.rows``).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,12 +24,26 @@ TLS_LOOKAHEAD_M = 150.0
 LIMIT_LOOKAHEAD_M = 150.0
 RIGHT_OF_WAY_LOOKAHEAD_M = 80.0
 YIELD_STATES = frozenset("m=swo")  # link states that give way: minor, right before left, stop, all-way stop, dark signal
+PRIVILEGED_PATH_M = 400.0  # the bounds' path ahead: no sensing limit
+PRIVILEGED_LINKS = 12
+COURSE_M = 150.0           # a moving incident vehicle's course ahead, for the bounds
+MOVING_MPS = 0.5
 MAX_CHAINS = 4096  # centre lines kept by (lane, links ahead); the lane shapes never change
 
 
 def _visible_row(vid: str, b: list[float], speed_mps: float) -> dict:
     """``b``: the box as a list of Python floats (``ndarray.tolist``)."""
     return make_row(VISIBLE_FIELDS, (vid, round(b[0], 3), round(b[1], 3), round(b[2], 5), b[3], b[4], round(speed_mps, 3)))
+
+
+@dataclass(frozen=True)
+class Truth:
+    """What the sim knows of this step's incidents, for the privileged observation:
+    ``incidents`` rows ``{id, type, trigger_t_s}`` of the triggered, not yet cleared ones and the
+    ids of their vehicles (wrecks, victims, strikers)."""
+
+    incidents: tuple[dict, ...]
+    vehicle_ids: frozenset[str]
 
 
 class Observer:
@@ -43,8 +58,10 @@ class Observer:
 
     # ------------------------------------------------------------------ ego
 
-    def sensor(self, step: int, t_s: float, ego_id: str, i: int, snap: Snapshot, alerts: list[bytes]) -> messages.Sensor:
-        """The ``sensor`` message of ego ``ego_id`` (row ``i`` of the snapshot)."""
+    def sensor(self, step: int, t_s: float, ego_id: str, i: int, snap: Snapshot, alerts: list[bytes],
+               truth: "Truth | None" = None) -> messages.Sensor:
+        """The ``sensor`` message of ego ``ego_id`` (row ``i`` of the snapshot); with ``truth``
+        (only for an ego whose planner is a privileged bound) also its ``privileged`` observation."""
         sim = self.sim
         box = snap.boxes[i]
         lane_id, lane_pos = sim.lane_id(ego_id), sim.lane_pos_m(ego_id)
@@ -60,7 +77,27 @@ class Observer:
                                path=self._path_ahead(links, lane_id, lane_pos, self.range_m + PATH_AHEAD_EXTRA_M),
                                visible=self._visible(i, snap), tls=tls, limits=self._limits(links, lane_id, lane_pos),
                                right_of_way=self._right_of_way(links, lane_id, lane_pos), alerts=tuple(alerts),
-                               route_index=route_index, route_pos_m=route_pos)
+                               route_index=route_index, route_pos_m=route_pos,
+                               privileged=None if truth is None else self._privileged(ego_id, i, snap, lane_id, lane_pos, truth))
+
+    def _privileged(self, ego_id: str, i: int, snap: Snapshot, lane_id: str, lane_pos: float, truth: "Truth") -> dict:
+        """Ground truth for a bound planner: the path ahead over ``PRIVILEGED_PATH_M``, the
+        triggered incidents and their vehicles' footprints (``hazards``), and every other road user
+        (``road_users``), as ``VISIBLE_FIELDS`` rows in snapshot order."""
+        links = self.sim.next_links(ego_id, lane_id, PRIVILEGED_LINKS)
+        boxes, speeds = snap.boxes.tolist(), snap.speeds_mps.tolist()
+        rows = [(j, _visible_row(vid, boxes[j], speeds[j])) for j, vid in enumerate(snap.ids) if j != i]
+        hazards = [r for j, r in rows if snap.ids[j] in truth.vehicle_ids]
+        return {"path": self._path_ahead(links, lane_id, lane_pos, PRIVILEGED_PATH_M),
+                "incidents": [dict(r) for r in truth.incidents], "hazards": hazards,
+                "hazard_paths": [self._course(r["id"]) if r["speed_mps"] > MOVING_MPS else [] for r in hazards],
+                "road_users": [r for j, r in rows if snap.ids[j] not in truth.vehicle_ids]}
+
+    def _course(self, vid: str) -> list[list[float]]:
+        """The lane centre line a moving incident vehicle (a striker) will drive, from its front
+        bumper over ``COURSE_M`` (P, 2): where the scripted crash takes it."""
+        lane_id = self.sim.lane_id(vid)
+        return self._path_ahead(self.sim.next_links(vid, lane_id), lane_id, self.sim.lane_pos_m(vid), COURSE_M)
 
     def _visible(self, i: int, snap: Snapshot) -> list[dict]:
         """Road users within sensing range and line of sight of the ego's eye point, in snapshot order."""

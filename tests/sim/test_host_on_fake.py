@@ -51,3 +51,42 @@ def test_nominal_planner_never_calls_react(tmp_path, tiny_net):
     assert res.status == "ok"
     assert res.egos[0].react["calls"] == 0 and res.egos[0].v2x["accepted"] > 0
     assert res.egos[0].progress_m < 300.0  # the nominal stack stops behind the stalled car
+
+
+def test_only_a_bound_is_given_the_privileged_observation(tmp_path, tiny_net, monkeypatch):
+    """The sim adds ground truth to the sensor message of an ego whose planner is a bound, and
+    only then: the stalled car (from its trigger at 2 s) and every other road user."""
+    from react_cosim.sim.observe import Observer
+
+    seen: list = []
+    real = Observer.sensor
+
+    def spy(self, *args, **kwargs):
+        msg = real(self, *args, **kwargs)
+        seen.append(msg)
+        return msg
+
+    monkeypatch.setattr(Observer, "sensor", spy)
+    for planner, bound in (("rule", False), ("nominal", False), ("oracle", True), ("alert_oracle", True)):
+        seen.clear()
+        _, res = _episode(tmp_path, tiny_net, planner=planner)
+        assert res.status == "ok" and not res.egos[0].collided, (planner, res.message)
+        priv = [m.privileged for m in seen]
+        if not bound:
+            assert all(p is None for p in priv), planner
+            continue
+        assert all(p is not None for p in priv)
+        before = [p for m, p in zip(seen, priv) if m.t_s < 2.0]
+        after = [p for m, p in zip(seen, priv) if m.t_s > 2.5]
+        assert before and all(not p["hazards"] and not p["incidents"] for p in before)
+        assert after and all(p["incidents"][0]["id"] == "s" and p["incidents"][0]["trigger_t_s"] >= 2.0 for p in after)
+        assert {h["id"] for h in after[0]["hazards"]} == {"inc_s_stalled"}
+        assert len(after[0]["path"]) > len(seen[-1].path)  # no sensing limit on the bound's path
+
+
+def test_the_oracle_passes_the_stalled_car_with_zero_latency(tmp_path, tiny_net):
+    for planner in ("oracle", "alert_oracle"):
+        _, res = _episode(tmp_path, tiny_net, planner=planner)
+        ego = res.egos[0]
+        assert ego.react["latency_s"] == 0.0 and ego.react["calls"] > 100  # queried every step
+        assert not ego.collided and ego.progress_m > 300.0, planner     # it passed in the free lane

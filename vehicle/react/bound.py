@@ -20,8 +20,8 @@ Each step the planner predicts over ``HORIZON_S`` at ``DT_S``:
 
 The nominal plan is kept while it stays clear of every incident vehicle over the horizon (so a
 bound never intervenes without a hazard). Otherwise the candidates are tried in the order of a
-fixed cost (a lane change costs ``LANE_CHANGE_COST``, braking costs its deceleration, a side
-other than the one last answered ``COMMIT_COST`` more) and the first one predicted clear of incident vehicles, other road users
+fixed cost (a lane change costs ``LANE_CHANGE_COST``, a stop in the lane ``STOP_COST``, braking
+its deceleration, a side other than the one last answered ``COMMIT_COST`` more) and the first one predicted clear of incident vehicles, other road users
 (``MARGIN_M`` between footprints) and followers is answered; when none is clear, the one whose
 first predicted contact comes latest. The answer is M residuals ``(dx, dy)`` (m, ego frame) like
 every backend's, clipped by RTF to the vehicle's limits.
@@ -49,7 +49,10 @@ NEAR_M = 160.0               # road users farther than this from the ego are not
 FOLLOWER_BEHIND_M = 80.0
 FOLLOWER_REACTION_S = 1.0
 FOLLOWER_DECEL_MPS2 = 4.0
-LANE_CHANGE_COST = 3.0
+LANE_GAP_M = 2.0             # a lane change keeps this gap ...
+LANE_GAP_S = 0.5             # ... plus this time gap at their speed to road users ahead and behind
+LANE_CHANGE_COST = 1.0
+STOP_COST = 2.0              # a stop in the lane: the progress it gives up
 COMMIT_COST = 2.0           # added to a candidate on another side than the last one answered (no dithering)
 ALONG_LATERAL_M = 8.0        # road users this close to the ego's path are predicted along it ...
 ALONG_COS = 0.7              # ... when their heading is within about 45 degrees of it (or of its reverse)
@@ -187,38 +190,67 @@ class Scene:
     followers: np.ndarray
     follower_dims: np.ndarray
     block_s_m: float | None  # front-bumper distance (m) to the first hazard footprint blocking the ego's lane
+    others_speed_mps: np.ndarray | None = None  # (N,) speeds of ``others``
+    ghost: np.ndarray | None = None  # (N,) bool: an ``others`` row that only a lane change must keep clear of
+
+
+def _on_path(path: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Arc length (N,) and lateral offset (N,) of ``rows`` on ``path`` and whether each heads along it (N,)."""
+    s, lat = geometry.polyline_project(path, rows[:, :2])
+    p0, p1 = geometry.polyline_point_at(path, s), geometry.polyline_point_at(path, s + 0.5)
+    return s, lat, np.cos(rows[:, 2] - np.arctan2(p1[:, 1] - p0[:, 1], p1[:, 0] - p0[:, 0])) > ALONG_COS
+
+
+def _block(path: np.ndarray, hz: np.ndarray, ego: Ego) -> float | None:
+    """Front-bumper distance (m) to the first incident footprint that blocks the ego's lane ahead."""
+    if not len(hz):
+        return None
+    s, lat = geometry.polyline_project(path, hz[:, :2])
+    blocking = (np.abs(lat) - 0.5 * hz[:, 4] < 0.5 * ego.box[4] + BLOCK_LATERAL_M) & (s > FOLLOWER_BEHIND_M)
+    return float((s[blocking] - 0.5 * hz[blocking, 3]).min() - FOLLOWER_BEHIND_M) if blocking.any() else None
 
 
 def scene(world: World, ego: Ego) -> Scene:
-    """Split and predict the road users of ``world`` around ``ego``."""
+    """Split and predict the road users of ``world`` around ``ego``. Besides the module
+    docstring's predictions: a road user ahead in the ego's lane short of a blocking hazard may
+    swerve either way, so a lane change keeps its gaps to it as if it drove in both lanes beside."""
     path = _extended(world.path, FOLLOWER_BEHIND_M)
     t = _times()
     near_hz = geometry.row_norms(world.hazards[:, :2] - ego.box[None, :2]) <= NEAR_M if len(world.hazards) else np.zeros(0, bool)
     hz, oth = world.hazards[near_hz], _near(world.others, ego.box)
     courses = [c for c, keep in zip(world.hazard_paths, near_hz) if keep] if world.hazard_paths else []
-    followers = np.zeros((0, 3))
-    dims = np.zeros((0, 2))
+    block = _block(path, hz, ego)
+    followers, dims, ghosts = np.zeros((0, 3)), np.zeros((0, 2)), np.zeros((0, 6))
     if len(oth):
-        s, lat = geometry.polyline_project(path, oth[:, :2])
-        p0 = geometry.polyline_point_at(path, s)
-        p1 = geometry.polyline_point_at(path, s + 0.5)
-        along = np.cos(oth[:, 2] - np.arctan2(p1[:, 1] - p0[:, 1], p1[:, 0] - p0[:, 0])) > 0.7
-        behind = (s < FOLLOWER_BEHIND_M - 0.5 * ego.box[3]) & (s > 0.0) & (np.abs(lat) < 0.5 * ego.lane_width_m) & along
-        followers = np.stack([s[behind], lat[behind], oth[behind, 5]], 1)
-        dims = oth[behind, 3:5]
+        s, lat, along = _on_path(path, oth)
+        in_lane = (np.abs(lat) < 0.5 * ego.lane_width_m) & along
+        behind = (s < FOLLOWER_BEHIND_M - 0.5 * ego.box[3]) & (s > 0.0) & in_lane
+        followers, dims = np.stack([s[behind], lat[behind], oth[behind, 5]], 1), oth[behind, 3:5]
+        if block is not None:
+            lead = oth[in_lane & (s > FOLLOWER_BEHIND_M) & (s < FOLLOWER_BEHIND_M + block)]
+            ghosts = np.concatenate([_beside(path, lead, side * ego.lane_width_m) for side in (1, -1)], 0)
         oth = oth[~behind]
-    block = None
-    if len(hz):
-        s, lat = geometry.polyline_project(path, hz[:, :2])
-        blocking = (np.abs(lat) - 0.5 * hz[:, 4] < 0.5 * ego.box[4] + BLOCK_LATERAL_M) & (s > FOLLOWER_BEHIND_M)
-        if blocking.any():
-            block = float((s[blocking] - 0.5 * hz[blocking, 3]).min() - FOLLOWER_BEHIND_M)
     hz_boxes = predict_along(hz, path, t)
     for j, course in enumerate(courses):
         if len(course) >= 2:  # a striker follows its scripted course
             hz_boxes[:, j, :3] = _poses(course, hz[j, 5] * t, np.zeros(len(t)), hz[j, 3])
     freeze_on_contact(hz_boxes)
-    return Scene(path, t, hz_boxes, predict_along(oth, path, t), followers, dims, block)
+    others = np.concatenate([oth, ghosts], 0)
+    return Scene(path, t, hz_boxes, predict_along(others, path, t), followers, dims, block, others[:, 5],
+                 np.arange(len(others)) >= len(oth))
+
+
+def _beside(path: np.ndarray, rows: np.ndarray, offset_m: float) -> np.ndarray:
+    """``rows`` (N, 6) moved ``offset_m`` (left +) across the path."""
+    if not len(rows):
+        return rows
+    s, _ = geometry.polyline_project(path, rows[:, :2])
+    p0, p1 = geometry.polyline_point_at(path, s), geometry.polyline_point_at(path, s + 0.5)
+    tan = (p1 - p0) / np.maximum(geometry.row_norms(p1 - p0), 1e-9)[:, None]
+    out = rows.copy()
+    out[:, 0] += -tan[:, 1] * offset_m
+    out[:, 1] += tan[:, 0] * offset_m
+    return out
 
 
 def predict_along(rows: np.ndarray, path: np.ndarray, t_s: np.ndarray) -> np.ndarray:
@@ -266,10 +298,10 @@ def candidates(ego: Ego, block_s_m: float | None, last_side: int | None = None) 
             decels = sorted(set(decels) | {round(exact, 3)})
     sides = [s for s, n in ((1, ego.lanes_left), (-1, ego.lanes_right)) if n > 0]
     def extra(side: int) -> float:
-        return (LANE_CHANGE_COST if side else 0.0) + 0.01 * (side < 0) + (COMMIT_COST if last_side not in (None, side) else 0.0)
+        return (LANE_CHANGE_COST if side else STOP_COST) + 0.01 * (side < 0) + (COMMIT_COST if last_side not in (None, side) else 0.0)
 
     out = [Candidate(None, s, extra(s)) for s in sides]
-    out += [Candidate(a, s, extra(s) + a) for s in sides + [0] for a in decels]
+    out += [Candidate(a, s, extra(s) + a) for s in [*sides, 0] for a in decels]
     return sorted(out, key=lambda c: c.cost)
 
 
@@ -311,7 +343,13 @@ def first_contact(c: Candidate, sc: Scene, ego: Ego, ctx: prompt.Context, with_t
     boxes = np.concatenate([poses, np.broadcast_to(ego.box[3:5], (len(sc.t_s), 2))], 1)
     groups = [sc.hazards]
     if with_traffic:
-        groups += [sc.others, _follower_boxes(sc, d, ego.speed_mps)]
+        others = sc.others
+        if c.side and others.shape[1] and sc.others_speed_mps is not None:  # a lane change keeps its gaps
+            others = others.copy()
+            others[..., 3] += 2.0 * (LANE_GAP_M + LANE_GAP_S * sc.others_speed_mps)[None, :]
+        elif sc.ghost is not None:
+            others = others[:, ~sc.ghost]
+        groups += [others, _follower_boxes(sc, d, ego.speed_mps)]
     hit = np.zeros(len(sc.t_s), dtype=bool)
     for g in groups:
         if g.shape[1]:

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from react_cosim.vehicle import planners
 from react_cosim.vehicle.react import bound
+from react_cosim.vehicle.react import bound_predict as bp
 from react_cosim.vehicle.react.backends import LaneView, QueryState
 from react_cosim.vehicle.react.prompt import Context
 from react_cosim.world import geometry
@@ -114,9 +115,9 @@ def test_a_striker_on_its_course_across_the_path_is_stopped_for():
 
 
 def test_vehicles_that_meet_stop_there():
-    boxes = bound.predict(np.array([[0.0, 0.0, 0.0, 4.6, 1.8, 10.0], [20.0, 0.0, math.pi, 4.6, 1.8, 10.0]]),
+    boxes = bp.predict(np.array([[0.0, 0.0, 0.0, 4.6, 1.8, 10.0], [20.0, 0.0, math.pi, 4.6, 1.8, 10.0]]),
                           np.array([0.5, 1.0, 1.5, 2.0, 2.5]))
-    bound.freeze_on_contact(boxes)
+    bp.freeze_on_contact(boxes)
     assert boxes[0, 0, 0] == 5.0 and boxes[0, 1, 0] == 15.0     # at 0.5 s still apart
     assert (boxes[1:, 0, 0] == 10.0).all() and (boxes[1:, 1, 0] == 10.0).all()  # they meet at 1 s and stay
 
@@ -128,7 +129,7 @@ _box = st.tuples(st.floats(-10, 10), st.floats(-10, 10), st.floats(-math.pi, mat
 @given(_box, _box)
 def test_the_overlap_test_agrees_with_the_exact_gap(a, b):
     gap = float(geometry.box_clearance(np.array(a), np.array([b]))[0])
-    hit = bool(bound.overlaps(np.array([a]), np.array([[b]]), 0.0)[0, 0])
+    hit = bool(bp.overlaps(np.array([a]), np.array([[b]]), 0.0)[0, 0])
     if gap > 1e-6:
         assert not hit
     elif gap == 0.0:

@@ -18,21 +18,25 @@ Each step the planner predicts over ``HORIZON_S`` at ``DT_S``:
   ``FOLLOWER_REACTION_S``, then follow the ego's speed as it was that long ago, slowing at
   most at ``FOLLOWER_DECEL_MPS2``.
 
-The nominal plan is kept while it stays clear of every incident vehicle over the horizon (so a
-bound never intervenes without a hazard). Otherwise the candidates are tried in the order of a
-fixed cost (a lane change costs ``LANE_CHANGE_COST``, a stop in the lane ``STOP_COST``, braking
-its deceleration, a side other than the one last answered ``COMMIT_COST`` more) and the first one predicted clear of incident vehicles, other road users
-(``MARGIN_M`` between footprints) and followers is answered; when none is clear, the one whose
-first predicted contact comes latest. The answer is M residuals ``(dx, dy)`` (m, ego frame) like
-every backend's, clipped by RTF to the vehicle's limits.
+The nominal plan is kept while it stays clear of every incident vehicle for ``TRIGGER_S`` (so a
+bound never intervenes without a hazard), and taken back after an intervention once it stays
+``RELEASE_MARGIN_M`` clearer over the whole horizon. Otherwise the candidates are tried in the
+order of a fixed cost (a lane change costs ``LANE_CHANGE_COST``, a stop in the lane
+``STOP_COST``, braking its deceleration, a side other than the one last answered
+``COMMIT_COST`` more) and the first one predicted clear of incident vehicles, other road users
+(``MARGIN_M`` between footprints; a lane change keeps ``LANE_GAP_M`` plus ``LANE_GAP_S`` of gap,
+also to a vehicle ahead in the ego's lane short of a blocking hazard, which may swerve either
+way) and followers is answered; when none is clear, the one whose first predicted contact comes
+latest. The answer is M residuals ``(dx, dy)`` (m, ego frame) like every backend's, clipped by RTF
+to the vehicle's limits. ``docs/bounds.md`` explains it for users.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from react_cosim.vehicle.react import bound_predict as bp
 from react_cosim.vehicle.react import prompt
 from react_cosim.vehicle.react.rtf import MAX_LATERAL_SPEED_MPS
 from react_cosim.world import geometry
@@ -54,8 +58,6 @@ LANE_GAP_S = 0.5             # ... plus this time gap at their speed to road use
 LANE_CHANGE_COST = 1.0
 STOP_COST = 2.0              # a stop in the lane: the progress it gives up
 COMMIT_COST = 2.0           # added to a candidate on another side than the last one answered (no dithering)
-ALONG_LATERAL_M = 8.0        # road users this close to the ego's path are predicted along it ...
-ALONG_COS = 0.7              # ... when their heading is within about 45 degrees of it (or of its reverse)
 
 
 @dataclass(frozen=True)
@@ -107,13 +109,6 @@ def _times() -> np.ndarray:
     return DT_S * np.arange(1, int(round(HORIZON_S / DT_S)) + 1)
 
 
-def stop_distance(v_mps: float, a_mps2: float, t_s: np.ndarray) -> np.ndarray:
-    """Distance (m) covered by ``t_s`` braking at ``a_mps2`` from ``v_mps``, holding at the stop."""
-    tt = np.minimum(t_s, v_mps / a_mps2 if a_mps2 > 0 else math.inf)
-    out: np.ndarray = v_mps * tt - 0.5 * a_mps2 * tt * tt
-    return out
-
-
 def nominal_distance(ctx: prompt.Context, v_mps: float, t_s: np.ndarray) -> np.ndarray:
     """Distance (m) the nominal plan covers by ``t_s``: its points' forward coordinates (ego
     frame), held on at the last planned speed past the plan's end."""
@@ -126,55 +121,8 @@ def nominal_distance(ctx: prompt.Context, v_mps: float, t_s: np.ndarray) -> np.n
     return out
 
 
-def _poses(path: np.ndarray, front_s_m: np.ndarray, lateral_m: np.ndarray, length_m: float) -> np.ndarray:
-    """(K, 3) centre x, y (m) and yaw (rad) of a vehicle whose front bumper is at arc length
-    ``front_s_m`` (K,) along ``path`` with lateral offset ``lateral_m`` (K,, left +)."""
-    cum = geometry.polyline_lengths(path)
-    p0 = geometry.polyline_point_at(path, front_s_m, cum)
-    p1 = geometry.polyline_point_at(path, front_s_m + 0.5, cum)
-    tan = (p1 - p0) / np.maximum(geometry.row_norms(p1 - p0), 1e-9)[:, None]
-    nor = np.stack([-tan[:, 1], tan[:, 0]], 1)
-    c = p0 - 0.5 * length_m * tan + lateral_m[:, None] * nor
-    return np.concatenate([c, np.arctan2(tan[:, 1], tan[:, 0])[:, None]], 1)
-
-
-def overlaps(a: np.ndarray, b: np.ndarray, margin_m: float) -> np.ndarray:
-    """Separating-axis test of boxes ``a`` (K, 5) against ``b`` (K, N, 5), each grown by half of
-    ``margin_m`` on every side: (K, N) bool contact."""
-    a = a[:, None, :]
-    ca, sa = np.cos(a[..., 2]), np.sin(a[..., 2])
-    cb, sb = np.cos(b[..., 2]), np.sin(b[..., 2])
-    dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
-    hla, hwa = 0.5 * (a[..., 3] + margin_m), 0.5 * (a[..., 4] + margin_m)
-    hlb, hwb = 0.5 * (b[..., 3] + margin_m), 0.5 * (b[..., 4] + margin_m)
-    hit = np.ones(np.broadcast_shapes(dx.shape, a[..., 0].shape), dtype=bool)
-    for ux, uy in ((ca, sa), (-sa, ca), (cb, sb), (-sb, cb)):
-        ra = hla * np.abs(ux * ca + uy * sa) + hwa * np.abs(-ux * sa + uy * ca)
-        rb = hlb * np.abs(ux * cb + uy * sb) + hwb * np.abs(-ux * sb + uy * cb)
-        hit &= np.abs(ux * dx + uy * dy) <= ra + rb
-    return hit
-
-
-def predict(rows: np.ndarray, t_s: np.ndarray) -> np.ndarray:
-    """Constant-velocity boxes (K, N, 5) at ``t_s`` (K,) of ``rows`` (N, 6)."""
-    t = t_s[:, None]
-    x = rows[None, :, 0] + rows[None, :, 5] * np.cos(rows[None, :, 2]) * t
-    y = rows[None, :, 1] + rows[None, :, 5] * np.sin(rows[None, :, 2]) * t
-    k = len(t_s)
-    return np.stack([x, y, np.broadcast_to(rows[None, :, 2], x.shape), np.broadcast_to(rows[None, :, 3], x.shape),
-                     np.broadcast_to(rows[None, :, 4], x.shape)], 2).reshape(k, len(rows), 5)
-
-
 def _near(rows: np.ndarray, box: np.ndarray) -> np.ndarray:
     return rows[geometry.row_norms(rows[:, :2] - box[None, :2]) <= NEAR_M] if len(rows) else rows
-
-
-def _extended(path: np.ndarray, back_m: float) -> np.ndarray:
-    """``path`` with a straight piece of ``back_m`` prepended along its first segment, so that arc
-    length ``back_m`` is the front bumper (road users behind the ego project onto it)."""
-    d = path[1] - path[0]
-    d = d / max(float(np.linalg.norm(d)), 1e-9)
-    return np.concatenate([path[:1] - back_m * d, path], 0)
 
 
 @dataclass(frozen=True)
@@ -194,13 +142,6 @@ class Scene:
     ghost: np.ndarray | None = None  # (N,) bool: an ``others`` row that only a lane change must keep clear of
 
 
-def _on_path(path: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Arc length (N,) and lateral offset (N,) of ``rows`` on ``path`` and whether each heads along it (N,)."""
-    s, lat = geometry.polyline_project(path, rows[:, :2])
-    p0, p1 = geometry.polyline_point_at(path, s), geometry.polyline_point_at(path, s + 0.5)
-    return s, lat, np.cos(rows[:, 2] - np.arctan2(p1[:, 1] - p0[:, 1], p1[:, 0] - p0[:, 0])) > ALONG_COS
-
-
 def _block(path: np.ndarray, hz: np.ndarray, ego: Ego) -> float | None:
     """Front-bumper distance (m) to the first incident footprint that blocks the ego's lane ahead."""
     if not len(hz):
@@ -214,7 +155,7 @@ def scene(world: World, ego: Ego) -> Scene:
     """Split and predict the road users of ``world`` around ``ego``. Besides the module
     docstring's predictions: a road user ahead in the ego's lane short of a blocking hazard may
     swerve either way, so a lane change keeps its gaps to it as if it drove in both lanes beside."""
-    path = _extended(world.path, FOLLOWER_BEHIND_M)
+    path = bp.extended(world.path, FOLLOWER_BEHIND_M)
     t = _times()
     near_hz = geometry.row_norms(world.hazards[:, :2] - ego.box[None, :2]) <= NEAR_M if len(world.hazards) else np.zeros(0, bool)
     hz, oth = world.hazards[near_hz], _near(world.others, ego.box)
@@ -222,70 +163,22 @@ def scene(world: World, ego: Ego) -> Scene:
     block = _block(path, hz, ego)
     followers, dims, ghosts = np.zeros((0, 3)), np.zeros((0, 2)), np.zeros((0, 6))
     if len(oth):
-        s, lat, along = _on_path(path, oth)
+        s, lat, along = bp.on_path(path, oth)
         in_lane = (np.abs(lat) < 0.5 * ego.lane_width_m) & along
         behind = (s < FOLLOWER_BEHIND_M - 0.5 * ego.box[3]) & (s > 0.0) & in_lane
         followers, dims = np.stack([s[behind], lat[behind], oth[behind, 5]], 1), oth[behind, 3:5]
         if block is not None:
             lead = oth[in_lane & (s > FOLLOWER_BEHIND_M) & (s < FOLLOWER_BEHIND_M + block)]
-            ghosts = np.concatenate([_beside(path, lead, side * ego.lane_width_m) for side in (1, -1)], 0)
+            ghosts = np.concatenate([bp.beside(path, lead, side * ego.lane_width_m) for side in (1, -1)], 0)
         oth = oth[~behind]
-    hz_boxes = predict_along(hz, path, t)
+    hz_boxes = bp.predict_along(hz, path, t)
     for j, course in enumerate(courses):
         if len(course) >= 2:  # a striker follows its scripted course
-            hz_boxes[:, j, :3] = _poses(course, hz[j, 5] * t, np.zeros(len(t)), hz[j, 3])
-    freeze_on_contact(hz_boxes)
+            hz_boxes[:, j, :3] = bp.poses(course, hz[j, 5] * t, np.zeros(len(t)), hz[j, 3])
+    bp.freeze_on_contact(hz_boxes)
     others = np.concatenate([oth, ghosts], 0)
-    return Scene(path, t, hz_boxes, predict_along(others, path, t), followers, dims, block, others[:, 5],
+    return Scene(path, t, hz_boxes, bp.predict_along(others, path, t), followers, dims, block, others[:, 5],
                  np.arange(len(others)) >= len(oth))
-
-
-def _beside(path: np.ndarray, rows: np.ndarray, offset_m: float) -> np.ndarray:
-    """``rows`` (N, 6) moved ``offset_m`` (left +) across the path."""
-    if not len(rows):
-        return rows
-    s, _ = geometry.polyline_project(path, rows[:, :2])
-    p0, p1 = geometry.polyline_point_at(path, s), geometry.polyline_point_at(path, s + 0.5)
-    tan = (p1 - p0) / np.maximum(geometry.row_norms(p1 - p0), 1e-9)[:, None]
-    out = rows.copy()
-    out[:, 0] += -tan[:, 1] * offset_m
-    out[:, 1] += tan[:, 0] * offset_m
-    return out
-
-
-def predict_along(rows: np.ndarray, path: np.ndarray, t_s: np.ndarray) -> np.ndarray:
-    """Constant-velocity boxes (K, N, 5) at ``t_s`` (K,) of ``rows`` (N, 6): a road user near the
-    ego's path (within ``ALONG_LATERAL_M``) heading along it or against it (``ALONG_COS``) keeps
-    its lateral offset and moves along the path at its speed (so a curve is followed, not cut);
-    any other moves in a straight line."""
-    out = predict(rows, t_s)
-    if not len(rows) or len(path) < 2:
-        return out
-    s, lat = geometry.polyline_project(path, rows[:, :2])
-    cum = geometry.polyline_lengths(path)
-    p0, p1 = geometry.polyline_point_at(path, s, cum), geometry.polyline_point_at(path, s + 0.5, cum)
-    cos = np.cos(rows[:, 2] - np.arctan2(p1[:, 1] - p0[:, 1], p1[:, 0] - p0[:, 0]))
-    along = (np.abs(lat) < ALONG_LATERAL_M) & (np.abs(cos) > ALONG_COS) & (s >= 0.0) & (s <= cum[-1])
-    for j in np.nonzero(along)[0]:
-        sign = 1.0 if cos[j] > 0 else -1.0
-        front = s[j] + sign * (0.5 * rows[j, 3] + rows[j, 5] * t_s)  # the end facing its motion
-        poses = _poses(path, front, np.full(len(t_s), lat[j]), sign * rows[j, 3])
-        out[:, j, :3] = poses
-        out[:, j, 2] += 0.0 if sign > 0 else math.pi
-    return out
-
-
-def freeze_on_contact(boxes: np.ndarray) -> None:
-    """Incident vehicles (K, H, 5) predicted to touch each other (a striker reaching its victim)
-    stop where they first touch, in place."""
-    k_n, h_n = boxes.shape[:2]
-    for a in range(h_n):
-        for b in range(a + 1, h_n):
-            hit = overlaps(boxes[:, a], boxes[:, b:b + 1], 0.0)[:, 0]
-            if hit.any():
-                k = int(np.argmax(hit))
-                boxes[k:, a] = boxes[k, a]
-                boxes[k:, b] = boxes[k, b]
 
 
 def candidates(ego: Ego, block_s_m: float | None, last_side: int | None = None) -> list[Candidate]:
@@ -309,8 +202,8 @@ def distance(c: Candidate, ctx: prompt.Context, v_mps: float, t_s: np.ndarray, b
     """Front-bumper distance (m) the candidate covers by ``t_s``: the nominal plan, held back by its stop."""
     d = nominal_distance(ctx, v_mps, t_s)
     if c.decel_mps2 is not None:
-        d = np.minimum(d, stop_distance(v_mps, c.decel_mps2, t_s))
-    return np.maximum(d, stop_distance(v_mps, brake_limit_mps2, t_s))  # no plan stops faster than the brakes can
+        d = np.minimum(d, bp.stop_distance(v_mps, c.decel_mps2, t_s))
+    return np.maximum(d, bp.stop_distance(v_mps, brake_limit_mps2, t_s))  # no plan stops faster than the brakes can
 
 
 def _follower_boxes(sc: Scene, ego_d_m: np.ndarray, v0_mps: float) -> np.ndarray:
@@ -328,7 +221,7 @@ def _follower_boxes(sc: Scene, ego_d_m: np.ndarray, v0_mps: float) -> np.ndarray
             s += v * DT_S
             ss[k] = s
         length, width = sc.follower_dims[j]
-        poses = _poses(sc.path, ss + 0.5 * length, np.full(len(t), lat), length)
+        poses = bp.poses(sc.path, ss + 0.5 * length, np.full(len(t), lat), length)
         out[:, j] = np.concatenate([poses, np.broadcast_to([length, width], (len(t), 2))], 1)
     return out
 
@@ -339,7 +232,7 @@ def first_contact(c: Candidate, sc: Scene, ego: Ego, ctx: prompt.Context, with_t
     incident vehicle (and, with ``with_traffic``, another road user or a follower); None when it stays clear."""
     d = distance(c, ctx, ego.speed_mps, sc.t_s, ego.brake_limit_mps2)
     lat = c.side * np.minimum(MAX_LATERAL_SPEED_MPS * sc.t_s, ego.lane_width_m)
-    poses = _poses(sc.path, FOLLOWER_BEHIND_M + d, lat, float(ego.box[3]))
+    poses = bp.poses(sc.path, FOLLOWER_BEHIND_M + d, lat, float(ego.box[3]))
     boxes = np.concatenate([poses, np.broadcast_to(ego.box[3:5], (len(sc.t_s), 2))], 1)
     groups = [sc.hazards]
     if with_traffic:
@@ -353,7 +246,7 @@ def first_contact(c: Candidate, sc: Scene, ego: Ego, ctx: prompt.Context, with_t
     hit = np.zeros(len(sc.t_s), dtype=bool)
     for g in groups:
         if g.shape[1]:
-            hit |= overlaps(boxes, g, margin_m).any(1)
+            hit |= bp.overlaps(boxes, g, margin_m).any(1)
     hit &= sc.t_s <= within_s + 1e-9
     if hit.any():
         return float(sc.t_s[np.argmax(hit)])

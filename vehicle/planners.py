@@ -3,13 +3,15 @@
 Every planner drives on the nominal AD stack (``react_cosim.vehicle.nominal``); a REACT backend adds residual
 corrections while a valid hazard is active. The names are ``react_cosim.scenario.settings.PLANNERS``
 (the one list); each registers here once, and a name that is not in that list, or registered
-twice, is refused. ``vlm`` imports torch and transformers only when it is built.
+twice, is refused. ``vlm`` imports torch and transformers only when it is built. A plug-in (a
+registered entry point or a ``module:factory`` reference) is loaded by ``react_cosim.vehicle.plugins``.
 """
 from __future__ import annotations
 
 from typing import Callable, Protocol
 
-from react_cosim.scenario.settings import PLANNERS, PlannerSettings
+from react_cosim.scenario.settings import PLANNERS, PlannerSettings, is_plugin
+from react_cosim.vehicle import plugins
 from react_cosim.vehicle.nominal import NominalStack, StackConfig
 from react_cosim.vehicle.react import prompt
 from react_cosim.vehicle.react.backends import AlertBrake, QueryState, RulePlanner
@@ -49,7 +51,10 @@ def registered() -> tuple[str, ...]:
 
 
 def make_backend(settings: PlannerSettings) -> Backend | None:
-    """The REACT backend of these settings (None for ``nominal``); ValueError for an unknown name."""
+    """The REACT backend of these settings (None for ``nominal``); ValueError for an unknown name
+    (``plugins.PluginError`` for a plug-in that cannot be loaded or built)."""
+    if settings.name not in _REGISTRY and is_plugin(settings.name):
+        return plugins.make_backend(settings, M_RESIDUALS)
     if settings.name not in _REGISTRY:
         raise ValueError(f"unknown planner '{settings.name}'; available: {', '.join(_REGISTRY)}")
     return _REGISTRY[settings.name](settings)

@@ -29,10 +29,9 @@ from pathlib import Path
 from react_cosim.cli import ml as cli_ml
 from react_cosim.cli import netimport_cmd, planner_cmd, study_cmd
 from react_cosim.cli import watch as cli_watch
-from react_cosim.cli.common import EXIT_USAGE, _fail, _load, _tls
+from react_cosim.cli.common import EXIT_USAGE, _fail, _load, _tls, planner_arg, plugins_help
 from react_cosim.cli.run_cmd import _table, cmd_run
 from react_cosim.scenario import packaged
-from react_cosim.scenario.settings import PLANNERS
 from react_cosim.wire.endpoints import SessionError
 
 __all__ = ["EXIT_USAGE", "_fail", "_load", "_table", "_tls", "build_parser", "cmd_run", "main"]
@@ -46,10 +45,12 @@ def _add_run_args(p: argparse.ArgumentParser, role: str) -> None:
                         + (f" (default: {DEFAULT_SCENARIO})" if role == "run" else ""))
     p.add_argument("--seeds", default=None, help="half-open seed range A:B (A included, B excluded), or one seed N "
                                                  "(the same as N:N+1); default: the scenario's")
-    p.add_argument("--planner", default=None, choices=PLANNERS,
+    p.add_argument("--planner", default=None, type=planner_arg, metavar="NAME",
                    help="ego planner: nominal (no REACT), alert_brake (stop on any valid alert), rule (transparent "
-                        "REACT planner), vlm (the vision-language model); default: the scenario's (nominal)")
-    p.add_argument("--baseline", default=None, choices=PLANNERS,
+                        "REACT planner), vlm (the vision-language model), a registered plug-in's name, or a plug-in "
+                        "as module:factory (imported by each ego's process; see docs/planners.md); default: the "
+                        f"scenario's (nominal). {plugins_help()}")
+    p.add_argument("--baseline", default=None, type=planner_arg, metavar="NAME",
                    help="also run this planner on the same seeds and report paired metrics (CRR with a 95%% "
                         "score interval, exact McNemar test, travel-time cost); the planner compared is --planner, or the "
                         "scenario's, and must differ from it")
@@ -185,7 +186,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``react-cosim`` argument parser with every sub-command."""
-    ap = argparse.ArgumentParser(prog="react-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(prog="react-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=plugins_help() + " (docs/planners.md)")
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run a scenario over seeds with spawned ego and RSU processes",
                        description="Run one episode per seed. Starts the sim here, listening on 127.0.0.1, and one "

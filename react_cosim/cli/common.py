@@ -37,3 +37,24 @@ def _tls(args: argparse.Namespace):
         return TlsFiles(*given).check(), None
     except ValueError as exc:
         return None, str(exc)
+
+
+def planner_arg(value: str) -> str:
+    """An argparse ``type`` for ``--planner`` and ``--baseline``: a built-in planner, a registered
+    plug-in (entry point) or a plug-in's ``module:factory`` (its factory is loaded later, by the
+    process that drives the ego)."""
+    from react_cosim.scenario import plugins  # noqa: PLC0415
+    from react_cosim.scenario.settings import planner_names  # noqa: PLC0415
+
+    if value in planner_names() or plugins.is_reference(value):
+        return value
+    raise argparse.ArgumentTypeError(f"invalid choice: {value!r} (choose from {', '.join(planner_names())}, "
+                                     "or a plug-in's module:factory)")
+
+
+def plugins_help() -> str:
+    """The plug-ins found (name, distribution, version) and those refused, for ``--help`` (argparse's %% escaped)."""
+    from react_cosim.scenario import plugins  # noqa: PLC0415
+    from react_cosim.scenario.settings import PLANNERS  # noqa: PLC0415
+
+    return plugins.help_text(PLANNERS).replace("%", "%%")

@@ -138,7 +138,7 @@ def _tidy_default_folder(args: argparse.Namespace, out: Path) -> None:
 
 def _run_inputs(args: argparse.Namespace, sc) -> tuple[range | None, str | None, str | None]:
     """(seeds, endpoint, problem): the run's inputs checked before anything starts."""
-    from react_cosim.orchestrate.compose import resolve_planners  # noqa: PLC0415
+    from react_cosim.orchestrate.compose import plugin_versions, resolve_planners  # noqa: PLC0415
     from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
     from react_cosim.wire import endpoints  # noqa: PLC0415
     from react_cosim.world.seeds import parse_seed_range  # noqa: PLC0415
@@ -165,6 +165,10 @@ def _run_inputs(args: argparse.Namespace, sc) -> tuple[range | None, str | None,
             if args.baseline else {}
     except SettingsError as exc:
         return None, None, f"planner options: {exc}"
+    try:  # a plug-in's factory is loaded here once, so that a missing one is refused before anything starts
+        plugin_versions({f"{k} {e}": p for k, group in (("planner", planners), ("baseline", base)) for e, p in group.items()})
+    except ValueError as exc:  # vehicle.plugins.PluginError, naming the plug-in
+        return None, None, str(exc)
     if args.baseline and args.baseline in {p.name for p in planners.values()}:
         return None, None, (f"--baseline {args.baseline}: the planner to compare is {args.baseline} as well "
                             f"({'--planner' if args.planner else 'the scenario'}); pick another with --planner")

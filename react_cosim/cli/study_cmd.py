@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from react_cosim.cli import planner_cmd
+from react_cosim.cli.common import plugins_help
 
 MAX_JOBS = 256  # = study.cluster.MAX_JOBS (not imported here: the parser stays light)
 
@@ -34,7 +35,10 @@ def add_parser(sub) -> None:
                    help="finish the study in --out (same study; seeds may grow; refused when a scenario, network, "
                         "buildings file or model changed since its episodes ran)")
     p.add_argument("--scenarios", nargs="+", default=None, help="override the study's scenarios")
-    p.add_argument("--planners", default=None, help="override the study's planners, comma-separated")
+    p.add_argument("--planners", default=None,
+                   help="override the study's planners, comma-separated: built-in names, registered plug-ins' names "
+                        "or plug-ins as module:factory (each worker imports the factory itself; see "
+                        f"docs/planners.md). {plugins_help()}")
     p.add_argument("--seeds", default=None, help="override the study's seeds (A:B)")
     p.add_argument("--vlm-model", default=None, metavar="DIR",
                    help="the VLM model directory of every vlm planner of the study (default: each scenario's); its "

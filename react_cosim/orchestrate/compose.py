@@ -2,7 +2,8 @@
 the identity that ``run.json``, a study's rows and a replay's check share) and
 ``compose_episode``, which wires a host ``Episode`` to a participant link. ``run``, the study
 workers, replays and the checks of imported networks all build their episodes here, so a
-config_hash always covers the VLM weights (issue 27)."""
+config_hash always covers the VLM weights (issue 27) and each planner plug-in's name and version
+(issue 28)."""
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -11,6 +12,7 @@ from pathlib import Path
 
 from react_cosim.report import provenance
 from react_cosim.scenario import PlannerSettings, Scenario, with_overrides
+from react_cosim.scenario.settings import is_plugin
 from react_cosim.sim import setup
 from react_cosim.sim.adapter import SumoSim
 from react_cosim.sim.host import Episode
@@ -38,6 +40,23 @@ def model_hashes(planners: Mapping[str, PlannerSettings]) -> dict[str, str]:
     return out
 
 
+PLUGIN_KEY = "planner plug-in "  # the key of a plug-in's version among the identity's "models"
+
+
+def plugin_versions(planners: Mapping[str, PlannerSettings]) -> dict[str, str]:
+    """What identifies the code of every planner plug-in the egos use (``vehicle.plugins.version``:
+    an entry point's distribution and version; for a ``module:factory`` reference the distribution
+    that owns the module, else its ``__version__``, else its source file's SHA-256), by
+    ``"planner plug-in <name>"``. Loads each factory (``PluginError`` naming a missing one), so a
+    broken plug-in is refused before any episode starts; {} without plug-ins."""
+    names = sorted({p.name for p in planners.values() if is_plugin(p.name)})
+    if not names:
+        return {}
+    from react_cosim.vehicle import plugins  # noqa: PLC0415 - imports the plug-ins' code, only when one is used
+
+    return {PLUGIN_KEY + n: plugins.version(n) for n in names}
+
+
 @dataclass(frozen=True)
 class Configuration:
     """What an episode's results depend on besides its seed: the resolved scenario, each ego's
@@ -55,9 +74,10 @@ class Configuration:
     def of(cls, scenario: Scenario, planners: Mapping[str, PlannerSettings], incidents: bool = True,
            models: Mapping[str, str] | None = None, requested: str | None = None) -> "Configuration":
         """The configuration of these planners; ``models``: the weights' hashes by model directory
-        (hashed here when None; a replay passes the recorded ones); ``requested``: the planner
-        asked for, the name of a run without egos (``nominal`` when None)."""
-        hashes = model_hashes(planners) if models is None else dict(models)
+        and the plug-ins' versions (``plugin_versions``; found here when None; a replay passes the
+        recorded ones); ``requested``: the planner asked for, the name of a run without egos
+        (``nominal`` when None)."""
+        hashes = {**model_hashes(planners), **plugin_versions(planners)} if models is None else dict(models)
         ident = provenance.identity(scenario, dict(planners), incidents, hashes)
         egos = scenario.egos
         name = planners[egos[0].ego_id].name if egos else (requested or "nominal")
@@ -65,7 +85,7 @@ class Configuration:
 
     @property
     def config_hash(self) -> str:
-        """SHA-256 over the resolved configuration and the VLM weights (hex)."""
+        """SHA-256 over the resolved configuration, the VLM weights and the plug-ins' versions (hex)."""
         return self.identity["config_hash"]
 
 

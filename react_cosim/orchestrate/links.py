@@ -10,6 +10,7 @@ import sys
 from react_cosim.rsu.station import Station
 from react_cosim.sim.participants import EpisodeMessage, Pid, RoleFailure
 from react_cosim.vehicle.agent import EgoAgent
+from react_cosim.vehicle.plugins import PluginError
 from react_cosim.vehicle.vlm import client as planner_client
 from react_cosim.wire.auth import Credentials
 
@@ -102,10 +103,11 @@ class NullLink:
 
 @contextlib.contextmanager
 def _episode_errors(pid: Pid, waiting_for: str):
-    """Turn a participant's episode-fatal error (its planner service gone or refusing) into the
-    RoleFailure it reports over Zenoh (``wire.participant``): the episode fails in one line."""
+    """Turn a participant's episode-fatal error (its planner service gone or refusing, a planner
+    plug-in that cannot be built) into the RoleFailure it reports over Zenoh (``wire.participant``):
+    the episode fails in one line."""
     try:
         yield
-    except planner_client.PlannerServiceError as exc:
+    except (planner_client.PlannerServiceError, PluginError) as exc:
         raise RoleFailure(pid, f"{pid[0]} {pid[1]}: {' '.join(str(exc).split())[:300]} ({waiting_for})",
                           reported=True) from None

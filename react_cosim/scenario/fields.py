@@ -64,9 +64,29 @@ def integer(default: int, *, lo: int | None = None, hi: int | None = None, stric
                  required=required)
 
 
-def choice(default: str | None, choices: tuple[str, ...], *, key: str | None = None, required: bool = False) -> Any:
-    """One string of ``choices``."""
-    return _spec(default, "choice", choices=tuple(choices), key=key, required=required)
+def choice(default: str | None, choices: tuple[str, ...] | Callable[[], tuple[str, ...]], *, key: str | None = None,
+           required: bool = False, accept: Callable[[str], bool] | None = None, accept_text: str = "") -> Any:
+    """One string of ``choices``: a tuple, or a function giving them when a value is read (names
+    known only at run time, such as registered plug-ins). ``accept``: a test for further values
+    beyond the list (described in errors by ``accept_text``)."""
+    listed = choices if callable(choices) else tuple(choices)
+    return _spec(default, "choice", choices=listed, key=key, required=required, accept=accept, accept_text=accept_text)
+
+
+def choices_of(meta: Mapping[str, Any]) -> tuple[str, ...]:
+    """The choices of a ``choice`` field's spec (called when they are given by a function)."""
+    listed = meta["choices"]
+    return tuple(listed()) if callable(listed) else tuple(listed)
+
+
+def choice_problem(meta: Mapping[str, Any], v: str) -> str | None:
+    """What is wrong with ``v`` for a ``choice`` field's spec (``expected one of ...``), or None."""
+    names = choices_of(meta)
+    accept = meta.get("accept")
+    if v in names or (accept is not None and accept(v)):
+        return None
+    extra = f" or {meta['accept_text']}" if meta.get("accept_text") else ""
+    return f"expected one of {', '.join(names)}{extra}"
 
 
 def text(default: str | None, *, allow_empty: bool = False, key: str | None = None, required: bool = False) -> Any:
@@ -148,8 +168,9 @@ def _text(meta: Mapping[str, Any], v: Any, where: str, problems: list[str]) -> A
     if not isinstance(v, str) or (not v.strip() and not empty_ok):
         problems.append(f"{where}: expected {'a' if empty_ok else 'a non-empty'} string, got {type_name(v)} {show(v)}")
         return None
-    if kind == "choice" and v not in meta["choices"]:
-        problems.append(f"{where}: expected one of {', '.join(meta['choices'])}, got '{v}'")
+    problem = choice_problem(meta, v) if kind == "choice" else None
+    if problem:
+        problems.append(f"{where}: {problem}, got '{v}'")
         return None
     return v
 

@@ -30,7 +30,8 @@ from react_cosim.scenario.model import (
     RandomTrips,
     Rsu,
 )
-from react_cosim.scenario.settings import ChannelSettings
+from react_cosim.scenario.plugins import is_reference
+from react_cosim.scenario.settings import ChannelSettings, planner_names
 from react_cosim.world import geometry, network
 
 
@@ -143,6 +144,12 @@ def read_ego(v: Any, path: str, c: Ctx) -> Ego | None:
     if got is None:
         return None
     c.departure(got, path)
+    name = got["planner"].name
+    if is_reference(name):  # code named by a shared file would run on whoever runs it
+        c.err(_join(path, "planner.name"), f"'{name}' is a module:factory reference to Python code, which a scenario "
+              f"file may not name (it would run that code for whoever runs the file); expected a planner name "
+              f"({', '.join(planner_names())}); give the reference on the command line (--planner {name}) or "
+              "in a study file's planners:")
     return Ego(**got)
 
 

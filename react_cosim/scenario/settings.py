@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from react_cosim.scenario import plugins
 from react_cosim.scenario.fields import choice, flag, from_wire, integer, nested, number, text, to_wire, wire
 
 PLANNERS = ("nominal", "alert_brake", "rule", "vlm")
@@ -19,6 +20,19 @@ BOUND_PLANNERS = ("alert_oracle", "oracle")
 """The benchmark's privileged bounds (never REACT): ``oracle`` knows every road user and the
 incident from its trigger time, ``alert_oracle`` the same from the ego's first accepted alert.
 (They join ``PLANNERS`` once they are registered in ``react_cosim.vehicle.planners``.)"""
+
+
+def planner_names() -> tuple[str, ...]:
+    """The one planner name list: ``PLANNERS`` and the registered plug-ins' names (entry-point group
+    ``react_cosim.planners``, found without loading them: ``plugins.discover``)."""
+    return plugins.names(PLANNERS)
+
+
+def is_plugin(name: str) -> bool:
+    """Whether planner ``name`` is a plug-in (registered, or a ``module:factory`` reference), not a built-in."""
+    return plugins.is_plugin(name, PLANNERS)
+
+
 LABEL_PLANNERS = ("alert_brake", "rule")
 """Planners that can label recorded samples (``react-cosim dataset --label``): the transparent ones."""
 LOSS_MODELS = ("bernoulli", "gilbert_elliott")
@@ -104,7 +118,8 @@ class PlannerSettings:
     """The ego's planner: the nominal stack's parameters and the REACT backend's latency (in sim
     time; None: the backend's own default)."""
 
-    name: str = choice("nominal", PLANNERS)
+    # a module:factory reference only from the command line or a study file (parts.read_ego refuses it)
+    name: str = choice("nominal", planner_names, accept=plugins.is_reference, accept_text="a plug-in's module:factory")
     desired_speed_mps: float | None = number(None, lo=0, lo_open=True, hi=70, optional=True)
     time_headway_s: float = number(1.5, lo=0.5, hi=5)
     min_gap_m: float = number(2.5, lo=0.5, hi=20)

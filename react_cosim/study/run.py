@@ -208,12 +208,26 @@ def _run_with_service(study: spec.Study, out: Path, *, jobs: int, resume: bool, 
     cluster.check_jobs(jobs)
     check_out(out, resume)  # before a service or a cluster starts or anything is written
     spec.check_variants(study)
+    check_plugins(study)
     vlm = _study_vlm(study) if planner_service is not None and scheduler is None else None
     with service.planner_service(planner_service, vlm, planner_max_batch, quiet) as line:
         # which service answered the VLM episodes (model hash, device, threads)
         extra = {"planner_service": line} if line else {}
         return _run(study, out, jobs=jobs, resume=resume, quiet=quiet, executor=executor, scheduler=scheduler,
                     extra=extra, outputs=outputs)
+
+
+def check_plugins(study: spec.Study) -> None:
+    """Load the factory of every planner plug-in of the study here once (``compose.plugin_versions``;
+    the workers import it again themselves): StudyError naming the plug-in for one that is missing."""
+    from react_cosim.orchestrate.compose import plugin_versions  # noqa: PLC0415
+    from react_cosim.scenario.settings import PlannerSettings  # noqa: PLC0415
+
+    for name in (*study.planners, *([study.baseline] if study.baseline else [])):
+        try:
+            plugin_versions({"ego": PlannerSettings(name=name)})
+        except ValueError as exc:  # vehicle.plugins.PluginError
+            raise spec.StudyError(f"{study.path}: planners: {exc}") from None
 
 
 def _study_vlm(study: spec.Study):

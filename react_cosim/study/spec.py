@@ -5,7 +5,7 @@ version: 1
 name: rsu_range_highway
 scenarios: [highway_truck_hides_rear_end_on_curve, "../scenarios/downtown_*.yaml"]
 seeds: "0:50"
-planners: [rule, vlm]
+planners: [rule, vlm]        # built-in names, registered plug-ins' names, or plug-ins as module:factory
 baseline: nominal
 grid:                        # every combination is a variant (any --set path, a list of values)
   rsus.0.comm_range_m: [100, 300, 600]
@@ -26,8 +26,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from react_cosim.scenario import packaged, yaml_io
-from react_cosim.scenario.settings import PLANNERS
+from react_cosim.scenario import packaged, plugins, yaml_io
+from react_cosim.scenario.settings import planner_names
 from react_cosim.world.seeds import parse_seed_range
 
 STUDY_VERSION = 1
@@ -169,11 +169,14 @@ def load(path: str | Path, *, scenarios: list[str] | None = None, planners: list
     if seed_range is None:
         raise _fail(path, "seeds", "required: a half-open range A:B")
     plan = planners if planners is not None else data.get("planners")
-    if not isinstance(plan, list) or not plan or not all(isinstance(p, str) and p in PLANNERS for p in plan):
-        raise _fail(path, "planners", f"expected a non-empty list among {', '.join(PLANNERS)}")
+    known = planner_names()
+    if not isinstance(plan, list) or not plan or not all(_planner(p, known) for p in plan):
+        raise _fail(path, "planners", f"expected a non-empty list among {', '.join(known)} or plug-ins as "
+                                      f"module:factory, got {json.dumps(plan)[:120]}")
     base = data.get("baseline")
-    if base is not None and base not in PLANNERS:
-        raise _fail(path, "baseline", f"expected one of {', '.join(PLANNERS)}")
+    if base is not None and not _planner(base, known):
+        raise _fail(path, "baseline", f"expected one of {', '.join(known)} or a plug-in as module:factory, got "
+                                      f"{json.dumps(base)[:80]}")
     plan = [p for p in dict.fromkeys(plan) if p != base]
     if not plan:
         raise _fail(path, "planners", "every planner is the baseline; nothing to compare")
@@ -184,6 +187,12 @@ def load(path: str | Path, *, scenarios: list[str] | None = None, planners: list
     return Study(path=path, name=name, description=desc, scenarios=tuple(files), seeds=seed_range,
                  planners=tuple(plan), baseline=base, variants=tuple(_variants(path, data.get("grid"), data.get("variants"))),
                  placement=placement, vlm_model=str(Path(vlm_model).expanduser().resolve()) if vlm_model else vlm_model)
+
+
+def _planner(name, known: tuple[str, ...]) -> bool:
+    """Whether a study may name planner ``name``: a built-in or registered plug-in's name (``known``),
+    or a plug-in's ``module:factory`` (a study file, unlike a scenario file, may name code to run)."""
+    return isinstance(name, str) and (name in known or plugins.is_reference(name))
 
 
 def _scenarios(path: Path, items) -> list[Path]:

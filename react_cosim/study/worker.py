@@ -111,11 +111,12 @@ def _configure(scenario_file: str, overrides: list[str], planner: str, vlm: dict
     from react_cosim.orchestrate.compose import configure  # noqa: PLC0415 - the worker's heavy imports, after spawn
     from react_cosim.scenario import ScenarioError, load  # noqa: PLC0415
     from react_cosim.scenario.fields import SettingsError  # noqa: PLC0415
+    from react_cosim.vehicle.plugins import PluginError  # noqa: PLC0415
     from react_cosim.vehicle.vlm.paths import ModelError  # noqa: PLC0415
 
-    try:
+    try:  # a plug-in planner's factory is imported here, by the worker itself (only its name travels)
         return configure(load(scenario_file, overrides), planner, vlm=vlm)
-    except (ScenarioError, SettingsError, ModelError) as exc:
+    except (ScenarioError, SettingsError, ModelError, PluginError) as exc:
         return str(exc)
 
 

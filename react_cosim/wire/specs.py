@@ -136,8 +136,9 @@ def _scalar(f: dataclasses.Field[Any], v: Any, where: str) -> Any:
         return v
     if not isinstance(v, str) or (not v and not meta.get("allow_empty")):
         raise SpecError(f"{where}: expected a non-empty string, got {fields.type_name(v)}")
-    if kind == "choice" and v not in meta["choices"]:
-        raise SpecError(f"{where}: expected one of {', '.join(meta['choices'])}, got {fields.show(v)}")
+    problem = fields.choice_problem(meta, v) if kind == "choice" else None
+    if problem:
+        raise SpecError(f"{where}: {problem}, got {fields.show(v)}")
     return v
 
 

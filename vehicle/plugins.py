@@ -130,25 +130,23 @@ class GuardedBackend:
         self.latency_s = float(inner.latency_s)
         self.needs_bev = bool(inner.needs_bev)
         self.rejected = 0  # answers refused here (the plug-in counts its own in format_failures)
-
-    @property
-    def format_failures(self) -> int:
-        """The plug-in's own count and the answers refused here."""
-        own = getattr(self.inner, "format_failures", 0)
-        return (own if isinstance(own, int) and not isinstance(own, bool) else 0) + self.rejected
+        self.format_failures = int(inner.format_failures)  # the plug-in's own count and those refused here
 
     def residuals(self, ctx: Any, state: Any) -> list[tuple[float, float]] | None:
         """The plug-in's residuals when well formed, else None (the nominal plan)."""
+        rows: list[tuple[float, float]] | None = None
+        problem: str | None = None
         try:
             out = self.inner.residuals(ctx, state)
         except Exception as exc:
-            self._refuse(f"residuals raised {type(exc).__name__}: {_short(exc)}")
-            return None
-        if out is None:
-            return None
-        rows, problem = residuals_problem(out, self.m)
+            problem = f"residuals raised {type(exc).__name__}: {_short(exc)}"
+        else:
+            if out is not None:
+                rows, problem = residuals_problem(out, self.m)
         if problem is not None:
             self._refuse(problem)
+        own = getattr(self.inner, "format_failures", 0)
+        self.format_failures = (own if isinstance(own, int) and not isinstance(own, bool) else 0) + self.rejected
         return rows
 
     def _refuse(self, problem: str) -> None:

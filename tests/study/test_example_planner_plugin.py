@@ -57,7 +57,7 @@ def test_the_example_plugin_runs_in_a_study_and_appears_in_its_report(tmp_path, 
     assert all(r["role"] == "planner" and r["planner_calls"] > 0 and r["format_failures"] == 0 for r in mine)
     assert all(r["role"] == "baseline" and r["collided"] for r in base)  # the nominal stack drives into the wreck
     assert not any(r["collided"] for r in mine)  # the example stops short of it
-    assert all(v["models"] for v in inputs.values())  # the plug-in's version is among the study's inputs
+    assert all(v["plugins"] and not v["models"] for v in inputs.values())  # the plug-in's version is an input
     summary = json.loads((out / "summary.json").read_text())
     (res,) = [r for r in summary["results"] if r["planner"] == "gentle_stop"]
     assert res["paired_pairs"] == 2 and res["crr"] == 1.0

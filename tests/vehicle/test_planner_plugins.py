@@ -184,6 +184,25 @@ def test_the_config_hash_covers_the_plugins_name_and_version(site, tmp_path, mon
     assert "source sha256" in loader.version("versioned_plugin:make")
 
 
+def test_a_study_records_the_plugins_version_among_its_inputs(site, tmp_path):
+    """--resume compares these digests: a study whose plug-in changed version is refused."""
+    from react_cosim.study import inputs
+
+    d = _dist(site, "react-fake-planner", "1.0", {"fake_stop": REF})
+    plugins.refresh()
+    p = tmp_path / "s.yaml"
+    p.write_text(f"version: 1\nname: s\nscenarios: [{SCENARIO.stem}]\nseeds: \"0:1\"\nplanners: [fake_stop]\n")
+    (first,) = inputs.study_inputs(spec.load(p)).values()
+    (d / "METADATA").write_text("Metadata-Version: 2.1\nName: react-fake-planner\nVersion: 1.1\n")
+    plugins.refresh()
+    (again,) = inputs.study_inputs(spec.load(p)).values()
+    assert first["plugins"] and again["plugins"] != first["plugins"]
+    assert {k: v for k, v in again.items() if k != "plugins"} == {k: v for k, v in first.items() if k != "plugins"}
+    p.write_text(p.read_text().replace("[fake_stop]", "[rule]"))
+    (builtin,) = inputs.study_inputs(spec.load(p)).values()
+    assert builtin["plugins"] == "" and builtin["models"] == ""
+
+
 def test_help_lists_the_plugins_found_with_distribution_and_version(tmp_path):
     site = tmp_path / "site"
     _dist(site, "react-fake-planner", "1.2.3", {"fake_stop": REF, "vlm": REF})

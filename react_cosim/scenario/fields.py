@@ -81,9 +81,11 @@ def choices_of(meta: Mapping[str, Any]) -> tuple[str, ...]:
 
 def choice_problem(meta: Mapping[str, Any], v: str) -> str | None:
     """What is wrong with ``v`` for a ``choice`` field's spec (``expected one of ...``), or None."""
-    names = choices_of(meta)
     accept = meta.get("accept")
-    if v in names or (accept is not None and accept(v)):
+    if accept is not None and accept(v):  # first: it may spare computing the choices
+        return None
+    names = choices_of(meta)
+    if v in names:
         return None
     extra = f" or {meta['accept_text']}" if meta.get("accept_text") else ""
     return f"expected one of {', '.join(names)}{extra}"

@@ -20,19 +20,6 @@ BOUND_PLANNERS = ("alert_oracle", "oracle")
 """The benchmark's privileged bounds (never REACT): ``oracle`` knows every road user and the
 incident from its trigger time, ``alert_oracle`` the same from the ego's first accepted alert.
 (They join ``PLANNERS`` once they are registered in ``react_cosim.vehicle.planners``.)"""
-
-
-def planner_names() -> tuple[str, ...]:
-    """The one planner name list: ``PLANNERS`` and the registered plug-ins' names (entry-point group
-    ``react_cosim.planners``, found without loading them: ``plugins.discover``)."""
-    return plugins.names(PLANNERS)
-
-
-def is_plugin(name: str) -> bool:
-    """Whether planner ``name`` is a plug-in (registered, or a ``module:factory`` reference), not a built-in."""
-    return plugins.is_plugin(name, PLANNERS)
-
-
 LABEL_PLANNERS = ("alert_brake", "rule")
 """Planners that can label recorded samples (``react-cosim dataset --label``): the transparent ones."""
 LOSS_MODELS = ("bernoulli", "gilbert_elliott")
@@ -112,6 +99,22 @@ class VlmSettings:
             raise ValueError("dtype int8 (dynamic quantization) runs on the CPU only: expected device cpu")
 
 
+def planner_names() -> tuple[str, ...]:
+    """The one planner name list: ``PLANNERS`` and the registered plug-ins' names (entry-point group
+    ``react_cosim.planners``, found without loading them: ``plugins.discover``)."""
+    return plugins.names(PLANNERS)
+
+
+def is_plugin(name: str) -> bool:
+    """Whether planner ``name`` is a plug-in (registered, or a ``module:factory`` reference), not a built-in."""
+    return plugins.is_plugin(name, PLANNERS)
+
+
+def _builtin_or_reference(name: str) -> bool:
+    """A built-in planner or a ``module:factory`` reference (no need to read the installed plug-ins)."""
+    return name in PLANNERS or plugins.is_reference(name)
+
+
 @wire
 @dataclass(frozen=True)
 class PlannerSettings:
@@ -119,7 +122,7 @@ class PlannerSettings:
     time; None: the backend's own default)."""
 
     # a module:factory reference only from the command line or a study file (parts.read_ego refuses it)
-    name: str = choice("nominal", planner_names, accept=plugins.is_reference, accept_text="a plug-in's module:factory")
+    name: str = choice("nominal", planner_names, accept=_builtin_or_reference, accept_text="a plug-in's module:factory")
     desired_speed_mps: float | None = number(None, lo=0, lo_open=True, hi=70, optional=True)
     time_headway_s: float = number(1.5, lo=0.5, hi=5)
     min_gap_m: float = number(2.5, lo=0.5, hi=20)

@@ -51,7 +51,8 @@ def add_parser(sub) -> None:
                    help="a running Dask scheduler ('dask scheduler', with 'dask worker ADDRESS --nthreads 1' on the "
                         "hosts); implies --executor dask. Loopback by default; beyond loopback only tls:// with "
                         "--allow-remote and certificates. Workers need the same react-cosim installed (packaged "
-                        "scenarios are found by name) or the scenario files at the same paths")
+                        "scenarios are found by name) or the scenario files at the same paths, and every planner "
+                        "plug-in the study names (each worker imports it itself)")
     p.add_argument("--allow-remote", action="store_true",
                    help="accept a --scheduler beyond loopback (Dask carries pickles: tls:// with certificates only)")
     g = p.add_argument_group("TLS for a tls:// scheduler (Dask Security; encryption required)")

@@ -22,7 +22,7 @@ def _install(tmp_path):
     shutil.copytree(EXAMPLE, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
     site = tmp_path / "site"
     out = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                          "--no-index", "--disable-pip-version-check", "--target", str(site), str(src)],
+                          "--no-index", "--no-cache-dir", "--disable-pip-version-check", "--target", str(site), str(src)],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert list(site.glob("react_planner_example-0.1.0.dist-info"))

@@ -150,6 +150,18 @@ def test_a_study_file_may_name_plugins(tmp_path):
         spec.load(p, planners=["teleport"])
 
 
+def test_a_study_naming_a_missing_plugin_is_refused_before_anything_runs(tmp_path):
+    from react_cosim.study import run as study_run
+
+    p = tmp_path / "s.yaml"
+    p.write_text(f"version: 1\nname: s\nscenarios: [{SCENARIO.stem}]\nseeds: \"0:1\"\n"
+                 "planners: [\"no_such_plugin_module:make\"]\nbaseline: nominal\n")
+    with pytest.raises(spec.StudyError, match=r"s.yaml: planners: planner plug-in 'no_such_plugin_module:make': "
+                                              r"cannot import module 'no_such_plugin_module'"):
+        study_run.run(spec.load(p), tmp_path / "out", jobs=1, quiet=True)
+    assert not (tmp_path / "out").exists()
+
+
 def _hash(planner: str) -> str:
     return compose.configure(scenario.load(SCENARIO), planner).config_hash
 

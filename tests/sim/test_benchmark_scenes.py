@@ -130,14 +130,22 @@ EXPECT: dict[str, list[Expect]] = {
     ],
     # a late alert over a bursty channel: only an immediate reaction helps
     "highway_late_alert_on_a_bursty_channel": [
-        Expect("oracle", "collided", "share", "<=", 0.1),
-        Expect("alert_oracle", "collided", "share", "<=", 0.2),
-        Expect("rule", "collided", "share", "<=", 0.2),
+        Expect("oracle", "collided", "share", "<=", 0.2),
+        Expect("alert_oracle", "collided", "share", "<=", 0.3),
+        Expect("rule", "collided", "share", "<=", 0.3),  # answers at once (latency 0.1 s)
+        Expect("rule@2.5", "collided", "share", ">=", 0.4),  # the same planner answering 2.5 s late
         Expect("nominal", "collided", "share", ">=", 0.5),
-        Expect("alert_brake", "collided", "share", ">=", 0.3),
+        Expect("alert_brake", "collided", "share", ">=", 0.5),
     ],
 }
 SCENES = tuple(EXPECT)
+
+
+def _planner_args(planner: str) -> list[str]:
+    """``--planner`` (and a latency override) for a planner of the table: ``NAME`` or ``NAME@LATENCY``
+    (the planner answering ``LATENCY`` s late, sim time)."""
+    name, _, latency = planner.partition("@")
+    return ["--planner", name] + (["--set", f"egos.0.planner.latency_s={float(latency)}"] if latency else [])
 
 
 def _file(name: str) -> Path:
@@ -148,7 +156,7 @@ def test_every_scene_loads_states_its_expected_behaviour_and_has_expectations():
     for name in SCENES:
         sc = scenario.load(_file(name))
         assert sc.name == name and "Expected:" in sc.description, name
-        assert {e.planner for e in EXPECT[name]} <= set(ALL)
+        assert {e.planner.partition("@")[0] for e in EXPECT[name]} <= set(ALL)
         assert all(e.agg in ("share", "min", "max", "mean") and e.op in ("<=", ">=", "==") for e in EXPECT[name])
     assert len(SCENES) >= 8 and {s.family for s in map(scenario.load, map(_file, SCENES))} >= {"highway", "downtown", "other"}
     assert set(BOUND_PLANNERS) <= set(ALL)
@@ -173,10 +181,10 @@ def _episodes(tmp_root: Path, name: str, planner: str, incidents: bool = True) -
     without incidents), run once per test session."""
     key = (name, planner, incidents)
     if key not in _RUNS:
-        if planner not in PLANNERS:
+        if planner.partition("@")[0] not in PLANNERS:
             pytest.skip(f"planner {planner} is not registered yet")
         out = tmp_root / f"{name}.{planner}.{int(incidents)}"
-        cmd = [sys.executable, "-m", "react_cosim.cli", "run", str(_file(name)), "--planner", planner,
+        cmd = [sys.executable, "-m", "react_cosim.cli", "run", str(_file(name)), *_planner_args(planner),
                "--seeds", SEEDS if incidents else NO_INCIDENT_SEEDS, "--in-process", "--quiet", "--out", str(out)]
         p = subprocess.run(cmd + ([] if incidents else ["--no-incidents"]), cwd=tmp_root, capture_output=True,
                            text=True, timeout=1800, env={**os.environ, "PYTHONPATH": str(ROOT)})

@@ -4,9 +4,10 @@ optional ``--dump-bev`` files.
 
 REACT runs only while a valid hazard lies ahead on the route; otherwise the nominal plan is sent
 unchanged. A privileged bound (``oracle``, ``alert_oracle``: ``react.bound``) is queried every step,
-alert or not, with the sensor message's ``privileged`` observation and zero latency. A backend's answer computed from step k takes effect at step k + latency / step
-length (until then the previous answer, or the nominal plan, is driven); a query whose wall time
-exceeds that latency counts as a deadline miss.
+alert or not, with the sensor message's ``privileged`` observation and zero latency. A backend's
+answer computed from step k takes effect at step k + latency / step length (until then the
+previous answer, or the nominal plan, is driven); a query whose wall time exceeds that latency
+counts as a deadline miss.
 """
 from __future__ import annotations
 

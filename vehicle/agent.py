@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from react_cosim.scenario.settings import LABEL_PLANNERS, PlannerSettings
+from react_cosim.scenario.settings import BOUND_PLANNERS, LABEL_PLANNERS, PlannerSettings
 from react_cosim.vehicle import planners
 from react_cosim.vehicle.react import backends as react
 from react_cosim.vehicle.react import prompt, rtf
@@ -47,7 +47,7 @@ class EgoAgent:
         self.planner = planners.make_stack(episode_msg, self.settings)
         self.backend = planners.make_backend(self.settings)
         latency = self.settings.latency_s
-        self.bound = bool(getattr(self.backend, "privileged", False))  # a privileged bound: zero latency, every step
+        self.bound = self.settings.name in BOUND_PLANNERS  # a privileged bound: zero latency, every step (never a plug-in)
         self.latency_s = 0.0 if self.bound else float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
         self.delay_steps = int(round(self.latency_s / self.dt))
         self.alerts = AlertValidator(creds.trusted_keys, RoutePosition(episode_msg.route),

@@ -4,7 +4,9 @@ For every packaged scenario: ``episodes.csv`` with the nominal and rule planners
 with the VLM on seeds 0:2, each run in-process (``react-cosim run NAME --in-process``). With
 ``--out DIR`` the files are written to DIR as ``NAME.PLANNER.episodes.csv``; with ``--compare
 DIR`` they are recorded afresh in a temporary folder and compared byte for byte with DIR's, and
-the differing files are listed (exit 1 when any differs). VLM rows are comparable only on the same
+the differing files are listed (exit 1 when any differs). Since issue 28 a run adds columns after
+the old ones (``BENCH_COLUMNS``): a fresh file is compared in the columns both files have, cell for
+cell as text (``report.results.shared_column_differences``), and must keep every pinned column. VLM rows are comparable only on the same
 machine kind (floating point of the CPU's kernels).
 
     python benchmarks/pin_results.py --out tests/data/results_issue27
@@ -47,6 +49,16 @@ def record(out: Path, planners: set[str]) -> None:
         print(f"[{i}/{len(todo)}] {name} {planner} seeds {seeds}: {time.perf_counter() - t0:.0f} s", flush=True)
 
 
+def _differences(pinned: Path, fresh: Path) -> list[str]:
+    """How a fresh file differs from its pinned namesake in their shared columns (empty: none)."""
+    sys.path.insert(0, str(ROOT))
+    from react_cosim.report.results import shared_column_differences  # noqa: PLC0415 - from the checkout
+
+    if not pinned.exists():
+        return ["no pinned file"]
+    return shared_column_differences(pinned.read_text(encoding="utf-8"), fresh.read_text(encoding="utf-8"))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     mode = ap.add_mutually_exclusive_group(required=True)
@@ -61,11 +73,11 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         record(Path(tmp), set(args.only))
         fresh = sorted(Path(tmp).glob("*.episodes.csv"))
-        differ = [p.name for p in fresh if not (args.compare / p.name).exists()
-                  or (args.compare / p.name).read_bytes() != p.read_bytes()]
-    print(f"{len(fresh) - len(differ)} of {len(fresh)} files byte-identical with {args.compare}")
-    for name in differ:
-        print(f"  differs: {name}")
+        differ = {p.name: _differences(args.compare / p.name, p) for p in fresh}
+        differ = {name: why for name, why in differ.items() if why}
+    print(f"{len(fresh) - len(differ)} of {len(fresh)} files identical with {args.compare} in every column both have")
+    for name, why in differ.items():
+        print(f"  differs: {name}: {'; '.join(why[:5])}{' ...' if len(why) > 5 else ''}")
     return 1 if differ else 0
 
 

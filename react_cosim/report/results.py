@@ -24,7 +24,11 @@ DRAWN_COLUMNS = ["incident_type", "incident_edge", "incident_lane", "incident_po
                  "incident_trigger_m"]  # after EPISODE_COLUMNS when the scenario draws incidents per seed
 VLM_COLUMNS = ["answers_without_reasoning"]  # after DRAWN_COLUMNS, when the run's planner is the VLM
 DEMAND_COLUMNS = ["stuck_vehicles"]  # last, when the scenario's demand comes from randomTrips
-STUDY_COLUMNS = EPISODE_COLUMNS + DRAWN_COLUMNS + VLM_COLUMNS + DEMAND_COLUMNS
+BENCH_COLUMNS = ["at_fault", "braking_induced", "secondary_collisions", "low_ttc_time_s", "hard_brakes",
+                 "max_decel_mps2", "peak_jerk_mps3", "lane_changes", "collision_type"]
+"""The benchmark's per-episode measurements (``sim.bench_metrics``, ``docs/metrics.md``): last in
+every episodes.csv, so that the columns before them read as they did before."""
+STUDY_COLUMNS = EPISODE_COLUMNS + DRAWN_COLUMNS + VLM_COLUMNS + DEMAND_COLUMNS + BENCH_COLUMNS
 """Every column of a study's episodes table (a row that lacks some of them leaves them NULL)."""
 TIMING_COLUMNS = ["seed", "ego_id", "wall_time_s", "sim_time_s", "real_time_factor", "planner_calls",
                   "planner_wall_ms_mean", "planner_wall_ms_p50", "planner_wall_ms_p95", "deadline_misses",
@@ -92,7 +96,10 @@ def _types(kind: str, names: str, decimals: int = 0, is_list: bool = False) -> d
 
 
 COLUMN_TYPES: dict[str, ColumnType] = {
-    **_types("str", "scenario ego_id planner status collision_with message"),
+    **_types("str", "scenario ego_id planner status collision_with message collision_type"),
+    **_types("int", "secondary_collisions hard_brakes lane_changes"),
+    **_types("bool", "at_fault braking_induced"),
+    **_types("float", "low_ttc_time_s max_decel_mps2 peak_jerk_mps3", 2),
     **_types("int", "seed alerts_sent alerts_delivered alerts_lost alerts_out_of_range alerts_accepted alerts_rejected "
                     "attack_sent attack_delivered planner_calls planner_active_steps format_failures clipped_plans "
                     "accident_frames framewise_collision_frames stuck_vehicles answers_without_reasoning"),
@@ -152,9 +159,9 @@ def episode_columns(drawn: bool = False, random_trips: bool = False, vlm: bool =
     line before the residuals, as the prompt asks; they are used, unlike format failures),
     then ``DEMAND_COLUMNS`` for one whose demand comes from randomTrips (background vehicles standing
     still 60 s or more at the end of the episode: a gridlock, or a queue behind a wreck that still
-    blocks; an episode shorter than 60 s cannot show any)."""
+    blocks; an episode shorter than 60 s cannot show any), and last ``BENCH_COLUMNS`` (every run)."""
     return EPISODE_COLUMNS + (DRAWN_COLUMNS if drawn else []) + (VLM_COLUMNS if vlm else []) + \
-        (DEMAND_COLUMNS if random_trips else [])
+        (DEMAND_COLUMNS if random_trips else []) + BENCH_COLUMNS
 
 
 def drawn_fields(drawn: list) -> dict[str, str]:
@@ -165,6 +172,19 @@ def drawn_fields(drawn: list) -> dict[str, str]:
     names = ("type", "edge", "lane", "pos_m", "x_m", "y_m", "trigger_m")
     return {col: ";".join(_fmt(v, 2) if v is None or isinstance(v, float) else str(v)
                           for v in (getattr(d, n) for d in drawn)) for col, n in zip(DRAWN_COLUMNS, names)}
+
+
+def bench_fields(e, ok: bool) -> dict:
+    """The ``BENCH_COLUMNS`` of one ego's record (``EgoRecord.bench``): fault and braking-induced
+    only for a collision that was classified, the floats only for an ego that departed."""
+    b = e.bench
+    hit = ok and e.collided and b.at_fault is not None
+    ran = e.departed_s is not None
+    return {"at_fault": int(b.at_fault) if hit else "", "braking_induced": int(bool(b.braking_induced)) if hit else "",
+            "secondary_collisions": len(b.secondary_pairs), "low_ttc_time_s": _fmt(b.low_ttc_time_s if ran else None, 2),
+            "hard_brakes": b.hard_brakes, "max_decel_mps2": _fmt(b.max_decel_mps2 if ran else None, 2),
+            "peak_jerk_mps3": _fmt(b.peak_jerk_mps3 if ran else None, 2), "lane_changes": b.lane_changes,
+            "collision_type": b.collision_type if hit else ""}
 
 
 def episode_rows(result) -> list[dict]:
@@ -202,6 +222,7 @@ def episode_rows(result) -> list[dict]:
             **drawn_fields(getattr(result, "drawn", [])),
             **({"answers_without_reasoning": e.react.get("answers_without_reasoning", 0)} if result.planner == "vlm" else {}),
             **({} if getattr(result, "stuck_vehicles", None) is None else {"stuck_vehicles": result.stuck_vehicles}),
+            **bench_fields(e, result.status == "ok"),
         })
     return rows
 
@@ -300,3 +321,20 @@ def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
         for r in rows:
             w.writerow({k: r.get(k, "") for k in columns})
     tmp.replace(path)
+
+
+def shared_column_differences(old_text: str, new_text: str) -> list[str]:
+    """How two episodes.csv texts differ in the columns both have (the cells compared as text, so
+    byte for byte), and which of the old file's columns the new one lacks; empty when they agree.
+    New columns of the new file are not compared (a run may add columns, never change one)."""
+    old, new = list(csv.reader(old_text.splitlines())), list(csv.reader(new_text.splitlines()))
+    if not old or not new:
+        return [] if old == new else ["one file is empty"]
+    problems = [f"column {c} is gone" for c in old[0] if c not in new[0]]
+    if len(old) != len(new):
+        return problems + [f"{len(old) - 1} rows before, {len(new) - 1} now"]
+    at = {c: new[0].index(c) for c in old[0] if c in new[0]}
+    for n, (a, b) in enumerate(zip(old[1:], new[1:]), 1):
+        problems += [f"row {n} column {c}: {a[k]!r} -> {b[at[c]]!r}" for k, c in enumerate(old[0])
+                     if c in at and a[k] != b[at[c]]]
+    return problems

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from react_cosim.scenario import PlannerSettings, Scenario, draw
-from react_cosim.sim import episode_metrics
+from react_cosim.sim import bench_metrics, episode_metrics
 from react_cosim.sim.adapter import Snapshot, SumoSim
 from react_cosim.sim.attackers import RogueStation
 from react_cosim.sim.channel import Channel
@@ -236,6 +236,8 @@ class Episode:
             episode_metrics.clearance(self.records[e], i, snap.boxes)
             hazard = [index[v] for v in self.crash.wreck_release_s if v in index and v != e]
             episode_metrics.hazard_distance(self.records[e], t_s, i, hazard, snap.boxes)
+            bench_metrics.observe(self.records[e].bench, t_s, i, snap.ids, snap.boxes, snap.speeds_mps,
+                                  outgoing[(role, e)].ego, self.sc.step_length_s)
 
     def _apply_plans(self, t_s: float, replies: dict, outgoing: dict, index: dict, snap: Snapshot) -> None:
         """Record each ego's reply and make SUMO drive its plan."""
@@ -343,6 +345,7 @@ class Episode:
             self.pairs_seen.add(key)
             pairs.append((collider, victim))
             self.collisions.append((t_s, collider, victim))
+        self._bench_collisions(t_s, pairs)
         self.crash.after_step(t_s, pairs)
         for a, b in pairs:
             for ego, other in ((a, b), (b, a)):
@@ -355,3 +358,16 @@ class Episode:
                     rec.done = True
                     self.crash.make_wreck(ego, t_s, WRECK_HOLD_S)
                     self.link.end_episode(("ego", ego), self.seed, f"collided with {other}")
+
+    def _bench_collisions(self, t_s: float, pairs: list[tuple[str, str]]) -> None:
+        """The benchmark's collision measures (``bench_metrics``): collisions behind each ego, and
+        the type and fault of an ego's first collision from the world just after the step."""
+        first = bench_metrics.collision_step(self.records, t_s, pairs)
+        snap = self.sim.snapshot() if first else None
+        index = {vid: i for i, vid in enumerate(snap.ids)} if snap else {}
+        for ego, other in first.items():
+            if snap and ego in index and other in index:
+                bench_metrics.lane_step(self.records[ego].bench, t_s, self.sim.lane_id(ego), self.sim.lane_index(ego))
+                i, j = index[ego], index[other]
+                bench_metrics.on_collision(self.records[ego].bench, t_s, snap.boxes[i], float(snap.speeds_mps[i]),
+                                           snap.boxes[j], float(snap.speeds_mps[j]))

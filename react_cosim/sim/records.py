@@ -12,7 +12,30 @@ import numpy as np
 
 from react_cosim.sim.participants import RoleFailure
 
-__all__ = ["EgoRecord", "EpisodeResult", "RoleFailure"]
+__all__ = ["BenchRecord", "EgoRecord", "EpisodeResult", "RoleFailure"]
+
+
+@dataclass
+class BenchRecord:
+    """An ego's benchmark measurements (``sim.bench_metrics``, ``docs/metrics.md``) and the state
+    they are accumulated from: recent speeds (m/s), the current hard-brake run, the brake windows
+    ``[start_s, end_s, ids behind the ego at the start]``, its lane ``(edge, index)``."""
+
+    collision_type: str = ""
+    at_fault: bool | None = None
+    braking_induced: bool | None = None
+    secondary_pairs: set = field(default_factory=set)
+    low_ttc_time_s: float = 0.0
+    hard_brakes: int = 0
+    max_decel_mps2: float = 0.0
+    peak_jerk_mps3: float = 0.0
+    lane_changes: int = 0
+    speeds_mps: list = field(default_factory=list)
+    braking: bool = False
+    last_hard_decel_s: float | None = None
+    brake_windows: list = field(default_factory=list)
+    lane: tuple | None = None
+    last_lane_change_s: float | None = None
 
 
 @dataclass
@@ -41,6 +64,7 @@ class EgoRecord:
     framewise_collision_frames: int = 0
     mcd_sum_m: float = 0.0
     mcd_n: int = 0
+    bench: BenchRecord = field(default_factory=BenchRecord)
 
     @property
     def alert_lead_time_s(self) -> float | None:

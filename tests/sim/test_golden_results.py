@@ -13,7 +13,11 @@ are byte-identical in both sets.
 and rule on seeds 0:3, the VLM on seeds 0:2, recorded by ``benchmarks/pin_results.py`` at commit
 8a6d54e. Its nominal and rule files are compared here; the VLM's (same machine kind only) by
 ``python benchmarks/pin_results.py --compare tests/data/results_issue27 --only vlm``. The five
-files of ``golden_issue26`` are byte-identical with their namesakes there."""
+files of ``golden_issue26`` are byte-identical with their namesakes there.
+
+Since issue 28 a run writes new columns after the old ones (``report.results.BENCH_COLUMNS``): a
+fresh file is compared with its pinned one in the columns both have, cell for cell as text
+(``report.results.shared_column_differences``), and must keep every pinned column."""
 import os
 import subprocess
 import sys
@@ -21,6 +25,8 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT
+
+from react_cosim.report.results import shared_column_differences
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 GOLDEN = DATA / "golden_issue26"
@@ -40,7 +46,17 @@ def test_episodes_equal_the_recorded_ones(tmp_path, name, planner):
                         "--in-process", "--quiet", "--out", str(out)], cwd=tmp_path, capture_output=True, text=True,
                        timeout=600, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert p.returncode == 0, p.stderr[-2000:]
-    assert (out / "episodes.csv").read_bytes() == (PINNED / f"{name}.{planner}.episodes.csv").read_bytes()
+    fresh = (out / "episodes.csv").read_text(encoding="utf-8")
+    assert shared_column_differences((PINNED / f"{name}.{planner}.episodes.csv").read_text(encoding="utf-8"), fresh) == []
+
+
+def test_shared_columns_are_compared_cell_by_cell():
+    old = "a,b\n1,2\n3,4\n"
+    assert shared_column_differences(old, "a,b,new\n1,2,x\n3,4,y\n") == []
+    assert shared_column_differences(old, "b,a\n2,1\n4,3\n") == []
+    assert shared_column_differences(old, "a,b\n1,2\n3,5\n") == ["row 2 column b: '4' -> '5'"]
+    assert shared_column_differences(old, "a\n1\n3\n") == ["column b is gone"]
+    assert shared_column_differences(old, "a,b\n1,2\n") == ["2 rows before, 1 now"]
 
 
 def test_there_are_golden_cases():

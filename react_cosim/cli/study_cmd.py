@@ -96,11 +96,34 @@ def add_export_parser(sub) -> None:
 
 def add_report_parser(sub) -> None:
     """The ``report`` sub-command."""
-    p = sub.add_parser("report", help="write a study's report.md and report.html",
+    p = sub.add_parser("report", help="write a study's (or a run's) report.md and report.html",
                        description="Write STUDY_DIR/report.md (plots in report_files/) and a self-contained "
                                    "STUDY_DIR/report.html: collision rates with Wilson intervals, CRR per scenario and "
-                                   "pooled per family with score intervals, lead times, CRR against each grid axis.")
-    p.add_argument("study_dir", help="a study folder (the --out of 'react-cosim study')")
+                                   "pooled per family with score intervals, lead times, CRR against each grid axis, and the "
+                                   "benchmark's leaderboard, bounds and headroom tables (docs/metrics.md). Given a "
+                                   "single run's folder (the --out of 'react-cosim run'), the benchmark's tables of its "
+                                   "episodes.csv and its baseline's.")
+    p.add_argument("study_dir", help="a study folder (the --out of 'react-cosim study') or a run folder")
+
+
+def _report_run(folder: Path) -> int:
+    """``report`` of a single run's folder (its episodes.csv: the benchmark's tables)."""
+    from react_cosim.study import run_report  # noqa: PLC0415
+
+    if not run_report.is_run_folder(folder):
+        print(f"error: {folder}: no results.duckdb and no episodes.csv (is this a study or run folder?)",
+              file=sys.stderr)
+        return 2
+    try:
+        for path in run_report.write(folder):
+            print(path)
+    except run_report.RunReportError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"error: {folder}: cannot write the report ({exc.strerror or exc})", file=sys.stderr)
+        return 2
+    return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -111,8 +134,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     folder = Path(args.study_dir)
     if not report.has_db(folder):
-        print(f"error: {folder}: no results.duckdb (is this a study folder?)", file=sys.stderr)
-        return 2
+        return _report_run(folder)
     try:
         for path in report.write(folder):
             print(path)

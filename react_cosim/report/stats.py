@@ -24,6 +24,8 @@ collision-rate reduction ``CRR = 1 - RR`` (paper ``eq:crr``).
 * ``wilson``: the Wilson score interval of one proportion.
 * ``mean_ci``: a mean with its Student-t interval (travel-time cost), or for a bounded quantity
   (minimum clearance, alert lead time: >= 0) its seeded percentile-bootstrap interval, inside the bound.
+* ``paired_ratio_ci``: Fieller's interval for a ratio of two paired means (the headroom-normalised
+  CRR: the planner's collisions avoided over the ``alert_oracle``'s, per seed).
 * ``format_p``: a p-value as a table shows it.
 """
 from __future__ import annotations
@@ -240,3 +242,32 @@ def crr_summary(t: PairedCounts | list[PairedCounts], z: float = Z95) -> dict:
         out["crr_note"] = (f"too few baseline collisions ({base} of {t.n} pairs) for an informative interval; "
                            "run more seeds")
     return out
+
+
+def paired_ratio_ci(x: list[float], y: list[float]) -> tuple[float | None, list[float] | None, str]:
+    """``(ratio, [lo, hi], note)`` of mean(x) / mean(y) over pairs ``(x_i, y_i)`` (the same seed):
+    Fieller's 95% interval, the ratios ``h`` that a paired t test of mean(x - h y) = 0 does not
+    reject (Student t with n - 1 degrees of freedom, the pairs' covariance included). The ratio is
+    None when mean(y) = 0; the interval None for fewer than 2 pairs, or unbounded (``note`` says
+    so) when mean(y) is not clearly away from 0."""
+    n = len(x)
+    if n != len(y):
+        raise ValueError(f"paired_ratio_ci: {n} x values against {len(y)} y values")
+    if n == 0 or not any(y):
+        return None, None, "the denominator is 0: undefined"
+    mx, my = math.fsum(x) / n, math.fsum(y) / n
+    if my == 0:
+        return None, None, "the denominator is 0: undefined"
+    ratio = mx / my
+    if n < 2:
+        return ratio, None, "one pair: no interval"
+    cov = [[math.fsum((a - ma) * (b - mb) for a, b in zip(u, v)) / (n - 1) / n for v, mb in ((x, mx), (y, my))]
+           for u, ma in ((x, mx), (y, my))]
+    t2 = t_quantile(0.975, n - 1) ** 2
+    qa = my * my - t2 * cov[1][1]
+    qb = -2.0 * (mx * my - t2 * cov[0][1])
+    qc = mx * mx - t2 * cov[0][0]
+    if qa <= 0:
+        return ratio, None, "unbounded interval: the denominator is not clearly above 0 with these seeds"
+    root = math.sqrt(max(0.0, qb * qb - 4.0 * qa * qc))
+    return ratio, [(-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)], ""

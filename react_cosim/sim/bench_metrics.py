@@ -20,7 +20,7 @@ HARD_BRAKE_MPS2 = 4.0           # a deceleration above this is a hard brake
 BRAKING_INDUCED_S = 3.0         # struck within this long after the ego's own hard deceleration
 SECONDARY_WINDOW_S = 10.0       # collisions behind the ego this long after a hard brake's end
 TTC_THRESHOLD_S = 1.5           # time with a TTC under this is counted
-TTC_SAMPLE_S = 0.05             # the constant-velocity projection is checked every this many seconds
+TTC_SAMPLE_S = 0.1              # the constant-velocity projection is checked every this often (s), then bisected
 STOPPED_MPS = 0.05              # nuPlan's stopped-speed threshold
 CONTACT_TOL_M = 0.1             # an ego side this close to the other's footprint is in contact
 LANE_CHANGE_FAULT_S = 2.0       # an ego whose lane changed this recently is changing lanes
@@ -137,7 +137,8 @@ def _hits(boxes: np.ndarray, speeds: np.ndarray, times: np.ndarray) -> np.ndarra
     corners = geometry.box_corners(moved.reshape(-1, 5)).reshape(len(times), len(boxes), 4, 2)
     m = len(boxes) - 1
     ego_c = np.repeat(corners[:, :1], m, axis=1).reshape(-1, 4, 2)
-    return _pair_overlap(ego_c, corners[:, 1:].reshape(-1, 4, 2)).reshape(len(times), m).any(axis=1)
+    over = _pair_overlap(ego_c, corners[:, 1:].reshape(-1, 4, 2)).reshape(len(times), m)
+    return np.asarray(over.any(axis=1))
 
 
 def ttc_s(i: int, boxes: np.ndarray, speeds_mps: np.ndarray, horizon_s: float = TTC_THRESHOLD_S,

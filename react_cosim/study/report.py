@@ -15,7 +15,7 @@ import json
 import re
 from pathlib import Path
 
-from react_cosim.report import metrics, placement
+from react_cosim.report import leaderboard, metrics, placement
 from react_cosim.report.stats import format_ci, format_p
 from react_cosim.study.db import DB_FILE, ResultsDB
 from react_cosim.study.spec import label_maker
@@ -344,8 +344,9 @@ def write(folder: Path) -> tuple[Path, Path]:
         maps, notes = _placement_maps(cands, resolved, rows)
         tables.append(("RSU placement", head, rows_ + [[n] + [""] * (len(head) - 1) for n in notes]))
         plots += maps
+    tables += leaderboard.tables(rows, study.baseline)  # the benchmark's leaderboard, bounds and headroom
     header.append(f"Travel-time cost: {metrics.TRAVEL_TIME_COST_DEFINITION}.")
-    header.append(METHODS)
+    header += [METHODS, *leaderboard.NOTES]
     md = [f"# Study {md_text(study.name)}", ""] + [x for line in header for x in (md_text(line), "")]
     body = [f"<h1>Study {html.escape(study.name)}</h1>"] + [f"<p>{html.escape(line)}</p>" for line in header]
     for title, head, trows in tables:

@@ -233,7 +233,7 @@ def test_report_renders_tables_and_every_plot(reported, tmp_path):
 
     out = reported
     page = (out / "report.html").read_text()
-    assert page.count("<table>") == 3 and "rsus.0.comm_range_m=600" in page  # per scenario, pooled, placement
+    assert page.count("<table>") == 6 and "rsus.0.comm_range_m=600" in page  # per scenario, pooled, placement, benchmark
     assert "RSU placement map, " + SCENARIO + " rule" in page
     images = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
     assert len(images) >= 5  # collision rates, pooled CRR, CRR against each axis, heat map, placement map

@@ -5,8 +5,8 @@ import csv
 import json
 import math
 
-from react_cosim.report.results import EPISODE_COLUMNS, TIMING_COLUMNS, ResultWriter, episode_rows
-from react_cosim.sim.records import EgoRecord, EpisodeResult
+from react_cosim.report.results import BENCH_COLUMNS, EPISODE_COLUMNS, TIMING_COLUMNS, ResultWriter, episode_rows
+from react_cosim.sim.records import BenchRecord, EgoRecord, EpisodeResult
 
 
 def crashed():
@@ -36,7 +36,7 @@ def read(path):
 
 def test_episode_rows_values():
     a, b = episode_rows(result([crashed(), arrived()]))
-    assert list(a) == EPISODE_COLUMNS and list(b) == EPISODE_COLUMNS
+    assert list(a) == EPISODE_COLUMNS + BENCH_COLUMNS and list(b) == EPISODE_COLUMNS + BENCH_COLUMNS
     assert (a["collided"], a["collision_time_s"], a["collision_with"]) == (1, "12.3", "veh3")
     assert a["min_clearance_m"] == "0.000" and a["mean_tracking_error_m"] == "0.750"
     assert a["alerts_accepted"] == 2 and a["alerts_rejected"] == 3
@@ -51,6 +51,22 @@ def test_episode_rows_values():
     assert b["alerts_sent"] == 0 and b["rejected_by_reason"] == "" and b["mean_tracking_error_m"] == ""
 
 
+def test_bench_columns():
+    hit = crashed()
+    hit.bench = BenchRecord(collision_type="rear", at_fault=False, braking_induced=True, secondary_pairs={frozenset("ab")},
+                            low_ttc_time_s=0.30000000000000004, hard_brakes=2, max_decel_mps2=6.0, peak_jerk_mps3=12.345,
+                            lane_changes=1)
+    unclassified = crashed()
+    a, b, c = episode_rows(result([hit, arrived(), unclassified]))
+    assert {k: a[k] for k in BENCH_COLUMNS} == {
+        "at_fault": 0, "braking_induced": 1, "secondary_collisions": 1, "low_ttc_time_s": "0.30", "hard_brakes": 2,
+        "max_decel_mps2": "6.00", "peak_jerk_mps3": "12.35", "lane_changes": 1, "collision_type": "rear"}
+    assert (b["at_fault"], b["braking_induced"], b["collision_type"], b["low_ttc_time_s"]) == ("", "", "", "0.00")
+    assert (c["at_fault"], c["collision_type"]) == ("", "")  # collided, but not classified
+    (never,) = episode_rows(result([EgoRecord(ego_id="ego0")]))
+    assert (never["max_decel_mps2"], never["low_ttc_time_s"], never["hard_brakes"]) == ("", "", 0)
+
+
 def test_never_departed_and_infinite_clearance():
     (row,) = episode_rows(result([EgoRecord(ego_id="ego0")]))
     assert row["message"] == "ego never departed"
@@ -63,7 +79,7 @@ def test_writer_files_round_trip(tmp_path):
     w.add(result([crashed(), arrived()]))
     w.add(result([EgoRecord(ego_id="ego0", departed_s=1.0)], status="failed", message="ego0 died", seed=4, wall=0.0))
     cols, rows = read(out / "episodes.csv")
-    assert cols == EPISODE_COLUMNS and len(rows) == 3
+    assert cols == EPISODE_COLUMNS + BENCH_COLUMNS and len(rows) == 3
     assert [(r["seed"], r["ego_id"], r["status"]) for r in rows] == [("3", "ego0", "ok"), ("3", "ego1", "ok"),
                                                                    ("4", "ego0", "failed")]
     assert (rows[0]["collided"], rows[0]["collision_time_s"], rows[0]["min_clearance_m"]) == ("1", "12.3", "0.000")

@@ -4,7 +4,14 @@ both apply: an ego closing on a slower car ahead in its lane until it strikes it
 SSM writes each value with the time stamp of the step that computes it, one step before the state
 it reads (its positions at ``t`` are those a snapshot shows at ``t + step``); aligned so, the TTCs
 agree within 0.02 s (SSM's two decimals and the kernel's bisection), and the time under 1.5 s
-within one step (0.1 s)."""
+within one step (0.1 s).
+
+The scene runs in a child process: libsumo keeps SSM state between simulations of one process (a
+later in-process run with SSM output would not write its file)."""
+import json
+import os
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -61,10 +68,23 @@ def _run(tmp_path: Path) -> tuple[dict[float, float], BenchRecord, dict[float, f
 
 @pytest.mark.sumo
 def test_ttc_agrees_with_sumo_ssm_on_an_approach(tmp_path):
-    mine, rec, theirs = _run(tmp_path)
+    p = subprocess.run([sys.executable, __file__, str(tmp_path)], capture_output=True, text=True, timeout=300,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads((tmp_path / "ttc.json").read_text())
+    mine, theirs = {float(t): v for t, v in got["mine"].items()}, {float(t): v for t, v in got["theirs"].items()}
+    rec = BenchRecord(low_ttc_time_s=got["low_ttc_time_s"])
     both = [t for t in theirs if t in mine and theirs[t] < 3.0]
     assert len(both) >= 20, "the scene should hold a conflict of a few seconds"
     assert max(abs(mine[t] - theirs[t]) for t in both) <= 0.02
     ssm_low_s = STEP_S * sum(1 for v in theirs.values() if v < bm.TTC_THRESHOLD_S)
     assert ssm_low_s > 1.0
     assert abs(rec.low_ttc_time_s - ssm_low_s) <= STEP_S + 1e-9
+
+
+if __name__ == "__main__":
+    out = Path(sys.argv[1])
+    mine, rec, theirs = _run(out)
+    (out / "ttc.json").write_text(json.dumps({"mine": {str(t): v for t, v in mine.items() if v != float("inf")},
+                                              "theirs": {str(t): v for t, v in theirs.items()},
+                                              "low_ttc_time_s": rec.low_ttc_time_s}))

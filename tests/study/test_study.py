@@ -270,7 +270,7 @@ def test_report_renders_in_headless_chromium(reported):
         images = driver.execute_script(
             "return Array.from(document.images).map(i => [i.alt, i.complete, i.naturalWidth, i.naturalHeight])")
         errors = [e for e in driver.get_log("browser") if e.get("level") == "SEVERE"]
-    assert len(tables) == 3 and all(n > 1 and h > 0 for n, h in tables), tables
+    assert len(tables) == 6 and all(n > 1 and h > 0 for n, h in tables), tables  # 3 + the benchmark's 3
     assert len(images) >= 5 and all(ok and w > 0 and h > 0 for _, ok, w, h in images), images
     assert errors == []
 

@@ -176,8 +176,11 @@ def drawn_fields(drawn: list) -> dict[str, str]:
 
 def bench_fields(e, ok: bool) -> dict:
     """The ``BENCH_COLUMNS`` of one ego's record (``EgoRecord.bench``): fault and braking-induced
-    only for a collision that was classified, the floats only for an ego that departed."""
-    b = e.bench
+    only for a collision that was classified, the floats only for an ego that departed; every cell
+    empty for a record without measurements (a test double)."""
+    b = getattr(e, "bench", None)
+    if b is None:
+        return dict.fromkeys(BENCH_COLUMNS, "")
     hit = ok and e.collided and b.at_fault is not None
     ran = e.departed_s is not None
     return {"at_fault": int(b.at_fault) if hit else "", "braking_induced": int(bool(b.braking_induced)) if hit else "",

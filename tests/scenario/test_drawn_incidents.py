@@ -9,7 +9,7 @@ import yaml
 from conftest import ROOT, run_cli
 
 from react_cosim import scenario
-from react_cosim.report.results import DRAWN_COLUMNS, EPISODE_COLUMNS, ResultWriter
+from react_cosim.report.results import BENCH_COLUMNS, DRAWN_COLUMNS, EPISODE_COLUMNS, ResultWriter
 from react_cosim.scenario import draw
 from react_cosim.sim.records import EgoRecord, EpisodeResult
 from react_cosim.world import network, routing
@@ -156,7 +156,7 @@ def test_episodes_csv_gains_the_drawn_columns_only_for_drawn_scenarios(tmp_path)
     plain.add(_result(0, []))
     plain.close({})
     with open(tmp_path / "plain" / "episodes.csv", newline="") as f:
-        assert next(csv.reader(f)) == EPISODE_COLUMNS  # scripted scenarios: the file is as before
+        assert next(csv.reader(f)) == EPISODE_COLUMNS + BENCH_COLUMNS  # scripted scenarios: as before, then the benchmark's
     d = draw.Drawn("crash", "rear_end", "hw_e_curve", 1, 312.5, 1900.25, 230.0, 150.0)
     w = ResultWriter(tmp_path / "drawn", drawn=True)
     w.add(_result(0, [d]))
@@ -164,7 +164,7 @@ def test_episodes_csv_gains_the_drawn_columns_only_for_drawn_scenarios(tmp_path)
     w.close({})
     with open(tmp_path / "drawn" / "episodes.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == EPISODE_COLUMNS + DRAWN_COLUMNS
+    assert list(rows[0]) == EPISODE_COLUMNS + DRAWN_COLUMNS + BENCH_COLUMNS
     assert [rows[0][c] for c in DRAWN_COLUMNS] == ["rear_end", "hw_e_curve", "1", "312.50", "1900.25", "230.00", "150.00"]
     assert rows[1]["incident_type"] == "rear_end;rear_end" and rows[1]["incident_trigger_m"] == "150.00;"
 

@@ -67,8 +67,8 @@ def test_the_count_is_a_column_and_a_summary_figure_of_vlm_runs_only():
     assert vlm[0]["answers_without_reasoning"] == 2 and vlm[0]["format_failures"] == 1
     assert "answers_without_reasoning" not in rule[0]
     assert {k: v for k, v in vlm[0].items() if k != "answers_without_reasoning"}.keys() == rule[0].keys()
-    assert results.episode_columns(vlm=True) == results.EPISODE_COLUMNS + ["answers_without_reasoning"]
-    assert results.episode_columns() == results.EPISODE_COLUMNS
+    assert results.episode_columns(vlm=True) == results.EPISODE_COLUMNS + ["answers_without_reasoning"] + results.BENCH_COLUMNS
+    assert results.episode_columns() == results.EPISODE_COLUMNS + results.BENCH_COLUMNS
     as_read = [{k: str(v) for k, v in r.items()} for r in vlm + vlm]
     s = metrics.planner_summary(as_read)
     assert s["answers_without_reasoning"] == 4 and s["format_failures"] == 2

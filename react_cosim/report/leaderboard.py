@@ -8,8 +8,9 @@ single run's are keyed by ``scenario``). Pairs are the same scenario (variant), 
 * Leaderboard, per planner over its finished ego-episodes: the driving score (``report.score``; mean
   with a seeded bootstrap interval, which stays in [0, 1]); CRR against the baseline, pooled over
   the scenarios (stratified score interval, as the study's pooled CRR); at-fault collisions (Wilson
-  interval of their rate); secondary collisions and hard brakes per episode (bootstrap intervals,
-  at or above 0); the travel-time cost against the baseline (Student t).
+  interval of their rate); secondary collisions, hard brakes and the progress ratio against the
+  nominal run per episode (bootstrap intervals, at or above 0); the travel-time cost against the
+  baseline (Student t).
 * Bounds, per scenario (variant): avoidable collisions = nominal - ``oracle``, alert-avoidable =
   nominal - ``alert_oracle``, each with the share of nominal's collisions it is (the bound's CRR
   against nominal, Tang-Tang-Chan score interval).
@@ -100,6 +101,8 @@ def leaderboard_items(rows: list[dict], baseline: str | None) -> list[dict]:
                     secondary_total=sum(int(r.get("secondary_collisions") or 0) for r in mine))
         item.update(_mean("secondary", [float(r.get("secondary_collisions") or 0) for r in mine], 0.0))
         item.update(_mean("hard_brakes", [float(r.get("hard_brakes") or 0) for r in mine], 0.0))
+        item.update(_mean("progress_ratio", [r["progress_ratio_nominal"] for r in mine
+                                             if r["progress_ratio_nominal"] is not None], 0.0))
         item.update(_versus_baseline(by, p, baseline))
         out.append(item)
     return out
@@ -111,7 +114,8 @@ def _f(v, nd: int = 2) -> str:
 
 LEADERBOARD_HEAD = ["planner", "episodes", "score", "score 95% CI", "CRR vs baseline", "CRR 95% CI",
                     "at-fault collisions", "at-fault rate 95% CI", "secondary collisions", "secondary per episode",
-                    "95% CI", "travel-time cost", "95% CI", "hard brakes per episode", "95% CI", "note"]
+                    "95% CI", "travel-time cost", "95% CI", "hard brakes per episode", "95% CI",
+                    "progress / nominal's", "95% CI", "note"]
 
 
 def leaderboard_table(items: list[dict]) -> list[list]:
@@ -120,6 +124,7 @@ def leaderboard_table(items: list[dict]) -> list[list]:
              format_ci(it.get("crr_ci95")), it["at_fault"], format_ci(it["at_fault_rate_ci95"]), it["secondary_total"],
              _f(it["secondary"]), format_ci(it["secondary_ci95"]), _f(it.get("travel_time_cost"), 3),
              format_ci(it.get("travel_time_cost_ci95")), _f(it["hard_brakes"]), format_ci(it["hard_brakes_ci95"]),
+             _f(it["progress_ratio"]), format_ci(it["progress_ratio_ci95"]),
              "; ".join(n for n in (it.get("score_note", ""), it.get("crr_note", "")) if n)] for it in items]
 
 
@@ -220,7 +225,8 @@ def tables(rows: list[dict], baseline: str | None) -> list[tuple[str, list[str],
 
 
 NOTES = (score.DEFINITION,
-         "Leaderboard intervals: a seeded bootstrap for the mean score, secondary collisions and hard brakes; the "
+         "Leaderboard intervals: a seeded bootstrap for the mean score, secondary collisions, hard brakes and the "
+         "progress ratio against the nominal run of the same seed; the "
          "stratified score interval for CRR (pooled over the scenarios); Wilson for the at-fault rate; Student t for "
          "the travel-time cost.",
          "Bounds: avoidable = nominal - oracle collisions, alert-avoidable = nominal - alert_oracle, over the seeds "

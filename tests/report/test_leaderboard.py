@@ -70,6 +70,7 @@ def test_leaderboard_has_one_row_per_planner_with_intervals():
     assert items["nominal"]["secondary_total"] == 2 and items["nominal"]["crr_note"] == "the baseline"
     assert items["oracle"]["score"] == pytest.approx((1 * 0 + 19 * 1.0) / 20)  # its one collision is at fault
     assert rule["travel_time_cost"] == pytest.approx(0.0) and rule["travel_time_cost_n"] == 12
+    assert rule["progress_ratio"] == pytest.approx(0.9) and items["nominal"]["progress_ratio"] == 1.0
     cells = leaderboard.leaderboard_table(list(items.values()))
     assert all(len(c) == len(leaderboard.LEADERBOARD_HEAD) for c in cells)
 

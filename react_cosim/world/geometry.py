@@ -219,6 +219,23 @@ def _overlap(ca: np.ndarray, cbs: np.ndarray) -> np.ndarray:
     return over
 
 
+def boxes_overlap(a: np.ndarray, b: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+    """Separating-axis test of boxes ``a`` against ``b``, shapes (..., 5) broadcast against each
+    other, each box grown by half of ``margin_m`` (m) on every side: (...) bool contact."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ca, sa = np.cos(a[..., 2]), np.sin(a[..., 2])
+    cb, sb = np.cos(b[..., 2]), np.sin(b[..., 2])
+    dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
+    hla, hwa = 0.5 * (a[..., 3] + margin_m), 0.5 * (a[..., 4] + margin_m)
+    hlb, hwb = 0.5 * (b[..., 3] + margin_m), 0.5 * (b[..., 4] + margin_m)
+    hit = np.ones(np.broadcast_shapes(dx.shape, hla.shape, hlb.shape), dtype=bool)
+    for ux, uy in ((ca, sa), (-sa, ca), (cb, sb), (-sb, cb)):
+        ra = hla * np.abs(ux * ca + uy * sa) + hwa * np.abs(-ux * sa + uy * ca)
+        rb = hlb * np.abs(ux * cb + uy * sb) + hwb * np.abs(-ux * sb + uy * cb)
+        hit &= np.abs(ux * dx + uy * dy) <= ra + rb
+    return hit
+
+
 def box_clearance(box: np.ndarray, others: np.ndarray) -> np.ndarray:
     """Gap (m) between one box (5,) and each of (M, 5) boxes: 0 when they overlap."""
     others = np.asarray(others, dtype=float).reshape(-1, 5)

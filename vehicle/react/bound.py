@@ -43,10 +43,11 @@ from react_cosim.world import geometry
 
 HORIZON_S = 12.0
 TRIGGER_S = 10.0             # the nominal plan is left when it touches an incident vehicle within this time ...
-RELEASE_MARGIN_M = 2.0       # ... and taken back once it stays this much clearer over the whole horizon
+RELEASE_MARGIN_M = 0.7       # ... and taken back once it stays this much clearer over the whole horizon
 DT_S = 0.25
 DECELS_MPS2 = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0)
 STOP_MARGIN_M = 4.0          # a planned stop ends this far short of the hazard (front bumper to its footprint)
+STANDING_MPS = 1.0           # a road user slower than this stands: the nominal plan is left for it like for a wreck
 MARGIN_M = 0.3               # footprints closer than this count as contact
 BLOCK_LATERAL_M = 0.3        # a hazard blocks the lane when its footprint comes this close to the ego's lane band
 NEAR_M = 160.0               # road users farther than this from the ego are not predicted
@@ -140,6 +141,7 @@ class Scene:
     block_s_m: float | None  # front-bumper distance (m) to the first hazard footprint blocking the ego's lane
     others_speed_mps: np.ndarray | None = None  # (N,) speeds of ``others``
     ghost: np.ndarray | None = None  # (N,) bool: an ``others`` row that only a lane change must keep clear of
+    behind: np.ndarray | None = None  # (N,) bool: an ``others`` row that starts behind the ego's centre
 
 
 def _block(path: np.ndarray, hz: np.ndarray, ego: Ego) -> float | None:
@@ -162,11 +164,13 @@ def scene(world: World, ego: Ego) -> Scene:
     courses = [c for c, keep in zip(world.hazard_paths, near_hz) if keep] if world.hazard_paths else []
     block = _block(path, hz, ego)
     followers, dims, ghosts = np.zeros((0, 3)), np.zeros((0, 2)), np.zeros((0, 6))
+    back = np.zeros(0, dtype=bool)
     if len(oth):
         s, lat, along = bp.on_path(path, oth)
         in_lane = (np.abs(lat) < 0.5 * ego.lane_width_m) & along
         behind = (s < FOLLOWER_BEHIND_M - 0.5 * ego.box[3]) & (s > 0.0) & in_lane
         followers, dims = np.stack([s[behind], lat[behind], oth[behind, 5]], 1), oth[behind, 3:5]
+        back = (s < FOLLOWER_BEHIND_M - 0.5 * ego.box[3])[~behind]
         if block is not None:
             lead = oth[in_lane & (s > FOLLOWER_BEHIND_M) & (s < FOLLOWER_BEHIND_M + block)]
             ghosts = np.concatenate([bp.beside(path, lead, side * ego.lane_width_m) for side in (1, -1)], 0)
@@ -178,7 +182,7 @@ def scene(world: World, ego: Ego) -> Scene:
     bp.freeze_on_contact(hz_boxes)
     others = np.concatenate([oth, ghosts], 0)
     return Scene(path, t, hz_boxes, bp.predict_along(others, path, t), followers, dims, block, others[:, 5],
-                 np.arange(len(others)) >= len(oth))
+                 np.arange(len(others)) >= len(oth), np.concatenate([back, np.zeros(len(ghosts), dtype=bool)]))
 
 
 def candidates(ego: Ego, block_s_m: float | None, last_side: int | None = None) -> list[Candidate]:
@@ -227,14 +231,17 @@ def _follower_boxes(sc: Scene, ego_d_m: np.ndarray, v0_mps: float) -> np.ndarray
 
 
 def first_contact(c: Candidate, sc: Scene, ego: Ego, ctx: prompt.Context, with_traffic: bool = True,
-                  within_s: float = HORIZON_S, margin_m: float = MARGIN_M) -> float | None:
+                  within_s: float = HORIZON_S, margin_m: float = MARGIN_M, ahead_only: bool = False) -> float | None:
     """The first predicted time (s, up to ``within_s``) the candidate's footprint touches an
-    incident vehicle (and, with ``with_traffic``, another road user or a follower); None when it stays clear."""
+    incident vehicle or a standing road user (and, with ``with_traffic``, any other road user or a
+    follower; with ``ahead_only`` not those that start behind the ego); None when it stays clear."""
     d = distance(c, ctx, ego.speed_mps, sc.t_s, ego.brake_limit_mps2)
     lat = c.side * np.minimum(MAX_LATERAL_SPEED_MPS * sc.t_s, ego.lane_width_m)
     poses = bp.poses(sc.path, FOLLOWER_BEHIND_M + d, lat, float(ego.box[3]))
     boxes = np.concatenate([poses, np.broadcast_to(ego.box[3:5], (len(sc.t_s), 2))], 1)
     groups = [sc.hazards]
+    if not with_traffic and sc.others_speed_mps is not None and sc.ghost is not None:
+        groups.append(sc.others[:, (sc.others_speed_mps < STANDING_MPS) & ~sc.ghost])  # a queue behind a wreck
     if with_traffic:
         others = sc.others
         if c.side and others.shape[1] and sc.others_speed_mps is not None:  # a lane change keeps its gaps
@@ -242,7 +249,11 @@ def first_contact(c: Candidate, sc: Scene, ego: Ego, ctx: prompt.Context, with_t
             others[..., 3] += 2.0 * (LANE_GAP_M + LANE_GAP_S * sc.others_speed_mps)[None, :]
         elif sc.ghost is not None:
             others = others[:, ~sc.ghost]
-        groups += [others, _follower_boxes(sc, d, ego.speed_mps)]
+            if ahead_only and sc.behind is not None:
+                others = others[:, ~sc.behind[~sc.ghost]]
+        if c.side and ahead_only and sc.behind is not None:
+            others = others[:, ~sc.behind]
+        groups += [others] if ahead_only else [others, _follower_boxes(sc, d, ego.speed_mps)]
     hit = np.zeros(len(sc.t_s), dtype=bool)
     for g in groups:
         if g.shape[1]:
@@ -268,11 +279,17 @@ def plan(world: World, ego: Ego, ctx: prompt.Context, last_side: int | None = No
     if first_contact(keep, sc, ego, ctx, with_traffic=False, within_s=HORIZON_S if releasing else TRIGGER_S,
                      margin_m=MARGIN_M + RELEASE_MARGIN_M * releasing) is None:
         return None, "hazard clear keep"
-    best, best_t = keep, -1.0
-    for c in candidates(ego, sc.block_s_m, last_side):
-        hit = first_contact(c, sc, ego, ctx)
-        if hit is None:
+    cands = candidates(ego, sc.block_s_m, last_side)
+    for c in cands:
+        if first_contact(c, sc, ego, ctx) is None:
             return c, _reason(c)
+    # nothing is clear of everyone: rather risk being struck from behind (the constant-velocity
+    # prediction of a vehicle behind is pessimistic: it brakes too) than strike what lies ahead
+    best, best_t = keep, -1.0
+    for c in cands:
+        hit = first_contact(c, sc, ego, ctx, ahead_only=True)
+        if hit is None:
+            return c, _reason(c) + " clear ahead"
         if hit > best_t + 1e-9:
             best, best_t = c, hit
     return best, _reason(best) + " least bad"

@@ -35,20 +35,9 @@ def poses(path: np.ndarray, front_s_m: np.ndarray, lateral_m: np.ndarray, length
 
 
 def overlaps(a: np.ndarray, b: np.ndarray, margin_m: float) -> np.ndarray:
-    """Separating-axis test of boxes ``a`` (K, 5) against ``b`` (K, N, 5), each grown by half of
-    ``margin_m`` on every side: (K, N) bool contact."""
-    a = a[:, None, :]
-    ca, sa = np.cos(a[..., 2]), np.sin(a[..., 2])
-    cb, sb = np.cos(b[..., 2]), np.sin(b[..., 2])
-    dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
-    hla, hwa = 0.5 * (a[..., 3] + margin_m), 0.5 * (a[..., 4] + margin_m)
-    hlb, hwb = 0.5 * (b[..., 3] + margin_m), 0.5 * (b[..., 4] + margin_m)
-    hit = np.ones(np.broadcast_shapes(dx.shape, a[..., 0].shape), dtype=bool)
-    for ux, uy in ((ca, sa), (-sa, ca), (cb, sb), (-sb, cb)):
-        ra = hla * np.abs(ux * ca + uy * sa) + hwa * np.abs(-ux * sa + uy * ca)
-        rb = hlb * np.abs(ux * cb + uy * sb) + hwb * np.abs(-ux * sb + uy * cb)
-        hit &= np.abs(ux * dx + uy * dy) <= ra + rb
-    return hit
+    """Boxes ``a`` (K, 5) against ``b`` (K, N, 5), each grown by half of ``margin_m`` on every
+    side: (K, N) bool contact (``geometry.boxes_overlap``)."""
+    return geometry.boxes_overlap(a[:, None, :], b, margin_m)
 
 
 def predict(rows: np.ndarray, t_s: np.ndarray) -> np.ndarray:

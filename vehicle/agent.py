@@ -23,7 +23,7 @@ import numpy as np
 from react_cosim.scenario.settings import BOUND_PLANNERS, LABEL_PLANNERS, PlannerSettings
 from react_cosim.vehicle import planners
 from react_cosim.vehicle.react import backends as react
-from react_cosim.vehicle.react import prompt, rtf
+from react_cosim.vehicle.react import bound, prompt, rtf
 from react_cosim.vehicle.v2x import AlertValidator, RoutePosition
 from react_cosim.wire import messages, rows
 from react_cosim.wire.auth import Credentials
@@ -48,6 +48,7 @@ class EgoAgent:
         self.backend = planners.make_backend(self.settings)
         latency = self.settings.latency_s
         self.bound = self.settings.name in BOUND_PLANNERS  # a privileged bound: zero latency, every step (never a plug-in)
+        self._known_incidents: set[str] = set()  # alert_oracle: the incidents its accepted alerts told of
         self.latency_s = 0.0 if self.bound else float(self.backend.latency_s if latency is None and self.backend else (latency or 0.0))
         self.delay_steps = int(round(self.latency_s / self.dt))
         self.alerts = AlertValidator(creds.trusted_keys, RoutePosition(episode_msg.route),
@@ -194,9 +195,17 @@ class EgoAgent:
         return react.QueryState(speed_mps=float(ego["speed_mps"]), hazard_ahead_m=ahead_m,
                                 brake_limit_mps2=float(self.msg.driver["brake_limit_mps2"]),
                                 t_h_s=float(nearest[0]["t_h_s"]) if nearest else 0.0, lanes=lanes,
-                                privileged=sensor.privileged if self.bound else None,
-                                ego_box=box if self.bound else None,
-                                alert_accepted=self.alerts.first_valid_t_s is not None)
+                                privileged=self._privileged(sensor), ego_box=box if self.bound else None)
+
+    def _privileged(self, sensor: Sensor) -> dict | None:
+        """The ground truth a bound may use: all of it for ``oracle``; for ``alert_oracle`` the
+        incidents its accepted alerts told of (``bound.known_part``); None for any other planner."""
+        if not self.bound or sensor.privileged is None:
+            return None
+        if self.settings.name == "oracle":
+            return sensor.privileged
+        events = [(float(b["event_x_m"]), float(b["event_y_m"])) for b in self.alerts.events()]
+        return bound.known_part(sensor.privileged, events, self._known_incidents)
 
     # -------------------------------------------------------------- --dump-bev
 

@@ -237,8 +237,8 @@ class Episode:
         their trigger time) and the ids of every wreck, victim and striker."""
         active = [st for st in self.crash.states if st.triggered_s is not None and not st.cleared]
         ids = set(self.crash.wreck_release_s) | {v for st in active for v in st.vehicles + st.strikers}
-        return Truth(tuple({"id": st.spec.incident_id, "type": st.spec.type, "trigger_t_s": round(float(st.triggered_s or 0.0), 6)}
-                           for st in active), frozenset(ids))
+        return Truth(tuple({"id": st.spec.incident_id, "type": st.spec.type, "trigger_t_s": round(float(st.triggered_s or 0.0), 6),
+                            "vehicles": sorted(st.vehicles + st.strikers)} for st in active), frozenset(ids))
 
     def _ego_metrics(self, t_s: float, snap: Snapshot, index: dict, outgoing: dict) -> None:
         """Clearance and closest approach to the hazard of every ego sent a sensor message this

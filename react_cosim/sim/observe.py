@@ -39,8 +39,8 @@ def _visible_row(vid: str, b: list[float], speed_mps: float) -> dict:
 @dataclass(frozen=True)
 class Truth:
     """What the sim knows of this step's incidents, for the privileged observation:
-    ``incidents`` rows ``{id, type, trigger_t_s}`` of the triggered, not yet cleared ones and the
-    ids of their vehicles (wrecks, victims, strikers)."""
+    ``incidents`` rows ``{id, type, trigger_t_s, vehicles}`` of the triggered, not yet cleared
+    ones, and the ids of every wreck, victim and striker (also wrecks of later collisions)."""
 
     incidents: tuple[dict, ...]
     vehicle_ids: frozenset[str]

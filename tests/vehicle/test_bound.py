@@ -32,12 +32,12 @@ def _row(x, y, speed=0.0, yaw=0.0, vid="v"):
     return {"id": vid, "x_m": x, "y_m": y, "yaw_rad": yaw, "length_m": 4.6, "width_m": 1.8, "speed_mps": speed}
 
 
-def _state(v_mps, hazards, others=(), left=0, right=0, accepted=True, courses=None):
+def _state(v_mps, hazards, others=(), left=0, right=0, courses=None):
     priv = {"path": _path(), "hazards": list(hazards), "road_users": list(others), "incidents": [],
             "hazard_paths": courses if courses is not None else [[] for _ in hazards]}
     lv = LaneView(LANE_M, left, right, 80.0, None, np.zeros((0, 4)))
     return QueryState(speed_mps=v_mps, hazard_ahead_m=math.inf, brake_limit_mps2=7.5, t_h_s=0.0, lanes=lv,
-                      privileged=priv, ego_box=(-0.5 * EGO_L, 0.0, 0.0, EGO_L, EGO_W), alert_accepted=accepted)
+                      privileged=priv, ego_box=(-0.5 * EGO_L, 0.0, 0.0, EGO_L, EGO_W))
 
 
 def _answer(planner_name, v, *args, **kw):
@@ -99,10 +99,32 @@ def test_a_wreck_in_the_lane_beside_needs_no_brake():
     assert dw is None and p.reason == "hazard clear keep"
 
 
-def test_alert_oracle_keeps_the_nominal_plan_until_an_alert_is_accepted():
-    _, before = _answer("alert_oracle", 20.0, [_row(100.0, 0.0)], accepted=False)
-    _, after = _answer("alert_oracle", 20.0, [_row(100.0, 0.0)], accepted=True)
-    assert before is None and after is not None
+def test_alert_oracle_knows_an_incident_only_once_an_accepted_alert_tells_of_it():
+    """Two incidents; an alert about the first tells nothing of the second, nor of a wreck far
+    from it; a wreck of a later collision beside a known incident is known with it."""
+    priv = {"path": _path(), "road_users": [_row(30.0, 0.0, 20.0, vid="car")],
+            "incidents": [{"id": "a", "type": "stalled_vehicle", "trigger_t_s": 1.0, "vehicles": ["wa"]},
+                          {"id": "b", "type": "rear_end", "trigger_t_s": 2.0, "vehicles": ["wb1", "wb2"]}],
+            "hazards": [_row(100.0, 0.0, vid="wa"), _row(500.0, 0.0, vid="wb1"), _row(505.0, 0.0, vid="wb2"),
+                        _row(110.0, 3.2, vid="later"), _row(300.0, 0.0, vid="far")],
+            "hazard_paths": [[], [], [], [], []]}
+    known: set = set()
+    nothing = bound.known_part(priv, [], known)
+    assert not known and nothing["hazards"] == [] and nothing["incidents"] == [] and nothing["road_users"] == priv["road_users"]
+    first = bound.known_part(priv, [(98.0, 1.0)], known)
+    assert known == {"a"} and [h["id"] for h in first["hazards"]] == ["wa", "later"]
+    again = bound.known_part(priv, [], known)  # the alert expired: what it told is still known
+    assert [h["id"] for h in again["hazards"]] == ["wa", "later"] and len(again["hazard_paths"]) == 2
+    both = bound.known_part(priv, [(520.0, 0.0)], known)
+    assert known == {"a", "b"} and [h["id"] for h in both["hazards"]] == ["wa", "wb1", "wb2", "later"]
+
+
+def test_alert_oracle_keeps_the_nominal_plan_while_it_knows_nothing():
+    p = bound.BoundPlanner("alert_oracle")
+    st = _state(20.0, [_row(100.0, 0.0)])
+    told = p.residuals(_ctx(20.0), st)
+    st.privileged = bound.known_part(st.privileged, [], set())
+    assert p.residuals(_ctx(20.0), st) is None and told is not None
 
 
 def test_a_striker_on_its_course_across_the_path_is_stopped_for():

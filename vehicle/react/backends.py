@@ -53,11 +53,11 @@ class QueryState:
     t_h_s: float
     lanes: "LaneView | None" = None
     bev_pair: np.ndarray | None = None  # (2, S, S, 3) uint8, now and dt ago (for backends that read it)
-    # for the privileged bounds only (``bound``): the sensor message's ``privileged`` observation,
-    # the ego's box (cx, cy, yaw, length, width) in m / rad, and whether it has accepted an alert
+    # for the privileged bounds only (``bound``): the sensor message's ``privileged`` observation
+    # (for alert_oracle, what its accepted alerts told of) and the ego's box (cx, cy, yaw, length,
+    # width) in m / rad
     privileged: dict | None = None
     ego_box: tuple[float, float, float, float, float] | None = None
-    alert_accepted: bool = False
 
 
 @dataclass

@@ -32,6 +32,7 @@ to the vehicle's limits. ``docs/bounds.md`` explains it for users.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -308,10 +309,37 @@ def residuals(c: Candidate, ctx: prompt.Context, ego: Ego) -> list[tuple[float, 
     return [(round(min(float(dk) - nx, 0.0), 3), dy) for dk, (_, nx, _) in zip(d, ctx.nominal)]
 
 
+KNOW_RADIUS_M = 60.0  # an accepted alert's event this close to an incident's vehicle tells alert_oracle of it
+
+
+def known_part(priv: dict, events_xy: list[tuple[float, float]], known: set[str]) -> dict:
+    """What ``alert_oracle`` may know of ``priv`` (``Sensor.privileged``): the incidents that an
+    accepted alert has told of so far (``known``, ids, updated in place: an incident is known once
+    an accepted alert's event ``events_xy`` (m) lies within ``KNOW_RADIUS_M`` of one of its
+    vehicles, and stays known), their vehicles and any other wreck within ``KNOW_RADIUS_M`` of
+    those (a collision they caused); the road users and the path as they are."""
+    rows = {r["id"]: r for r in priv.get("hazards", ())}
+    courses = dict(zip(rows, priv.get("hazard_paths", ()))) if priv.get("hazard_paths") else {}
+
+    def near(ids, points) -> bool:
+        return any(math.hypot(rows[v]["x_m"] - x, rows[v]["y_m"] - y) <= KNOW_RADIUS_M for v in ids if v in rows for x, y in points)
+
+    for inc in priv.get("incidents", ()):
+        if inc["id"] not in known and near(inc.get("vehicles", ()), events_xy):
+            known.add(inc["id"])
+    own = [v for inc in priv.get("incidents", ()) if inc["id"] in known for v in inc.get("vehicles", ()) if v in rows]
+    anchors = [(rows[v]["x_m"], rows[v]["y_m"]) for v in own]
+    member = {v for inc in priv.get("incidents", ()) for v in inc.get("vehicles", ())}
+    keep = set(own) | {v for v in rows if v not in member and near((v,), anchors)}
+    ids = [v for v in rows if v in keep]
+    return {**priv, "incidents": [i for i in priv.get("incidents", ()) if i["id"] in known],
+            "hazards": [rows[v] for v in ids], "hazard_paths": [courses.get(v, []) for v in ids]}
+
+
 class BoundPlanner:
     """``oracle`` or ``alert_oracle`` behind the ``Backend`` protocol. It needs
-    ``QueryState.privileged`` (the agent passes it every step for a bound) and, for
-    ``alert_oracle``, ``QueryState.alert_accepted``."""
+    ``QueryState.privileged`` (the agent passes it every step for a bound; for ``alert_oracle``
+    only ``known_part`` of it) and ``QueryState.ego_box``."""
 
     latency_s = 0.0
     needs_bev = False
@@ -325,7 +353,7 @@ class BoundPlanner:
 
     def residuals(self, ctx: prompt.Context, st) -> list[tuple[float, float]] | None:
         """None keeps the nominal plan; else the chosen candidate's residuals."""
-        if st.privileged is None or st.ego_box is None or (self.name == "alert_oracle" and not st.alert_accepted):
+        if st.privileged is None or st.ego_box is None:
             self.reason = "no knowledge keep"
             return None
         lv = st.lanes

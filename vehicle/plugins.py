@@ -168,21 +168,35 @@ def version(name: str) -> str:
     source file. Imports the module (PluginError when it cannot)."""
     ref = reference(name)
     ep = plugins.discover(PLANNERS).get(name)
-    if ep is not None:
-        load_factory(name)  # refuse a missing factory here, before any episode
-        return f"{ep.value} from {ep.distribution} {ep.version}"
-    load_factory(name)
+    load_factory(name)  # refuse a missing factory here, before any episode
     module = sys.modules[plugins.split_reference(ref)[0]]
+    sources = _sources_sha256(module)
+    if ep is not None:
+        return f"{ep.value} from {ep.distribution} {ep.version}, sources {sources}"
     owner = _owning_distribution(module)
     if owner:
-        return f"{ref} from {owner}"
+        return f"{ref} from {owner}, sources {sources}"
     v = getattr(module, "__version__", None)
     if isinstance(v, str) and v:
-        return f"{ref} __version__ {v}"
-    source = getattr(module, "__file__", None)
-    if source and Path(source).is_file():
-        return f"{ref} source sha256 {hashlib.sha256(Path(source).read_bytes()).hexdigest()}"
-    return f"{ref} (no distribution, version or source file)"
+        return f"{ref} __version__ {v}, sources {sources}"
+    return f"{ref} sources {sources}"
+
+
+def _sources_sha256(module: Any) -> str:
+    """SHA-256 over the ``.py`` files of the module's top-level package (relative path and bytes,
+    in path order), so an edit anywhere in it (an editable install keeps its version) changes
+    the hash; ``none`` when it has no source files."""
+    top = sys.modules.get(module.__name__.split(".")[0], module)
+    where = [Path(p) for p in getattr(top, "__path__", ())] or \
+        ([Path(top.__file__)] if getattr(top, "__file__", None) else [])
+    files = sorted({f for w in where for f in ([w] if w.is_file() else w.rglob("*.py")) if f.is_file()})
+    if not files:
+        return "none"
+    digest = hashlib.sha256()
+    for f in files:
+        rel = f.name if len(where) == 1 and where[0].is_file() else str(f.relative_to(next(w for w in where if w in f.parents)))
+        digest.update(rel.encode() + b"\0" + f.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def _owning_distribution(module: Any) -> str | None:

@@ -122,7 +122,8 @@ class PlannerSettings:
     time; None: the backend's own default)."""
 
     # a module:factory reference only from the command line or a study file (parts.read_ego refuses it)
-    name: str = choice("nominal", planner_names, accept=_builtin_or_reference, accept_text="a plug-in's module:factory")
+    name: str = choice("nominal", planner_names, accept=_builtin_or_reference,
+                       accept_text="a plug-in's module:factory (command line and study files only)")
     desired_speed_mps: float | None = number(None, lo=0, lo_open=True, hi=70, optional=True)
     time_headway_s: float = number(1.5, lo=0.5, hi=5)
     min_gap_m: float = number(2.5, lo=0.5, hi=20)

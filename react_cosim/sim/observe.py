@@ -26,6 +26,7 @@ RIGHT_OF_WAY_LOOKAHEAD_M = 80.0
 YIELD_STATES = frozenset("m=swo")  # link states that give way: minor, right before left, stop, all-way stop, dark signal
 PRIVILEGED_PATH_M = 400.0  # the bounds' path ahead: no sensing limit
 PRIVILEGED_LINKS = 12
+PRIVILEGED_RADIUS_M = 300.0  # the road users a bound is told of (it predicts those within 160 m)
 COURSE_M = 150.0           # a moving incident vehicle's course ahead, for the bounds
 MOVING_MPS = 0.5
 MAX_CHAINS = 4096  # centre lines kept by (lane, links ahead); the lane shapes never change
@@ -83,10 +84,12 @@ class Observer:
     def _privileged(self, ego_id: str, i: int, snap: Snapshot, lane_id: str, lane_pos: float, truth: "Truth") -> dict:
         """Ground truth for a bound planner: the path ahead over ``PRIVILEGED_PATH_M``, the
         triggered incidents and their vehicles' footprints (``hazards``), and every other road user
-        (``road_users``), as ``VISIBLE_FIELDS`` rows in snapshot order."""
+        within ``PRIVILEGED_RADIUS_M`` (``road_users``), as ``VISIBLE_FIELDS`` rows in snapshot order."""
         links = self.sim.next_links(ego_id, lane_id, PRIVILEGED_LINKS)
         boxes, speeds = snap.boxes.tolist(), snap.speeds_mps.tolist()
-        rows = [(j, _visible_row(vid, boxes[j], speeds[j])) for j, vid in enumerate(snap.ids) if j != i]
+        near = geometry.row_norms(snap.boxes[:, :2] - snap.boxes[i, :2]) <= PRIVILEGED_RADIUS_M
+        rows = [(j, _visible_row(vid, boxes[j], speeds[j])) for j, vid in enumerate(snap.ids)
+                if j != i and (near[j] or vid in truth.vehicle_ids)]
         hazards = [r for j, r in rows if snap.ids[j] in truth.vehicle_ids]
         return {"path": self._path_ahead(links, lane_id, lane_pos, PRIVILEGED_PATH_M),
                 "incidents": [dict(r) for r in truth.incidents], "hazards": hazards,

@@ -170,7 +170,8 @@ def test_the_config_hash_covers_the_plugins_name_and_version(site, tmp_path, mon
     d = _dist(site, "react-fake-planner", "1.0", {"fake_stop": REF})
     plugins.refresh()
     models = compose.configure(scenario.load(SCENARIO), "fake_stop").identity["resolved"]["models"]
-    assert models == {"planner plug-in fake_stop": f"{REF} from react-fake-planner 1.0"}
+    assert list(models) == ["planner plug-in fake_stop"]
+    assert models["planner plug-in fake_stop"].startswith(f"{REF} from react-fake-planner 1.0, sources ")
     first = _hash("fake_stop")
     (d / "METADATA").write_text("Metadata-Version: 2.1\nName: react-fake-planner\nVersion: 2.0\n")
     plugins.refresh()
@@ -193,7 +194,27 @@ def test_the_config_hash_covers_the_plugins_name_and_version(site, tmp_path, mon
     assert v1 != v2 and v1 == hash_of(f"__version__ = '1'\n{body}")
     s1, s2 = hash_of(body), hash_of(body + "# changed\n")
     assert s1 != s2 and len({v1, v2, s1}) == 3
-    assert "source sha256" in loader.version("versioned_plugin:make")
+    assert loader.version("versioned_plugin:make").startswith("versioned_plugin:make sources ")
+
+
+def test_an_edit_anywhere_in_the_plugins_package_changes_its_hash(tmp_path, monkeypatch):
+    """An editable install keeps its version string while its code changes: the hash covers
+    every source file of the plug-in's top-level package, not only the module named."""
+    pkg = tmp_path / "mods" / "pkg_plugin"
+    pkg.mkdir(parents=True)
+    monkeypatch.syspath_prepend(str(tmp_path / "mods"))
+    (pkg / "__init__.py").write_text("")
+    (pkg / "entry.py").write_text("from planner_plugin_helper import make_stop as make\n")
+    (pkg / "helper.py").write_text("X = 1\n")
+
+    def version() -> str:
+        for m in [m for m in sys.modules if m.startswith("pkg_plugin")]:
+            sys.modules.pop(m)
+        return loader.version("pkg_plugin.entry:make")
+
+    first = version()
+    (pkg / "helper.py").write_text("X = 2\n")
+    assert version() != first
 
 
 def test_a_study_records_the_plugins_version_among_its_inputs(site, tmp_path):

@@ -1,5 +1,6 @@
 """The privileged ``oracle`` is never worse than the nominal stack: on every packaged scenario and
-seed checked it collides no more often (per seed), and it is deterministic. The nominal rows are
+seed checked it collides no more often (per seed). (Its determinism is checked on the fake
+adapter, ``test_host_on_fake``.) The nominal rows are
 the pinned ones of ``tests/data/results_issue27`` (seeds 0:3; the golden test keeps them equal to
 what the nominal stack gives today) or, for a scenario added since, run here. The benchmark study
 (``studies/benchmark.yaml``) checks the same over seeds 0:20."""

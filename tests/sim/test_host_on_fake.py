@@ -90,3 +90,9 @@ def test_the_oracle_passes_the_stalled_car_with_zero_latency(tmp_path, tiny_net)
         ego = res.egos[0]
         assert ego.react["latency_s"] == 0.0 and ego.react["calls"] > 100  # queried every step
         assert not ego.collided and ego.progress_m > 300.0, planner     # it passed in the free lane
+
+
+def test_the_bounds_give_the_same_rows_for_the_same_seed(tmp_path, tiny_net):
+    for planner in ("oracle", "alert_oracle"):
+        rows = [episode_rows(_episode(tmp_path, tiny_net, planner=planner)[1]) for _ in range(2)]
+        assert rows[0] == rows[1], planner

@@ -116,17 +116,6 @@ def on_collision(b: BenchRecord, t_s: float, ego: np.ndarray, ego_speed_mps: flo
 
 # ---------------------------------------------------------------- time to collision
 
-def _pair_overlap(ca: np.ndarray, cb: np.ndarray) -> np.ndarray:
-    """Separating-axis overlap of box pairs: corners (P, 4, 2) x (P, 4, 2) -> (P,) bool."""
-    over = np.ones(len(ca), dtype=bool)
-    for poly in (ca, cb):
-        for e in (poly[:, 1] - poly[:, 0], poly[:, 2] - poly[:, 1]):
-            ax = np.stack([-e[:, 1], e[:, 0]], axis=1)[:, None, :]
-            pa, pb = (ca * ax).sum(-1), (cb * ax).sum(-1)
-            over &= ~((pa.max(1) < pb.min(1)) | (pb.max(1) < pa.min(1)))
-    return over
-
-
 def _hits(boxes: np.ndarray, speeds: np.ndarray, times: np.ndarray) -> np.ndarray:
     """Whether box 0, moved at constant velocity, overlaps any other box (moved likewise) at each
     of ``times`` (K,): (K,) bool."""
@@ -134,10 +123,7 @@ def _hits(boxes: np.ndarray, speeds: np.ndarray, times: np.ndarray) -> np.ndarra
     step = times[:, None] * speeds[None, :]
     moved[..., 0] += step * np.cos(boxes[:, 2])[None, :]
     moved[..., 1] += step * np.sin(boxes[:, 2])[None, :]
-    corners = geometry.box_corners(moved.reshape(-1, 5)).reshape(len(times), len(boxes), 4, 2)
-    m = len(boxes) - 1
-    ego_c = np.repeat(corners[:, :1], m, axis=1).reshape(-1, 4, 2)
-    over = _pair_overlap(ego_c, corners[:, 1:].reshape(-1, 4, 2)).reshape(len(times), m)
+    over = geometry.boxes_overlap(moved[:, :1], moved[:, 1:])  # (K, M)
     return np.asarray(over.any(axis=1))
 
 
@@ -248,6 +234,16 @@ def observe(b: BenchRecord, t_s: float, i: int, ids: list[str], boxes: np.ndarra
     width_m = float(ego_state.get("lane_width_m") or 3.2)
     motion_step(b, t_s, float(speeds_mps[i]), dt_s, lambda: behind(i, ids, boxes, width_m))
     ttc_step(b, i, boxes, speeds_mps, dt_s)
+
+
+def at_collision(b: BenchRecord, t_s: float, i: int, j: int, ids: list[str], boxes: np.ndarray,
+                 speeds_mps: np.ndarray, lane_width_m: float, dt_s: float) -> None:
+    """The ego's (box ``i``) first collision, with road user ``j``, from the snapshot just after
+    the step that registered it (``ids`` (N,), ``boxes`` (N, 5), ``speeds_mps`` (N,)): first the
+    step's speed (``motion_step``: the command of the last step shows only now, and the ego is
+    done after it, so a hard brake in its last 0.1 s counts), then the type and fault (``on_collision``)."""
+    motion_step(b, t_s, float(speeds_mps[i]), dt_s, lambda: behind(i, ids, boxes, lane_width_m))
+    on_collision(b, t_s, boxes[i], float(speeds_mps[i]), boxes[j], float(speeds_mps[j]))
 
 
 def collision_step(records: Mapping[str, EgoRecord], t_s: float, pairs: list[tuple[str, str]]) -> dict[str, str]:

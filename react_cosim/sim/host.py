@@ -375,13 +375,14 @@ class Episode:
 
     def _bench_collisions(self, t_s: float, pairs: list[tuple[str, str]]) -> None:
         """The benchmark's collision measures (``bench_metrics``): collisions behind each ego, and
-        the type and fault of an ego's first collision from the world just after the step."""
+        for an ego's first collision, from the world just after the step, its last speed (the
+        step's braking) and the collision's type and fault."""
         first = bench_metrics.collision_step(self.records, t_s, pairs)
         snap = self.sim.snapshot() if first else None
         index = {vid: i for i, vid in enumerate(snap.ids)} if snap else {}
         for ego, other in first.items():
             if snap and ego in index and other in index:
-                bench_metrics.lane_step(self.records[ego].bench, t_s, self.sim.lane_id(ego), self.sim.lane_index(ego))
-                i, j = index[ego], index[other]
-                bench_metrics.on_collision(self.records[ego].bench, t_s, snap.boxes[i], float(snap.speeds_mps[i]),
-                                           snap.boxes[j], float(snap.speeds_mps[j]))
+                b, lane_id = self.records[ego].bench, self.sim.lane_id(ego)
+                bench_metrics.lane_step(b, t_s, lane_id, self.sim.lane_index(ego))
+                bench_metrics.at_collision(b, t_s, index[ego], index[other], snap.ids, snap.boxes, snap.speeds_mps,
+                                           self.sim.lane_width_m(lane_id), self.sc.step_length_s)

@@ -146,3 +146,25 @@ def test_secondary_collisions_behind_the_ego_after_its_hard_brake():
 def test_collision_step_names_each_new_ego_collision_once():
     recs = {"ego": EgoRecord("ego"), "ego2": EgoRecord("ego2", collided=True)}
     assert bm.collision_step(recs, 1.0, [("ego", "a"), ("b", "ego"), ("ego2", "c")]) == {"ego": "a"}
+
+
+def test_the_last_steps_braking_counts_before_a_collision():
+    """The host feeds the collision step's speed (the command of the step before shows only then)
+    to the motion kernel before it classifies the collision: a hard brake in the last 0.1 s is a
+    hard brake, a peak deceleration and makes a rear strike braking-induced."""
+    from types import SimpleNamespace
+
+    from react_cosim.sim.adapter import Snapshot
+    from react_cosim.sim.host import Episode
+
+    rec = EgoRecord("ego", departed_s=0.0)
+    _drive(rec.bench, [20.0, 20.0, 20.0])  # steady until 0.2 s
+    snap = Snapshot(["ego", "f"], np.stack([box(0, 0), box(-4.5, 0)]), np.array([19.0, 20.0]))  # 10 m/s^2 at 0.3 s
+    sim = SimpleNamespace(snapshot=lambda: snap, lane_id=lambda v: "e_0", lane_index=lambda v: 0,
+                          lane_width_m=lambda lane: 3.2)
+    ep = Episode.__new__(Episode)
+    ep.records, ep.sim, ep.sc = {"ego": rec}, sim, SimpleNamespace(step_length_s=0.1)
+    ep._bench_collisions(0.3, [("f", "ego")])
+    b = rec.bench
+    assert (b.hard_brakes, b.max_decel_mps2) == (1, pytest.approx(10.0))
+    assert (b.collision_type, b.at_fault, b.braking_induced) == ("rear", False, True)

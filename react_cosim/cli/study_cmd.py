@@ -119,11 +119,21 @@ def _report_run(folder: Path) -> int:
         print(f"error: {folder}: no results.duckdb and no episodes.csv (is this a study or run folder?)",
               file=sys.stderr)
         return 2
+    return _write_report(run_report.write, folder, (run_report.RunReportError,))
+
+
+def _write_report(write, folder: Path, shown: tuple[type[Exception], ...], study_errors: tuple[type[Exception], ...] = ()) -> int:
+    """Run a report writer ``write(folder)`` and print the paths it returns; 0, or 2 with one line on
+    stderr for an error of ``shown`` (its message names the file), of ``study_errors`` (the study
+    the folder was made from cannot be read) or an OSError (the report cannot be written)."""
     try:
-        for path in run_report.write(folder):
+        for path in write(folder):
             print(path)
-    except run_report.RunReportError as exc:
+    except shown as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except study_errors as exc:
+        print(f"error: {folder}: cannot read the study it was made from ({exc})", file=sys.stderr)
         return 2
     except OSError as exc:
         print(f"error: {folder}: cannot write the report ({exc.strerror or exc})", file=sys.stderr)
@@ -140,19 +150,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     folder = Path(args.study_dir)
     if not report.has_db(folder):
         return _report_run(folder)
-    try:
-        for path in report.write(folder):
-            print(path)
-    except DatabaseError as exc:  # damaged, not a study's, or held by a study still running
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except (StudyError, KeyError) as exc:
-        print(f"error: {folder}: cannot read the study it was made from ({exc})", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"error: {folder}: cannot write the report ({exc.strerror or exc})", file=sys.stderr)
-        return 2
-    return 0
+    # a DatabaseError: damaged, not a study's, or held by a study still running
+    return _write_report(report.write, folder, (DatabaseError,), (StudyError, KeyError))
 
 
 def cmd_export(args: argparse.Namespace) -> int:

@@ -8,17 +8,20 @@ single run's are keyed by ``scenario``). Pairs are the same scenario (variant), 
 * Leaderboard, per planner over its finished ego-episodes: the driving score (``report.score``; mean
   with a seeded bootstrap interval, which stays in [0, 1]); CRR against the baseline, pooled over
   the scenarios (stratified score interval, as the study's pooled CRR); at-fault collisions (Wilson
-  interval of their rate); secondary collisions, hard brakes and the progress ratio against the
-  nominal run per episode (bootstrap intervals, at or above 0); the travel-time cost against the
-  baseline (Student t).
+  interval of their rate); secondary collisions per episode (distinct pairs over its egos), hard
+  brakes and the progress ratio against the nominal run per ego-episode (bootstrap intervals, at
+  or above 0); the travel-time cost against the baseline (Student t).
 * Bounds, per scenario (variant): avoidable collisions = nominal - ``oracle``, alert-avoidable =
   nominal - ``alert_oracle``, each with the share of nominal's collisions it is (the bound's CRR
   against nominal, Tang-Tang-Chan score interval).
 * Headroom-normalised CRR of each planner = (nominal - planner) / (nominal - ``alert_oracle``)
-  collisions over the seeds all three ran, with Fieller's paired interval (``stats.paired_ratio_ci``);
-  undefined, and said so, where nominal and ``alert_oracle`` collide equally often.
+  collisions over the seeds all three ran, with the seeded paired bootstrap interval over seeds
+  (``stats.paired_ratio_ci``: undefined resamples counted, not dropped); undefined, and said so,
+  where nominal and ``alert_oracle`` collide equally often.
 """
 from __future__ import annotations
+
+import math
 
 from react_cosim.report import metrics, score, stats
 from react_cosim.report.stats import format_ci
@@ -28,12 +31,9 @@ ALERT_ORACLE, ORACLE, NOMINAL = "alert_oracle", "oracle", score.NOMINAL
 assert {ALERT_ORACLE, ORACLE} == set(BOUND_PLANNERS), BOUND_PLANNERS
 
 
-def _stratum(r: dict) -> tuple[str, str]:
-    return str(r.get("scenario_file", r.get("scenario"))), str(r.get("variant") or "")
-
-
-def _pair(r: dict) -> tuple[int, str]:
-    return int(r["seed"]), str(r["ego_id"])
+REQUIRED_COLUMNS = ("scenario", "seed", "ego_id", "planner", "status", "collided", "travel_time_s", "progress_m")
+"""The episodes columns the tables cannot do without (a missing benchmark column leaves its cells
+undefined, said so; a missing one of these is an error: ``study.run_report``)."""
 
 
 def _collided(r: dict) -> bool:
@@ -45,13 +45,50 @@ def _by_planner(rows: list[dict]) -> dict[tuple, dict[str, dict[tuple, dict]]]:
     out: dict[tuple, dict[str, dict[tuple, dict]]] = {}
     for r in rows:
         if score._ok(r):
-            out.setdefault(_stratum(r), {}).setdefault(str(r["planner"]), {})[_pair(r)] = r
+            out.setdefault(score.stratum_key(r), {}).setdefault(str(r["planner"]), {})[score.pair_key(r)] = r
     return out
 
 
 def _mean(name: str, values: list[float], lower: float | None) -> dict:
     m = stats.mean_ci(values, lower)
     return {name: None if m is None else m[0], f"{name}_ci95": None if m is None else m[1], f"{name}_n": len(values)}
+
+
+def _pair_ids(r: dict) -> list[str] | None:
+    """The ``secondary_pairs`` of a row (typed: a list; text: ``;``-joined), None where unknown."""
+    v = r.get("secondary_pairs")
+    if isinstance(v, str):
+        return [p for p in v.split(";") if p]
+    return None if v is None else list(v)
+
+
+def secondary_per_episode(rows: list[dict]) -> list[float]:
+    """Secondary collisions per episode (scenario, variant, seed): the distinct pairs over its egos
+    (``secondary_pairs``), so that two egos that braked in front of one follower count its pair
+    once. A row with a count but without pair ids (written before the column) adds no more than
+    its own count: the episode's value is then the largest of these (a lower bound)."""
+    pairs: dict[tuple, set] = {}
+    unknown: dict[tuple, int] = {}
+    for r in rows:
+        key = score.stratum_key(r) + (int(r["seed"]),)
+        ids, count = _pair_ids(r), int(r.get("secondary_collisions") or 0)
+        pairs.setdefault(key, set()).update(ids or ())
+        if count and not ids:
+            unknown[key] = max(unknown.get(key, 0), count)
+    return [float(max(len(ps), unknown.get(key, 0))) for key, ps in pairs.items()]
+
+
+def _score_note(has_oracle: bool, mine: list[dict], values: list) -> str:
+    """Why the score's mean is undefined or over fewer episodes, and the unclassified collisions."""
+    if not has_oracle:
+        return "undefined: the study has no oracle rows, so EP (and the score) is undefined"
+    notes = []
+    if len(values) < len(mine):
+        notes.append(f"over the {len(values)} of {len(mine)} episodes with an oracle row")
+    k = sum(1 for r in mine if score.unclassified(r))
+    if k:
+        notes.append(f"{k} collision(s) without a classified fault counted as NC = {score.NC_OTHER_COLLISION:g}")
+    return "; ".join(notes)
 
 
 def _planners(rows: list[dict], baseline: str | None) -> list[str]:
@@ -81,8 +118,8 @@ def _versus_baseline(by: dict, planner: str, baseline: str | None) -> dict:
 
 def leaderboard_items(rows: list[dict], baseline: str | None) -> list[dict]:
     """One dict per planner (``_planners`` order): episodes, score (mean, interval, count, note),
-    CRR against the baseline, at-fault collisions (count, rate interval), secondary collisions and
-    hard brakes per episode, travel-time cost."""
+    CRR against the baseline, at-fault collisions (count, rate interval), secondary collisions per
+    episode (``secondary_per_episode``) and hard brakes per ego-episode, travel-time cost."""
     rows = list(rows)
     scored = [r for r in score.score_rows(rows) if score._ok(r)]
     by = _by_planner(rows)
@@ -92,14 +129,13 @@ def leaderboard_items(rows: list[dict], baseline: str | None) -> list[dict]:
         mine = [r for r in scored if r["planner"] == p]
         values = [r["score"] for r in mine if r["score"] is not None]
         item = {"planner": p, "episodes": len(mine), **_mean("score", values, 0.0)}
-        if not has_oracle:
-            item["score_note"] = "undefined: the study has no oracle rows, so EP (and the score) is undefined"
-        elif len(values) < len(mine):
-            item["score_note"] = f"over the {len(values)} of {len(mine)} episodes with an oracle row and a classified collision"
+        note = _score_note(has_oracle, mine, values)
+        if note:
+            item["score_note"] = note
         faults = sum(1 for r in mine if score._flag(r.get("at_fault")))
-        item.update(at_fault=faults, at_fault_rate_ci95=stats.wilson(faults, len(mine)),
-                    secondary_total=sum(int(r.get("secondary_collisions") or 0) for r in mine))
-        item.update(_mean("secondary", [float(r.get("secondary_collisions") or 0) for r in mine], 0.0))
+        secondary = secondary_per_episode(mine)
+        item.update(at_fault=faults, at_fault_rate_ci95=stats.wilson(faults, len(mine)), secondary_total=int(sum(secondary)))
+        item.update(_mean("secondary", secondary, 0.0))
         item.update(_mean("hard_brakes", [float(r.get("hard_brakes") or 0) for r in mine], 0.0))
         item.update(_mean("progress_ratio", [r["progress_ratio_nominal"] for r in mine
                                              if r["progress_ratio_nominal"] is not None], 0.0))
@@ -146,8 +182,8 @@ def _bound(nominal: dict, bound: dict, name: str) -> dict:
 
 def headroom_items(rows: list[dict]) -> tuple[list[dict], list[dict]]:
     """(per scenario (variant): the bounds' avoidable collisions (``_bound``); per scenario and
-    planner other than nominal and alert_oracle: the headroom-normalised CRR with Fieller's
-    interval, or a note why it is undefined). No scenario is left out."""
+    planner other than nominal and alert_oracle: the headroom-normalised CRR with its paired
+    bootstrap interval, or a note why it is undefined). No scenario is left out."""
     bounds, headroom = [], []
     for st, planners in sorted(_by_planner(rows).items()):
         nominal, alert = planners.get(NOMINAL, {}), planners.get(ALERT_ORACLE, {})
@@ -185,7 +221,7 @@ BOUNDS_HEAD = ["scenario", "variant", "pairs", "nominal collisions", "oracle col
                "avoidable share", "95% CI", "alert_oracle collisions", "alert-avoidable (nominal - alert_oracle)",
                "alert-avoidable share", "95% CI", "note"]
 HEADROOM_HEAD = ["scenario", "variant", "planner", "pairs", "nominal collisions", "planner collisions",
-                 "alert_oracle collisions", "headroom-normalised CRR", "95% CI (Fieller, paired)", "note"]
+                 "alert_oracle collisions", "headroom-normalised CRR", "95% CI (paired bootstrap)", "note"]
 
 
 def bounds_table(items: list[dict]) -> list[list]:
@@ -210,8 +246,12 @@ def headroom_table(items: list[dict]) -> list[list]:
 
 
 def _ci_open(ci) -> str:
-    """``format_ci`` for an interval whose ends may lie on either side of 0 or beyond 1."""
-    return "" if not ci else f"[{ci[0]:.2f}, {ci[1]:.2f}]"
+    """``format_ci`` for an interval whose ends may lie on either side of 0 or beyond 1, or be
+    unbounded (None below, ``inf`` above)."""
+    if not ci:
+        return ""
+    lo = "-inf" if ci[0] is None else f"{ci[0]:.2f}"
+    return f"[{lo}, {'inf' if math.isinf(ci[1]) else f'{ci[1]:.2f}'}]"
 
 
 def tables(rows: list[dict], baseline: str | None) -> list[tuple[str, list[str], list[list]]]:
@@ -225,12 +265,14 @@ def tables(rows: list[dict], baseline: str | None) -> list[tuple[str, list[str],
 
 
 NOTES = (score.DEFINITION,
-         "Leaderboard intervals: a seeded bootstrap for the mean score, secondary collisions, hard brakes and the "
-         "progress ratio against the nominal run of the same seed; the "
+         "Leaderboard intervals: a seeded bootstrap for the mean score, secondary collisions (per episode, each pair "
+         "once over its egos), hard brakes and the progress ratio against the nominal run of the same seed; the "
          "stratified score interval for CRR (pooled over the scenarios); Wilson for the at-fault rate; Student t for "
          "the travel-time cost.",
          "Bounds: avoidable = nominal - oracle collisions, alert-avoidable = nominal - alert_oracle, over the seeds "
          "both ran; the share is the bound's CRR against nominal (Tang-Tang-Chan score interval). Headroom-normalised "
-         "CRR = (nominal - planner) / (nominal - alert_oracle) collisions, Fieller's interval from the per-seed "
-         "differences; undefined where nominal and alert_oracle collide equally often.")
+         "CRR = (nominal - planner) / (nominal - alert_oracle) collisions, with the percentile interval of a seeded "
+         "paired bootstrap over seeds (2,000 resamples; a resample without headroom has no ratio: it is counted beyond "
+         "both ends, and the note gives their share); no interval where every seed gives the same ratio; undefined "
+         "where nominal and alert_oracle collide equally often.")
 """The definitions the report prints above the benchmark tables."""

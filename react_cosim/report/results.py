@@ -25,7 +25,7 @@ DRAWN_COLUMNS = ["incident_type", "incident_edge", "incident_lane", "incident_po
 VLM_COLUMNS = ["answers_without_reasoning"]  # after DRAWN_COLUMNS, when the run's planner is the VLM
 DEMAND_COLUMNS = ["stuck_vehicles"]  # last, when the scenario's demand comes from randomTrips
 BENCH_COLUMNS = ["at_fault", "braking_induced", "secondary_collisions", "low_ttc_time_s", "hard_brakes",
-                 "max_decel_mps2", "peak_jerk_mps3", "lane_changes", "collision_type"]
+                 "max_decel_mps2", "peak_jerk_mps3", "lane_changes", "collision_type", "secondary_pairs"]
 """The benchmark's per-episode measurements (``sim.bench_metrics``, ``docs/metrics.md``): last in
 every episodes.csv, so that the columns before them read as they did before."""
 STUDY_COLUMNS = EPISODE_COLUMNS + DRAWN_COLUMNS + VLM_COLUMNS + DEMAND_COLUMNS + BENCH_COLUMNS
@@ -99,6 +99,7 @@ COLUMN_TYPES: dict[str, ColumnType] = {
     **_types("str", "scenario ego_id planner status collision_with message collision_type"),
     **_types("int", "secondary_collisions hard_brakes lane_changes"),
     **_types("bool", "at_fault braking_induced"),
+    **_types("str", "secondary_pairs", is_list=True),
     **_types("float", "low_ttc_time_s max_decel_mps2 peak_jerk_mps3", 2),
     **_types("int", "seed alerts_sent alerts_delivered alerts_lost alerts_out_of_range alerts_accepted alerts_rejected "
                     "attack_sent attack_delivered planner_calls planner_active_steps format_failures clipped_plans "
@@ -187,7 +188,13 @@ def bench_fields(e, ok: bool) -> dict:
             "secondary_collisions": len(b.secondary_pairs), "low_ttc_time_s": _fmt(b.low_ttc_time_s if ran else None, 2),
             "hard_brakes": b.hard_brakes, "max_decel_mps2": _fmt(b.max_decel_mps2 if ran else None, 2),
             "peak_jerk_mps3": _fmt(b.peak_jerk_mps3 if ran else None, 2), "lane_changes": b.lane_changes,
-            "collision_type": b.collision_type if hit else ""}
+            "collision_type": b.collision_type if hit else "", "secondary_pairs": pair_ids(b.secondary_pairs)}
+
+
+def pair_ids(pairs) -> str:
+    """The ``secondary_pairs`` cell: each pair's two vehicle ids sorted and joined by ``|``, the
+    pairs sorted and joined by ``;`` (SUMO refuses both characters in an id)."""
+    return ";".join(sorted("|".join(sorted(p)) for p in pairs))
 
 
 def episode_rows(result) -> list[dict]:

@@ -4,7 +4,7 @@ it is computed; formulas and thresholds in ``docs/metrics.md``). Pure: standard 
     score = NC x (5 TTC + 5 EP + 2 C) / 12
 
 * NC (no collision): 0 for an at-fault or a braking-induced collision of the ego, 1/2 for any
-  other collision of the ego, 1 for none;
+  other collision of the ego (one whose fault was not classified included), 1 for none;
 * TTC: 1 if the ego's time to collision never fell under 1.5 s (``low_ttc_time_s`` = 0), else 0;
 * EP (ego progress): the ego's ``progress_m`` over the ``oracle`` planner's on the same scenario
   (variant), seed and ego, capped at 1 (1 where the oracle itself progressed less than
@@ -29,10 +29,11 @@ EP_MIN_PROGRESS_M = 5.0  # below this oracle progress, EP is 1 (NAVSIM's progres
 
 DEFINITION = (f"Driving score = NC x ({WEIGHT_TTC:g} TTC + {WEIGHT_EP:g} EP + {WEIGHT_C:g} C) / "
               f"{WEIGHT_TTC + WEIGHT_EP + WEIGHT_C:g} per ego-episode (docs/metrics.md): NC = 0 for an at-fault or "
-              f"braking-induced collision, {NC_OTHER_COLLISION:g} for another collision, 1 for none; TTC = 1 if the "
-              f"ego's TTC never fell under {TTC_BOUND_S:g} s; EP = progress over the oracle's on the same variant, "
-              f"seed and ego, capped at 1; C = 1 within {COMFORT_DECEL_MPS2:g} m/s^2 deceleration and "
-              f"{COMFORT_JERK_MPS3:g} m/s^3 jerk. Without oracle rows EP and the score are undefined.")
+              f"braking-induced collision, {NC_OTHER_COLLISION:g} for another collision (an unclassified one "
+              f"included), 1 for none; TTC = 1 if the ego's TTC never fell under {TTC_BOUND_S:g} s; EP = progress "
+              f"over the oracle's on the same variant, seed and ego, capped at 1; C = 1 within "
+              f"{COMFORT_DECEL_MPS2:g} m/s^2 deceleration and {COMFORT_JERK_MPS3:g} m/s^3 jerk. Without oracle rows "
+              "EP and the score are undefined.")
 
 
 def _num(v) -> float | None:
@@ -51,15 +52,20 @@ def _ok(row: dict) -> bool:
     return row.get("status") == "ok" and _flag(row.get("collided")) is not None
 
 
+def unclassified(row: dict) -> bool:
+    """A finished ego-episode whose collision has no fault (``at_fault`` empty: its parties were
+    gone when it was registered); it counts as "any other collision" (NC = 1/2)."""
+    return _ok(row) and bool(_flag(row["collided"])) and _flag(row.get("at_fault")) is None
+
+
 def no_collision(row: dict) -> float | None:
-    """NC of an ego-episode; None when it did not finish or its collision was not classified."""
+    """NC of an ego-episode; None when it did not finish. An unclassified collision (``unclassified``)
+    is "any other collision": 1/2."""
     if not _ok(row):
         return None
     if not _flag(row["collided"]):
         return 1.0
     fault, induced = _flag(row.get("at_fault")), _flag(row.get("braking_induced"))
-    if fault is None:
-        return None
     return 0.0 if fault or induced else NC_OTHER_COLLISION
 
 
@@ -117,9 +123,21 @@ def score(row: dict, oracle_row: dict | None) -> dict:
     return {**terms, "score": None, "score_note": why}
 
 
+def stratum_key(row: dict) -> tuple[str, str]:
+    """The scenario (file) and variant of a row (a single run's rows have no variant: ''; a missing
+    or empty variant is '')."""
+    return str(row.get("scenario_file", row.get("scenario"))), str(row.get("variant") or "")
+
+
+def pair_key(row: dict) -> tuple[int, str]:
+    """What pairs rows inside a stratum: seed and ego."""
+    return int(row["seed"]), str(row["ego_id"])
+
+
 def row_key(row: dict) -> tuple:
-    """What pairs a row with the oracle's and the nominal run's: scenario (file), variant, seed, ego."""
-    return (row.get("scenario_file", row.get("scenario")), row.get("variant", ""), int(row["seed"]), row["ego_id"])
+    """What pairs a row with the oracle's and the nominal run's (the one pairing key of the
+    benchmark's tables): ``stratum_key`` + ``pair_key``."""
+    return stratum_key(row) + pair_key(row)
 
 
 def score_rows(rows: Iterable[dict], key: Callable[[dict], tuple] = row_key) -> list[dict]:

@@ -24,8 +24,9 @@ collision-rate reduction ``CRR = 1 - RR`` (paper ``eq:crr``).
 * ``wilson``: the Wilson score interval of one proportion.
 * ``mean_ci``: a mean with its Student-t interval (travel-time cost), or for a bounded quantity
   (minimum clearance, alert lead time: >= 0) its seeded percentile-bootstrap interval, inside the bound.
-* ``paired_ratio_ci``: Fieller's interval for a ratio of two paired means (the headroom-normalised
-  CRR: the planner's collisions avoided over the ``alert_oracle``'s, per seed).
+* ``paired_ratio_ci``: the seeded paired bootstrap interval of a ratio of two paired sums (the
+  headroom-normalised CRR: the planner's collisions avoided over the ``alert_oracle``'s, per
+  seed), its undefined resamples counted, not dropped.
 * ``format_p``: a p-value as a table shows it.
 """
 from __future__ import annotations
@@ -244,30 +245,53 @@ def crr_summary(t: PairedCounts | list[PairedCounts], z: float = Z95) -> dict:
     return out
 
 
-def paired_ratio_ci(x: list[float], y: list[float]) -> tuple[float | None, list[float] | None, str]:
-    """``(ratio, [lo, hi], note)`` of mean(x) / mean(y) over pairs ``(x_i, y_i)`` (the same seed):
-    Fieller's 95% interval, the ratios ``h`` that a paired t test of mean(x - h y) = 0 does not
-    reject (Student t with n - 1 degrees of freedom, the pairs' covariance included). The ratio is
-    None when mean(y) = 0; the interval None for fewer than 2 pairs, or unbounded (``note`` says
-    so) when mean(y) is not clearly away from 0."""
+def paired_ratio_ci(x: list[float], y: list[float], resamples: int = BOOTSTRAP_RESAMPLES,
+                    seed: int = BOOTSTRAP_SEED) -> tuple[float | None, list[float] | None, str]:
+    """``(ratio, [lo, hi], note)`` of sum(x) / sum(y) over pairs ``(x_i, y_i)`` (the same seed):
+    the paired percentile bootstrap over the pairs (DESIGN.md section 8), ``resamples`` resamples
+    of the pairs with replacement drawn with a fixed ``seed`` (the same values give the same
+    interval). A resample whose sum(y) is 0 has no ratio: it is counted, never dropped, and lies
+    beyond both ends (as -inf at the lower, +inf at the upper), so it widens the interval, and
+    an end it reaches is unbounded (None below, ``inf`` above); the note says in what share of
+    resamples the ratio was undefined. The ratio is None when sum(y) = 0; no interval for fewer
+    than 2 pairs, nor where x = c y on every pair: then every resample gives c, a point that no
+    seed bounds (a planner that matches ``alert_oracle``, or nominal, on every seed)."""
     n = len(x)
     if n != len(y):
         raise ValueError(f"paired_ratio_ci: {n} x values against {len(y)} y values")
-    if n == 0 or not any(y):
+    sy = math.fsum(y)
+    if n == 0 or sy == 0:
         return None, None, "the denominator is 0: undefined"
-    mx, my = math.fsum(x) / n, math.fsum(y) / n
-    if my == 0:
-        return None, None, "the denominator is 0: undefined"
-    ratio = mx / my
+    ratio = math.fsum(x) / sy
     if n < 2:
         return ratio, None, "one pair: no interval"
-    cov = [[math.fsum((a - ma) * (b - mb) for a, b in zip(u, v)) / (n - 1) / n for v, mb in ((x, mx), (y, my))]
-           for u, ma in ((x, mx), (y, my))]
-    t2 = t_quantile(0.975, n - 1) ** 2
-    qa = my * my - t2 * cov[1][1]
-    qb = -2.0 * (mx * my - t2 * cov[0][1])
-    qc = mx * mx - t2 * cov[0][0]
-    if qa <= 0:
-        return ratio, None, "unbounded interval: the denominator is not clearly above 0 with these seeds"
-    root = math.sqrt(max(0.0, qb * qb - 4.0 * qa * qc))
-    return ratio, [(-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)], ""
+    if all(abs(a - ratio * b) < 1e-12 for a, b in zip(x, y)):
+        return ratio, None, (f"no interval: every seed gives the ratio {ratio:.2f} (no seed differs from it), so every "
+                             "resample does; the seeds do not bound it: run more seeds")
+    return ratio, *_bootstrap_ratio_ci(x, y, resamples, seed)
+
+
+def _bootstrap_ratio_ci(x: list[float], y: list[float], resamples: int, seed: int) -> tuple[list, str]:
+    """The percentile interval of sum(x*) / sum(y*) over seeded resamples of the pairs, every
+    undefined resample (sum(y*) = 0) counted beyond both ends; and the note on them."""
+    from react_cosim.world import seeds  # noqa: PLC0415 - the module stays numpy-free until a bootstrap
+
+    rng = seeds.bootstrap_rng(seed)
+    n, idx = len(x), range(len(x))
+    ratios, undefined = [], 0
+    for _ in range(resamples):
+        pick = rng.choices(idx, k=n)
+        den = math.fsum(y[i] for i in pick)
+        if den == 0:
+            undefined += 1
+        else:
+            ratios.append(math.fsum(x[i] for i in pick) / den)
+    ratios.sort()
+    k_lo, k_hi = int(0.025 * (resamples - 1)), int(math.ceil(0.975 * (resamples - 1)))
+    lo = ratios[k_lo - undefined] if k_lo >= undefined else None  # undefined resamples first: as -inf
+    hi = ratios[k_hi] if k_hi < len(ratios) else math.inf          # ... and last: as +inf
+    note = ""
+    if undefined:
+        note = (f"undefined in {100.0 * undefined / resamples:.1f}% of {resamples} resamples (no headroom in them), "
+                "counted beyond both ends of the interval")
+    return [lo, hi], note

@@ -27,7 +27,14 @@ def _read(path: Path) -> list[dict]:
     """A run's episodes.csv rows, typed; a bad file -> ``RunReportError`` naming it."""
     try:
         with open(path, newline="", encoding="utf-8") as f:
-            rows = [typed_row(r) for r in csv.DictReader(f)]
+            reader = csv.DictReader(f)
+            missing = [c for c in leaderboard.REQUIRED_COLUMNS if c not in (reader.fieldnames or [])]
+            if missing:
+                raise RunReportError(f"{path}: missing column(s) {', '.join(missing)}: the benchmark's tables need "
+                                     f"{', '.join(leaderboard.REQUIRED_COLUMNS)}")
+            rows = [typed_row(r) for r in reader]
+    except RunReportError:
+        raise
     except (OSError, KeyError, ValueError) as exc:
         raise RunReportError(f"{path}: cannot be read as a run's episodes.csv ({exc})") from None
     for n, r in enumerate(rows, 2):

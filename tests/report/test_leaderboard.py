@@ -47,15 +47,37 @@ def test_headroom_and_bounds_per_scenario():
     assert len(cells) == 4 and any("undefined" in c[-1] for c in cells if c[0] == "sc_b")
 
 
-def test_fieller_interval_of_a_paired_ratio():
+def test_paired_bootstrap_interval_of_a_headroom_ratio():
     ratio, ci, note = stats.paired_ratio_ci([1, 1, 0, 0, 1, 0], [1, 1, 1, 1, 1, 0])
     assert ratio == pytest.approx(3 / 5) and ci[0] < 0.6 < ci[1] and note == ""
+    assert stats.paired_ratio_ci([1, 1, 0, 0, 1, 0], [1, 1, 1, 1, 1, 0]) == (ratio, ci, note)  # seeded
     assert stats.paired_ratio_ci([1, 0], [0, 0])[0] is None
-    assert stats.paired_ratio_ci([1, 0, 0], [1, -1, 0])[1] is None  # the denominator's mean is 0
-    r, ci, note = stats.paired_ratio_ci([1, 0, 0, 0], [1, 0, 0, 0])
-    assert r == 1.0 and ci is None and "unbounded" in note
+    assert stats.paired_ratio_ci([1, 0, 0], [1, -1, 0])[:2] == (None, None)  # the denominator's sum is 0
     with pytest.raises(ValueError, match="3 x values against 2"):
         stats.paired_ratio_ci([1, 2, 3], [1, 2])
+
+
+def test_resamples_without_headroom_are_counted_not_dropped():
+    """One seed of five has headroom: about a third of the resamples miss it. They lie beyond both
+    ends, so the interval is unbounded at both, and the note says how often."""
+    ratio, ci, note = stats.paired_ratio_ci([1, 1, 0, 0, 0], [1, 0, 0, 0, 0])
+    assert ratio == 2.0 and ci[0] is None and math.isinf(ci[1])
+    share = float(note.split("undefined in ", 1)[1].split("%", 1)[0])
+    assert 100 * (4 / 5) ** 5 - 4 < share < 100 * (4 / 5) ** 5 + 4
+    assert leaderboard._ci_open(ci) == "[-inf, inf]"
+
+
+@pytest.mark.parametrize("mine, ratio", [("alert_oracle", 1.0), ("nominal", 0.0)])
+def test_a_planner_like_a_bound_on_every_seed_gets_no_point_interval(mine, ratio):
+    """20 seeds, 8 with headroom: a planner that matches alert_oracle (or nominal) on every seed
+    gives the same ratio in every resample; that point is not an interval the seeds support."""
+    nominal = [1.0] * 10 + [0.0] * 10
+    alert = [0.0] * 8 + [1.0] * 2 + [0.0] * 10
+    planner = alert if mine == "alert_oracle" else nominal
+    x = [a - b for a, b in zip(nominal, planner)]
+    y = [a - b for a, b in zip(nominal, alert)]
+    r, ci, note = stats.paired_ratio_ci(x, y)
+    assert r == ratio and ci is None and "run more seeds" in note
 
 
 def test_leaderboard_has_one_row_per_planner_with_intervals():
@@ -136,7 +158,48 @@ def test_report_of_a_single_run_folder_shows_the_leaderboard(tmp_path, capsys):
     board = md.split("## Leaderboard\n", 1)[1].split("\n## ", 1)[0]
     assert "| nominal | 10 |" in board and "| rule | 10 |" in board and "no oracle rows" in board
     assert "| sc_a |  | rule |" in md and "no alert_oracle rows" in md  # the headroom row is kept, undefined
-    (tmp_path / "bad").mkdir()
-    (tmp_path / "bad" / "episodes.csv").write_text("scenario,seed\nsc,zero\n")
+    capsys.readouterr()
+    bad = [_row("sc_a", "rule", s) for s in SEEDS]
+    bad[0]["seed"] = "zero"
+    _write_csv(tmp_path / "bad" / "episodes.csv", bad)
     assert study_cmd.cmd_report(argparse.Namespace(study_dir=str(tmp_path / "bad"))) == 2
     assert "bad/episodes.csv: cannot be read" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("column", ["ego_id", "collided", "travel_time_s"])
+def test_a_run_folder_without_a_needed_column_is_one_clear_error(tmp_path, capsys, column):
+    import argparse
+
+    from react_cosim.cli import study_cmd
+
+    _write_csv(tmp_path / "run" / "episodes.csv", [{k: v for k, v in _row("sc_a", "rule", s).items() if k != column}
+                                                    for s in SEEDS])
+    assert study_cmd.cmd_report(argparse.Namespace(study_dir=str(tmp_path / "run"))) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "run/episodes.csv: missing column(s) " + column in err
+
+
+def test_secondary_collisions_count_each_pair_once_per_episode():
+    """Two egos of one episode braked in front of the same follower: its collision is one."""
+    two = [{**_row("sc_a", "nominal", 9), "ego_id": e, "secondary_collisions": "1", "secondary_pairs": "f1|f2"}
+           for e in ("ego0", "ego1")]
+    other = {**_row("sc_a", "nominal", 8), "secondary_collisions": "2", "secondary_pairs": "f3|f4;f5|f6"}
+    assert sorted(leaderboard.secondary_per_episode(two + [other])) == [1.0, 2.0]
+    (item,) = leaderboard.leaderboard_items(two + [other], "nominal")
+    assert item["secondary_total"] == 3 and item["secondary_n"] == 2 and item["secondary"] == 1.5
+    typed = [{**r, "secondary_pairs": ["f1|f2"]} for r in two]  # the study database's list column
+    assert leaderboard.secondary_per_episode(typed) == [1.0]
+    old = [{k: v for k, v in r.items() if k != "secondary_pairs"} for r in two]  # rows written before the ids
+    assert leaderboard.secondary_per_episode(old) == [1.0]
+
+
+def test_an_unclassified_collision_counts_in_the_mean_score_and_the_note():
+    rs = [r for r in rows() if r["scenario"] == "sc_a" and r["planner"] in ("rule", "oracle")]
+    rule = [r for r in rs if r["planner"] == "rule"]
+    rule[0]["at_fault"], rule[0]["braking_induced"] = "", ""  # seed 0 collided, fault not classified
+    items = {it["planner"]: it for it in leaderboard.leaderboard_items(rs, None)}
+    # 4 collisions: seed 0 unclassified and seed 1 at fault (NC 0 at fault; 1/2 otherwise): 3 x 1/2 x 6.5/12 + 6 clean
+    assert items["rule"]["score_n"] == 10
+    assert items["rule"]["score"] == pytest.approx((3 * 0.5 * (5 * 0.9 + 2) / 12 + 6 * (5 + 5 * 0.9 + 2) / 12) / 10)
+    assert "1 collision(s) without a classified fault counted as NC = 0.5" in items["rule"]["score_note"]

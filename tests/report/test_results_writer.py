@@ -5,7 +5,7 @@ import csv
 import json
 import math
 
-from react_cosim.report.results import BENCH_COLUMNS, EPISODE_COLUMNS, TIMING_COLUMNS, ResultWriter, episode_rows
+from react_cosim.report.results import BENCH_COLUMNS, EPISODE_COLUMNS, TIMING_COLUMNS, ResultWriter, column_type, episode_rows
 from react_cosim.sim.records import BenchRecord, EgoRecord, EpisodeResult
 
 
@@ -53,14 +53,17 @@ def test_episode_rows_values():
 
 def test_bench_columns():
     hit = crashed()
-    hit.bench = BenchRecord(collision_type="rear", at_fault=False, braking_induced=True, secondary_pairs={frozenset("ab")},
+    hit.bench = BenchRecord(collision_type="rear", at_fault=False, braking_induced=True,
+                            secondary_pairs={frozenset("ab"), frozenset(("veh9", "veh10"))},
                             low_ttc_time_s=0.30000000000000004, hard_brakes=2, max_decel_mps2=6.0, peak_jerk_mps3=12.345,
                             lane_changes=1)
     unclassified = crashed()
     a, b, c = episode_rows(result([hit, arrived(), unclassified]))
     assert {k: a[k] for k in BENCH_COLUMNS} == {
-        "at_fault": 0, "braking_induced": 1, "secondary_collisions": 1, "low_ttc_time_s": "0.30", "hard_brakes": 2,
-        "max_decel_mps2": "6.00", "peak_jerk_mps3": "12.35", "lane_changes": 1, "collision_type": "rear"}
+        "at_fault": 0, "braking_induced": 1, "secondary_collisions": 2, "low_ttc_time_s": "0.30", "hard_brakes": 2,
+        "max_decel_mps2": "6.00", "peak_jerk_mps3": "12.35", "lane_changes": 1, "collision_type": "rear",
+        "secondary_pairs": "a|b;veh10|veh9"}
+    assert column_type("secondary_pairs").parse(a["secondary_pairs"]) == ["a|b", "veh10|veh9"]
     assert (b["at_fault"], b["braking_induced"], b["collision_type"], b["low_ttc_time_s"]) == ("", "", "", "0.00")
     assert (c["at_fault"], c["collision_type"]) == ("", "")  # collided, but not classified
     (never,) = episode_rows(result([EgoRecord(ego_id="ego0")]))

@@ -48,8 +48,6 @@ def test_without_an_oracle_row_the_score_is_undefined_and_says_so():
     assert s["score"] is None and s["ep"] is None and "no oracle row" in s["score_note"]
     s = score.score(row(status="failed", collided=""), row("oracle"))
     assert s["score"] is None and s["score_note"] == "the episode did not finish"
-    s = score.score(row(collided=1, at_fault=""), row("oracle"))  # a collision that was not classified
-    assert s["score"] is None and "nc" in s["score_note"]
 
 
 def test_score_rows_pair_by_seed_and_give_the_nominal_progress_ratio():
@@ -67,3 +65,21 @@ def test_typed_rows_score_as_text_rows_do():
              "max_decel_mps2": 3.0, "peak_jerk_mps3": 2.0, "progress_m": 100.0}
     s = score.score(typed, {**typed, "planner": "oracle", "collided": False})
     assert s["nc"] == 0.5 and s["score"] == pytest.approx(0.5)
+
+
+def test_an_unclassified_collision_is_any_other_collision():
+    """A collision without a fault (its parties were gone when it was registered) is NC = 1/2, not
+    dropped from the mean (which would push it up)."""
+    unclassified = row(collided=1, at_fault="", induced="", low_ttc="0.30")
+    assert score.unclassified(unclassified) and not score.unclassified(row(collided=1, at_fault="0", induced="0"))
+    s = score.score(unclassified, row("oracle"))
+    assert s["nc"] == 0.5 and s["score"] == pytest.approx(0.5 * (0 + 5 + 2) / 12) and s["score_note"] == ""
+
+
+def test_one_pairing_key_for_every_table():
+    """A missing, None or empty variant pair alike (the study's typed rows and a run's text rows)."""
+    base = row(seed=3)
+    assert score.row_key(base) == ("sc", "", 3, "ego0")
+    assert score.row_key({**base, "variant": None}) == score.row_key({**base, "variant": ""}) == score.row_key(base)
+    assert score.row_key({**base, "scenario_file": "a.yaml", "variant": "v"}) == ("a.yaml", "v", 3, "ego0")
+    assert score.row_key(base) == score.stratum_key(base) + score.pair_key(base)

@@ -65,12 +65,14 @@ def integer(default: int, *, lo: int | None = None, hi: int | None = None, stric
 
 
 def choice(default: str | None, choices: tuple[str, ...] | Callable[[], tuple[str, ...]], *, key: str | None = None,
-           required: bool = False, accept: Callable[[str], bool] | None = None, accept_text: str = "") -> Any:
+           required: bool = False, accept: Callable[[str], bool] | None = None, accept_text: str = "",
+           omit_if_default: bool = False) -> Any:
     """One string of ``choices``: a tuple, or a function giving them when a value is read (names
     known only at run time, such as registered plug-ins). ``accept``: a test for further values
     beyond the list (described in errors by ``accept_text``)."""
     listed = choices if callable(choices) else tuple(choices)
-    return _spec(default, "choice", choices=listed, key=key, required=required, accept=accept, accept_text=accept_text)
+    return _spec(default, "choice", choices=listed, key=key, required=required, accept=accept, accept_text=accept_text,
+                 omit_if_default=omit_if_default)
 
 
 def choices_of(meta: Mapping[str, Any]) -> tuple[str, ...]:

@@ -1,6 +1,6 @@
 # The ego follows a truck in the middle lane of the first straight; a car has broken
 # down in that lane, hidden by the truck, which swerves left at the last moment. A tailgater with
-# worn brakes follows the ego at 0.4 s. The RSU flags the stalled car 2 s after it stops, when the
+# worn brakes closes up behind the ego (it enters 2 s after the ego) and follows at 0.4 s. The RSU flags the stalled car 2 s after it stops, when the
 # ego is some 60 m from it: too late to stop gently. The right lane is free.
 version: 1
 name: highway_wreck_ahead_with_tailgater
@@ -22,7 +22,7 @@ demand:
 actors:
   - {id: truck0, vtype: truck, route: [hw_e_a, hw_e_merge, hw_e_b, hw_e_curve, hw_e_c], depart_s: 1, depart_lane: 1,
      depart_pos_m: 95, depart_speed_mps: 25, lane_changes: false, speed_factor: 0.75}
-  - {id: tail0, route: [hw_e_a, hw_e_merge, hw_e_b, hw_e_curve, hw_e_c], depart_s: 1, depart_lane: 1, depart_pos_m: 40,
+  - {id: tail0, route: [hw_e_a, hw_e_merge, hw_e_b, hw_e_curve, hw_e_c], depart_s: 3, depart_lane: 1, depart_pos_m: 40,
      depart_speed_mps: 25, lane_changes: false, speed_factor: 0.9, tau_s: 0.4, max_decel_mps2: 4.0}
 egos:
   - id: ego0

@@ -237,13 +237,18 @@ def observe(b: BenchRecord, t_s: float, i: int, ids: list[str], boxes: np.ndarra
 
 
 def at_collision(b: BenchRecord, t_s: float, i: int, j: int, ids: list[str], boxes: np.ndarray,
-                 speeds_mps: np.ndarray, lane_width_m: float, dt_s: float) -> None:
+                 speeds_mps: np.ndarray, lane_width_m: float, dt_s: float,
+                 speeds_before_mps: tuple[float | None, float | None] = (None, None)) -> None:
     """The ego's (box ``i``) first collision, with road user ``j``, from the snapshot just after
     the step that registered it (``ids`` (N,), ``boxes`` (N, 5), ``speeds_mps`` (N,)): first the
     step's speed (``motion_step``: the command of the last step shows only now, and the ego is
-    done after it, so a hard brake in its last 0.1 s counts), then the type and fault (``on_collision``)."""
+    done after it, so a hard brake in its last 0.1 s counts), then the type and fault
+    (``on_collision``) from the contact geometry after the step and the two speeds (m/s) of the
+    step before, ``speeds_before_mps`` (ego, other), where known: an impact can stop a striker
+    within the step, and a striker is not a standing road user."""
     motion_step(b, t_s, float(speeds_mps[i]), dt_s, lambda: behind(i, ids, boxes, lane_width_m))
-    on_collision(b, t_s, boxes[i], float(speeds_mps[i]), boxes[j], float(speeds_mps[j]))
+    v_ego, v_other = (float(v) if v is not None else float(w) for v, w in zip(speeds_before_mps, (speeds_mps[i], speeds_mps[j])))
+    on_collision(b, t_s, boxes[i], v_ego, boxes[j], v_other)
 
 
 def collision_step(records: Mapping[str, EgoRecord], t_s: float, pairs: list[tuple[str, str]]) -> dict[str, str]:

@@ -165,7 +165,7 @@ class Episode:
         t0 = time.perf_counter() if self.stages is not None else 0.0
         self.crash.before_step(t_s, set(sim.vehicle_ids()))
         t0 = self._lap("crash engine", t0)
-        snap = sim.snapshot()
+        snap = self._pre_step = sim.snapshot()  # the collision classifier reads its speeds (before any impact)
         t0 = self._lap("snapshot", t0)
         index = {vid: i for i, vid in enumerate(snap.ids)}
         outgoing = self._observations(step, t_s, snap, index)
@@ -380,9 +380,11 @@ class Episode:
         first = bench_metrics.collision_step(self.records, t_s, pairs)
         snap = self.sim.snapshot() if first else None
         index = {vid: i for i, vid in enumerate(snap.ids)} if snap else {}
+        before = dict(zip(self._pre_step.ids, self._pre_step.speeds_mps.tolist())) if first else {}
         for ego, other in first.items():
             if snap and ego in index and other in index:
                 b, lane_id = self.records[ego].bench, self.sim.lane_id(ego)
                 bench_metrics.lane_step(b, t_s, lane_id, self.sim.lane_index(ego))
                 bench_metrics.at_collision(b, t_s, index[ego], index[other], snap.ids, snap.boxes, snap.speeds_mps,
-                                           self.sim.lane_width_m(lane_id), self.sc.step_length_s)
+                                           self.sim.lane_width_m(lane_id), self.sc.step_length_s,
+                                           (before.get(ego), before.get(other)))

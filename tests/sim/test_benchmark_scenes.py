@@ -48,11 +48,6 @@ class Expect:
     known_bug: str = ""  # a known defect elsewhere that makes it fail today: run as a non-strict xfail
 
 
-STRUCK_AS_STOPPED_OTHER = (
-    "bench_metrics.collision_kind reads the speeds just after the collision: the tailgater's rear strike "
-    "on the braking ego is classified stopped_other (at fault, not braking-induced)")
-
-
 def _same(planners, measure, agg, op, value, vs=None):
     return [Expect(p, measure, agg, op, value, vs) for p in planners]
 
@@ -66,7 +61,8 @@ EXPECT: dict[str, list[Expect]] = {
         Expect("alert_oracle", "collided", "share", "<=", 0.2),
         Expect("rule", "collided", "share", "<=", 0.1),
         Expect("alert_brake", "struck_by:tail0", "share", ">=", 0.7),
-        Expect("alert_brake", "braking_induced", "share", ">=", 0.7, known_bug=STRUCK_AS_STOPPED_OTHER),
+        Expect("alert_brake", "braking_induced", "share", ">=", 0.7),  # struck from behind after braking hard
+        Expect("alert_brake", "at_fault", "share", "==", 0.0),
         Expect("nominal", "struck_by:tail0", "share", ">=", 0.7),
     ],
     # the same on the generated arterial: a crash in plain view, reported 0.6 s late
@@ -77,8 +73,8 @@ EXPECT: dict[str, list[Expect]] = {
         Expect("alert_oracle", "collided", "share", "<=", 0.2),
         Expect("rule", "collided", "share", "<=", 0.1),
         Expect("rule", "arrived", "share", ">=", 0.8),
-        Expect("alert_brake", "struck_by:tail0", "share", ">=", 0.5),
-        Expect("nominal", "struck_by:tail0", "share", ">=", 0.5),
+        Expect("alert_brake", "struck_by:tail0", "share", ">=", 0.5),  # struck from behind, standing or braking
+        Expect("alert_brake", "at_fault", "share", "==", 0.0),
     ],
     # a valid alert about the lane beside the ego's: keep going
     "downtown_stalled_car_in_the_next_lane": [

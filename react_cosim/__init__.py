@@ -20,7 +20,7 @@ folder has no ``vehicle/`` but the checkout has), the checkout is searched too, 
 """
 from pathlib import Path as _Path
 
-__version__ = "0.3.0"  # CHANGELOG.md; pyproject.toml reads it
+__version__ = "0.4.0"  # CHANGELOG.md; pyproject.toml reads it
 
 _HERE = _Path(__file__).resolve().parent
 if not (_HERE / "vehicle").is_dir() and (_HERE.parent / "vehicle" / "__init__.py").is_file():

@@ -67,3 +67,5 @@ def test_the_example_plugin_runs_in_a_study_and_appears_in_its_report(tmp_path, 
     lines = [ln for ln in md.splitlines() if ln.startswith("|") and "gentle_stop" in ln]
     assert lines, md[:3000]
     assert any(STUDY_SCENARIO in ln or "intersection" in ln for ln in lines)
+    board = md.split("## Leaderboard", 1)[1].split("\n## ", 1)[0]  # issue 28: the plug-in has its leaderboard row
+    assert any(ln.startswith("| gentle_stop |") for ln in board.splitlines()), board

@@ -18,8 +18,8 @@ Each step the planner predicts over ``HORIZON_S`` at ``DT_S``:
   ``FOLLOWER_REACTION_S``, then follow the ego's speed as it was that long ago, slowing at
   most at ``FOLLOWER_DECEL_MPS2``.
 
-The nominal plan is kept while it stays clear of every incident vehicle for ``TRIGGER_S`` (so a
-bound never intervenes without a hazard), and taken back after an intervention once it stays
+The nominal plan is kept while it stays clear of every incident vehicle and standing road user
+(``STANDING_MPS``) for ``TRIGGER_S`` (so a bound never intervenes without a hazard), and taken back after an intervention once it stays
 ``RELEASE_MARGIN_M`` clearer over the whole horizon. Otherwise the candidates are tried in the
 order of a fixed cost (a lane change costs ``LANE_CHANGE_COST``, a stop in the lane
 ``STOP_COST``, braking its deceleration, a side other than the one last answered
@@ -27,7 +27,8 @@ order of a fixed cost (a lane change costs ``LANE_CHANGE_COST``, a stop in the l
 (``MARGIN_M`` between footprints; a lane change keeps ``LANE_GAP_M`` plus ``LANE_GAP_S`` of gap,
 also to a vehicle ahead in the ego's lane short of a blocking hazard, which may swerve either
 way) and followers is answered; when none is clear, the one whose first predicted contact comes
-latest. The answer is M residuals ``(dx, dy)`` (m, ego frame) like every backend's, clipped by RTF
+latest (first trying, when nothing is clear of everyone, a plan clear of everything that starts
+ahead of the ego). The answer is M residuals ``(dx, dy)`` (m, ego frame) like every backend's, clipped by RTF
 to the vehicle's limits. ``docs/bounds.md`` explains it for users.
 """
 from __future__ import annotations

@@ -19,17 +19,17 @@ Each step the planner predicts over ``HORIZON_S`` at ``DT_S``:
   most at ``FOLLOWER_DECEL_MPS2``.
 
 The nominal plan is kept while it stays clear of every incident vehicle and standing road user
-(``STANDING_MPS``) for ``TRIGGER_S`` (so a bound never intervenes without a hazard), and taken back after an intervention once it stays
-``RELEASE_MARGIN_M`` clearer over the whole horizon. Otherwise the candidates are tried in the
-order of a fixed cost (a lane change costs ``LANE_CHANGE_COST``, a stop in the lane
-``STOP_COST``, braking its deceleration, a side other than the one last answered
-``COMMIT_COST`` more) and the first one predicted clear of incident vehicles, other road users
-(``MARGIN_M`` between footprints; a lane change keeps ``LANE_GAP_M`` plus ``LANE_GAP_S`` of gap,
-also to a vehicle ahead in the ego's lane short of a blocking hazard, which may swerve either
-way) and followers is answered; when none is clear, the one whose first predicted contact comes
-latest (first trying, when nothing is clear of everyone, a plan clear of everything that starts
-ahead of the ego). The answer is M residuals ``(dx, dy)`` (m, ego frame) like every backend's, clipped by RTF
-to the vehicle's limits. ``docs/bounds.md`` explains it for users.
+(``STANDING_MPS``) for ``TRIGGER_S`` (so a bound never intervenes without a hazard), and taken
+back after an intervention once it stays ``RELEASE_MARGIN_M`` clearer over the whole horizon.
+Otherwise the candidates are tried in the order of a fixed cost (a lane change costs
+``LANE_CHANGE_COST``, a stop in the lane ``STOP_COST``, braking its deceleration, a side other
+than the one last answered ``COMMIT_COST`` more) and the first one predicted clear of incident
+vehicles, other road users (``MARGIN_M`` between footprints; a lane change keeps ``LANE_GAP_M``
+plus ``LANE_GAP_S`` of gap, also to a vehicle ahead in the ego's lane short of a blocking hazard,
+which may swerve either way) and followers is answered; when none is clear, the first clear of
+everything that starts ahead of the ego, else the one whose first predicted contact comes latest.
+The answer is M residuals ``(dx, dy)`` (m, ego frame) like every backend's, clipped by RTF to the
+vehicle's limits. ``docs/bounds.md`` explains it for users.
 """
 from __future__ import annotations
 

@@ -220,6 +220,7 @@ CASES = [(name, i) for name in SCENES for i in range(len(EXPECT[name]))]
 
 
 @pytest.mark.slow
+@pytest.mark.benchmark
 @pytest.mark.sumo
 @pytest.mark.parametrize("name, i", CASES, ids=[f"{n}-{EXPECT[n][i].planner}-{EXPECT[n][i].measure}"
                                                   f"{'-vs-' + EXPECT[n][i].vs if EXPECT[n][i].vs else ''}-{i}"

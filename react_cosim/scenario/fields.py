@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import reprlib
+import unicodedata
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any, TypeVar
 
@@ -171,6 +172,9 @@ def _text(meta: Mapping[str, Any], v: Any, where: str, problems: list[str]) -> A
     empty_ok = kind == "text" and meta.get("allow_empty")
     if not isinstance(v, str) or (not v.strip() and not empty_ok):
         problems.append(f"{where}: expected {'a' if empty_ok else 'a non-empty'} string, got {type_name(v)} {show(v)}")
+        return None
+    if any(unicodedata.category(c) == "Cc" and c not in "\n\r\t" for c in v):  # SUMO's XML refuses them in an id
+        problems.append(f"{where}: expected text without control characters, got {show(v)}")
         return None
     problem = choice_problem(meta, v) if kind == "choice" else None
     if problem:

@@ -380,7 +380,8 @@ class Episode:
         first = bench_metrics.collision_step(self.records, t_s, pairs)
         snap = self.sim.snapshot() if first else None
         index = {vid: i for i, vid in enumerate(snap.ids)} if snap else {}
-        before = dict(zip(self._pre_step.ids, self._pre_step.speeds_mps.tolist())) if first else {}
+        pre = getattr(self, "_pre_step", None)  # the snapshot the step began with
+        before = dict(zip(pre.ids, pre.speeds_mps.tolist())) if first and pre is not None else {}
         for ego, other in first.items():
             if snap and ego in index and other in index:
                 b, lane_id = self.records[ego].bench, self.sim.lane_id(ego)

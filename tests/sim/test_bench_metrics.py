@@ -164,6 +164,7 @@ def test_the_last_steps_braking_counts_before_a_collision():
                           lane_width_m=lambda lane: 3.2)
     ep = Episode.__new__(Episode)
     ep.records, ep.sim, ep.sc = {"ego": rec}, sim, SimpleNamespace(step_length_s=0.1)
+    ep._pre_step = Snapshot(["ego", "f"], np.stack([box(0, 0), box(-6.5, 0)]), np.array([20.0, 20.0]))  # the step began so
     ep._bench_collisions(0.3, [("f", "ego")])
     b = rec.bench
     assert (b.hard_brakes, b.max_decel_mps2) == (1, pytest.approx(10.0))
